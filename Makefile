@@ -1,0 +1,80 @@
+# trajectory_tracking: the two commands of the README.
+#   make run    set up (as root on a fresh Debian 12) and run the main job on the simulated robot
+#   make test   set up and run every test (lint, type check, Python 3.8 check, unit, rostest)
+# `make setup` does the set-up alone; every step is idempotent and skipped when done.
+
+SHELL := /bin/bash
+ROOT := $(abspath $(dir $(lastword $(MAKEFILE_LIST))))
+WS := $(ROOT)/.ws
+VENV := $(ROOT)/.venv
+PY := $(VENV)/bin/python
+OUT ?= $(ROOT)/out
+ROSENV := $(ROOT)/rosenv
+
+APT_PACKAGES := python3-rospy python3-roslaunch python3-rosbag python3-rostest librostest-dev \
+  catkin catkin-lint rospack-tools rosbash python3-rostopic python3-geometry-msgs python3-nav-msgs \
+  python3-std-msgs python3-std-srvs python3-visualization-msgs python3-tf2-ros ros-geometry-msgs \
+  ros-nav-msgs ros-std-msgs ros-std-srvs ros-visualization-msgs python3-dynamic-reconfigure \
+  python3-venv python3-pip xvfb xdotool
+
+.PHONY: setup apt venv workspace run test lint typecheck compat unit rostest bench experiments clean
+
+setup: apt venv workspace
+
+apt:
+	@if dpkg -s $(APT_PACKAGES) >/dev/null 2>&1; then echo "setup: Debian packages present"; \
+	elif command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ]; then \
+	  echo "setup: installing Debian packages"; apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(APT_PACKAGES) >/dev/null; \
+	else echo "setup: missing Debian packages and not root on Debian; see README (Ubuntu + Noetic route)"; \
+	  dpkg -s $(APT_PACKAGES) 2>&1 | grep -i 'not installed' || true; exit 1; fi
+
+$(VENV)/.stamp: requirements.txt requirements-dev.txt
+	@echo "setup: venv $(VENV) (system site packages, /usr/bin/python3)"
+	@test -x $(PY) || /usr/bin/python3 -m venv --system-site-packages $(VENV)
+	@$(PY) -m pip install -q --disable-pip-version-check -r requirements-dev.txt
+	@touch $@
+
+venv: apt $(VENV)/.stamp
+
+$(WS)/.stamp: CMakeLists.txt package.xml setup.py $(VENV)/.stamp
+	@echo "setup: catkin workspace $(WS)"
+	@mkdir -p $(WS)/src && ln -sfn $(ROOT) $(WS)/src/trajectory_tracking
+	@cd $(WS) && . /opt/ros/noetic/setup.bash 2>/dev/null; \
+	  catkin_make -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON > $(WS)/build.log 2>&1 \
+	  || { tail -40 $(WS)/build.log; exit 1; }
+	@touch $@
+
+workspace: venv $(WS)/.stamp
+
+run: setup
+	@$(ROSENV) bash $(ROOT)/tools/run_main.sh "$(OUT)"
+
+experiments: setup
+	@$(ROSENV) rosrun trajectory_tracking experiments all --out "$(OUT)/experiments"
+
+lint: venv
+	@echo "== lint (ruff)"; $(VENV)/bin/ruff check src scripts test bench tools
+
+typecheck: venv
+	@echo "== type check (mypy, core)"; $(VENV)/bin/mypy
+
+compat: venv
+	@echo "== Python 3.8 compatibility (vermin)"; \
+	  $(VENV)/bin/vermin -q --no-tips --eval-annotations --violations -t=3.8- src scripts bench tools test \
+	  && echo "vermin: all code runs on Python 3.8"
+
+unit: setup
+	@echo "== unit and property tests (pytest)"; $(ROSENV) $(PY) -m pytest -q test/unit
+
+rostest: setup
+	@echo "== ROS graph tests (rostest)"; $(ROSENV) bash $(ROOT)/tools/run_rostests.sh
+
+test: setup
+	@$(ROSENV) bash $(ROOT)/tools/run_all_tests.sh
+
+bench: setup
+	@$(ROSENV) bash -c 'for b in $(ROOT)/bench/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done'
+
+clean:
+	rm -rf $(WS) $(OUT)

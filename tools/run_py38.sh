@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Runs the pure-core unit tests under Python 3.8 (users' Ubuntu 20.04), in .venv38.
+set -eu
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+py38=$(ls "$HOME"/.pyenv/versions/3.8*/bin/python | tail -1)
+v="$root/.venv38"
+if [ ! -f "$v/.stamp" ]; then
+  "$py38" -m venv "$v"
+  "$v/bin/pip" install -q --disable-pip-version-check "numpy<1.25" "pytest<8.4" "matplotlib<3.8"
+  touch "$v/.stamp"
+fi
+cd "$root"
+env -u PYTHONPATH -u ROS_PACKAGE_PATH MPLBACKEND=Agg "$v/bin/python" -m pytest -q -p no:cacheprovider -m "not ros" test/unit
