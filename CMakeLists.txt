@@ -1,3 +1,5 @@
+# rosenv (repository root) is a developer helper, not a ROS executable.
+#catkin_lint: ignore uninstalled_script
 cmake_minimum_required(VERSION 3.0.2)
 project(trajectory_tracking)
 
@@ -11,7 +13,7 @@ file(GLOB TT_SCRIPTS RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/script
 catkin_install_python(PROGRAMS ${TT_SCRIPTS}
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
-install(DIRECTORY launch config trajectories
+install(DIRECTORY config launch rviz trajectories
   DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
