@@ -216,12 +216,8 @@ class RobotLimits:
             ParameterError: ``l``, ``v_max`` or ``w_max`` not finite and ``> 0``.
         """
         check_l(self.l)
-        require(
-            math.isfinite(self.v_max) and self.v_max > 0.0, "v_max", f"must be > 0, got {self.v_max!r}"
-        )
-        require(
-            math.isfinite(self.w_max) and self.w_max > 0.0, "w_max", f"must be > 0, got {self.w_max!r}"
-        )
+        require(math.isfinite(self.v_max) and self.v_max > 0.0, "v_max", f"must be > 0, got {self.v_max!r}")
+        require(math.isfinite(self.w_max) and self.w_max > 0.0, "w_max", f"must be > 0, got {self.w_max!r}")
 
 
 #: TurtleBot3 Burger (thesis Section 3.3).
