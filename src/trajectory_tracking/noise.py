@@ -109,7 +109,7 @@ class NoiseModel:
             return xi[0], xi[1]
         return smooth_unit_noise(rng, trials, steps, h, self.n_components, self.f_min_hz, self.f_max_hz)
 
-    def scale(self, xi_v: np.ndarray, xi_w: np.ndarray, v_r: np.ndarray, l: float
+    def scale(self, xi_v: np.ndarray, xi_w: np.ndarray, v_r: np.ndarray, l: float  # noqa: E741
               ) -> Tuple[np.ndarray, np.ndarray]:
         """Turn unit noise into additive noise for the ``absolute`` and ``reference`` modes (3.1).
 
@@ -127,8 +127,8 @@ class NoiseModel:
             return self.a * v_r * xi_v, self.b * (v_r / l) * xi_w
         return self.a * xi_v, self.b * xi_w
 
-    def bounds(self, v_r_max: float, l: float, v_cmd_max: Optional[float] = None,
-               w_cmd_max: Optional[float] = None) -> Tuple[float, float]:
+    def bounds(self, v_r_max: float, l: float,  # noqa: E741
+               v_cmd_max: Optional[float] = None, w_cmd_max: Optional[float] = None) -> Tuple[float, float]:
         """Scalar bounds ``n̄_v`` [m/s], ``n̄_w`` [rad/s] of (3.1) valid over the whole run.
 
         Args:
@@ -149,7 +149,7 @@ class NoiseModel:
         assert v_cmd_max is not None and w_cmd_max is not None
         return float(self.a * v_cmd_max), float(self.b * w_cmd_max)
 
-    def bounds_per_step(self, v_r: np.ndarray, l: float) -> Tuple[np.ndarray, np.ndarray]:
+    def bounds_per_step(self, v_r: np.ndarray, l: float) -> Tuple[np.ndarray, np.ndarray]:  # noqa: E741
         """Per-step bounds ``n̄_v(t)``, ``n̄_w(t)`` for the ``absolute``/``reference`` modes.
 
         Args:

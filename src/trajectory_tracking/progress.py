@@ -47,7 +47,7 @@ class Progress:
 
     def _draw(self, now: float) -> None:
         frac = self.done / self.total
-        fill = int(round(frac * BAR_WIDTH))
+        fill = round(frac * BAR_WIDTH)
         bar = "#" * fill + "-" * (BAR_WIDTH - fill)
         self.stream.write(f"\r{self.label} [{bar}] {self.done}/{self.total} {now - self._t0:5.1f}s")
         self.stream.flush()

@@ -1,0 +1,737 @@
+"""Offline simulator of the thesis' experiments, vectorized over Monte Carlo trials.
+
+One call of :func:`simulate` runs ``trials`` independent noisy copies of the robot (and, when
+``noise``/``delay`` are given as sequences, one group of ``trials`` per entry: Experiment 4's
+four levels in a single call). Arrays are shaped ``(trials, steps, ...)``; the only Python loop
+is over the time steps, each doing a handful of numpy operations over all trials.
+
+Time discretisation (thesis, "The experiments"): the reference is sampled at step ``h`` (its own
+sample period, or ``dt`` after resampling), the reference velocity is the forward difference
+``ż_r[t] = (z_r[t+1] − z_r[t]) / h`` (zero at the last sample, :meth:`Trajectory.velocity`) and the controller
+at step ``t`` uses reference sample ``t``. Integrators of the robot (2.1) with the command (and
+the noise) held over the step:
+
+- ``"euler"``: ``x[t+1] = x[t] + h f(x[t], u[t])`` on the centroid state ``[x, y, θ]`` of (2.1),
+  the thesis' scheme;
+- ``"euler_base"``: the same Euler step on the base-point form ``ż_b = J(θ) [v, w]ᵀ`` (2.3),
+  ``θ̇ = w``. Then the discrete error obeys ``e[t+1] = e[t] − h K(e[t])`` exactly under (2.7), so
+  the linear phase of (2.10) is reproduced to float rounding (used by the tests);
+- ``"rk4"``: classical Runge-Kutta 4 on (2.1).
+
+Controllers:
+
+- ``"open_loop"``: ``[v, w] = J(θ̂)⁻¹ ż_r`` with ``θ̂`` from an internal noiseless model started at
+  the true start pose (no feedback);
+- ``"continuous"``: (2.7) with the exact state;
+- ``"robust"``: (3.2) with the heading estimate (3.6) from centroid samples delayed by ``δ``;
+- ``"intermittent"``: (4.6)/(4.7) with the communication policy of Chapter 4 (exact state at
+  the trigger instants, the noiseless model (4.1) in between).
+
+Readings taken (the thesis is silent on them):
+
+- robust (3.2): the error ``e = z_r − z_b`` uses the current base point (as in the proof of (3.8));
+  the delay ``d = δ / h`` [steps] acts on the heading, with the reading of
+  :class:`trajectory_tracking.robust.HeadingEstimator`: at step ``t`` the newest position sample is
+  ``p[t − d]``, the pair ``(p[t−d−1], p[t−d])`` of *centroid* samples gives
+  ``θ[t−d−1] = atan2(Δy / v, Δx / v)`` with the commanded ``v`` (the thesis' MATLAB;
+  :func:`~trajectory_tracking.robust.estimate_heading` with ``l = 0``), and the commanded turn
+  ``h Σ_{i=t−d−1}^{t−1} w[i]`` is added (3.6). The window is ``(d + 1) h``, so (3.3) reads
+  ``|θ_e| ≤ (d + 1) h n̄_w``, which is what the (3.8) bound is given. Before a pair exists (the first
+  ``d + 1`` steps: "before δ has elapsed") and where the direction is undefined (``v = 0``), the
+  estimate is the initial measurement ``θ(0)`` dead-reckoned with the commanded ``w``. With the
+  ``euler`` integrator the centroid chord has exactly the direction ``θ[j]``, so ``θ_e`` is exactly
+  ``h Σ n_w`` over the window.
+- intermittent: the trigger ``t_{k+1}`` is rounded *down* to a sample (at least one step after
+  ``t_k``), so the bound (4.14) of the current interval covers every sample; ``u`` of (4.7) is
+  applied on ``[t_k, t_f]`` with the last step weighted by the fraction of it before ``t_f``.
+- command-relative noise: the a priori command bounds are ``|v| ≤ v_r,max + k m`` and
+  ``|w| ≤ (v_r,max + k m) / ℓ`` (``‖ż_r + K(e)‖ ≤ v_r + k m`` for any ``θ̂``, cf. (2.15)), which
+  give the ``n̄_v, n̄_w`` passed to the guarantees.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from trajectory_tracking import control, model, robust
+from trajectory_tracking.errors import BoundUnavailable, ParameterError, require
+from trajectory_tracking.noise import NO_NOISE, NoiseModel
+
+CONTROLLERS = ("open_loop", "continuous", "robust", "intermittent")
+"""Controller names accepted by :func:`simulate`."""
+
+INTEGRATORS = ("euler", "euler_base", "rk4")
+"""Integrator names accepted by :func:`simulate`."""
+
+BOUND_TOL = 1e-9
+"""Relative tolerance [-] when counting bound violations (float rounding only)."""
+
+UNIFORM_TOL = 1e-6
+"""Relative spread of the sample periods [-] under which a trajectory counts as uniformly sampled."""
+
+_TINY = 1e-12
+
+FloatArray = np.ndarray
+
+
+# ----------------------------------------------------------------------------------------------
+# reference
+# ----------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Reference:
+    """A sampled reference ready for simulation.
+
+    Attributes:
+        t: sample times [s], shape ``(N,)``, uniform with step ``h``.
+        zr: positions ``z_r`` [m], shape ``(N, 2)``.
+        zr_dot: forward-difference velocity [m/s], shape ``(N, 2)`` (last row zero).
+        v_r: reference speed ``‖ż_r‖`` [m/s], shape ``(N,)``.
+        h: sample period [s].
+    """
+
+    t: FloatArray
+    zr: FloatArray
+    zr_dot: FloatArray
+    v_r: FloatArray
+    h: float
+
+
+def make_reference(traj: Any, dt: Optional[float] = None) -> Reference:
+    """Sample a trajectory for simulation at its own period, or at ``dt`` [s] (resampled).
+
+    Args:
+        traj: a :class:`trajectory_tracking.trajectory.Trajectory` (``t``, ``xy``, ``sample(t)``).
+        dt: step [s]; ``None`` keeps the trajectory's samples (non-uniform samples are then
+            resampled at their mean period).
+
+    Returns:
+        The :class:`Reference`.
+    """
+    t = np.asarray(traj.t, dtype=float)
+    require(len(t) >= 2, "trajectory", f"needs at least 2 samples, got {len(t)}")
+    if dt is not None:
+        require(math.isfinite(dt) and dt > 0, "--dt", f"must be > 0, got {dt!r}")
+    periods = np.diff(t)
+    mean_h = float((t[-1] - t[0]) / (len(t) - 1))
+    uniform = bool(np.all(np.abs(periods - mean_h) <= UNIFORM_TOL * mean_h))
+    if dt is None and uniform:
+        h, src = mean_h, traj
+    else:
+        h = float(dt) if dt is not None else mean_h
+        src = traj.resample(h)
+    tt = np.asarray(src.t, dtype=float) - float(src.t[0])
+    zr = np.array(src.xy, dtype=float)
+    # forward difference (z[t+1] - z[t]) / h, zero at the last sample (Trajectory.velocity)
+    zr_dot = np.array(src.velocity(), dtype=float)
+    return Reference(t=np.asarray(tt, dtype=float), zr=zr, zr_dot=zr_dot,
+                     v_r=np.hypot(zr_dot[:, 0], zr_dot[:, 1]), h=h)
+
+
+def reference_heading(ref: Reference) -> float:
+    """Direction [rad] of the reference velocity at the first sample where it is non-zero."""
+    nz = np.nonzero(ref.v_r > _TINY)[0]
+    i = int(nz[0]) if len(nz) else 0
+    return float(math.atan2(ref.zr_dot[i, 1], ref.zr_dot[i, 0]))
+
+
+# ----------------------------------------------------------------------------------------------
+# result
+# ----------------------------------------------------------------------------------------------
+@dataclass
+class SimResult:
+    """Outcome of :func:`simulate`; per-trial arrays are shaped ``(trials, steps, ...)``.
+
+    Attributes:
+        controller: controller name.
+        integrator: integrator name.
+        t: times [s], ``(S,)``.
+        zr: reference ``z_r`` [m], ``(S, 2)``.
+        v_r: reference speed [m/s], ``(S,)``.
+        zb: base point ``z_b`` [m], ``(T, S, 2)``.
+        zc: centroid [m], ``(T, S, 2)``.
+        theta: heading θ [rad] (unwrapped), ``(T, S)``.
+        theta_hat: the controller's heading (estimate or model) [rad], ``(T, S)``, or None.
+        v: commanded ``v`` [m/s], ``(T, S)`` (the last one is computed, not applied).
+        w: commanded ``w`` [rad/s], ``(T, S)``.
+        n_v: executed noise on ``v`` [m/s], ``(T, S)``.
+        n_w: executed noise on ``w`` [rad/s], ``(T, S)``.
+        e_norm: ``‖z_r − z_b‖`` [m], ``(T, S)``.
+        bound: the guarantee on ``‖e‖`` [m], ``(T, S)``; rows where ``bound_valid`` is False hold 0
+            and must not be used; None when no trial has a bound.
+        bound_valid: ``(T,)`` bool, which trials have a bound.
+        bound_kind: ``"(2.10)"``, ``"(3.8)"``, ``"(4.14)"`` or ``""``.
+        bound_reason: per group, why the bound does not exist (``""`` when it does).
+        v_bound: bound on ``|v|`` [m/s] ((2.15) or (4.25)), ``(T, S)``, or None.
+        w_bound: bound on ``|w|`` [rad/s], ``(T, S)``, or None.
+        trigger: ``(T, S)`` bool, the instants the intermittent controller got the state.
+        n_v_bar: per group, the noise bound ``n̄_v`` [m/s] used by the guarantees.
+        n_w_bar: per group, ``n̄_w`` [rad/s].
+        delay_steps: per group, the heading delay [steps].
+        group: ``(T,)`` group index of each trial.
+        group_labels: a label per group.
+        limits: ``(v_max, w_max)`` [m/s, rad/s] of the robot, or None.
+        params: the scalar parameters of the run.
+        plans: intermittent only: per trial, a list of dicts ``t_k, e_k, b1, b2, t_f, t_next, p_k``.
+        extra: controller-specific extras (e.g. ``triggers_needed``, ``theta_e_bound``).
+    """
+
+    controller: str
+    integrator: str
+    t: FloatArray
+    zr: FloatArray
+    v_r: FloatArray
+    zb: FloatArray
+    zc: FloatArray
+    theta: FloatArray
+    theta_hat: Optional[FloatArray]
+    v: FloatArray
+    w: FloatArray
+    n_v: FloatArray
+    n_w: FloatArray
+    e_norm: FloatArray
+    bound: Optional[FloatArray]
+    bound_valid: FloatArray
+    bound_kind: str
+    bound_reason: List[str]
+    v_bound: Optional[FloatArray]
+    w_bound: Optional[FloatArray]
+    trigger: FloatArray
+    n_v_bar: List[float]
+    n_w_bar: List[float]
+    delay_steps: List[int]
+    group: FloatArray
+    group_labels: List[str]
+    limits: Optional[Tuple[float, float]]
+    params: Dict[str, Any] = field(default_factory=dict)
+    plans: Optional[List[List[Dict[str, float]]]] = None
+    extra: Dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def trials(self) -> int:
+        """Number of trials (all groups)."""
+        return int(self.e_norm.shape[0])
+
+    @property
+    def steps(self) -> int:
+        """Number of time steps."""
+        return int(self.e_norm.shape[1])
+
+    def bound_violations(self, rows: Optional[FloatArray] = None) -> int:
+        """Number of samples where ``‖e‖`` exceeds the bound (beyond float tolerance ``BOUND_TOL``)."""
+        if self.bound is None:
+            return 0
+        sel = self.bound_valid if rows is None else (self.bound_valid & rows)
+        b = self.bound[sel]
+        return int(np.sum(self.e_norm[sel] > b + BOUND_TOL * np.maximum(1.0, b)))
+
+    def summary(self) -> List[Dict[str, Any]]:
+        """Per-group metrics.
+
+        Returns:
+            One dict per group: ``label``, ``trials``, ``rms`` (RMS over time of ``‖e‖``, mean
+            over trials) [m], ``max`` [m], ``final`` (mean final error) [m], ``final_max`` [m],
+            ``max_v``/``max_w`` (largest commanded magnitude), ``v_bound``/``w_bound`` (largest
+            guaranteed bound, or None), ``v_limit``/``w_limit`` (robot limits, or None),
+            ``bound`` (kind or None), ``bound_reason``, ``bound_violations`` (samples),
+            ``velocity_violations`` (samples beyond (2.15)/(4.25)), ``triggers`` (mean per trial),
+            ``triggers_total``, ``n_v_bar``, ``n_w_bar``, ``delay_steps``.
+        """
+        out = []
+        for gi, label in enumerate(self.group_labels):
+            rows = self.group == gi
+            e = self.e_norm[rows]
+            d: Dict[str, Any] = {
+                "label": label,
+                "trials": int(rows.sum()),
+                "rms": float(np.mean(np.sqrt(np.mean(e ** 2, axis=1)))),
+                "max": float(e.max()),
+                "final": float(e[:, -1].mean()),
+                "final_max": float(e[:, -1].max()),
+                "max_v": float(np.abs(self.v[rows]).max()),
+                "max_w": float(np.abs(self.w[rows]).max()),
+                "v_bound": None if self.v_bound is None else float(self.v_bound[rows].max()),
+                "w_bound": None if self.w_bound is None else float(self.w_bound[rows].max()),
+                "v_limit": None if self.limits is None else self.limits[0],
+                "w_limit": None if self.limits is None else self.limits[1],
+                "bound": (self.bound_kind if self.bound is not None and bool(self.bound_valid[rows].all())
+                          else None),
+                "bound_reason": self.bound_reason[gi],
+                "bound_violations": self.bound_violations(rows),
+                "velocity_violations": self.velocity_violations(rows),
+                "triggers": float(self.trigger[rows].sum(axis=1).mean()),
+                "triggers_total": int(self.trigger[rows].sum()),
+                "n_v_bar": self.n_v_bar[gi],
+                "n_w_bar": self.n_w_bar[gi],
+                "delay_steps": self.delay_steps[gi],
+            }
+            out.append(d)
+        return out
+
+    def velocity_violations(self, rows: Optional[FloatArray] = None) -> int:
+        """Samples where ``|v|`` or ``|w|`` exceeds its guaranteed bound ((2.15) or (4.25))."""
+        if self.v_bound is None or self.w_bound is None:
+            return 0
+        sel = np.ones(self.trials, dtype=bool) if rows is None else rows
+        vb, wb = self.v_bound[sel], self.w_bound[sel]
+        bad_v = np.abs(self.v[sel]) > vb + BOUND_TOL * np.maximum(1.0, vb)
+        bad_w = np.abs(self.w[sel]) > wb + BOUND_TOL * np.maximum(1.0, wb)
+        return int(np.sum(bad_v | bad_w))
+
+
+# ----------------------------------------------------------------------------------------------
+# integrators
+# ----------------------------------------------------------------------------------------------
+def _step(integrator: str, xc: FloatArray, yc: FloatArray, th: FloatArray, v: FloatArray,
+          w: FloatArray, h: float, l: float) -> Tuple[FloatArray, FloatArray, FloatArray]:  # noqa: E741
+    """One step of the kinematics (2.1) with ``(v, w)`` held over the step.
+
+    Args:
+        integrator: ``"euler"`` (centroid form (2.1)), ``"euler_base"`` (base-point form (2.3))
+            or ``"rk4"``.
+        xc: centroid x [m], ``(T,)``.
+        yc: centroid y [m], ``(T,)``.
+        th: heading [rad], ``(T,)``.
+        v: executed linear velocity [m/s], ``(T,)``.
+        w: executed angular velocity [rad/s], ``(T,)``.
+        h: step [s].
+        l: base-point offset [m].
+
+    Returns:
+        The next ``(xc, yc, θ)``.
+    """
+    if integrator == "euler":  # x[t+1] = x[t] + h f(x[t], u[t]) on (2.1)
+        c, s = np.cos(th), np.sin(th)
+        return xc + h * v * c, yc + h * v * s, th + h * w
+    if integrator == "euler_base":  # z_b[t+1] = z_b[t] + h J(θ[t]) u[t] (2.3), θ[t+1] = θ[t] + h w
+        c, s = np.cos(th), np.sin(th)
+        xb = xc + l * c + h * (v * c - l * w * s)
+        yb = yc + l * s + h * (v * s + l * w * c)
+        th2 = th + h * w
+        return xb - l * np.cos(th2), yb - l * np.sin(th2), th2
+    # rk4 on (2.1): θ is linear in time with (v, w) held, so the stages are explicit
+    th_m = th + 0.5 * h * w
+    th_e = th + h * w
+    c1, s1 = np.cos(th), np.sin(th)
+    c2, s2 = np.cos(th_m), np.sin(th_m)
+    c4, s4 = np.cos(th_e), np.sin(th_e)
+    return (xc + h * v * (c1 + 4.0 * c2 + c4) / 6.0, yc + h * v * (s1 + 4.0 * s2 + s4) / 6.0, th_e)
+
+
+def _jinv_apply(th: FloatArray, l: float, ux: FloatArray,  # noqa: E741
+                uy: FloatArray) -> Tuple[FloatArray, FloatArray]:
+    """``[v, w] = J(θ)⁻¹ [ux, uy]`` with the closed-form inverse of (2.6) (model.jacobian_inv)."""
+    c, s = np.cos(th), np.sin(th)
+    return c * ux + s * uy, (c * uy - s * ux) / l
+
+
+# ----------------------------------------------------------------------------------------------
+# parameter handling
+# ----------------------------------------------------------------------------------------------
+def _as_groups(x: Any, name: str) -> Optional[List[Any]]:
+    if x is None:
+        return None
+    if isinstance(x, (list, tuple)) or (isinstance(x, np.ndarray) and x.ndim == 1):
+        require(len(x) >= 1, name, "an empty sequence")
+        return list(x)
+    return [x]
+
+
+def _start_pose(ref: Reference, l: float, start: Optional[Sequence[float]],  # noqa: E741
+                start_base: Optional[Sequence[float]]) -> Tuple[float, float, float]:
+    """Centroid pose ``(x_c, y_c, θ)`` at ``t = 0``."""
+    require(start is None or start_base is None, "start", "give either start or start_base, not both")
+    if start is not None:
+        require(len(start) == 3 and all(math.isfinite(float(a)) for a in start), "--start",
+                f"needs three finite numbers X,Y,THETA, got {start!r}")
+        return float(start[0]), float(start[1]), float(start[2])
+    if start_base is not None:
+        require(len(start_base) == 3 and all(math.isfinite(float(a)) for a in start_base), "start_base",
+                f"needs three finite numbers, got {start_base!r}")
+        xb, yb, th = (float(a) for a in start_base)
+        return xb - l * math.cos(th), yb - l * math.sin(th), th
+    th = reference_heading(ref)
+    return (float(ref.zr[0, 0] - l * math.cos(th)), float(ref.zr[0, 1] - l * math.sin(th)), th)
+
+
+def _robust_bound(e0: float, k: float, m: float, l: float, v_r_max: float, n_v_bar: float,  # noqa: E741
+                  n_w_bar: float, theta_e_max: float, t: FloatArray) -> Tuple[Optional[FloatArray], str]:
+    """The (3.8) bound over ``t`` (:class:`~trajectory_tracking.robust.RobustBound`), or why it is absent."""
+    rb = robust.RobustBound(k=k, m=m, l=l, v_r_max=v_r_max, n_v_max=n_v_bar, n_w_max=n_w_bar,
+                            theta_e_max=theta_e_max)
+    why = rb.reason_for(e0)
+    if why is not None:
+        return None, why
+    return np.asarray(rb.bound(t, e0), dtype=float), ""
+
+
+# ----------------------------------------------------------------------------------------------
+# the simulator
+# ----------------------------------------------------------------------------------------------
+def simulate(
+    traj: Any,
+    controller: str = "continuous",
+    *,
+    l: float,  # noqa: E741
+    k: float = 1.0,
+    m: float = 1.0,
+    dt: Optional[float] = None,
+    start: Optional[Sequence[float]] = None,
+    start_base: Optional[Sequence[float]] = None,
+    noise: Union[NoiseModel, Sequence[NoiseModel]] = NO_NOISE,
+    delay_steps: Union[int, Sequence[int], None] = None,
+    delay_s: Union[float, Sequence[float], None] = None,
+    epsilon: Optional[float] = None,
+    p: Optional[float] = None,
+    trials: int = 1,
+    seed: Optional[int] = None,
+    integrator: str = "euler",
+    limits: Optional[Tuple[float, float]] = None,
+    group_labels: Optional[Sequence[str]] = None,
+    noise_bounds: str = "a_priori",
+) -> SimResult:
+    """Simulate ``trials`` runs of a controller on a trajectory (vectorized over trials).
+
+    ``noise`` and the delay may be sequences of equal length ``G`` (levels); then ``G`` groups of
+    ``trials`` trials each are simulated together (``G × trials`` rows).
+
+    Args:
+        traj: the reference (:class:`trajectory_tracking.trajectory.Trajectory`) or a
+            :class:`Reference`.
+        controller: one of :data:`CONTROLLERS`.
+        l: base-point offset ℓ [m], ``> 0`` (2.2).
+        k: gain [1/s], ``> 0`` (2.8).
+        m: saturation radius [m], ``>= 0`` (2.8).
+        dt: step [s]; ``None``: the trajectory's sample period.
+        start: centroid pose ``(x_c, y_c, θ)`` at ``t = 0`` [m, m, rad]; default: base point on
+            ``z_r(0)`` and ``θ`` along the reference direction.
+        start_base: alternatively the base-point pose ``(x_b, y_b, θ)``.
+        noise: a :class:`~trajectory_tracking.noise.NoiseModel` or one per group.
+        delay_steps: heading delay ``δ`` [steps] (robust controller), or one per group.
+        delay_s: the delay in seconds instead (rounded to steps).
+        epsilon: target radius ε [m] (intermittent).
+        p: margin ``p ∈ [0, 1)`` added to ``p_min`` (intermittent, (4.16)).
+        trials: trials per group.
+        seed: seed of the :class:`numpy.random.Generator`.
+        integrator: one of :data:`INTEGRATORS`.
+        limits: robot limits ``(v_max, w_max)`` [m/s, rad/s] for the summary (never clipped).
+        group_labels: a label per group.
+        noise_bounds: for command-relative noise, which ``n̄_v, n̄_w`` the guarantees get:
+            ``"a_priori"`` (from ``|v| ≤ v_r,max + k m``, ``|w| ≤ (v_r,max + k m) / ℓ``, known
+            before the run) or ``"observed"`` (``a`` and ``b`` times the largest commanded
+            ``|v|``, ``|w|`` of the group: every trial's noise satisfies (3.1) with them, so
+            Lemma 6 applies to it, but they are known only after the run). Absolute and
+            reference-relative noise have exact a priori bounds either way.
+
+    Returns:
+        The :class:`SimResult`.
+
+    Raises:
+        ParameterError: a bad parameter (named in the message).
+    """
+    require(controller in CONTROLLERS, "--controller",
+            f"must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
+    require(integrator in INTEGRATORS, "--integrator",
+            f"must be one of {', '.join(INTEGRATORS)}, got {integrator!r}")
+    model.check_l(l)
+    control.check_gains(k, m)
+    require(int(trials) == trials and trials >= 1, "--trials", f"must be an integer >= 1, got {trials!r}")
+    trials = int(trials)
+    ref = traj if isinstance(traj, Reference) else make_reference(traj, dt)
+    h = ref.h
+    S = len(ref.t)
+
+    noises = _as_groups(noise, "noise") or [NO_NOISE]
+    for nz in noises:
+        require(isinstance(nz, NoiseModel), "noise", f"must be a NoiseModel, got {nz!r}")
+    require(delay_steps is None or delay_s is None, "--delay", "give --delay or --delay-steps, not both")
+    if delay_s is not None:
+        dls = _as_groups(delay_s, "--delay") or [0.0]
+        for d in dls:
+            require(math.isfinite(float(d)) and float(d) >= 0, "--delay", f"must be >= 0 s, got {d!r}")
+        delays = [round(float(d) / h) for d in dls]
+    else:
+        dl = _as_groups(delay_steps, "--delay-steps") or [0]
+        for d in dl:
+            require(int(d) == d and d >= 0, "--delay-steps", f"must be an integer >= 0, got {d!r}")
+        delays = [int(d) for d in dl]
+    G = max(len(noises), len(delays))
+    require(len(noises) in (1, G) and len(delays) in (1, G), "noise/delay",
+            f"per-group sequences must have the same length, got {len(noises)} and {len(delays)}")
+    noises = noises * G if len(noises) == 1 else noises
+    delays = delays * G if len(delays) == 1 else delays
+    if group_labels is None:
+        labels = [f"level {i + 1}" for i in range(G)] if G > 1 else ["all"]
+    else:
+        labels = [str(s) for s in group_labels]
+        require(len(labels) == G, "group_labels", f"needs {G} labels, got {len(labels)}")
+    if controller == "intermittent":
+        require(epsilon is not None and math.isfinite(epsilon) and epsilon > 0, "--epsilon",
+                f"must be > 0, got {epsilon!r}")
+        require(p is not None and math.isfinite(p) and 0.0 <= p < 1.0, "--p",
+                f"must be in [0, 1), got {p!r}")
+        for nz in noises:
+            require(nz.relative_to != "command", "--noise-relative-to",
+                    "the intermittent controller needs a priori noise bounds: use absolute or reference")
+            require(nz.a > 0 and nz.b > 0, "--noise-v/--noise-w",
+                    "the intermittent policy needs n̄_v > 0 and n̄_w > 0 (η₁ > 0, (4.16))")
+    require(noise_bounds in ("a_priori", "observed"), "noise_bounds",
+            f"must be 'a_priori' or 'observed', got {noise_bounds!r}")
+    if limits is not None:
+        require(limits[0] > 0 and limits[1] > 0, "--v-max/--w-max", f"must be > 0, got {limits!r}")
+
+    T = G * trials
+    group = np.repeat(np.arange(G), trials)
+    rng = np.random.default_rng(seed)
+
+    # --- noise, drawn up front: (T, S) each -------------------------------------------------
+    v_r_max = float(ref.v_r.max())
+    cmd_v_max = v_r_max + k * m  # a priori |v| bound, any θ̂ (cf. (2.15))
+    if controller == "open_loop":
+        cmd_v_max = v_r_max
+    nv_add = np.zeros((T, S))
+    nw_add = np.zeros((T, S))
+    nv_mul = np.zeros((T, S))
+    nw_mul = np.zeros((T, S))
+    n_v_bar: List[float] = []
+    n_w_bar: List[float] = []
+    any_mul = False
+    for gi, nz in enumerate(noises):
+        rows = slice(gi * trials, (gi + 1) * trials)
+        xi_v, xi_w = nz.unit(rng, trials, S, h)
+        a_v, a_w = nz.scale(xi_v, xi_w, ref.v_r, l)
+        if nz.relative_to == "command":
+            nv_mul[rows], nw_mul[rows] = a_v, a_w
+            any_mul = any_mul or not nz.is_zero
+        else:
+            nv_add[rows], nw_add[rows] = a_v, a_w
+        nb = nz.bounds(v_r_max, l, v_cmd_max=cmd_v_max, w_cmd_max=cmd_v_max / l)
+        n_v_bar.append(nb[0])
+        n_w_bar.append(nb[1])
+
+    # --- start ---------------------------------------------------------------------------------
+    x0, y0, th0 = _start_pose(ref, l, start, start_base)
+    xc = np.full(T, x0)
+    yc = np.full(T, y0)
+    th = np.full(T, th0)
+
+    zb_h = np.empty((T, S, 2))
+    zc_h = np.empty((T, S, 2))
+    th_h = np.empty((T, S))
+    v_h = np.empty((T, S))
+    w_h = np.empty((T, S))
+    nv_h = np.empty((T, S))
+    nw_h = np.empty((T, S))
+    e_h = np.empty((T, S))
+    trig = np.zeros((T, S), dtype=bool)
+    thh_h: Optional[FloatArray] = None if controller == "continuous" else np.empty((T, S))
+
+    zr, zrd = ref.zr, ref.zr_dot
+    rows_all = np.arange(T)
+    dly = np.asarray(delays)[group]  # (T,) heading delay per trial [steps]
+    # robust: direction history and cumulative commanded rotation h Σ w
+    if controller == "robust":
+        wcum = np.zeros((T, S + 1))  # h Σ_{i<s} w[i]
+    # open loop / intermittent: internal noiseless model (centroid form) and its heading
+    mx, my, mth = xc.copy(), yc.copy(), th.copy()
+    # intermittent state
+    if controller == "intermittent":
+        from trajectory_tracking import intermittent as _im
+
+        policies = [_make_policy(_im, epsilon, p, l, n_v_bar[gi], n_w_bar[gi], v_r_max, k, m)
+                    for gi in range(G)]
+        next_idx = np.zeros(T, dtype=int)
+        ux = np.zeros(T)
+        uy = np.zeros(T)
+        t_f = np.zeros(T)
+        t_k = np.zeros(T)
+        ek = np.zeros(T)
+        b1 = np.zeros(T)
+        b2 = np.zeros(T)
+        bound_h = np.empty((T, S))
+        pk_min = np.full(T, np.inf)
+        plans: List[List[Dict[str, float]]] = [[] for _ in range(T)]
+
+    for s in range(S):
+        cs, sn = np.cos(th), np.sin(th)
+        xb = xc + l * cs
+        yb = yc + l * sn
+        ex = zr[s, 0] - xb
+        ey = zr[s, 1] - yb
+        zb_h[:, s, 0] = xb
+        zb_h[:, s, 1] = yb
+        zc_h[:, s, 0] = xc
+        zc_h[:, s, 1] = yc
+        th_h[:, s] = th
+        e_h[:, s] = np.hypot(ex, ey)
+
+        if controller == "continuous":  # (2.7), exact state
+            v, w = control.continuous_control(th, l, zrd[s], np.stack((ex, ey), axis=-1), k, m)
+        elif controller == "robust":  # (3.2) with θ̂ of (3.6)
+            dead = np.full(T, th0) if s == 0 else thh_h[:, s - 1] + h * w_h[:, s - 1]  # type: ignore[index]
+            j = s - 1 - dly  # the newest pair (p[j], p[j+1] = p[t - d]) gives θ[j]
+            ok = j >= 0
+            if ok.any():
+                jj = np.where(ok, j, 0)
+                est = robust.estimate_heading(zc_h[rows_all, jj], zc_h[rows_all, jj + 1], v_h[rows_all, jj],
+                                              wcum[:, s] - wcum[rows_all, jj], l=0.0, fallback=dead)
+                thh = np.where(ok, est, dead)
+            else:
+                thh = dead
+            thh_h[:, s] = thh  # type: ignore[index]
+            v, w = robust.robust_control(thh, l, zrd[s], np.stack((ex, ey), axis=-1), k, m)
+        elif controller == "open_loop":  # J(θ̂)⁻¹ ż_r, θ̂ from the noiseless model
+            thh_h[:, s] = mth  # type: ignore[index]
+            v, w = _jinv_apply(mth, l, zrd[s, 0], zrd[s, 1])
+        else:  # intermittent (4.6)/(4.7)
+            fire = next_idx == s
+            if fire.any():
+                idx = np.nonzero(fire)[0]
+                mx[idx], my[idx], mth[idx] = xc[idx], yc[idx], th[idx]  # exact state at t_k
+                trig[idx, s] = True
+                for i in idx:
+                    plan = policies[group[i]].plan(float(ref.t[s]), float(e_h[i, s]))
+                    pl = _plan_dict(plan, float(ref.t[s]), float(e_h[i, s]))
+                    plans[i].append(pl)
+                    t_k[i], ek[i], b1[i], b2[i], t_f[i] = pl["t_k"], pl["e_k"], pl["b1"], pl["b2"], pl["t_f"]
+                    pk_min[i] = min(pk_min[i], pl["p_k"])
+                    dur = pl["t_f"] - pl["t_k"]
+                    # (4.7): u = ê(t_k) / (t_f − t_k); ê(t_k) = e(t_k) since Δ(t_k) = 0
+                    ux[i] = ex[i] / dur if dur > 0 else 0.0
+                    uy[i] = ey[i] / dur if dur > 0 else 0.0
+                    nxt = math.floor((pl["t_next"] - ref.t[0]) / h + 1e-9)
+                    next_idx[i] = max(nxt, s + 1)
+            tau = ref.t[s] - t_k
+            bound_h[:, s] = ek - b1 * tau + b2 * tau * tau  # (4.14)
+            thh_h[:, s] = mth  # type: ignore[index]
+            # fraction of [t_s, t_s + h] before t_f: u on [t_k, t_f], 0 after (4.7)
+            frac = np.clip((t_f - ref.t[s]) / h, 0.0, 1.0)
+            v, w = _jinv_apply(mth, l, zrd[s, 0] + frac * ux, zrd[s, 1] + frac * uy)  # (4.6)
+
+        v = np.asarray(v, dtype=float)
+        w = np.asarray(w, dtype=float)
+        v_h[:, s] = v
+        w_h[:, s] = w
+        # executed velocities (3.1)
+        if any_mul:
+            nv = nv_add[:, s] + nv_mul[:, s] * v
+            nw = nw_add[:, s] + nw_mul[:, s] * w
+        else:
+            nv = nv_add[:, s]
+            nw = nw_add[:, s]
+        nv_h[:, s] = nv
+        nw_h[:, s] = nw
+        if s == S - 1:
+            break
+        xc_n, yc_n, th_n = _step(integrator, xc, yc, th, v + nv, w + nw, h, l)
+        if controller == "robust":
+            wcum[:, s + 1] = wcum[:, s] + h * w
+        elif controller in ("open_loop", "intermittent"):  # the noiseless model (4.1)
+            mx, my, mth = _step(integrator, mx, my, mth, v, w, h, l)
+        xc, yc, th = xc_n, yc_n, th_n
+
+    # --- guarantees ------------------------------------------------------------------------
+    if noise_bounds == "observed":
+        for gi, nz in enumerate(noises):
+            if nz.relative_to == "command":
+                rows = group == gi
+                n_v_bar[gi] = float(nz.a * np.abs(v_h[rows]).max())
+                n_w_bar[gi] = float(nz.b * np.abs(w_h[rows]).max())
+    bound: Optional[FloatArray] = None
+    bound_valid = np.zeros(T, dtype=bool)
+    bound_kind = ""
+    reasons = [""] * G
+    v_bound: Optional[FloatArray] = None
+    w_bound: Optional[FloatArray] = None
+    extra: Dict[str, Any] = {}
+    e0 = float(e_h[0, 0])
+    tt = ref.t - ref.t[0]
+    if controller in ("continuous", "robust"):
+        v_bound, w_bound = control.velocity_bounds(ref.v_r[None, :], e_h, k, m, l)  # (2.15)
+        v_bound = np.asarray(v_bound)
+        w_bound = np.asarray(w_bound)
+        bound = np.zeros((T, S))
+        theta_e_bounds = []
+        for gi in range(G):
+            rows = group == gi
+            noiseless = noises[gi].is_zero
+            # (3.3) over the estimator's window (d + 1) h (HeadingEstimator.window_s reading)
+            window_s = (delays[gi] + 1) * h if controller == "robust" else 0.0
+            theta_e_max = robust.heading_error_bound(window_s, n_w_bar[gi])
+            theta_e_bounds.append(theta_e_max)
+            if noiseless and controller == "continuous":
+                bound[rows] = np.asarray(control.exact_error_norm(tt, e0, k, m))[None, :]  # (2.10)
+                bound_valid[rows] = True
+                kind = "(2.10)"
+            else:
+                b, why = _robust_bound(e0, k, m, l, v_r_max, n_v_bar[gi], n_w_bar[gi], theta_e_max, tt)
+                kind = "(3.8)"
+                if b is None:
+                    reasons[gi] = why
+                else:
+                    bound[rows] = b[None, :]
+                    bound_valid[rows] = True
+            bound_kind = kind if not bound_kind or bound_kind == kind else bound_kind + "/" + kind
+        extra["theta_e_bound"] = theta_e_bounds
+        if not bound_valid.any():
+            bound = None
+    elif controller == "intermittent":
+        bound = bound_h
+        bound_valid[:] = True
+        bound_kind = "(4.14)"
+        v_bound = np.empty((T, S))
+        w_bound = np.empty((T, S))
+        needed = []
+        for gi in range(G):
+            rows = group == gi
+            pol = policies[gi]
+            vb, wb = _im_velocity_bounds(_im, pol, ref.v_r, float(np.min(pk_min[rows])), l)  # (4.25)
+            v_bound[rows] = vb
+            w_bound[rows] = wb
+            needed.append(_triggers_needed(_im, pol, e0))
+        extra["triggers_needed"] = needed
+        extra["p_k_min"] = [float(np.min(pk_min[group == gi])) for gi in range(G)]
+    else:
+        reasons = ["open loop: no guarantee"] * G
+
+    return SimResult(
+        controller=controller, integrator=integrator, t=tt, zr=zr, v_r=ref.v_r, zb=zb_h, zc=zc_h,
+        theta=th_h, theta_hat=thh_h, v=v_h, w=w_h, n_v=nv_h, n_w=nw_h, e_norm=e_h, bound=bound,
+        bound_valid=bound_valid, bound_kind=bound_kind, bound_reason=reasons, v_bound=v_bound,
+        w_bound=w_bound, trigger=trig, n_v_bar=n_v_bar, n_w_bar=n_w_bar, delay_steps=delays,
+        group=group, group_labels=labels,
+        limits=None if limits is None else (float(limits[0]), float(limits[1])),
+        params={"l": l, "k": k, "m": m, "h": h, "trials": trials, "seed": seed, "epsilon": epsilon, "p": p,
+                "start": (x0, y0, th0), "noise": [nz.describe() for nz in noises],
+                "noise_bounds": noise_bounds},
+        plans=plans if controller == "intermittent" else None, extra=extra,
+    )
+
+
+# ----------------------------------------------------------------------------------------------
+# adapters to trajectory_tracking.intermittent
+# ----------------------------------------------------------------------------------------------
+def _make_policy(im: Any, epsilon: Optional[float], p: Optional[float], l: float, n_v_bar: float,  # noqa: E741
+                 n_w_bar: float, v_r: float, k: float, m: float) -> Any:
+    return im.IntermittentPolicy(epsilon=epsilon, p=p, l=l, n_v=n_v_bar, n_w=n_w_bar, v_r=v_r)
+
+
+def _plan_dict(plan: Any, t_k: float, e_k: float) -> Dict[str, float]:
+    return {"t_k": t_k, "e_k": e_k, "b1": float(plan.b1), "b2": float(plan.b2), "t_f": float(plan.t_f),
+            "t_next": float(plan.t_next), "p_k": float(plan.p_k)}
+
+
+def _im_velocity_bounds(im: Any, pol: Any, v_r: FloatArray, p_k_min: float, l: float  # noqa: E741
+                        ) -> Tuple[FloatArray, FloatArray]:
+    vb, wb = im.velocity_bounds(v_r, pol.eta1, p_k_min, l)
+    return np.asarray(vb, dtype=float), np.asarray(wb, dtype=float)
+
+
+def _triggers_needed(im: Any, pol: Any, e0: float) -> Optional[int]:
+    try:
+        return int(pol.triggers_needed(e0))
+    except (BoundUnavailable, ParameterError):
+        return None
