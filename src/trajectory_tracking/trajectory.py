@@ -63,7 +63,8 @@ class Trajectory:
     Attributes:
         t: sample times [s], shape (N,), strictly increasing, N >= 2.
         xy: positions [m], shape (N, 2).
-        segment: segment id of each sample, shape (N,), non-decreasing integers (default 0).
+        segment: segment id of each sample, shape (N,), non-decreasing integers (not given, None
+            or empty: all 0).
         source: where the samples come from (file name or a description); used in messages.
         comments: provenance comment lines (without the leading ``#``), kept by
             :meth:`save_csv`.
@@ -71,14 +72,17 @@ class Trajectory:
 
     t: np.ndarray
     xy: np.ndarray
-    segment: Optional[np.ndarray] = None
+    segment: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     source: str = field(default="<arrays>", compare=False)
     comments: Tuple[str, ...] = field(default=(), compare=False)
     _v: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         """Validate, convert and freeze the arrays; compute the forward-difference velocity."""
-        t, xy, seg = _as_arrays(self.t, self.xy, self.segment, self.source)
+        segment: Optional[np.ndarray] = self.segment
+        if segment is not None and np.size(segment) == 0:
+            segment = None
+        t, xy, seg = _as_arrays(self.t, self.xy, segment, self.source)
         _validate(t, xy, seg, lambda i: f"{self.source}: sample {i}")
         for a in (t, xy, seg):
             a.setflags(write=False)
@@ -118,10 +122,8 @@ class Trajectory:
         Raises:
             TrajectoryError: ``"<source>: sample <i>: <what is wrong>"``.
         """
-        return cls(
-            np.asarray(t), np.asarray(xy), None if segment is None else np.asarray(segment),
-            source=source, comments=tuple(comments),
-        )
+        seg = np.zeros(0, dtype=np.int64) if segment is None else np.asarray(segment)
+        return cls(np.asarray(t), np.asarray(xy), seg, source=source, comments=tuple(comments))
 
     @classmethod
     def load_csv(cls, path: PathLike) -> Trajectory:
@@ -160,7 +162,6 @@ class Trajectory:
     @property
     def segment_ids(self) -> List[int]:
         """The distinct segment ids, in order."""
-        assert self.segment is not None
         return [int(s) for s in np.unique(self.segment)]
 
     @property
@@ -171,7 +172,6 @@ class Trajectory:
     @property
     def length(self) -> float:
         """Path length [m]: sum of the distances between consecutive samples of the same segment."""
-        assert self.segment is not None
         d = np.linalg.norm(np.diff(self.xy, axis=0), axis=1)
         return float(np.sum(d[self.segment[1:] == self.segment[:-1]]))
 
@@ -259,7 +259,6 @@ class Trajectory:
 
     def segment_at(self, t: Union[float, np.ndarray]) -> np.ndarray:
         """Segment id in force at time ``t`` (a stop belongs to the segment it ends), vectorized."""
-        assert self.segment is not None
         _, idx = self._locate(t)
         return self.segment[idx]
 
@@ -273,7 +272,6 @@ class Trajectory:
         ids = self.segment_ids
         if len(ids) == 1:
             return [self]
-        assert self.segment is not None
         out = []
         for s in ids:
             mask = self.segment == s
@@ -488,7 +486,6 @@ def format_csv(traj: Trajectory, comments: Optional[Sequence[str]] = None, digit
         comments: comment lines (without ``#``); default: ``traj.comments``.
         digits: decimals of ``t``, ``x``, ``y``.
     """
-    assert traj.segment is not None
     lines = [f"# {c}".rstrip() for c in (traj.comments if comments is None else comments)]
     with_seg = bool(np.any(traj.segment != 0))
     lines.append(",".join(HEADER_SEGMENT if with_seg else HEADER))
@@ -670,7 +667,7 @@ def import_thesis_csv(
     t = h * np.arange(len(rx))
     comment = (f"imported from thesis file {Path(name).name}: h={h:g} s, scale=({sx:g},{sy:g}), "
                f"offset=({ox:g},{oy:g}), rows={tuple(int(r) for r in rows)}")
-    return Trajectory(t, xy, None, source=name, comments=(comment,))
+    return Trajectory(t, xy, source=name, comments=(comment,))
 
 
 def arc_length_resample(
@@ -727,4 +724,4 @@ def arc_length_resample(
     if st.shape[0] < 2:
         st = np.array([0.0, total])
     xy = np.column_stack([np.interp(st, s, p[:, 0]), np.interp(st, s, p[:, 1])])
-    return Trajectory(st / speed_mps, xy, None, source=source)
+    return Trajectory(st / speed_mps, xy, source=source)
