@@ -1,0 +1,640 @@
+"""Reading and writing ROS 1 bags without ROS: the ``rosbags`` library only (no rospy, no rosbag).
+
+Reading (:func:`read_bag`) turns each topic of a bag into numpy arrays (:class:`TopicData`):
+the bag (receive) time ``t`` of every message, its ``header.stamp`` when the type has one, and
+per-type fields (``x``, ``y``, ``yaw`` for poses, ``v``, ``w`` for twists, ...). Errors are
+:class:`BagError` subclasses with a message naming the file, the topic and the message:
+
+* :class:`BagUnreadableError`: not a bag, truncated, unindexed, or a message that does not
+  deserialize;
+* :class:`BagTopicMissingError`: a topic the caller requires is not in the bag (or has no
+  message);
+* :class:`BagDataError`: a message carries NaN or Inf in a numeric field (by default; see
+  ``nan`` of :func:`read_bag`).
+
+Writing (:class:`BagWriter`) uses ``rosbags.rosbag1.Writer``; it is what the hardware-CSV
+converter and the tests' synthetic bags use. Message definitions and MD5 sums are ROS 1
+Noetic's, so ``rosbag play`` and ``rostopic echo`` accept the files.
+
+Compatibility: ``rosbags`` >= 0.9.20 (and every 0.10+) has a type store
+(``get_typestore(Stores.ROS1_NOETIC)``, ``typestore.deserialize_ros1``); older 0.9 releases
+(the Python 3.8 line starts at 0.9.11) have only the module-level
+``rosbags.serde.deserialize_cdr(ros1_to_cdr(...))`` and the ``rosbags.typesys.types``
+classes. :class:`_Serde` hides the difference; ``TT_ROSBAGS_LEGACY=1`` forces the old path
+when both exist (the tests use it).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import struct
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from .errors import TrackingError
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+# ---------------------------------------------------------------------------- topic names
+#: Topics of the project's graph (docs/DESIGN.md), as recorded (absolute names).
+CMD_VEL = "/cmd_vel"
+ODOM = "/odom"
+RAW_ZB = "/vrpn_client_node/zb/pose"
+RAW_ZC = "/vrpn_client_node/zc/pose"
+DELIVERED_ZB = "/link/zb/pose"
+DELIVERED_ZC = "/link/zc/pose"
+REFERENCE = "/executor/reference"
+STATUS = "/executor/status"
+TRANSMISSIONS = "/link/transmissions"
+REQUEST = "/link/request"
+
+#: Every topic ``record.launch`` records (``odom`` only exists in simulation).
+RECORDED_TOPICS = (CMD_VEL, RAW_ZB, RAW_ZC, DELIVERED_ZB, DELIVERED_ZC, REFERENCE, STATUS,
+                   TRANSMISSIONS, REQUEST, ODOM)
+
+
+class BagError(TrackingError):
+    """A bag cannot be used; the message names the file (and topic, message) and what is wrong."""
+
+
+class BagUnreadableError(BagError):
+    """The file is missing, not a ROS 1 bag, truncated, or a message does not deserialize."""
+
+
+class BagTopicMissingError(BagError, KeyError):
+    """A required topic is not in the bag, or has no message."""
+
+    def __str__(self) -> str:
+        """The message itself (KeyError would quote it)."""
+        return str(self.args[0]) if self.args else ""
+
+
+class BagDataError(BagError, ValueError):
+    """A message carries NaN or Inf in a numeric field."""
+
+
+def normalize_topic(topic: str) -> str:
+    """Absolute topic name: ``"cmd_vel"`` -> ``"/cmd_vel"``."""
+    return topic if topic.startswith("/") else "/" + topic
+
+
+# ---------------------------------------------------------------------------- rosbags shim
+class _Serde:
+    """The ``rosbags`` API in use: type store (>= 0.9.20) or legacy module functions (< 0.9.20)."""
+
+    def __init__(self, legacy: Optional[bool] = None) -> None:
+        try:
+            from rosbags.rosbag1 import Reader, Writer
+        except ImportError as exc:  # pragma: no cover - depends on the installation
+            raise BagError(
+                "the 'rosbags' library is not installed (pip install -r requirements.txt): "
+                f"{exc}") from None
+        self.Reader = Reader
+        self.Writer = Writer
+        if legacy is None:
+            legacy = os.environ.get("TT_ROSBAGS_LEGACY", "") not in ("", "0")
+        self.typestore: Any = None
+        if not legacy:
+            try:
+                from rosbags.typesys import Stores, get_typestore
+                self.typestore = get_typestore(Stores.ROS1_NOETIC)
+            except ImportError:
+                self.typestore = None
+        self.legacy = self.typestore is None
+        if self.legacy:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                from rosbags.serde import deserialize_cdr, ros1_to_cdr
+            self._deserialize_cdr = deserialize_cdr
+            self._ros1_to_cdr = ros1_to_cdr
+
+    def deserialize(self, raw: bytes, msgtype: str) -> Any:
+        """ROS 1 bytes -> message object."""
+        if self.typestore is not None:
+            return self.typestore.deserialize_ros1(raw, msgtype)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return self._deserialize_cdr(self._ros1_to_cdr(raw, msgtype), msgtype)
+
+
+_SERDE: Dict[bool, _Serde] = {}
+
+
+def _serde() -> _Serde:
+    legacy = os.environ.get("TT_ROSBAGS_LEGACY", "") not in ("", "0")
+    if legacy not in _SERDE:
+        _SERDE[legacy] = _Serde(legacy)
+    return _SERDE[legacy]
+
+
+def rosbags_api() -> str:
+    """``"typestore"`` or ``"legacy"``: the ``rosbags`` API this installation gets."""
+    return "legacy" if _serde().legacy else "typestore"
+
+
+# ---------------------------------------------------------------------------- topic data
+@dataclass
+class TopicData:
+    """One topic of a bag as arrays, in bag order.
+
+    Attributes:
+        topic: absolute topic name.
+        msgtype: ROS 1 type, ``pkg/msg/Name`` (``rosbags``' spelling).
+        t: bag (receive) time of each message [s], shape (N,).
+        stamp: ``header.stamp`` [s], shape (N,), for stamped types, else ``None``.
+        fields: numeric per-message values by name, each shape (N,): ``x``, ``y``, ``z``,
+            ``yaw`` [rad] (poses, points, odometry), ``v``, ``w`` (twists: ``linear.x``,
+            ``angular.z``; odometry: its twist), ``data`` (``UInt32``), ``seq`` (``Header``).
+        text: string payloads (``std_msgs/String``), else empty.
+        frame_id: ``header.frame_id`` of the first message of stamped types, else ``""``.
+    """
+
+    topic: str
+    msgtype: str
+    t: np.ndarray
+    stamp: Optional[np.ndarray] = None
+    fields: Dict[str, np.ndarray] = field(default_factory=dict)
+    text: List[str] = field(default_factory=list)
+    frame_id: str = ""
+
+    def __len__(self) -> int:
+        """Number of messages."""
+        return int(self.t.shape[0])
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """A field by name; ``"t"`` and ``"stamp"`` work too."""
+        if name == "t":
+            return self.t
+        if name == "stamp" and self.stamp is not None:
+            return self.stamp
+        try:
+            return self.fields[name]
+        except KeyError:
+            raise KeyError(f"{self.topic} ({self.msgtype}) has no field {name!r}; it has "
+                           f"{sorted(self.fields)}") from None
+
+    @property
+    def time(self) -> np.ndarray:
+        """``header.stamp`` when the type has one, else the bag time [s]."""
+        return self.stamp if self.stamp is not None else self.t
+
+    def xy(self) -> np.ndarray:
+        """Positions ``(N, 2)`` of a pose, point or odometry topic [m]."""
+        return np.stack([self["x"], self["y"]], axis=-1)
+
+
+@dataclass
+class BagData:
+    """What :func:`read_bag` read.
+
+    Attributes:
+        path: the file.
+        start: bag start time [s] (first message's bag time), 0 for an empty bag.
+        end: bag end time [s].
+        types: every topic of the bag (read or not) -> its type.
+        counts: every topic of the bag -> number of messages.
+        data: the topics read -> their arrays.
+        dropped: topics -> number of messages dropped for NaN (``nan="drop"``).
+    """
+
+    path: str
+    start: float
+    end: float
+    types: Dict[str, str]
+    counts: Dict[str, int]
+    data: Dict[str, TopicData]
+    dropped: Dict[str, int] = field(default_factory=dict)
+
+    def has(self, topic: str) -> bool:
+        """The topic was read and has at least one message."""
+        d = self.data.get(normalize_topic(topic))
+        return d is not None and len(d) > 0
+
+    def get(self, topic: str) -> Optional[TopicData]:
+        """The topic's data, or ``None`` when absent or empty."""
+        return self.data[normalize_topic(topic)] if self.has(topic) else None
+
+    def require(self, topic: str, why: str = "") -> TopicData:
+        """The topic's data.
+
+        Raises:
+            BagTopicMissingError: absent or empty; the message lists the bag's topics.
+        """
+        d = self.get(topic)
+        if d is None:
+            raise BagTopicMissingError(_missing_message(self.path, normalize_topic(topic), self.counts, why))
+        return d
+
+    def __getitem__(self, topic: str) -> TopicData:
+        """Same as :meth:`require`."""
+        return self.require(topic)
+
+    @property
+    def duration(self) -> float:
+        """``end - start`` [s]."""
+        return self.end - self.start
+
+
+def _missing_message(path: str, topic: str, counts: Dict[str, int], why: str) -> str:
+    have = ", ".join(f"{k} ({n})" for k, n in sorted(counts.items())) or "none"
+    state = "has no message on" if topic in counts else "has no topic"
+    reason = f" ({why})" if why else ""
+    return f"{path}: bag {state} {topic}{reason}; its topics: {have}"
+
+
+# ---------------------------------------------------------------------------- extraction
+def _stamp(msg: Any) -> float:
+    s = msg.header.stamp if hasattr(msg, "header") else msg.stamp  # std_msgs/Header itself
+    return float(s.sec) + 1e-9 * float(s.nanosec)
+
+
+def _yaw(q: Any) -> float:
+    """Heading of a quaternion (rotation about z) [rad]."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
+def _pose_fields(p: Any) -> Dict[str, float]:
+    o = p.orientation
+    return {"x": p.position.x, "y": p.position.y, "z": p.position.z, "yaw": _yaw(o),
+            "qx": o.x, "qy": o.y, "qz": o.z, "qw": o.w}
+
+
+def _twist_fields(tw: Any) -> Dict[str, float]:
+    return {"v": tw.linear.x, "w": tw.angular.z, "vy": tw.linear.y, "vz": tw.linear.z,
+            "wx": tw.angular.x, "wy": tw.angular.y}
+
+
+#: type -> (has header, function message -> numeric fields)
+_EXTRACT: Dict[str, Tuple[bool, Callable[[Any], Dict[str, float]]]] = {
+    "geometry_msgs/msg/PoseStamped": (True, lambda m: _pose_fields(m.pose)),
+    "geometry_msgs/msg/Twist": (False, _twist_fields),
+    "geometry_msgs/msg/TwistStamped": (True, lambda m: _twist_fields(m.twist)),
+    "geometry_msgs/msg/PointStamped": (True, lambda m: {"x": m.point.x, "y": m.point.y, "z": m.point.z}),
+    "nav_msgs/msg/Odometry": (True, lambda m: {**_pose_fields(m.pose.pose), **_twist_fields(m.twist.twist)}),
+    "std_msgs/msg/UInt32": (False, lambda m: {"data": float(m.data)}),
+    "std_msgs/msg/Float64": (False, lambda m: {"data": float(m.data)}),
+    "std_msgs/msg/Header": (True, lambda m: {"seq": float(getattr(m, "seq", 0))}),  # legacy: no seq
+    "std_msgs/msg/String": (False, lambda m: {}),
+}
+
+
+def _open_reader(path: str) -> Any:
+    serde = _serde()
+    p = Path(path)
+    if not p.exists():
+        raise BagUnreadableError(f"{path}: no such file")
+    if not p.is_file():
+        raise BagUnreadableError(f"{path}: not a file")
+    reader = serde.Reader(p)
+    try:
+        reader.open()
+    except Exception as exc:  # rosbags raises ReaderError, but also struct/OSError on garbage
+        raise BagUnreadableError(f"{path}: not a readable ROS 1 bag ({type(exc).__name__}: {exc})") from None
+    return reader
+
+
+def bag_topics(path: PathLike) -> Dict[str, Tuple[str, int]]:
+    """Topics of a bag without reading the messages: topic -> (type, message count).
+
+    Raises:
+        BagUnreadableError: see :func:`read_bag`.
+    """
+    spath = os.fspath(path)
+    reader = _open_reader(spath)
+    try:
+        return {normalize_topic(k): (v.msgtype or "", int(v.msgcount)) for k, v in reader.topics.items()}
+    finally:
+        reader.close()
+
+
+def read_bag(
+    path: PathLike,
+    topics: Optional[Iterable[str]] = None,
+    required: Sequence[str] = (),
+    nan: str = "error",
+) -> BagData:
+    """Read a ROS 1 bag into numpy arrays per topic, with ``rosbags`` only.
+
+    Args:
+        path: the ``.bag`` file.
+        topics: topics to read (absolute or relative names); ``None`` reads every topic.
+            Topics of an unknown type get their times only.
+        required: topics that must be present with at least one message.
+        nan: what to do with a message whose numeric fields contain NaN or Inf:
+            ``"error"`` raises :class:`BagDataError`, ``"drop"`` skips the message (counted in
+            :attr:`BagData.dropped`), ``"keep"`` keeps it.
+
+    Returns:
+        The bag's arrays.
+
+    Raises:
+        BagUnreadableError: missing file, not a bag, or a message that does not deserialize.
+        BagTopicMissingError: a ``required`` topic is absent or empty.
+        BagDataError: a NaN/Inf message with ``nan="error"``.
+        ValueError: ``nan`` is not one of the three words.
+    """
+    if nan not in ("error", "drop", "keep"):
+        raise ValueError(f"nan: must be 'error', 'drop' or 'keep', got {nan!r}")
+    spath = os.fspath(path)
+    serde = _serde()
+    reader = _open_reader(spath)
+    try:
+        types: Dict[str, str] = {}
+        counts: Dict[str, int] = {}
+        for conn in reader.connections:
+            name = normalize_topic(conn.topic)
+            types[name] = conn.msgtype
+            counts.setdefault(name, 0)
+        for name, info in reader.topics.items():
+            counts[normalize_topic(name)] = int(info.msgcount)
+        wanted = None if topics is None else {normalize_topic(t) for t in topics}
+        for req in required:
+            r = normalize_topic(req)
+            if counts.get(r, 0) == 0:
+                raise BagTopicMissingError(_missing_message(spath, r, counts, "required"))
+        conns = [c for c in reader.connections if wanted is None or normalize_topic(c.topic) in wanted]
+        acc: Dict[str, Dict[str, Any]] = {}
+        dropped: Dict[str, int] = {}
+        start = reader.start_time * 1e-9 if counts and sum(counts.values()) else 0.0
+        end = (reader.end_time - 1) * 1e-9 if counts and sum(counts.values()) else 0.0
+        if conns:
+            for conn, ts, raw in reader.messages(connections=conns):
+                name = normalize_topic(conn.topic)
+                a = acc.setdefault(name, {"t": [], "stamp": [], "fields": {}, "text": [], "frame_id": None,
+                                          "index": 0})
+                index = a["index"]
+                a["index"] += 1
+                spec = _EXTRACT.get(conn.msgtype)
+                if spec is None:
+                    a["t"].append(ts * 1e-9)
+                    continue
+                try:
+                    msg = serde.deserialize(raw, conn.msgtype)
+                except Exception as exc:
+                    raise BagUnreadableError(
+                        f"{spath}: topic {name}: message {index} (t={ts * 1e-9:.3f} s) does not deserialize "
+                        f"as {conn.msgtype} ({type(exc).__name__}: {exc})") from None
+                has_header, extract = spec
+                values = {k: float(v) for k, v in extract(msg).items()}
+                stamp = _stamp(msg) if has_header else None
+                bad = [k for k, v in values.items() if not math.isfinite(v)]
+                if stamp is not None and not math.isfinite(stamp):
+                    bad.append("header.stamp")
+                if bad and nan != "keep":
+                    if nan == "error":
+                        vals = ", ".join(f"{k}={values.get(k, stamp)}" for k in bad)
+                        raise BagDataError(
+                            f"{spath}: topic {name}: message {index} (t={ts * 1e-9:.3f} s) has non-finite "
+                            f"values: {vals}")
+                    dropped[name] = dropped.get(name, 0) + 1
+                    continue
+                a["t"].append(ts * 1e-9)
+                if stamp is not None:
+                    a["stamp"].append(stamp)
+                    if a["frame_id"] is None:
+                        a["frame_id"] = str(getattr(msg, "header", msg).frame_id)
+                for k, v in values.items():
+                    a["fields"].setdefault(k, []).append(v)
+                if conn.msgtype == "std_msgs/msg/String":
+                    a["text"].append(str(msg.data))
+    except BagError:
+        raise
+    except Exception as exc:
+        raise BagUnreadableError(f"{spath}: cannot read the bag ({type(exc).__name__}: {exc})") from None
+    finally:
+        reader.close()
+    data: Dict[str, TopicData] = {}
+    for name, a in acc.items():
+        has_header = _EXTRACT.get(types[name], (False, None))[0]
+        data[name] = TopicData(
+            topic=name, msgtype=types[name], t=np.asarray(a["t"], dtype=float),
+            stamp=np.asarray(a["stamp"], dtype=float) if has_header else None,
+            fields={k: np.asarray(v, dtype=float) for k, v in a["fields"].items()},
+            text=list(a["text"]), frame_id=a["frame_id"] or "")
+    for name in (wanted or set(types)):
+        if name in types and name not in data:
+            has_header = _EXTRACT.get(types[name], (False, None))[0]
+            data[name] = TopicData(topic=name, msgtype=types[name], t=np.zeros(0),
+                                   stamp=np.zeros(0) if has_header else None)
+    for req in required:
+        r = normalize_topic(req)
+        if r not in data or len(data[r]) == 0:
+            raise BagTopicMissingError(_missing_message(spath, r, {k: len(v) for k, v in data.items()},
+                                                        "required; every message was dropped"))
+    return BagData(path=spath, start=start, end=end, types=types, counts=counts, data=data,
+                   dropped=dropped)
+
+
+# ---------------------------------------------------------------------------- writing
+#: ROS 1 Noetic definitions (comments stripped) of the types :class:`BagWriter` writes and their parts.
+_ROS1_DEFS: Dict[str, str] = {
+    "std_msgs/Header": "uint32 seq\ntime stamp\nstring frame_id",
+    "std_msgs/String": "string data",
+    "std_msgs/UInt32": "uint32 data",
+    "geometry_msgs/Point": "float64 x\nfloat64 y\nfloat64 z",
+    "geometry_msgs/Quaternion": "float64 x\nfloat64 y\nfloat64 z\nfloat64 w",
+    "geometry_msgs/Vector3": "float64 x\nfloat64 y\nfloat64 z",
+    "geometry_msgs/Pose": "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation",
+    "geometry_msgs/PoseStamped": "std_msgs/Header header\ngeometry_msgs/Pose pose",
+    "geometry_msgs/PointStamped": "std_msgs/Header header\ngeometry_msgs/Point point",
+    "geometry_msgs/Twist": "geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular",
+    "geometry_msgs/PoseWithCovariance": "geometry_msgs/Pose pose\nfloat64[36] covariance",
+    "geometry_msgs/TwistWithCovariance": "geometry_msgs/Twist twist\nfloat64[36] covariance",
+    "nav_msgs/Odometry": ("std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\n"
+                          "geometry_msgs/TwistWithCovariance twist"),
+}
+
+
+def _ros1_deps(name: str, out: List[str]) -> None:
+    for line in _ROS1_DEFS[name].splitlines():
+        typ = line.split()[0].split("[")[0]
+        if typ in _ROS1_DEFS and typ not in out:
+            out.append(typ)
+            _ros1_deps(typ, out)
+
+
+def _ros1_md5(name: str) -> str:
+    import hashlib
+    lines = []
+    for line in _ROS1_DEFS[name].splitlines():
+        typ, field_name = line.split()
+        base = typ.split("[")[0]
+        if base in _ROS1_DEFS:
+            typ = _ros1_md5(base) + typ[len(base):]
+            typ = typ.split("[")[0]  # ROS 1 hashes nested types without the array suffix
+        lines.append(f"{typ} {field_name}")
+    return hashlib.md5("\n".join(lines).encode()).hexdigest()  # noqa: S324 (ROS 1's own hash)
+
+
+def ros1_msgdef(msgtype: str) -> Tuple[str, str]:
+    """ROS 1 connection definition and MD5 of a type :class:`BagWriter` writes.
+
+    Args:
+        msgtype: ``pkg/msg/Name`` or ``pkg/Name``.
+
+    Returns:
+        ``(definition text with its MSG: dependencies, md5sum)``, as ``rosbag record`` writes them.
+    """
+    name = msgtype.replace("/msg/", "/")
+    if name not in _ROS1_DEFS:
+        raise BagError(f"no ROS 1 definition for {msgtype}")
+    deps: List[str] = []
+    _ros1_deps(name, deps)
+    sep = "=" * 80
+    text = _ROS1_DEFS[name] + "\n" + "".join(f"{sep}\nMSG: {d}\n{_ROS1_DEFS[d]}\n" for d in deps)
+    return text, _ros1_md5(name)
+
+
+class _Ros1Buf:
+    """Little-endian ROS 1 serialization of the few types the writer needs."""
+
+    def __init__(self) -> None:
+        self.parts: List[bytes] = []
+
+    def u32(self, v: int) -> _Ros1Buf:
+        self.parts.append(struct.pack("<I", v & 0xFFFFFFFF))
+        return self
+
+    def f64(self, *vs: float) -> _Ros1Buf:
+        self.parts.append(struct.pack(f"<{len(vs)}d", *(float(v) for v in vs)))
+        return self
+
+    def string(self, s: str) -> _Ros1Buf:
+        b = s.encode("utf-8")
+        self.parts.append(struct.pack("<I", len(b)) + b)
+        return self
+
+    def time(self, t: float) -> _Ros1Buf:
+        sec = int(math.floor(t))
+        nsec = int(round((t - sec) * 1e9))
+        if nsec >= 1_000_000_000:
+            sec, nsec = sec + 1, nsec - 1_000_000_000
+        self.parts.append(struct.pack("<II", sec, nsec))
+        return self
+
+    def header(self, seq: int, stamp: float, frame_id: str) -> _Ros1Buf:
+        return self.u32(seq).time(stamp).string(frame_id)
+
+    def pose(self, x: float, y: float, z: float, yaw: float) -> _Ros1Buf:
+        return self.f64(x, y, z, 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
+
+    def bytes(self) -> bytes:
+        return b"".join(self.parts)
+
+
+def _ns(t: float) -> int:
+    return int(round(t * 1e9))
+
+
+class BagWriter:
+    """Write a ROS 1 bag with ``rosbags.rosbag1.Writer`` (ROS 1 Noetic definitions and MD5 sums).
+
+    Messages are serialized here (ROS 1 wire format, a few fixed types), so the files are the
+    same with every ``rosbags`` version; the unit tests check them against ``rosbags``' own
+    type store and ``rosbag`` reads them. Use as a context manager; every ``write_*`` takes the
+    bag time ``t`` [s] (>= 0) and, for stamped types, ``stamp`` [s] (default ``t``)::
+
+        with BagWriter("run.bag") as w:
+            w.write_pose("/vrpn_client_node/zb/pose", 0.1, x=0.0, y=0.0, yaw=0.0)
+
+    Args:
+        path: the file to create.
+        overwrite: replace an existing file (``rosbags`` refuses to by default).
+    """
+
+    def __init__(self, path: PathLike, overwrite: bool = False) -> None:
+        self.path = Path(os.fspath(path))
+        if self.path.exists():
+            if not overwrite:
+                raise BagError(f"{self.path}: exists (pass overwrite=True to replace it)")
+            self.path.unlink()
+        self._writer: Any = _serde().Writer(self.path)
+        self._conns: Dict[str, Tuple[str, Any]] = {}
+        self._seq: Dict[str, int] = {}
+
+    def __enter__(self) -> BagWriter:
+        self._writer.open()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def open(self) -> BagWriter:
+        """Open the file (what ``with`` does)."""
+        return self.__enter__()
+
+    def close(self) -> None:
+        """Finish the file (index, chunk info)."""
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+
+    # -- helpers
+    def _conn(self, topic: str, msgtype: str, latching: bool) -> Any:
+        if topic in self._conns:
+            have, conn = self._conns[topic]
+            if have != msgtype:
+                raise BagError(f"{self.path}: topic {topic} already has type {have}, not {msgtype}")
+            return conn
+        text, md5 = ros1_msgdef(msgtype)
+        kwargs: Dict[str, Any] = {"latching": 1} if latching else {}
+        conn = self._writer.add_connection(topic, msgtype, msgdef=text, md5sum=md5, **kwargs)
+        self._conns[topic] = (msgtype, conn)
+        return conn
+
+    def _seqno(self, topic: str, seq: Optional[int]) -> int:
+        if seq is None:
+            seq = self._seq.get(topic, 0)
+        self._seq[topic] = seq + 1
+        return seq
+
+    def _write(self, topic: str, msgtype: str, t: float, data: bytes, latching: bool = False) -> None:
+        topic = normalize_topic(topic)
+        if not (math.isfinite(t) and t >= 0):
+            raise BagError(f"{self.path}: topic {topic}: bag time must be finite and >= 0, got {t}")
+        self._writer.write(self._conn(topic, msgtype, latching), _ns(t), data)
+
+    # -- message types
+    def write_pose(self, topic: str, t: float, x: float, y: float, yaw: float = 0.0,
+                   stamp: Optional[float] = None, frame_id: str = "world", z: float = 0.0) -> None:
+        """``geometry_msgs/PoseStamped`` with the heading ``yaw`` [rad] as a rotation about z."""
+        b = _Ros1Buf().header(self._seqno(topic, None), t if stamp is None else stamp, frame_id)
+        self._write(topic, "geometry_msgs/msg/PoseStamped", t, b.pose(x, y, z, yaw).bytes())
+
+    def write_twist(self, topic: str, t: float, v: float, w: float) -> None:
+        """``geometry_msgs/Twist`` with ``linear.x = v`` [m/s], ``angular.z = w`` [rad/s]."""
+        self._write(topic, "geometry_msgs/msg/Twist", t, _Ros1Buf().f64(v, 0, 0, 0, 0, w).bytes())
+
+    def write_point(self, topic: str, t: float, x: float, y: float, stamp: Optional[float] = None,
+                    frame_id: str = "world", z: float = 0.0) -> None:
+        """``geometry_msgs/PointStamped``."""
+        b = _Ros1Buf().header(self._seqno(topic, None), t if stamp is None else stamp, frame_id)
+        self._write(topic, "geometry_msgs/msg/PointStamped", t, b.f64(x, y, z).bytes())
+
+    def write_string(self, topic: str, t: float, text: str, latching: bool = False) -> None:
+        """``std_msgs/String``."""
+        self._write(topic, "std_msgs/msg/String", t, _Ros1Buf().string(text).bytes(), latching)
+
+    def write_uint32(self, topic: str, t: float, value: int) -> None:
+        """``std_msgs/UInt32``."""
+        self._write(topic, "std_msgs/msg/UInt32", t, _Ros1Buf().u32(int(value)).bytes())
+
+    def write_header(self, topic: str, t: float, stamp: Optional[float] = None, frame_id: str = "",
+                     seq: Optional[int] = None) -> None:
+        """``std_msgs/Header`` (the executor's ``link/request``)."""
+        b = _Ros1Buf().header(self._seqno(topic, seq), t if stamp is None else stamp, frame_id)
+        self._write(topic, "std_msgs/msg/Header", t, b.bytes())
+
+    def write_odometry(self, topic: str, t: float, x: float, y: float, yaw: float, v: float = 0.0,
+                       w: float = 0.0, stamp: Optional[float] = None, frame_id: str = "odom",
+                       child_frame_id: str = "base_footprint") -> None:
+        """``nav_msgs/Odometry`` (pose and twist, zero covariances)."""
+        b = _Ros1Buf().header(self._seqno(topic, None), t if stamp is None else stamp, frame_id)
+        b.string(child_frame_id).pose(x, y, 0.0, yaw).f64(*([0.0] * 36))
+        b.f64(v, 0, 0, 0, 0, w).f64(*([0.0] * 36))
+        self._write(topic, "nav_msgs/msg/Odometry", t, b.bytes())
