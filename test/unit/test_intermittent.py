@@ -1,4 +1,3 @@
-# ruff: noqa: E741
 from __future__ import annotations
 
 import math
@@ -191,7 +190,7 @@ def test_velocity_bounds_4_25() -> None:
     vb, wb = velocity_bounds(V_R, L, ETA1, 0.5)
     assert vb == pytest.approx(V_R + 2 * ETA1)
     assert wb == pytest.approx(V_R / L + 2 * ETA1 / L)
-    pv, pw = policy().velocity_bounds()
+    pv, _pw = policy().velocity_bounds()
     assert pv == pytest.approx(V_R + ETA1 / P)
     # the u of any plan respects it: ||u|| = e_k / (t_f - t_k) = eta1 / p_k <= eta1 / p
     for e in (0.01, 0.3, 10.0):

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from typing import Tuple
 
 import numpy as np
 import pytest
@@ -134,7 +135,7 @@ def test_estimate_heading_sign_fix_when_reversing() -> None:
 
 def _simulate(
     source: str, delay: int, n_v: float, n_w: float, steps: int = 600, trials: int = 8
-) -> tuple[np.ndarray, np.ndarray, float]:
+) -> Tuple[np.ndarray, np.ndarray, float]:
     """Euler sim (2.1) with commands v, w (some reversing) and the estimator; returns theta, theta_hat."""
     rng = np.random.default_rng(SEED)
     h, l = 0.02, 0.3
