@@ -174,3 +174,39 @@ def test_heading_estimator_within_lemma5(delay: int) -> None:
     err = np.abs(wrap_angle(th - th_hat))
     assert np.all(err <= heading_error_bound(window, n_w) + 1e-9)
     assert err.max() > 0.0
+
+
+SIM_TRIALS = 64
+SIM_DT = 2e-3
+SIM_T = 12.0
+
+
+@pytest.mark.parametrize("e0", [4.0, 2.0, 0.5])
+def test_bound_holds_for_worst_case_error_dynamics(e0: float) -> None:
+    # (3.9): e' = A zr' - B K(e) - d with A = I - M(θe), B = M(θe); θe = ±θe_max, ||zr'|| = v_r,
+    # d of norm sqrt(eta) pushing the error outwards (the worst case for ||e||)
+    from trajectory_tracking.control import saturated_gain
+
+    p = PARAMS
+    b = RobustBound(**p)
+    rng = np.random.default_rng(SEED)
+    ang = rng.uniform(-math.pi, math.pi, SIM_TRIALS)
+    e = e0 * np.stack([np.cos(ang), np.sin(ang)], -1)
+    n = round(SIM_T / SIM_DT)
+    worst = np.zeros(n + 1)
+    worst[0] = e0
+    sq_eta = math.sqrt(b.eta)
+    for i in range(n):
+        th_e = p["theta_e_max"] * rng.choice([-1.0, 1.0], SIM_TRIALS)
+        c, s = np.cos(th_e), np.sin(th_e)
+        phi = rng.uniform(-math.pi, math.pi, SIM_TRIALS)
+        zr = p["v_r_max"] * np.stack([np.cos(phi), np.sin(phi)], -1)
+        kk = saturated_gain(e, p["k"], p["m"])
+        mz = np.stack([c * zr[:, 0] - s * zr[:, 1], s * zr[:, 0] + c * zr[:, 1]], -1)
+        mk = np.stack([c * kk[:, 0] - s * kk[:, 1], s * kk[:, 0] + c * kk[:, 1]], -1)
+        en = np.linalg.norm(e, axis=1, keepdims=True)
+        d = -sq_eta * e / np.maximum(en, 1e-12)
+        e = e + SIM_DT * (zr - mz - mk - d)
+        worst[i + 1] = np.linalg.norm(e, axis=1).max()
+    t = np.arange(n + 1) * SIM_DT
+    assert np.all(worst <= b.bound(t, e0) + 1e-6)
