@@ -57,8 +57,8 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from trajectory_tracking import control, model, robust
-from trajectory_tracking.errors import BoundUnavailable, ParameterError, require
+from trajectory_tracking import control, intermittent, model, robust
+from trajectory_tracking.errors import ParameterError, require
 from trajectory_tracking.noise import NO_NOISE, NoiseModel
 
 CONTROLLERS = ("open_loop", "continuous", "robust", "intermittent")
@@ -74,6 +74,8 @@ UNIFORM_TOL = 1e-6
 """Relative spread of the sample periods [-] under which a trajectory counts as uniformly sampled."""
 
 _TINY = 1e-12
+
+_PLAN_KEYS = ("trial", "step", "t_k", "e_k", "p_k", "t_f", "b1", "b2", "t_next", "case", "guaranteed")
 
 FloatArray = np.ndarray
 
@@ -175,7 +177,10 @@ class SimResult:
         group_labels: a label per group.
         limits: ``(v_max, w_max)`` [m/s, rad/s] of the robot, or None.
         params: the scalar parameters of the run.
-        plans: intermittent only: per trial, a list of dicts ``t_k, e_k, b1, b2, t_f, t_next, p_k``.
+        plans: intermittent only: one entry per trigger (all trials), 1-D arrays keyed ``trial``,
+            ``step``, ``t_k``, ``e_k``, ``p_k``, ``t_f``, ``b1``, ``b2``, ``t_next``, ``case`` and
+            ``guaranteed`` (``e_upper(t_next)``, in case 1 ``e_k − b₁²/(4 b₂)`` (4.19)), in
+            trigger order (per trial, increasing in time).
         extra: controller-specific extras (e.g. ``triggers_needed``, ``theta_e_bound``).
     """
 
@@ -207,7 +212,7 @@ class SimResult:
     group_labels: List[str]
     limits: Optional[Tuple[float, float]]
     params: Dict[str, Any] = field(default_factory=dict)
-    plans: Optional[List[List[Dict[str, float]]]] = None
+    plans: Optional[Dict[str, FloatArray]] = None
     extra: Dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -476,8 +481,8 @@ def simulate(
         for nz in noises:
             require(nz.relative_to != "command", "--noise-relative-to",
                     "the intermittent controller needs a priori noise bounds: use absolute or reference")
-            require(nz.a > 0 and nz.b > 0, "--noise-v/--noise-w",
-                    "the intermittent policy needs n̄_v > 0 and n̄_w > 0 (η₁ > 0, (4.16))")
+            require(nz.a > 0 or nz.b > 0, "--noise-v/--noise-w",
+                    "the intermittent policy needs n̄_v > 0 or n̄_w > 0 (η₁ > 0 in (4.16))")
     require(noise_bounds in ("a_priori", "observed"), "noise_bounds",
             f"must be 'a_priori' or 'observed', got {noise_bounds!r}")
     if limits is not None:
@@ -537,23 +542,19 @@ def simulate(
         wcum = np.zeros((T, S + 1))  # h Σ_{i<s} w[i]
     # open loop / intermittent: internal noiseless model (centroid form) and its heading
     mx, my, mth = xc.copy(), yc.copy(), th.copy()
-    # intermittent state
+    # intermittent state: the plan in force per trial, and a log of every plan
     if controller == "intermittent":
-        from trajectory_tracking import intermittent as _im
-
-        policies = [_make_policy(_im, epsilon, p, l, n_v_bar[gi], n_w_bar[gi], v_r_max, k, m)
+        assert epsilon is not None and p is not None
+        policies = [intermittent.IntermittentPolicy(l=l, n_v_max=n_v_bar[gi], n_w_max=n_w_bar[gi],
+                                                    epsilon=float(epsilon), p=float(p), v_r=v_r_max)
                     for gi in range(G)]
         next_idx = np.zeros(T, dtype=int)
         ux = np.zeros(T)
         uy = np.zeros(T)
         t_f = np.zeros(T)
-        t_k = np.zeros(T)
-        ek = np.zeros(T)
-        b1 = np.zeros(T)
-        b2 = np.zeros(T)
-        bound_h = np.empty((T, S))
-        pk_min = np.full(T, np.inf)
-        plans: List[List[Dict[str, float]]] = [[] for _ in range(T)]
+        plan_id = np.full((T, S), -1)
+        log: Dict[str, List[FloatArray]] = {key: [] for key in _PLAN_KEYS}
+        n_plans = 0
 
     for s in range(S):
         cs, sn = np.cos(th), np.sin(th)
@@ -590,26 +591,31 @@ def simulate(
             fire = next_idx == s
             if fire.any():
                 idx = np.nonzero(fire)[0]
-                mx[idx], my[idx], mth[idx] = xc[idx], yc[idx], th[idx]  # exact state at t_k
+                mx[idx], my[idx], mth[idx] = xc[idx], yc[idx], th[idx]  # exact state at t_k: Δ(t_k) = 0
                 trig[idx, s] = True
-                for i in idx:
-                    plan = policies[group[i]].plan(float(ref.t[s]), float(e_h[i, s]))
-                    pl = _plan_dict(plan, float(ref.t[s]), float(e_h[i, s]))
-                    plans[i].append(pl)
-                    t_k[i], ek[i], b1[i], b2[i], t_f[i] = pl["t_k"], pl["e_k"], pl["b1"], pl["b2"], pl["t_f"]
-                    pk_min[i] = min(pk_min[i], pl["p_k"])
-                    dur = pl["t_f"] - pl["t_k"]
-                    # (4.7): u = ê(t_k) / (t_f − t_k); ê(t_k) = e(t_k) since Δ(t_k) = 0
-                    ux[i] = ex[i] / dur if dur > 0 else 0.0
-                    uy[i] = ey[i] / dur if dur > 0 else 0.0
-                    nxt = math.floor((pl["t_next"] - ref.t[0]) / h + 1e-9)
-                    next_idx[i] = max(nxt, s + 1)
-            tau = ref.t[s] - t_k
-            bound_h[:, s] = ek - b1 * tau + b2 * tau * tau  # (4.14)
+                for gi in np.unique(group[idx]):
+                    ii = idx[group[idx] == gi]
+                    plan = policies[gi].plan(np.full(len(ii), ref.t[s]), e_h[ii, s])
+                    t_f[ii] = plan.t_f
+                    # (4.7): u = ê(t_k) / (t_f − t_k), ê(t_k) = e(t_k)
+                    span = np.asarray(plan.t_f) - ref.t[s]
+                    inv = np.where(span > 0, 1.0 / np.where(span > 0, span, 1.0), 0.0)
+                    ux[ii] = ex[ii] * inv
+                    uy[ii] = ey[ii] * inv
+                    # t_{k+1} rounded down to a sample, at least one step ahead
+                    nxt = np.floor((np.asarray(plan.t_next) - ref.t[0]) / h + 1e-9)
+                    next_idx[ii] = np.maximum(np.minimum(nxt, S), s + 1).astype(int)
+                    plan_id[ii, s] = n_plans + np.arange(len(ii))
+                    n_plans += len(ii)
+                    for key, val in (("trial", ii), ("step", np.full(len(ii), s)), ("t_k", plan.t_k),
+                                     ("e_k", plan.e_k), ("p_k", plan.p_k), ("t_f", plan.t_f),
+                                     ("b1", plan.b1), ("b2", plan.b2), ("t_next", plan.t_next),
+                                     ("case", plan.case), ("guaranteed", plan.guaranteed_next_error)):
+                        log[key].append(np.broadcast_to(np.asarray(val), (len(ii),)).copy())
             thh_h[:, s] = mth  # type: ignore[index]
-            # fraction of [t_s, t_s + h] before t_f: u on [t_k, t_f], 0 after (4.7)
+            # u on [t_k, t_f] and 0 after (4.7); the step straddling t_f is weighted by its share
             frac = np.clip((t_f - ref.t[s]) / h, 0.0, 1.0)
-            v, w = _jinv_apply(mth, l, zrd[s, 0] + frac * ux, zrd[s, 1] + frac * uy)  # (4.6)
+            v, w = _jinv_apply(mth, l, zrd[s, 0] + frac * ux, zrd[s, 1] + frac * uy)  # (4.6), (4.8)
 
         v = np.asarray(v, dtype=float)
         w = np.asarray(w, dtype=float)
@@ -641,6 +647,7 @@ def simulate(
                 n_v_bar[gi] = float(nz.a * np.abs(v_h[rows]).max())
                 n_w_bar[gi] = float(nz.b * np.abs(w_h[rows]).max())
     bound: Optional[FloatArray] = None
+    plans: Optional[Dict[str, FloatArray]] = None
     bound_valid = np.zeros(T, dtype=bool)
     bound_kind = ""
     reasons = [""] * G
@@ -679,21 +686,37 @@ def simulate(
         if not bound_valid.any():
             bound = None
     elif controller == "intermittent":
-        bound = bound_h
-        bound_valid[:] = True
-        bound_kind = "(4.14)"
+        plans = {key: np.concatenate(val) if val else np.zeros(0) for key, val in log.items()}
+        plans["trial"] = plans["trial"].astype(int)
+        plans["step"] = plans["step"].astype(int)
+        active = np.maximum.accumulate(plan_id, axis=1)  # the plan in force at each sample
+        bound = np.empty((T, S))
         v_bound = np.empty((T, S))
         w_bound = np.empty((T, S))
-        needed = []
+        needed: List[Optional[int]] = []
         for gi in range(G):
             rows = group == gi
             pol = policies[gi]
-            vb, wb = _im_velocity_bounds(_im, pol, ref.v_r, float(np.min(pk_min[rows])), l)  # (4.25)
-            v_bound[rows] = vb
-            w_bound[rows] = wb
-            needed.append(_triggers_needed(_im, pol, e0))
+            a_ = active[rows]
+            tp = intermittent.TriggerPlan(
+                t_k=plans["t_k"][a_], e_k=plans["e_k"][a_], p_k=plans["p_k"][a_], t_f=plans["t_f"][a_],
+                b1=plans["b1"][a_], b2=plans["b2"][a_], t_next=plans["t_next"][a_], case=plans["case"][a_],
+                guaranteed_next_error=plans["guaranteed"][a_], eta1=pol.eta1)
+            bound[rows] = tp.e_upper(ref.t[None, :])  # (4.14), and η₁ τ + b₂ τ² after t_f
+            # (4.25) with the smallest p_k of the run (‖u‖ = η₁ / p_k, see intermittent.velocity_bounds)
+            pk_lo = float(plans["p_k"][np.isin(plans["trial"], np.nonzero(rows)[0])].min())
+            vb, wb = intermittent.velocity_bounds(ref.v_r, l, pol.eta1, pk_lo)
+            v_bound[rows] = np.asarray(vb)[None, :]
+            w_bound[rows] = np.asarray(wb)[None, :]
+            try:
+                needed.append(pol.triggers_needed(e0))  # Lemma 9
+            except ParameterError:
+                needed.append(None)
+        bound_valid[:] = True
+        bound_kind = "(4.14)"
         extra["triggers_needed"] = needed
-        extra["p_k_min"] = [float(np.min(pk_min[group == gi])) for gi in range(G)]
+        extra["eta1"] = [pol.eta1 for pol in policies]
+        extra["p_bar"] = [pol.p_bar() for pol in policies]
     else:
         reasons = ["open loop: no guarantee"] * G
 
@@ -707,31 +730,5 @@ def simulate(
         params={"l": l, "k": k, "m": m, "h": h, "trials": trials, "seed": seed, "epsilon": epsilon, "p": p,
                 "start": (x0, y0, th0), "noise": [nz.describe() for nz in noises],
                 "noise_bounds": noise_bounds},
-        plans=plans if controller == "intermittent" else None, extra=extra,
+        plans=plans, extra=extra,
     )
-
-
-# ----------------------------------------------------------------------------------------------
-# adapters to trajectory_tracking.intermittent
-# ----------------------------------------------------------------------------------------------
-def _make_policy(im: Any, epsilon: Optional[float], p: Optional[float], l: float, n_v_bar: float,  # noqa: E741
-                 n_w_bar: float, v_r: float, k: float, m: float) -> Any:
-    return im.IntermittentPolicy(epsilon=epsilon, p=p, l=l, n_v=n_v_bar, n_w=n_w_bar, v_r=v_r)
-
-
-def _plan_dict(plan: Any, t_k: float, e_k: float) -> Dict[str, float]:
-    return {"t_k": t_k, "e_k": e_k, "b1": float(plan.b1), "b2": float(plan.b2), "t_f": float(plan.t_f),
-            "t_next": float(plan.t_next), "p_k": float(plan.p_k)}
-
-
-def _im_velocity_bounds(im: Any, pol: Any, v_r: FloatArray, p_k_min: float, l: float  # noqa: E741
-                        ) -> Tuple[FloatArray, FloatArray]:
-    vb, wb = im.velocity_bounds(v_r, pol.eta1, p_k_min, l)
-    return np.asarray(vb, dtype=float), np.asarray(wb, dtype=float)
-
-
-def _triggers_needed(im: Any, pol: Any, e0: float) -> Optional[int]:
-    try:
-        return int(pol.triggers_needed(e0))
-    except (BoundUnavailable, ParameterError):
-        return None

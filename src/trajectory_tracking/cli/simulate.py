@@ -1,0 +1,224 @@
+r"""``simulate``: offline simulation of a controller on a trajectory (no ROS master needed).
+
+Examples::
+
+    simulate --trajectory circle --controller continuous --k 2 --m 1 --l 0.3 \\
+        --start 1.6,1,0.785 --plot circle.png
+    simulate --trajectory lane_change --controller robust --l 2 --k 2 --m 5 \\
+        --noise-v 0.1 --noise-w 0.5 --noise-relative-to command --delay-steps 4 --trials 1000
+    simulate --trajectory circle --controller intermittent --dt 0.005 --epsilon 0.2 --p 0.25 \\
+        --noise-v 0.1 --noise-w 0.1 --noise-relative-to reference --out run.csv
+
+Defaults: ``--l`` 0.3 m, ``--v-max`` 1.5 m/s, ``--w-max`` 5 rad/s (the thesis' Experiment 1 scale);
+for a trajectory whose name ends in ``_tb3`` the TurtleBot3 Burger: ``--l`` 0.0476 m, ``--v-max``
+0.22 m/s, ``--w-max`` 2.84 rad/s. The limits are never clipped: the summary compares the largest
+commands with them and with the guaranteed bounds, and checks (2.18).
+
+Exit status: 0 on success, 2 on a bad parameter or input (``error: <what and where>`` on stderr).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+from trajectory_tracking import control, model
+from trajectory_tracking.errors import TrackingError
+from trajectory_tracking.noise import NOISE_MODELS, RELATIVE_TO, NoiseModel
+from trajectory_tracking.simulation import CONTROLLERS, INTEGRATORS, SimResult, simulate
+
+THESIS_L_M = 0.3
+"""Default base-point offset ℓ [m] (thesis scale, Experiment 1)."""
+
+THESIS_V_MAX_MPS = 1.5
+"""Default ``v_max`` [m/s] (thesis scale, Experiment 1)."""
+
+THESIS_W_MAX_RADPS = 5.0
+"""Default ``w_max`` [rad/s] (thesis scale, Experiment 1)."""
+
+CSV_COLUMNS = ("trial", "t", "x_b", "y_b", "theta", "v", "w", "e_norm", "bound", "trigger")
+"""Columns of ``--out``."""
+
+
+class _ArgError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> Any:
+        raise _ArgError(message)
+
+
+def _pose(text: str) -> Tuple[float, float, float]:
+    parts = text.split(",")
+    if len(parts) != 3:
+        raise argparse.ArgumentTypeError(f"expected X,Y,THETA (three comma-separated numbers), got {text!r}")
+    try:
+        vals = tuple(float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y,THETA (three numbers), got {text!r}") from None
+    if not all(math.isfinite(v) for v in vals):
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
+    return vals[0], vals[1], vals[2]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``simulate``."""
+    p = _Parser(prog="simulate", description=__doc__.split("\n")[0],
+                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--trajectory", default="circle",
+                   help="shipped name (circle, lane_change, ...) or CSV file")
+    p.add_argument("--controller", choices=CONTROLLERS, default="continuous")
+    p.add_argument("--k", type=float, default=1.0, help="gain k [1/s] of (2.8) (default 1)")
+    p.add_argument("--m", type=float, default=1.0, help="saturation radius m [m] of (2.8) (default 1)")
+    p.add_argument("--l", type=float, default=None,
+                   help="base-point offset l [m] (default 0.3; 0.0476 for *_tb3 trajectories)")
+    p.add_argument("--dt", type=float, default=None,
+                   help="step [s] (default: the trajectory's sample period)")
+    p.add_argument("--start", type=_pose, default=None, metavar="X,Y,THETA",
+                   help="centroid pose z_c(0) [m], θ(0) [rad] "
+                        "(default: base point on z_r(0), along the path)")
+    p.add_argument("--noise-v", type=float, default=0.0, help="noise magnitude on v (m/s, or a fraction)")
+    p.add_argument("--noise-w", type=float, default=0.0, help="noise magnitude on w (rad/s, or a fraction)")
+    p.add_argument("--noise-relative-to", choices=RELATIVE_TO, default="absolute",
+                   help="absolute; reference: n̄_v = a v_r, n̄_w = b w_r; command: multiplies the command")
+    p.add_argument("--noise-model", choices=NOISE_MODELS, default="uniform")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--delay", type=float, default=None, help="heading delay δ [s] (robust)")
+    g.add_argument("--delay-steps", type=int, default=None, help="heading delay δ [steps] (robust)")
+    p.add_argument("--epsilon", type=float, default=None,
+                   help="target radius ε [m] (intermittent, default 0.2)")
+    p.add_argument("--p", type=float, default=None,
+                   help="margin p ∈ [0, 1) of (4.16) (intermittent, default 0.25)")
+    p.add_argument("--trials", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--integrator", choices=INTEGRATORS, default="euler")
+    p.add_argument("--v-max", type=float, default=None, help="v_max [m/s] (default 1.5; 0.22 for *_tb3)")
+    p.add_argument("--w-max", type=float, default=None, help="w_max [rad/s] (default 5; 2.84 for *_tb3)")
+    p.add_argument("--out", type=Path, default=None, help="CSV file: " + ",".join(CSV_COLUMNS))
+    p.add_argument("--plot", type=Path, default=None, help="PNG file")
+    p.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    return p
+
+
+def _fmt(x: Optional[float], spec: str = ".4g") -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def format_summary(res: SimResult) -> str:
+    """The summary table printed by ``simulate`` (one row per group)."""
+    head = ("group", "trials", "RMS e", "max e", "final e", "max|v|", "v bound", "v_max",
+            "max|w|", "w bound", "w_max", "bound", "violations", "triggers")
+    rows: List[Sequence[str]] = [head]
+    for d in res.summary():
+        rows.append((d["label"], str(d["trials"]), _fmt(d["rms"]), _fmt(d["max"]), _fmt(d["final"]),
+                     _fmt(d["max_v"]), _fmt(d["v_bound"]), _fmt(d["v_limit"]), _fmt(d["max_w"]),
+                     _fmt(d["w_bound"]), _fmt(d["w_limit"]), d["bound"] or "none",
+                     f"{d['bound_violations']}+{d['velocity_violations']}",
+                     _fmt(d["triggers"], ".1f")))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
+    lines = ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in rows]
+    lines.insert(1, "  ".join("-" * w for w in widths))
+    notes = ["errors in m, velocities in m/s and rad/s; violations = samples above the error bound"
+             " + samples above the velocity bound ((2.15)/(4.25))"]
+    for d in res.summary():
+        if d["bound"] is None and d["bound_reason"]:
+            notes.append(f"{d['label']}: no error bound: {d['bound_reason']}")
+    return "\n".join(lines + notes)
+
+
+def write_csv(res: SimResult, path: Path) -> None:
+    """Write the per-sample CSV (columns :data:`CSV_COLUMNS`; ``bound`` empty where none exists)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        wr = csv.writer(fh)
+        wr.writerow(CSV_COLUMNS)
+        for i in range(res.trials):
+            has_bound = res.bound is not None and bool(res.bound_valid[i])
+            for s in range(res.steps):
+                b = f"{res.bound[i, s]:.9g}" if has_bound and res.bound is not None else ""
+                wr.writerow((i, f"{res.t[s]:.9g}", f"{res.zb[i, s, 0]:.9g}", f"{res.zb[i, s, 1]:.9g}",
+                             f"{res.theta[i, s]:.9g}", f"{res.v[i, s]:.9g}", f"{res.w[i, s]:.9g}",
+                             f"{res.e_norm[i, s]:.9g}", b, int(res.trigger[i, s])))
+
+
+def _km_check(k: float, m: float, v_max: float, w_max: float, l: float, v_r_max: float) -> str:  # noqa: E741
+    """One line on (2.18) for the summary."""
+    try:
+        km = control.admissible_km(v_max, w_max, l, v_r_max)
+    except TrackingError as exc:
+        return f"(2.18): {exc}"
+    verdict = "ok" if m * k <= km * (1 + 1e-12) else "VIOLATED: the commands may exceed the limits"
+    return (f"(2.18): m k = {m * k:g} vs min(v_max, l w_max) - v_r,max = {km:g} m/s: {verdict}")
+
+
+def run(args: argparse.Namespace) -> Tuple[SimResult, Dict[str, Any]]:
+    """Run the simulation described by parsed arguments (raises TrackingError on bad input)."""
+    from trajectory_tracking import trajectory as trajmod
+
+    traj = trajmod.load(args.trajectory)
+    name = Path(str(args.trajectory)).stem
+    tb3 = name.endswith("_tb3")
+    l = args.l if args.l is not None else (model.BURGER.l if tb3 else THESIS_L_M)  # noqa: E741
+    v_max = args.v_max if args.v_max is not None else (model.BURGER.v_max if tb3 else THESIS_V_MAX_MPS)
+    w_max = args.w_max if args.w_max is not None else (model.BURGER.w_max if tb3 else THESIS_W_MAX_RADPS)
+    limits = model.RobotLimits(v_max=v_max, w_max=w_max, l=l)
+    noise = NoiseModel(a=args.noise_v, b=args.noise_w, model=args.noise_model,
+                       relative_to=args.noise_relative_to)
+    eps, p = args.epsilon, args.p
+    if args.controller == "intermittent":
+        eps = 0.2 if eps is None else eps
+        p = 0.25 if p is None else p
+    res = simulate(traj, args.controller, l=l, k=args.k, m=args.m, dt=args.dt, start=args.start,
+                   noise=noise, delay_steps=args.delay_steps, delay_s=args.delay, epsilon=eps, p=p,
+                   trials=args.trials, seed=args.seed, integrator=args.integrator,
+                   limits=(limits.v_max, limits.w_max))
+    info = {"trajectory": str(args.trajectory), "l": l, "v_max": v_max, "w_max": w_max,
+            "km_check": _km_check(args.k, args.m, v_max, w_max, l, float(res.v_r.max())),
+            "epsilon": eps, "p": p}
+    return res, info
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Entry point of ``simulate``; returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except _ArgError as exc:
+        print(f"error: {exc} (see simulate --help)", file=sys.stderr)
+        return 2
+    try:
+        res, info = run(args)
+        if args.out is not None:
+            write_csv(res, args.out)
+        if args.plot is not None:
+            from trajectory_tracking import plotting
+
+            title = (f"{info['trajectory']}: {args.controller} (l = {info['l']:g} m, k = {args.k:g}, "
+                     f"m = {args.m:g}, h = {res.params['h']:g} s)")
+            plotting.plot_run(res, args.plot, title=title, epsilon=info["epsilon"])
+    except TrackingError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    if not args.quiet:
+        print(f"{info['trajectory']}: {args.controller} controller, {res.integrator} integrator, "
+              f"h = {res.params['h']:g} s, {res.steps} steps, {res.trials} trial(s), "
+              f"l = {info['l']:g} m, k = {args.k:g}, m = {args.m:g}, noise: {res.params['noise'][0]}")
+        print(format_summary(res))
+        print(info["km_check"])
+        if args.out is not None:
+            print(f"wrote {args.out}")
+        if args.plot is not None:
+            print(f"wrote {args.plot}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,154 @@
+"""Headless matplotlib figures of simulation results (Agg backend, PNG files).
+
+Bounds are drawn only where they exist (``SimResult.bound_valid``): a missing guarantee is
+left out of the figure (and named in the legend), never drawn as NaN.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Optional, Sequence, Union
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+
+from trajectory_tracking.simulation import SimResult
+
+FIG_DPI = 110
+"""Resolution of the saved PNGs [dots per inch]."""
+
+MAX_TRIALS_DRAWN = 20
+"""At most this many trials are drawn per group (the statistics use all of them)."""
+
+REF_STYLE = {"color": "k", "lw": 1.2, "ls": "--", "label": "reference $z_r$"}
+BOUND_STYLE = {"color": "tab:red", "lw": 1.4}
+PathLike = Union[str, Path]
+
+
+def _rows(res: SimResult, group: Optional[int]) -> np.ndarray:
+    idx = np.arange(res.trials) if group is None else np.nonzero(res.group == group)[0]
+    return idx[:MAX_TRIALS_DRAWN]
+
+
+def plot_paths(ax: Any, res: SimResult, group: Optional[int] = None, color: str = "tab:blue",
+               label: str = "base point $z_b$", reference: bool = True) -> None:
+    """Reference and base-point paths (x-y plane) of up to ``MAX_TRIALS_DRAWN`` trials."""
+    if reference:
+        ax.plot(res.zr[:, 0], res.zr[:, 1], **REF_STYLE)
+    rows = _rows(res, group)
+    alpha = 1.0 if len(rows) == 1 else 0.35
+    for n, i in enumerate(rows):
+        ax.plot(res.zb[i, :, 0], res.zb[i, :, 1], color=color, lw=1.0, alpha=alpha,
+                label=label if n == 0 else None)
+    if len(rows):
+        ax.plot(res.zb[rows[0], 0, 0], res.zb[rows[0], 0, 1], "o", color=color, ms=5)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+
+
+def plot_error(ax: Any, res: SimResult, group: Optional[int] = None, color: str = "tab:blue",
+               label: str = "simulated $\\|e\\|$", bound_label: Optional[str] = None,
+               epsilon: Optional[float] = None, triggers: bool = False) -> None:
+    """``‖e(t)‖`` of the trials with the guarantee where it exists (and ε, trigger instants)."""
+    rows = _rows(res, group)
+    alpha = 1.0 if len(rows) == 1 else 0.35
+    for n, i in enumerate(rows):
+        ax.plot(res.t, res.e_norm[i], color=color, lw=1.0, alpha=alpha, label=label if n == 0 else None)
+    if res.bound is not None and len(rows):
+        valid = rows[res.bound_valid[rows]]
+        if len(valid):
+            lab = bound_label or f"bound {res.bound_kind}"
+            if res.controller == "intermittent":
+                ax.plot(res.t, res.bound[valid[0]], label=lab, **BOUND_STYLE)
+            else:
+                ax.plot(res.t, res.bound[valid].max(axis=0), label=lab, **BOUND_STYLE)
+        elif group is not None and res.bound_reason[group]:
+            ax.plot([], [], " ", label=f"no {res.bound_kind or 'bound'}: see JSON")
+    if epsilon is not None:
+        ax.axhline(epsilon, color="tab:green", ls=":", lw=1.2, label=f"ε = {epsilon:g} m")
+    if triggers and len(rows):
+        i = rows[0]
+        tk = res.t[res.trigger[i]]
+        ax.plot(tk, res.e_norm[i, res.trigger[i]], "v", color="tab:orange", ms=4,
+                label=f"triggers ({len(tk)})")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("$\\|e\\|$ [m]")
+    ax.grid(True, alpha=0.3)
+
+
+def plot_velocities(ax_v: Any, ax_w: Any, res: SimResult, group: Optional[int] = None,
+                    color: str = "tab:blue") -> None:
+    """Commanded ``v``, ``w`` with the guaranteed bounds ((2.15)/(4.25)) and the robot limits."""
+    rows = _rows(res, group)
+    alpha = 1.0 if len(rows) == 1 else 0.35
+    for i in rows:
+        ax_v.plot(res.t, res.v[i], color=color, lw=0.9, alpha=alpha)
+        ax_w.plot(res.t, res.w[i], color=color, lw=0.9, alpha=alpha)
+    for ax, bnd, lim, unit in ((ax_v, res.v_bound, None if res.limits is None else res.limits[0], "m/s"),
+                               (ax_w, res.w_bound, None if res.limits is None else res.limits[1], "rad/s")):
+        if bnd is not None and len(rows):
+            b = bnd[rows].max(axis=0)
+            ax.plot(res.t, b, label="guaranteed bound", **BOUND_STYLE)
+            ax.plot(res.t, -b, **BOUND_STYLE)
+        if lim is not None:
+            ax.axhline(lim, color="0.3", ls=":", lw=1.0, label=f"limit {lim:g} {unit}")
+            ax.axhline(-lim, color="0.3", ls=":", lw=1.0)
+        ax.grid(True, alpha=0.3)
+        ax.set_xlabel("t [s]")
+    ax_v.set_ylabel("v [m/s]")
+    ax_w.set_ylabel("w [rad/s]")
+
+
+def save(fig: Any, path: PathLike) -> Path:
+    """Save ``fig`` as PNG at ``path`` (parents created) and close it."""
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(p, dpi=FIG_DPI, bbox_inches="tight")
+    plt.close(fig)
+    return p
+
+
+def figure(nrows: int = 1, ncols: int = 1, size: Sequence[float] = (6.4, 4.8)) -> Any:
+    """A new figure and axes array (``squeeze=False``)."""
+    return plt.subplots(nrows, ncols, figsize=tuple(size), squeeze=False, constrained_layout=True)
+
+
+def plot_run(res: SimResult, path: PathLike, title: str = "", epsilon: Optional[float] = None) -> Path:
+    """Overview of one run: paths, ``‖e‖`` with its bound, ``v`` and ``w`` with theirs.
+
+    Args:
+        res: the result.
+        path: PNG file.
+        title: figure title.
+        epsilon: draw ε on the error plot (intermittent).
+
+    Returns:
+        The written path.
+    """
+    fig, ax = figure(2, 2, (11.0, 8.0))
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    groups = range(len(res.group_labels))
+    for gi in groups:
+        c = colors[gi % len(colors)]
+        lab = res.group_labels[gi] if len(res.group_labels) > 1 else "base point $z_b$"
+        plot_paths(ax[0, 0], res, gi, color=c, label=lab, reference=gi == 0)
+        elab = lab if len(res.group_labels) > 1 else "simulated $\\|e\\|$"
+        plot_error(ax[0, 1], res, gi, color=c, label=elab,
+                   epsilon=epsilon if gi == 0 else None,
+                   triggers=res.controller == "intermittent" and gi == 0)
+        plot_velocities(ax[1, 0], ax[1, 1], res, gi, color=c)
+    for a in (ax[0, 0], ax[0, 1]):
+        a.legend(fontsize=8)
+    ax[1, 0].legend(fontsize=8, loc="upper right")
+    ax[0, 0].set_title("paths")
+    ax[0, 1].set_title("tracking error")
+    ax[1, 0].set_title("linear velocity")
+    ax[1, 1].set_title("angular velocity")
+    if title:
+        fig.suptitle(title)
+    return save(fig, path)
