@@ -540,7 +540,7 @@ def segment_polylines(traj: Trajectory) -> List[Trajectory]:
     out: List[Trajectory] = []
     for part in traj.segments():
         if len(part) >= 2:
-            out.append(Trajectory(part.t - part.t[0], part.xy, None, source=part.source))
+            out.append(Trajectory.from_arrays(part.t - part.t[0], part.xy, None, source=part.source))
     return out
 
 

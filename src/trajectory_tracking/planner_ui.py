@@ -21,7 +21,7 @@ import datetime
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Protocol, Sequence, Tuple
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
@@ -45,7 +45,7 @@ from trajectory_tracking.planner import (
 from trajectory_tracking.trajectory import Trajectory, save_csv
 from trajectory_tracking.trajectory import load as load_trajectory
 
-__all__ = ["Backend", "PlannerApp", "PlannerConfig", "RobotState"]
+__all__ = ["Backend", "PlannerApp", "PlannerConfig", "RobotState", "install_screenshot_signal"]
 
 #: Executor states (``executor/status`` ``state`` field) that mean "a run is in progress".
 RUNNING_STATES = ("running", "tracking", "active", "converging")
@@ -101,8 +101,8 @@ class RobotState:
     mode: str = "closed_loop"
 
 
-class Backend:
-    """Interface of what drives the robot. Subclass or duck-type it.
+class Backend(Protocol):
+    """Interface of what drives the robot (a structural type: duck-type it).
 
     ``send`` must not block for long (it is called from the window's loop); ``poll`` returns a
     snapshot (the ROS backend copies the latest messages under a lock).
@@ -114,17 +114,19 @@ class Backend:
         Raises:
             TrackingError: the trajectory could not be sent.
         """
-        raise NotImplementedError
+        ...
 
     def poll(self) -> RobotState:
         """The latest state."""
-        raise NotImplementedError
+        ...
 
     def stop(self) -> None:
         """Stop the robot now (abort a run)."""
+        ...
 
     def close(self) -> None:
         """Release resources; the robot must be left stopped."""
+        ...
 
 
 @dataclass
@@ -379,8 +381,8 @@ class PlannerApp:
             xy_all.append(np.asarray(tr.xy))
             seg_all.append(np.full(len(tr), i))
             t0 = float(t_all[-1][-1]) + 1.0  # 1 s stop between segments
-        out = Trajectory(np.concatenate(t_all), np.concatenate(xy_all),
-                         np.concatenate(seg_all) if len(trajs) > 1 else None, source="planner")
+        out = Trajectory.from_arrays(np.concatenate(t_all), np.concatenate(xy_all),
+                                     np.concatenate(seg_all) if len(trajs) > 1 else None, source="planner")
         os.makedirs(self.cfg.save_dir or ".", exist_ok=True)
         stamp = datetime.datetime.now().strftime("%Y%m%d_%H%M%S")
         path = os.path.abspath(os.path.join(self.cfg.save_dir or ".", f"drawn_{stamp}.csv"))
@@ -707,6 +709,28 @@ class PlannerApp:
             self.backend.close()
             pygame.quit()
         return 0
+
+
+def install_screenshot_signal(app: PlannerApp) -> bool:
+    """Make ``SIGUSR1`` request a screenshot at the next frame (``kill -USR1 <pid>``).
+
+    Returns:
+        Whether the handler was installed (not on platforms without ``SIGUSR1``, nor off the main thread).
+    """
+    import signal
+
+    sig = getattr(signal, "SIGUSR1", None)
+    if sig is None:
+        return False
+
+    def _handler(signum: int, frame: Any) -> None:
+        app.screenshot_requested = True
+
+    try:
+        signal.signal(sig, _handler)
+    except ValueError:
+        return False
+    return True
 
 
 def _now() -> float:
