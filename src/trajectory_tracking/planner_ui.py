@@ -64,6 +64,7 @@ PATH = (30, 90, 200)
 REF = (220, 40, 40)
 TRAIL = (20, 150, 60)
 ROBOT = (40, 40, 40)
+BODY = (215, 215, 225)
 BOUND = (230, 120, 0)
 TRIGGER = (150, 0, 170)
 
@@ -584,6 +585,14 @@ class PlannerApp:
             pygame.draw.line(scr, TEXT, (tx, by - 6), (tx, by + 6), 2)
         lab = self.small.render(f"{bar:g} m", True, TEXT)
         scr.blit(lab, (bx + bl // 2 - lab.get_width() // 2, by - 20))
+        st = self.state
+        # robot body (Burger footprint ~ 0.14 m x 0.18 m: a 0.09 m radius disc about the centroid)
+        if st.base_xy is not None and st.theta is not None:
+            lm = self.cfg.limits.l
+            c = (st.base_xy[0] - lm * math.cos(st.theta), st.base_xy[1] - lm * math.sin(st.theta))
+            rr = max(3, round(0.09 * a.px_per_m))
+            pygame.draw.circle(scr, BODY, self._px(c), rr)
+            pygame.draw.circle(scr, ROBOT, self._px(c), rr, 1)
         # drawn polyline / planned segments
         if self.segments:
             for i, poly in enumerate(self.segments):
@@ -597,7 +606,6 @@ class PlannerApp:
         if self.traj is not None and self.phase in ("preview", "running"):
             pygame.draw.circle(scr, PATH, self._px(self.traj.xy[0]), 5)
             pygame.draw.circle(scr, PATH, self._px(self.traj.xy[-1]), 5, 1)
-        st = self.state
         # run overlays
         if len(self.trail) > 1:
             pygame.draw.lines(scr, TRAIL, False, [self._px(p) for p in self.trail], 2)
@@ -608,16 +616,27 @@ class PlannerApp:
                 r = max(2, round(st.bound * a.px_per_m))
                 if r < 4 * max(scr.get_width(), scr.get_height()):
                     pygame.draw.circle(scr, BOUND, self._px(st.ref_xy), r, 2)
-            pygame.draw.circle(scr, REF, self._px(st.ref_xy), 6)
-        # robot: body around the centroid, heading line to the base point
+            pygame.draw.circle(scr, REF, self._px(st.ref_xy), 5)
+        # heading: from the centroid through the base point; the base point as a dot
         if st.base_xy is not None and st.theta is not None:
             lm = self.cfg.limits.l
             c = (st.base_xy[0] - lm * math.cos(st.theta), st.base_xy[1] - lm * math.sin(st.theta))
-            pygame.draw.circle(scr, ROBOT, self._px(c), max(3, round(0.07 * a.px_per_m)), 2)
-            tip = (c[0] + 0.11 * math.cos(st.theta), c[1] + 0.11 * math.sin(st.theta))
+            tip = (c[0] + 0.12 * math.cos(st.theta), c[1] + 0.12 * math.sin(st.theta))
             pygame.draw.line(scr, ROBOT, self._px(c), self._px(tip), 3)
             pygame.draw.circle(scr, TRAIL, self._px(st.base_xy), 4)
+        self._legend(x1 + 0, y1)
         self._draw_panel()
+
+    def _legend(self, x_right: int, y_bottom: int) -> None:
+        items = [(PATH, "path"), (REF, "reference z_r(t)"), (TRAIL, "base point z_b trail"),
+                 (BOUND, "error bound"), (TRIGGER, "trigger")]
+        f = self.small
+        x = x_right - 150
+        y = y_bottom - 8 - len(items) * f.get_linesize()
+        for col, name in items:
+            pygame.draw.circle(self.screen, col, (x, y + f.get_linesize() // 2), 4)
+            self.screen.blit(f.render(name, True, TEXT), (x + 10, y))
+            y += f.get_linesize()
 
     def _draw_panel(self) -> None:
         px0 = self.screen.get_width() - self.cfg.panel_px + 10
