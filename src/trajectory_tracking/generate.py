@@ -457,7 +457,7 @@ def write_all(out_dir: Path, names: Optional[Sequence[str]] = None) -> List[Path
     return out
 
 
-def check_all(out_dir: Path, names: Optional[Sequence[str]] = None, atol: float = 2e-6) -> List[str]:
+def check_all(out_dir: Path, names: Optional[Sequence[str]] = None, atol: float = 1e-8) -> List[str]:
     """Compare the files in ``out_dir`` with freshly generated ones.
 
     A file matches when its text is identical, or (to tolerate last-digit rounding differences
@@ -481,7 +481,7 @@ def check_all(out_dir: Path, names: Optional[Sequence[str]] = None, atol: float 
         except TrajectoryError as exc:
             problems.append(str(exc))
             continue
-        rounded = Trajectory(np.round(fresh.t, 6), np.round(fresh.xy, 6), fresh.segment)
+        rounded = Trajectory(np.round(fresh.t, 9), np.round(fresh.xy, 9), fresh.segment)
         same = (
             len(disk) == len(fresh)
             and disk.comments == fresh.comments

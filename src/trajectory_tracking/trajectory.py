@@ -475,11 +475,13 @@ def _all_numbers(fields: Sequence[str]) -> bool:
     return True
 
 
-def format_csv(traj: Trajectory, comments: Optional[Sequence[str]] = None, digits: int = 6) -> str:
+def format_csv(traj: Trajectory, comments: Optional[Sequence[str]] = None, digits: int = 9) -> str:
     """The CSV text of a trajectory, deterministic: fixed ``%.<digits>f`` floats, LF line ends.
 
     The ``segment`` column is written only when the trajectory has more than one segment
-    or a non-zero id. ``-0.000000`` is written as ``0.000000``.
+    or a non-zero id. ``-0.000000000`` is written as ``0.000000000``. Nine decimals
+    (nanometres, nanoseconds) keep the forward-difference velocity of a 0.02 s, 0.07 m/s trajectory
+    exact to ~1e-7 m/s (six decimals would give ~1e-4).
 
     Args:
         traj: the trajectory.
@@ -702,6 +704,8 @@ def arc_length_resample(
         p = np.array(points_xy, dtype=float)
     except (TypeError, ValueError) as exc:
         raise TrajectoryError(f"{source}: points must be a numeric (P, 2) array ({exc})") from None
+    if p.size == 0:
+        p = p.reshape(0, 2)
     if p.ndim != 2 or p.shape[1] != 2:
         raise TrajectoryError(f"{source}: points must have shape (P, 2), got {p.shape}")
     if not np.all(np.isfinite(p)):
