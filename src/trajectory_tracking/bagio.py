@@ -54,8 +54,18 @@ TRANSMISSIONS = "/link/transmissions"
 REQUEST = "/link/request"
 
 #: Every topic ``record.launch`` records (``odom`` only exists in simulation).
-RECORDED_TOPICS = (CMD_VEL, RAW_ZB, RAW_ZC, DELIVERED_ZB, DELIVERED_ZC, REFERENCE, STATUS,
-                   TRANSMISSIONS, REQUEST, ODOM)
+RECORDED_TOPICS = (
+    CMD_VEL,
+    RAW_ZB,
+    RAW_ZC,
+    DELIVERED_ZB,
+    DELIVERED_ZC,
+    REFERENCE,
+    STATUS,
+    TRANSMISSIONS,
+    REQUEST,
+    ODOM,
+)
 
 
 class BagError(TrackingError):
@@ -92,8 +102,8 @@ class _Serde:
             from rosbags.rosbag1 import Reader, Writer
         except ImportError as exc:  # pragma: no cover - depends on the installation
             raise BagError(
-                "the 'rosbags' library is not installed (pip install -r requirements.txt): "
-                f"{exc}") from None
+                f"the 'rosbags' library is not installed (pip install -r requirements.txt): {exc}"
+            ) from None
         self.Reader = Reader
         self.Writer = Writer
         if legacy is None:
@@ -102,6 +112,7 @@ class _Serde:
         if not legacy:
             try:
                 from rosbags.typesys import Stores, get_typestore
+
                 self.typestore = get_typestore(Stores.ROS1_NOETIC)
             except ImportError:
                 self.typestore = None
@@ -109,7 +120,7 @@ class _Serde:
         if self.legacy:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                from rosbags.serde import deserialize_cdr, ros1_to_cdr
+                from rosbags.serde import deserialize_cdr, ros1_to_cdr  # type: ignore[attr-defined]
             self._deserialize_cdr = deserialize_cdr
             self._ros1_to_cdr = ros1_to_cdr
 
@@ -175,8 +186,9 @@ class TopicData:
         try:
             return self.fields[name]
         except KeyError:
-            raise KeyError(f"{self.topic} ({self.msgtype}) has no field {name!r}; it has "
-                           f"{sorted(self.fields)}") from None
+            raise KeyError(
+                f"{self.topic} ({self.msgtype}) has no field {name!r}; it has {sorted(self.fields)}"
+            ) from None
 
     @property
     def time(self) -> np.ndarray:
@@ -260,13 +272,27 @@ def _yaw(q: Any) -> float:
 
 def _pose_fields(p: Any) -> Dict[str, float]:
     o = p.orientation
-    return {"x": p.position.x, "y": p.position.y, "z": p.position.z, "yaw": _yaw(o),
-            "qx": o.x, "qy": o.y, "qz": o.z, "qw": o.w}
+    return {
+        "x": p.position.x,
+        "y": p.position.y,
+        "z": p.position.z,
+        "yaw": _yaw(o),
+        "qx": o.x,
+        "qy": o.y,
+        "qz": o.z,
+        "qw": o.w,
+    }
 
 
 def _twist_fields(tw: Any) -> Dict[str, float]:
-    return {"v": tw.linear.x, "w": tw.angular.z, "vy": tw.linear.y, "vz": tw.linear.z,
-            "wx": tw.angular.x, "wy": tw.angular.y}
+    return {
+        "v": tw.linear.x,
+        "w": tw.angular.z,
+        "vy": tw.linear.y,
+        "vz": tw.linear.z,
+        "wx": tw.angular.x,
+        "wy": tw.angular.y,
+    }
 
 
 #: type -> (has header, function message -> numeric fields)
@@ -365,8 +391,9 @@ def read_bag(
         if conns:
             for conn, ts, raw in reader.messages(connections=conns):
                 name = normalize_topic(conn.topic)
-                a = acc.setdefault(name, {"t": [], "stamp": [], "fields": {}, "text": [], "frame_id": None,
-                                          "index": 0})
+                a = acc.setdefault(
+                    name, {"t": [], "stamp": [], "fields": {}, "text": [], "frame_id": None, "index": 0}
+                )
                 index = a["index"]
                 a["index"] += 1
                 spec = _EXTRACT.get(conn.msgtype)
@@ -378,7 +405,8 @@ def read_bag(
                 except Exception as exc:
                     raise BagUnreadableError(
                         f"{spath}: topic {name}: message {index} (t={ts * 1e-9:.3f} s) does not deserialize "
-                        f"as {conn.msgtype} ({type(exc).__name__}: {exc})") from None
+                        f"as {conn.msgtype} ({type(exc).__name__}: {exc})"
+                    ) from None
                 has_header, extract = spec
                 values = {k: float(v) for k, v in extract(msg).items()}
                 stamp = _stamp(msg) if has_header else None
@@ -390,7 +418,8 @@ def read_bag(
                         vals = ", ".join(f"{k}={values.get(k, stamp)}" for k in bad)
                         raise BagDataError(
                             f"{spath}: topic {name}: message {index} (t={ts * 1e-9:.3f} s) has non-finite "
-                            f"values: {vals}")
+                            f"values: {vals}"
+                        )
                     dropped[name] = dropped.get(name, 0) + 1
                     continue
                 a["t"].append(ts * 1e-9)
@@ -412,22 +441,29 @@ def read_bag(
     for name, a in acc.items():
         has_header = _EXTRACT.get(types[name], (False, None))[0]
         data[name] = TopicData(
-            topic=name, msgtype=types[name], t=np.asarray(a["t"], dtype=float),
+            topic=name,
+            msgtype=types[name],
+            t=np.asarray(a["t"], dtype=float),
             stamp=np.asarray(a["stamp"], dtype=float) if has_header else None,
             fields={k: np.asarray(v, dtype=float) for k, v in a["fields"].items()},
-            text=list(a["text"]), frame_id=a["frame_id"] or "")
-    for name in (wanted or set(types)):
+            text=list(a["text"]),
+            frame_id=a["frame_id"] or "",
+        )
+    for name in wanted or set(types):
         if name in types and name not in data:
             has_header = _EXTRACT.get(types[name], (False, None))[0]
-            data[name] = TopicData(topic=name, msgtype=types[name], t=np.zeros(0),
-                                   stamp=np.zeros(0) if has_header else None)
+            data[name] = TopicData(
+                topic=name, msgtype=types[name], t=np.zeros(0), stamp=np.zeros(0) if has_header else None
+            )
     for req in required:
         r = normalize_topic(req)
         if r not in data or len(data[r]) == 0:
-            raise BagTopicMissingError(_missing_message(spath, r, {k: len(v) for k, v in data.items()},
-                                                        "required; every message was dropped"))
-    return BagData(path=spath, start=start, end=end, types=types, counts=counts, data=data,
-                   dropped=dropped)
+            raise BagTopicMissingError(
+                _missing_message(
+                    spath, r, {k: len(v) for k, v in data.items()}, "required; every message was dropped"
+                )
+            )
+    return BagData(path=spath, start=start, end=end, types=types, counts=counts, data=data, dropped=dropped)
 
 
 # ---------------------------------------------------------------------------- writing
@@ -445,8 +481,10 @@ _ROS1_DEFS: Dict[str, str] = {
     "geometry_msgs/Twist": "geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular",
     "geometry_msgs/PoseWithCovariance": "geometry_msgs/Pose pose\nfloat64[36] covariance",
     "geometry_msgs/TwistWithCovariance": "geometry_msgs/Twist twist\nfloat64[36] covariance",
-    "nav_msgs/Odometry": ("std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\n"
-                          "geometry_msgs/TwistWithCovariance twist"),
+    "nav_msgs/Odometry": (
+        "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\n"
+        "geometry_msgs/TwistWithCovariance twist"
+    ),
 }
 
 
@@ -460,15 +498,16 @@ def _ros1_deps(name: str, out: List[str]) -> None:
 
 def _ros1_md5(name: str) -> str:
     import hashlib
+
     lines = []
     for line in _ROS1_DEFS[name].splitlines():
         typ, field_name = line.split()
         base = typ.split("[")[0]
         if base in _ROS1_DEFS:
-            typ = _ros1_md5(base) + typ[len(base):]
+            typ = _ros1_md5(base) + typ[len(base) :]
             typ = typ.split("[")[0]  # ROS 1 hashes nested types without the array suffix
         lines.append(f"{typ} {field_name}")
-    return hashlib.md5("\n".join(lines).encode()).hexdigest()  # noqa: S324 (ROS 1's own hash)
+    return hashlib.md5("\n".join(lines).encode()).hexdigest()
 
 
 def ros1_msgdef(msgtype: str) -> Tuple[str, str]:
@@ -510,8 +549,8 @@ class _Ros1Buf:
         return self
 
     def time(self, t: float) -> _Ros1Buf:
-        sec = int(math.floor(t))
-        nsec = int(round((t - sec) * 1e9))
+        sec = math.floor(t)
+        nsec = round((t - sec) * 1e9)
         if nsec >= 1_000_000_000:
             sec, nsec = sec + 1, nsec - 1_000_000_000
         self.parts.append(struct.pack("<II", sec, nsec))
@@ -528,7 +567,7 @@ class _Ros1Buf:
 
 
 def _ns(t: float) -> int:
-    return int(round(t * 1e9))
+    return round(t * 1e9)
 
 
 class BagWriter:
@@ -600,8 +639,17 @@ class BagWriter:
         self._writer.write(self._conn(topic, msgtype, latching), _ns(t), data)
 
     # -- message types
-    def write_pose(self, topic: str, t: float, x: float, y: float, yaw: float = 0.0,
-                   stamp: Optional[float] = None, frame_id: str = "world", z: float = 0.0) -> None:
+    def write_pose(
+        self,
+        topic: str,
+        t: float,
+        x: float,
+        y: float,
+        yaw: float = 0.0,
+        stamp: Optional[float] = None,
+        frame_id: str = "world",
+        z: float = 0.0,
+    ) -> None:
         """``geometry_msgs/PoseStamped`` with the heading ``yaw`` [rad] as a rotation about z."""
         b = _Ros1Buf().header(self._seqno(topic, None), t if stamp is None else stamp, frame_id)
         self._write(topic, "geometry_msgs/msg/PoseStamped", t, b.pose(x, y, z, yaw).bytes())
@@ -610,8 +658,16 @@ class BagWriter:
         """``geometry_msgs/Twist`` with ``linear.x = v`` [m/s], ``angular.z = w`` [rad/s]."""
         self._write(topic, "geometry_msgs/msg/Twist", t, _Ros1Buf().f64(v, 0, 0, 0, 0, w).bytes())
 
-    def write_point(self, topic: str, t: float, x: float, y: float, stamp: Optional[float] = None,
-                    frame_id: str = "world", z: float = 0.0) -> None:
+    def write_point(
+        self,
+        topic: str,
+        t: float,
+        x: float,
+        y: float,
+        stamp: Optional[float] = None,
+        frame_id: str = "world",
+        z: float = 0.0,
+    ) -> None:
         """``geometry_msgs/PointStamped``."""
         b = _Ros1Buf().header(self._seqno(topic, None), t if stamp is None else stamp, frame_id)
         self._write(topic, "geometry_msgs/msg/PointStamped", t, b.f64(x, y, z).bytes())
@@ -624,15 +680,31 @@ class BagWriter:
         """``std_msgs/UInt32``."""
         self._write(topic, "std_msgs/msg/UInt32", t, _Ros1Buf().u32(int(value)).bytes())
 
-    def write_header(self, topic: str, t: float, stamp: Optional[float] = None, frame_id: str = "",
-                     seq: Optional[int] = None) -> None:
+    def write_header(
+        self,
+        topic: str,
+        t: float,
+        stamp: Optional[float] = None,
+        frame_id: str = "",
+        seq: Optional[int] = None,
+    ) -> None:
         """``std_msgs/Header`` (the executor's ``link/request``)."""
         b = _Ros1Buf().header(self._seqno(topic, seq), t if stamp is None else stamp, frame_id)
         self._write(topic, "std_msgs/msg/Header", t, b.bytes())
 
-    def write_odometry(self, topic: str, t: float, x: float, y: float, yaw: float, v: float = 0.0,
-                       w: float = 0.0, stamp: Optional[float] = None, frame_id: str = "odom",
-                       child_frame_id: str = "base_footprint") -> None:
+    def write_odometry(
+        self,
+        topic: str,
+        t: float,
+        x: float,
+        y: float,
+        yaw: float,
+        v: float = 0.0,
+        w: float = 0.0,
+        stamp: Optional[float] = None,
+        frame_id: str = "odom",
+        child_frame_id: str = "base_footprint",
+    ) -> None:
         """``nav_msgs/Odometry`` (pose and twist, zero covariances)."""
         b = _Ros1Buf().header(self._seqno(topic, None), t if stamp is None else stamp, frame_id)
         b.string(child_frame_id).pose(x, y, 0.0, yaw).f64(*([0.0] * 36))

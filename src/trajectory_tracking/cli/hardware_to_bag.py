@@ -1,0 +1,219 @@
+"""``hardware_to_bag CSV OUT.bag``: a thesis hardware recording as a bag, for the same ``report``.
+
+The thesis' hardware CSV (``../shared/thesis-data/hardware_results.csv``) has one row per
+quantity and one column per sample: row 0 ``x`` [m], row 1 ``y`` [m] of the base point measured
+by the OptiTrack, row 2 the heading [rad]. It has no time column and the thesis does not
+record the sample period, so the converter takes it from ``--rate-hz`` (default **10 Hz**, the
+OptiTrack stream rate of the thesis' set-up; the data's median step of 1.4 mm suggests the log
+may have been written at the 120 Hz command rate instead, which gives the Burger's usual
+0.17 m/s: pass ``--rate-hz 120`` for that reading).
+
+Written topics (bag time = ``header.stamp``, from ``--start-s``):
+
+* ``/vrpn_client_node/zb/pose`` (geometry_msgs/PoseStamped, frame ``world``): the samples,
+  heading as the orientation;
+* ``/vrpn_client_node/zc/pose``: the centroid ``z_b − ℓ (cos θ, sin θ)`` (2.2), ``ℓ = --l``;
+* with ``--trajectory``: ``/executor/reference`` (geometry_msgs/PointStamped) ``z_r`` sampled
+  at the pose times from the trajectory's start (shifted by ``--trajectory-delay-s``), while
+  the trajectory lasts;
+* ``/executor/status`` (std_msgs/String JSON), once: ``mode`` ``hardware_csv``, ``l_m`` and,
+  when given, ``k``, ``m``, ``epsilon_m`` (so ``report`` uses them).
+
+Exit status 0, or 2 with one ``error: ...`` line (unreadable CSV, NaN, bad arguments).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+
+from trajectory_tracking import bagio
+from trajectory_tracking.errors import TrackingError
+
+#: Base-point offset of the thesis' hardware run (Experiment 2) [m].
+HARDWARE_L_M = 0.0469
+
+
+class CsvError(TrackingError):
+    """The hardware CSV is malformed."""
+
+
+def load_hardware_csv(path: str) -> np.ndarray:
+    """The thesis' hardware CSV as an array of shape (3, N): x [m], y [m], heading [rad].
+
+    Raises:
+        CsvError: missing file, not numbers, fewer than 3 rows or 2 samples, NaN/Inf.
+    """
+    try:
+        with open(path, encoding="utf-8") as fh:
+            rows = [line.strip() for line in fh if line.strip() and not line.lstrip().startswith("#")]
+    except OSError as exc:
+        raise CsvError(f"{path}: {exc.strerror or exc}") from None
+    data: List[List[float]] = []
+    for i, line in enumerate(rows):
+        try:
+            data.append([float(v) for v in line.split(",")])
+        except ValueError:
+            raise CsvError(f"{path}: row {i + 1}: not comma-separated numbers") from None
+    if len(data) < 3:
+        raise CsvError(f"{path}: need 3 rows (x, y, heading), got {len(data)}")
+    n = len(data[0])
+    if any(len(r) != n for r in data[:3]):
+        raise CsvError(
+            f"{path}: rows 1-3 must have the same number of samples, got {[len(r) for r in data[:3]]}"
+        )
+    arr = np.asarray(data[:3], dtype=float)
+    if n < 2:
+        raise CsvError(f"{path}: need at least 2 samples, got {n}")
+    bad = np.flatnonzero(~np.all(np.isfinite(arr), axis=0))
+    if bad.size:
+        raise CsvError(
+            f"{path}: sample {bad[0] + 1} (column {bad[0] + 1}) is not finite: {arr[:, bad[0]].tolist()}"
+        )
+    return arr
+
+
+def convert(
+    csv_path: str,
+    out: str,
+    rate_hz: float = 10.0,
+    start_s: float = 1.0,
+    trajectory: Optional[str] = None,
+    trajectory_delay_s: float = 0.0,
+    l_m: float = HARDWARE_L_M,
+    k: Optional[float] = None,
+    m: Optional[float] = None,
+    epsilon_m: Optional[float] = None,
+    overwrite: bool = False,
+) -> Dict[str, Any]:
+    """Write the bag; see the module docstring.
+
+    Returns:
+        What was written: ``samples``, ``duration_s``, ``reference_samples``, ``path``.
+    """
+    arr = load_hardware_csv(csv_path)
+    n = arr.shape[1]
+    t = start_s + np.arange(n) / rate_hz
+    traj = None
+    if trajectory is not None:
+        from trajectory_tracking.trajectory import load
+
+        traj = load(trajectory)
+    status: Dict[str, Any] = {
+        "state": "running",
+        "mode": "hardware_csv",
+        "l_m": l_m,
+        "source": Path(csv_path).name,
+        "rate_hz_assumed": rate_hz,
+    }
+    for key, val in (("k", k), ("m", m), ("epsilon_m", epsilon_m)):
+        if val is not None:
+            status[key] = val
+    n_ref = 0
+    with bagio.BagWriter(out, overwrite=overwrite) as w:
+        w.write_string(bagio.STATUS, float(t[0]), json.dumps(status), latching=True)
+        for i in range(n):
+            x, y, th = (float(v) for v in arr[:, i])
+            ti = float(t[i])
+            w.write_pose(bagio.RAW_ZB, ti, x, y, th)
+            w.write_pose(bagio.RAW_ZC, ti, x - l_m * math.cos(th), y - l_m * math.sin(th), th)
+            if traj is not None:
+                tau = ti - start_s - trajectory_delay_s + traj.t_start
+                if traj.t_start <= tau <= traj.t_end:
+                    zr = traj.sample(tau)
+                    w.write_point(bagio.REFERENCE, ti, float(zr[0]), float(zr[1]))
+                    n_ref += 1
+    return {"path": out, "samples": n, "duration_s": float(t[-1] - t[0]), "reference_samples": n_ref}
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return v
+
+
+def _finite(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return v
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Run the command; see the module docstring."""
+    ap = argparse.ArgumentParser(
+        prog="hardware_to_bag",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument(
+        "csv", help="hardware CSV: rows x, y, heading (e.g. ../shared/thesis-data/hardware_results.csv)"
+    )
+    ap.add_argument("out", help="the bag to write")
+    ap.add_argument(
+        "--rate-hz",
+        type=_positive,
+        default=10.0,
+        help="sample rate of the CSV [Hz] (not recorded in the thesis; default 10, the OptiTrack stream)",
+    )
+    ap.add_argument(
+        "--start-s", type=_positive, default=1.0, help="bag time of the first sample [s] (default 1)"
+    )
+    ap.add_argument("--trajectory", help="reference: a shipped trajectory name or a trajectory CSV (t,x,y)")
+    ap.add_argument(
+        "--trajectory-delay-s",
+        type=_finite,
+        default=0.0,
+        help="the reference starts this long after the first sample [s] (default 0)",
+    )
+    ap.add_argument(
+        "--l",
+        type=_positive,
+        default=HARDWARE_L_M,
+        help=f"base-point offset ℓ [m] (default {HARDWARE_L_M}, the thesis' hardware run)",
+    )
+    ap.add_argument("--k", type=_positive, help="gain k used on the robot (stored in the status)")
+    ap.add_argument("--m", type=_positive, help="saturation m used on the robot (stored in the status)")
+    ap.add_argument("--epsilon", type=_positive, help="ε [m] for the report (stored in the status)")
+    ap.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
+    args = ap.parse_args(argv)
+    try:
+        info = convert(
+            args.csv,
+            args.out,
+            rate_hz=args.rate_hz,
+            start_s=args.start_s,
+            trajectory=args.trajectory,
+            trajectory_delay_s=args.trajectory_delay_s,
+            l_m=args.l,
+            k=args.k,
+            m=args.m,
+            epsilon_m=args.epsilon,
+            overwrite=args.overwrite,
+        )
+    except (TrackingError, OSError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(
+        f"hardware_to_bag: {info['samples']} samples at {args.rate_hz:g} Hz (assumed: the thesis does not "
+        f"record the period) = {info['duration_s']:.1f} s, reference samples {info['reference_samples']} "
+        f"-> {info['path']}"
+    )
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,151 @@
+"""``report BAG``: metrics (JSON) and PNG figures of a recorded run, without ROS (``rosbags`` only).
+
+Usage::
+
+    report run.bag [--out DIR] [--epsilon E] [--fail-on-violation] [--bound-tolerance M]
+                   [--v-max V] [--w-max W] [--l L] [--rate-hz R] [--pose-topic TOPIC]
+
+Writes ``DIR/metrics.json`` and ``DIR/report*.png`` (default ``DIR``: the bag's name without
+``.bag``, next to it) and prints the main metrics. Exit status: 0; 1 with
+``--fail-on-violation`` when a velocity limit, a velocity bound (2.15) or the error bound in
+force was broken; 2 when the bag cannot be used (unreadable, a topic missing, NaN messages,
+bad arguments), with one ``error: ...`` line and no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import List, Optional
+
+from trajectory_tracking import bagio
+from trajectory_tracking.errors import TrackingError
+
+EXIT_VIOLATION = 1
+EXIT_ERROR = 2
+
+
+def _positive(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
+    return v
+
+
+def _nonneg(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
+    return v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser."""
+    ap = argparse.ArgumentParser(
+        prog="report",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument("bag", help="a ROS 1 bag recorded by record.launch (or made by hardware_to_bag)")
+    ap.add_argument("--out", help="output directory (default: next to the bag, named after it)")
+    ap.add_argument("--epsilon", type=_positive, help="tolerance ε [m] (default: the executor's, else 0.05)")
+    ap.add_argument(
+        "--fail-on-violation",
+        action="store_true",
+        help="exit 1 when a limit, a velocity bound or the error bound was broken",
+    )
+    ap.add_argument(
+        "--bound-tolerance",
+        type=_nonneg,
+        default=0.005,
+        help="the error breaks the bound only by more than this [m] (default 0.005)",
+    )
+    ap.add_argument(
+        "--v-max", type=_positive, help="linear velocity limit [m/s] (default: status, else 0.22)"
+    )
+    ap.add_argument(
+        "--w-max", type=_positive, help="angular velocity limit [rad/s] (default: status, else 2.84)"
+    )
+    ap.add_argument("--l", type=_positive, help="base-point offset ℓ [m] (default: status, else 0.0476)")
+    ap.add_argument("--rate-hz", type=_positive, help="nominal command rate [Hz] (default: status, else 120)")
+    ap.add_argument(
+        "--pose-topic", default=bagio.RAW_ZB, help=f"measured base point (default {bagio.RAW_ZB})"
+    )
+    ap.add_argument("--no-figures", action="store_true", help="metrics only")
+    ap.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    return ap
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Run the command; see the module docstring."""
+    args = build_parser().parse_args(argv)
+    from trajectory_tracking import report as rp
+
+    params = rp.ReportParams(
+        epsilon_m=args.epsilon,
+        v_max_mps=args.v_max,
+        w_max_radps=args.w_max,
+        l_m=args.l,
+        rate_hz=args.rate_hz,
+        bound_tolerance_m=args.bound_tolerance,
+        pose_topic=bagio.normalize_topic(args.pose_topic),
+    )
+    bag_path = Path(args.bag)
+    out = Path(args.out) if args.out else bag_path.with_suffix("")
+    try:
+        bag = rp.load_bag(bag_path, params)
+        rep = rp.analyse(bag, params)
+        metrics_path = rp.write_metrics(rep, out / "metrics.json")
+        figures = [] if args.no_figures else rp.write_figures(rep, out, title=bag_path.name)
+    except TrackingError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    except OSError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_ERROR
+    m = rep.metrics
+    if not args.quiet:
+        rate = m["command_rate"]
+        jit = rate["jitter_ms"]
+        lines = [
+            f"report {bag_path} (mode {m['mode'] or '?'}, {m['tracked_s']:.1f} s tracked, {m['samples']} poses)",
+            f"  error RMS {m['rms_error_m']:.4f} m, max {m['max_error_m']:.4f} m, final {m['final_error_m']:.4f} m, "
+            f"within ε={m['epsilon_m']:g} m {100 * m['fraction_within_epsilon']:.1f} % of the time",
+            f"  bound violations {m['bound_violations']} of {m['bound_samples']} samples "
+            f"(tolerance {m['bound_tolerance_m']:g} m)",
+            f"  limit violations v {m['limit_violations']['v']}, w {m['limit_violations']['w']}; "
+            f"velocity-bound violations {m['velocity_bound_violations']['total']}"
+            + (
+                ""
+                if m["velocity_bound_violations"]["checked"]
+                else f" (not checked: {m['velocity_bound_violations']['reason']})"
+            ),
+            f"  transmissions {m['transmissions']} ({m['transmissions_source']}), requests {m['requests']}",
+        ]
+        if rate["achieved_hz"] is not None:
+            lines.append(
+                f"  cmd_vel {rate['achieved_hz']:.2f} Hz (nominal {rate['nominal_hz']:g}), jitter p50 "
+                f"{jit['p50']:.2f} ms, p99 {jit['p99']:.2f} ms, max {jit['max']:.2f} ms"
+            )
+        for note in m["notes"]:
+            lines.append(f"  note: {note}")
+        lines.append(f"  metrics {metrics_path}")
+        for f in figures:
+            lines.append(f"  figure  {f}")
+        print("\n".join(lines))
+    if args.fail_on_violation and rep.violations:
+        print(f"error: {rep.violations} violation(s) in {bag_path} (see {metrics_path})", file=sys.stderr)
+        return EXIT_VIOLATION
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
