@@ -116,9 +116,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         rate = m["command_rate"]
         jit = rate["jitter_ms"]
         lines = [
-            f"report {bag_path} (mode {m['mode'] or '?'}, {m['tracked_s']:.1f} s tracked, {m['samples']} poses)",
-            f"  error RMS {m['rms_error_m']:.4f} m, max {m['max_error_m']:.4f} m, final {m['final_error_m']:.4f} m, "
-            f"within ε={m['epsilon_m']:g} m {100 * m['fraction_within_epsilon']:.1f} % of the time",
+            f"report {bag_path} (mode {m['mode'] or '?'}, {m['tracked_s']:.1f} s tracked, "
+            f"{m['samples']} poses)",
+            f"  error RMS {m['rms_error_m']:.4f} m, max {m['max_error_m']:.4f} m, "
+            f"final {m['final_error_m']:.4f} m, within ε={m['epsilon_m']:g} m "
+            f"{100 * m['fraction_within_epsilon']:.1f} % of the time",
             f"  bound violations {m['bound_violations']} of {m['bound_samples']} samples "
             f"(tolerance {m['bound_tolerance_m']:g} m)",
             f"  limit violations v {m['limit_violations']['v']}, w {m['limit_violations']['w']}; "
