@@ -397,6 +397,7 @@ def simulate(
     limits: Optional[Tuple[float, float]] = None,
     group_labels: Optional[Sequence[str]] = None,
     noise_bounds: str = "a_priori",
+    clamp: bool = False,
 ) -> SimResult:
     """Simulate ``trials`` runs of a controller on a trajectory (vectorized over trials).
 
@@ -422,7 +423,8 @@ def simulate(
         trials: trials per group.
         seed: seed of the :class:`numpy.random.Generator`.
         integrator: one of :data:`INTEGRATORS`.
-        limits: robot limits ``(v_max, w_max)`` [m/s, rad/s] for the summary (never clipped).
+        limits: robot limits ``(v_max, w_max)`` [m/s, rad/s] for the summary (clipped only with
+            ``clamp``).
         group_labels: a label per group.
         noise_bounds: for command-relative noise, which ``n̄_v, n̄_w`` the guarantees get:
             ``"a_priori"`` (from ``|v| ≤ v_r,max + k m``, ``|w| ≤ (v_r,max + k m) / ℓ``, known
@@ -430,6 +432,9 @@ def simulate(
             ``|v|``, ``|w|`` of the group: every trial's noise satisfies (3.1) with them, so
             Lemma 6 applies to it, but they are known only after the run). Absolute and
             reference-relative noise have exact a priori bounds either way.
+        clamp: saturate the commands to ``limits`` (:func:`trajectory_tracking.model.clamp_command`)
+            as a real robot does; the guarantees assume unclipped commands, so trials whose
+            commands were clipped get no error bound (the reason says so).
 
     Returns:
         The :class:`SimResult`.
@@ -487,6 +492,10 @@ def simulate(
             f"must be 'a_priori' or 'observed', got {noise_bounds!r}")
     if limits is not None:
         require(limits[0] > 0 and limits[1] > 0, "--v-max/--w-max", f"must be > 0, got {limits!r}")
+    require(not clamp or limits is not None, "clamp", "needs limits")
+    robot = None
+    if clamp and limits is not None:
+        robot = model.RobotLimits(v_max=float(limits[0]), w_max=float(limits[1]), l=l)
 
     T = G * trials
     group = np.repeat(np.arange(G), trials)
@@ -532,6 +541,7 @@ def simulate(
     nw_h = np.empty((T, S))
     e_h = np.empty((T, S))
     trig = np.zeros((T, S), dtype=bool)
+    clipped = np.zeros(T, dtype=bool)
     thh_h: Optional[FloatArray] = None if controller == "continuous" else np.empty((T, S))
 
     zr, zrd = ref.zr, ref.zr_dot
@@ -619,6 +629,10 @@ def simulate(
 
         v = np.asarray(v, dtype=float)
         w = np.asarray(w, dtype=float)
+        if robot is not None:
+            vc, wc = model.clamp_command(v, w, robot)
+            clipped |= (vc != v) | (wc != w)
+            v, w = np.asarray(vc, dtype=float), np.asarray(wc, dtype=float)
         v_h[:, s] = v
         w_h[:, s] = w
         # executed velocities (3.1)
@@ -720,6 +734,16 @@ def simulate(
     else:
         reasons = ["open loop: no guarantee"] * G
 
+    if clipped.any() and bound is not None:
+        bound_valid &= ~clipped
+        for gi in range(G):
+            if clipped[group == gi].any() and not reasons[gi]:
+                n_clip = int(clipped[group == gi].sum())
+                reasons[gi] = (f"commands clipped to the limits in {n_clip} trial(s):"
+                               " the guarantee assumes unclipped commands")
+        if not bound_valid.any():
+            bound = None
+    extra["clipped_trials"] = int(clipped.sum())
     return SimResult(
         controller=controller, integrator=integrator, t=tt, zr=zr, v_r=ref.v_r, zb=zb_h, zc=zc_h,
         theta=th_h, theta_hat=thh_h, v=v_h, w=w_h, n_v=nv_h, n_w=nw_h, e_norm=e_h, bound=bound,

@@ -1,0 +1,98 @@
+r"""``experiments``: reproduce the thesis' simulated experiments headless (PNG figures + JSON metrics).
+
+Examples::
+
+    experiments all --out out/experiments
+    experiments 2 --out out/exp2 --logo ../shared/thesis-data/logo.csv \\
+        --hardware ../shared/thesis-data/hardware_results.csv
+
+Experiment 2 needs ``--logo`` and ``--hardware`` (the thesis' files); without them it is skipped
+with a message. Exit status: 0 on success, 2 on a bad parameter or input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any, List, Optional, Sequence
+
+from trajectory_tracking.errors import TrackingError
+
+CHOICES = ("1", "2", "3", "4", "6", "7", "all")
+
+
+class _ArgError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> Any:
+        raise _ArgError(message)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``experiments``."""
+    p = _Parser(
+        prog="experiments", description="Reproduce the thesis' simulated experiments (figures + JSON)."
+    )
+    p.add_argument("which", nargs="+", choices=CHOICES, help="experiment numbers, or all")
+    p.add_argument("--out", type=Path, required=True, help="output directory")
+    p.add_argument("--logo", type=Path, default=None, help="the thesis' logo.csv (experiment 2)")
+    p.add_argument(
+        "--hardware", type=Path, default=None, help="the thesis' hardware_results.csv (experiment 2)"
+    )
+    p.add_argument(
+        "--trials", type=int, default=None, help="Monte Carlo trials per level (default: the thesis')"
+    )
+    p.add_argument("--seed", type=int, default=None, help="seed (default 2024)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no log")
+    return p
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Entry point of ``experiments``; returns the exit status."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except _ArgError as exc:
+        print(f"error: {exc} (see experiments --help)", file=sys.stderr)
+        return 2
+    from trajectory_tracking import experiments as ex
+
+    which: List[int] = list(ex.EXPERIMENTS) if "all" in args.which else sorted({int(w) for w in args.which})
+    if args.trials is not None and args.trials < 1:
+        print(f"error: --trials: must be >= 1, got {args.trials}", file=sys.stderr)
+        return 2
+    for name in ("logo", "hardware"):
+        f = getattr(args, name)
+        if f is not None and not f.is_file():
+            print(f"error: --{name}: {f}: no such file", file=sys.stderr)
+            return 2
+
+    def log(line: str) -> None:
+        if not args.quiet:
+            print(line)
+
+    try:
+        ex.run(
+            which,
+            args.out,
+            logo=args.logo,
+            hardware=args.hardware,
+            trials=args.trials,
+            seed=ex.SEED if args.seed is None else args.seed,
+            quiet=args.quiet,
+            log=log,
+        )
+    except TrackingError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
