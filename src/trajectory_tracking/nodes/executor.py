@@ -1,0 +1,571 @@
+"""ROS node ``executor``: publishes ``cmd_vel`` at ``rate_hz`` from delivered poses and a trajectory.
+
+A thin wrapper over :class:`trajectory_tracking.executor.Executor` (all the logic, pure and
+tested without ROS). The command loop runs in a dedicated thread, independent of pose arrival
+(see ``~loop``); poses only update the executor's state. Modes, heading sources and safety
+behaviour: see :mod:`trajectory_tracking.executor` and ``docs/README_executor.md``.
+
+Topics:
+    subscribes ``~zb_topic`` (link/zb/pose), ``~zc_topic`` (link/zc/pose): geometry_msgs/PoseStamped,
+        tcp_nodelay, queue 1; ``~trajectory_topic`` (trajectory): nav_msgs/Path whose poses'
+        ``header.stamp`` are the sample times (relative to the first), used when ``~trajectory``
+        is empty (or when not running).
+    publishes ``cmd_vel`` (geometry_msgs/Twist, ``rate_hz``), ``link/request`` (std_msgs/Header,
+        intermittent mode), ``executor/status`` (std_msgs/String, JSON, ``~status_rate_hz``),
+        ``executor/reference`` (geometry_msgs/PointStamped, ``~reference_rate_hz``),
+        ``executor/markers`` (visualization_msgs/MarkerArray, ``~marker_rate_hz``).
+    service ``executor/start`` (std_srvs/Trigger): start (``start_on: service``) or resume after a
+        segment's stop.
+
+Parameters (private; defaults in brackets; commented in ``config/burger.yaml`` and
+``config/executor.yaml``):
+    Control (validated by :class:`~trajectory_tracking.executor.ExecutorParams`):
+    ~mode (closed_loop), ~heading_source (orientation), ~start_on (receipt), ~l_m (0.0476 m),
+    ~v_max_mps (0.22), ~w_max_radps (2.84), ~k (unset: tuned by (2.18)), ~m (unset: tuned),
+    ~tune_margin (0.9), ~epsilon_m (0.05 m), ~p (0.25), ~noise_v_max_mps (0.01),
+    ~noise_w_max_radps (0.1), ~delay_s (0.12 s), ~rate_hz (120 Hz), ~pose_timeout_s (0.5 s),
+    ~segment_pause_s (1.0 s), ~request_retry_s (0.3 s), ~request_lead_s (0.0 s),
+    ~estimate_gain (0.5), ~estimate_min_step_m (0.004 m), ~history_s (3.0 s).
+    Node:
+    ~trajectory (str, ""): shipped name or CSV path; empty: wait for ``~trajectory_topic``.
+    ~trajectory_topic (str, trajectory), ~zb_topic (str, link/zb/pose), ~zc_topic (str, link/zc/pose),
+    ~cmd_vel_topic (str, cmd_vel), ~request_topic (str, link/request).
+    ~frame_id (str, world): frame of the reference, markers and the mocap.
+    ~status_rate_hz (10), ~reference_rate_hz (30), ~marker_rate_hz (2) [Hz].
+    ~exit_on_finish (bool, false; true in sim.launch's config): print the summary and shut down
+        at the end of the trajectory (a required node then ends the launch).
+    ~exit_on_error (bool, true): on a bad parameter or trajectory, publish zero and exit with
+        status 2; false: stay up in state ``error``, publishing zero velocity and the error status.
+    ~output_dir (str, ""): when set, write run.csv, summary.json and run.png there at the end.
+    ~loop (str, monotonic): ``monotonic`` (thread sleeping to absolute monotonic deadlines; wall
+        time only, falls back to ``rate`` under /use_sim_time), ``rate`` (thread + rospy.Rate),
+        ``timer`` (rospy.Timer; jumps of ROS time are caught in the callback).
+    ~phase_lock (bool, true): ``monotonic`` loop only: nudge the loop's phase by at most
+        ``phase_lock_max_us`` per period so that ticks fall just after pose arrivals (cuts the
+        pose-to-command latency without changing the rate).
+    ~phase_lock_max_us (float, 150), ~phase_lock_target_us (float, 400).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+import rospy
+from geometry_msgs.msg import Point, PointStamped, PoseStamped, Twist
+from nav_msgs.msg import Path
+from std_msgs.msg import ColorRGBA, Header, String
+from std_srvs.srv import Trigger, TriggerResponse
+from visualization_msgs.msg import Marker, MarkerArray
+
+from trajectory_tracking.errors import TrackingError
+from trajectory_tracking.executor import (
+    Executor,
+    ExecutorParams,
+    RollingStats,
+    to_json,
+    write_run_outputs,
+)
+from trajectory_tracking.trajectory import Trajectory, load
+
+EXIT_ERROR = 2
+"""Exit status after a bad parameter or trajectory."""
+
+CONTROL_PARAMS = [f for f in ExecutorParams.__dataclass_fields__]
+
+
+def _twist(v: float, w: float) -> Twist:
+    msg = Twist()
+    msg.linear.x = float(v) if math.isfinite(v) else 0.0
+    msg.angular.z = float(w) if math.isfinite(w) else 0.0
+    return msg
+
+
+def _param(name: str, default: Any, kind: type) -> Any:
+    raw = rospy.get_param("~" + name, default)
+    if kind is bool:
+        if not isinstance(raw, bool):
+            raise TrackingError(f"~{name}: must be true or false, got {raw!r}")
+        return raw
+    if kind is str:
+        if not isinstance(raw, str):
+            raise TrackingError(f"~{name}: must be a string, got {raw!r}")
+        return raw
+    if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(float(raw)):
+        raise TrackingError(f"~{name}: must be a finite number, got {raw!r}")
+    return float(raw)
+
+
+def trajectory_from_path(msg: Path) -> Trajectory:
+    """nav_msgs/Path -> Trajectory: times are the poses' stamps relative to the first.
+
+    Raises:
+        TrajectoryError: fewer than two poses, non-increasing times, non-finite values.
+    """
+    if len(msg.poses) < 2:
+        from trajectory_tracking.errors import TrajectoryError
+
+        raise TrajectoryError(f"trajectory topic: need at least two poses, got {len(msg.poses)}")
+    t0 = msg.poses[0].header.stamp.to_sec()
+    t = [p.header.stamp.to_sec() - t0 for p in msg.poses]
+    xy = [(p.pose.position.x, p.pose.position.y) for p in msg.poses]
+    return Trajectory.from_arrays(t, xy, source="trajectory topic")
+
+
+class ExecutorNode:
+    """The node (see the module docstring)."""
+
+    def __init__(self, pub_cmd: Any, pub_status: Any) -> None:
+        self.lock = threading.RLock()
+        self.exit_code = 0
+        self.done = threading.Event()
+        self.pub_cmd = pub_cmd
+        self.pub_status = pub_status
+        self.exit_on_error = _param("exit_on_error", True, bool)
+        self.exit_on_finish = _param("exit_on_finish", False, bool)
+        self.output_dir = _param("output_dir", "", str)
+        self.frame_id = _param("frame_id", "world", str)
+        self.loop_kind = _param("loop", "monotonic", str)
+        if self.loop_kind not in ("monotonic", "rate", "timer"):
+            raise TrackingError(f"~loop: must be monotonic, rate or timer, got {self.loop_kind!r}")
+        self.phase_lock = _param("phase_lock", True, bool)
+        self.phase_max_s = _param("phase_lock_max_us", 150.0, float) * 1e-6
+        self.phase_target_s = _param("phase_lock_target_us", 400.0, float) * 1e-6
+        self.status_period = 1.0 / max(1e-3, _param("status_rate_hz", 10.0, float))
+        self.reference_period = 1.0 / max(1e-3, _param("reference_rate_hz", 30.0, float))
+        self.marker_period = 1.0 / max(1e-3, _param("marker_rate_hz", 2.0, float))
+        values = {}
+        for name in CONTROL_PARAMS:
+            if rospy.has_param("~" + name):
+                values[name] = rospy.get_param("~" + name)
+        self.params = ExecutorParams.from_mapping(values)  # raises ParameterError naming the parameter
+        self.ex = Executor(self.params)
+        self.traj_name = _param("trajectory", "", str)
+        # -- the rest of the graph
+        self.pub_req = rospy.Publisher(_param("request_topic", "link/request", str), Header, queue_size=1,
+                                       tcp_nodelay=True)
+        self.pub_ref = rospy.Publisher("executor/reference", PointStamped, queue_size=2)
+        self.pub_markers = rospy.Publisher("executor/markers", MarkerArray, queue_size=1, latch=True)
+        self.period_stats = RollingStats(8192)
+        self.latency_stats = RollingStats(4096)
+        self.latest_arrival_mono: Optional[float] = None
+        self.n_ticks = 0
+        self.t_first_mono: Optional[float] = None
+        self.last_tick_mono: Optional[float] = None
+        self.phase_err = 0.0
+        self.next_deadline: Optional[float] = None
+        self.last_cmd: Any = None
+        self.finished_handled = False
+        self.req_seq = 0
+        self.last_status = self.last_ref = self.last_markers = -1e9
+        self.path_marker_sent = False
+        if self.traj_name:
+            traj = load(self.traj_name)  # raises TrajectoryError (file:line: what)
+            self.ex.set_trajectory(traj)  # raises TrajectoryTooFastError (2.18)
+        self._drain_log()
+        self.sub_zb = rospy.Subscriber(_param("zb_topic", "link/zb/pose", str), PoseStamped, self._on_zb,
+                                       queue_size=1, tcp_nodelay=True)
+        self.sub_zc = rospy.Subscriber(_param("zc_topic", "link/zc/pose", str), PoseStamped, self._on_zc,
+                                       queue_size=1, tcp_nodelay=True)
+        self.sub_traj = rospy.Subscriber(_param("trajectory_topic", "trajectory", str), Path,
+                                         self._on_path, queue_size=1)
+        self.srv = rospy.Service("executor/start", Trigger, self._on_start)
+        rospy.loginfo("executor: mode %s, heading %s, %g Hz, loop %s%s; %s", self.params.mode,
+                      self.params.heading_source, self.params.rate_hz, self.loop_kind,
+                      " (phase lock)" if self.phase_lock and self.loop_kind == "monotonic" else "",
+                      "trajectory " + self.traj_name if self.traj_name
+                      else "waiting for a trajectory on the topic")
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_zb(self, msg: PoseStamped) -> None:
+        arrival = time.monotonic()
+        now = rospy.get_time()
+        q = msg.pose.orientation
+        with self.lock:
+            ok = self.ex.on_pose(msg.header.stamp.to_sec(), now, (msg.pose.position.x, msg.pose.position.y),
+                                 (q.x, q.y, q.z, q.w))
+        if ok:
+            self.latest_arrival_mono = arrival
+            if self.phase_lock and self.next_deadline is not None:
+                # the next tick should come phase_target after this arrival
+                period = 1.0 / self.params.rate_hz
+                d = self.next_deadline - arrival
+                err = (d - self.phase_target_s + 0.5 * period) % period - 0.5 * period
+                self.phase_err = err
+        else:
+            c = self.ex.counters
+            rospy.logwarn_throttle(2.0, "executor: pose rejected (stamp %.3f): %d rejected so far"
+                                   " (non-finite %d, out of order %d, future %d, other %d)",
+                                   msg.header.stamp.to_sec(), c.rejected, c.rejected_nonfinite,
+                                   c.rejected_out_of_order, c.rejected_future, c.rejected_other)
+
+    def _on_zc(self, msg: PoseStamped) -> None:
+        if self.params.heading_source != "two_points":
+            return
+        now = rospy.get_time()
+        with self.lock:
+            self.ex.on_zc_pose(msg.header.stamp.to_sec(), now, (msg.pose.position.x, msg.pose.position.y))
+
+    def _on_path(self, msg: Path) -> None:
+        try:
+            traj = trajectory_from_path(msg)
+        except TrackingError as exc:
+            rospy.logerr("executor: trajectory topic rejected: %s", exc)
+            return
+        with self.lock:
+            if self.ex.state in ("running", "paused", "stale_pose"):
+                rospy.logwarn("executor: a trajectory is running; the one received on the topic is ignored")
+                return
+            if self.ex.state == "error":
+                return
+            try:
+                self.ex.set_trajectory(traj)
+            except TrackingError as exc:
+                rospy.logerr("executor: trajectory topic rejected: %s", exc)
+                self._drain_log()
+                return
+            self.finished_handled = False
+            self.path_marker_sent = False
+        rospy.loginfo("executor: trajectory received on the topic: %d samples, %.2f s", len(traj),
+                      traj.duration)
+        self._drain_log()
+
+    def _on_start(self, _req: Any) -> TriggerResponse:
+        with self.lock:
+            ok, message = self.ex.start(rospy.get_time())
+            self.finished_handled = False
+        rospy.loginfo("executor: start service: %s", message)
+        return TriggerResponse(success=ok, message=message)
+
+    # ------------------------------------------------------------------ the loop
+    def tick(self) -> None:
+        """One command: compute, publish cmd_vel (and the request, status, reference, markers)."""
+        mono = time.monotonic()
+        if self.last_tick_mono is not None:
+            self.period_stats.add(mono - self.last_tick_mono)
+        else:
+            self.t_first_mono = mono
+        self.last_tick_mono = mono
+        self.n_ticks += 1
+        now = rospy.get_time()
+        with self.lock:
+            cmd = self.ex.command(now)
+        self.pub_cmd.publish(_twist(cmd.v, cmd.w))
+        if cmd.new_pose and self.latest_arrival_mono is not None:
+            self.latency_stats.add(time.monotonic() - self.latest_arrival_mono)
+        self.last_cmd = cmd
+        if cmd.request:
+            self.req_seq += 1
+            h = Header(seq=self.req_seq, stamp=rospy.Time.from_sec(now), frame_id=self.frame_id)
+            self.pub_req.publish(h)
+        if now - self.last_ref >= self.reference_period and cmd.reference is not None:
+            self.last_ref = now
+            ps = PointStamped()
+            ps.header.stamp = rospy.Time.from_sec(now)
+            ps.header.frame_id = self.frame_id
+            ps.point.x, ps.point.y = cmd.reference
+            self.pub_ref.publish(ps)
+        if now - self.last_status >= self.status_period or abs(now - self.last_status) > 10:
+            self.last_status = now
+            self.publish_status(now)
+        if now - self.last_markers >= self.marker_period or abs(now - self.last_markers) > 10:
+            self.last_markers = now
+            self.publish_markers(now, cmd)
+        self._drain_log()
+        if cmd.state == "finished" and not self.finished_handled:
+            self.finished_handled = True
+            self.publish_status(now)
+            self.finish()
+
+    def status_dict(self, now: float) -> Dict[str, Any]:
+        """The executor's status plus the node's timing statistics."""
+        with self.lock:
+            st = self.ex.status(now)
+        ms = 1e3
+        period = 1.0 / self.params.rate_hz
+        p50 = self.period_stats.percentile(50)
+        st.update({
+            "rate_hz_achieved": (self.n_ticks - 1) / (self.last_tick_mono - self.t_first_mono)
+            if self.n_ticks > 1 and self.last_tick_mono and self.t_first_mono
+            and self.last_tick_mono > self.t_first_mono else None,
+            "period_ms_p50": p50 * ms if p50 is not None else None,
+            "period_jitter_ms_p50": self._jitter_pct(50, period),
+            "period_jitter_ms_p99": self._jitter_pct(99, period),
+            "period_jitter_ms_max": self._jitter_pct(100, period),
+            "latency_ms_p50": _ms(self.latency_stats.percentile(50)),
+            "latency_ms_p99": _ms(self.latency_stats.percentile(99)),
+            "latency_samples": self.latency_stats.count,
+            "loop": self.loop_kind,
+            "ros_time": now,
+        })
+        return st
+
+    def _jitter_pct(self, q: float, period: float) -> Optional[float]:
+        buf = list(self.period_stats._buf)
+        if not buf:
+            return None
+        return float(np.percentile(np.abs(np.asarray(buf) - period), q)) * 1e3
+
+    def publish_status(self, now: float) -> None:
+        """Publish ``executor/status`` (strict JSON)."""
+        self.pub_status.publish(String(data=to_json(self.status_dict(now))))
+
+    def publish_markers(self, now: float, cmd: Any) -> None:
+        """Reference path (once per trajectory), reference point, robot, error-bound circle."""
+        arr = MarkerArray()
+        stamp = rospy.Time.from_sec(now)
+        traj = self.ex.trajectory
+
+        def marker(mid: int, mtype: int, ns: str, rgba: tuple) -> Marker:
+            m = Marker()
+            m.header.frame_id = self.frame_id
+            m.header.stamp = stamp
+            m.ns, m.id, m.type, m.action = ns, mid, mtype, Marker.ADD
+            m.pose.orientation.w = 1.0
+            m.color = ColorRGBA(*rgba)
+            return m
+
+        if traj is not None and not self.path_marker_sent:
+            m = marker(0, Marker.LINE_STRIP, "reference_path", (0.2, 0.4, 1.0, 0.8))
+            step = max(1, len(traj) // 2000)
+            m.points = [Point(float(x), float(y), 0.0) for x, y in traj.xy[::step]]
+            m.scale.x = 0.005
+            arr.markers.append(m)
+            self.path_marker_sent = True
+        if cmd is not None and cmd.reference is not None:
+            m = marker(1, Marker.SPHERE, "reference", (0.1, 0.3, 1.0, 1.0))
+            m.pose.position.x, m.pose.position.y = cmd.reference
+            m.scale.x = m.scale.y = m.scale.z = 0.02
+            arr.markers.append(m)
+            if cmd.bound is not None and cmd.bound > 0:
+                b = marker(3, Marker.CYLINDER, "error_bound", (1.0, 0.6, 0.0, 0.25))
+                b.pose.position.x, b.pose.position.y = cmd.reference
+                b.scale.x = b.scale.y = 2.0 * min(cmd.bound, 10.0)
+                b.scale.z = 0.002
+                arr.markers.append(b)
+        if cmd is not None and cmd.estimate is not None and cmd.theta is not None:
+            r = marker(2, Marker.ARROW, "robot", (0.1, 0.8, 0.2, 1.0))
+            th = cmd.theta
+            l = self.params.l_m  # noqa: E741
+            xc, yc = cmd.estimate[0] - l * math.cos(th), cmd.estimate[1] - l * math.sin(th)
+            r.pose.position.x, r.pose.position.y = xc, yc
+            r.pose.orientation.z, r.pose.orientation.w = math.sin(th / 2), math.cos(th / 2)
+            r.scale.x, r.scale.y, r.scale.z = 0.1, 0.02, 0.02
+            arr.markers.append(r)
+        if arr.markers:
+            self.pub_markers.publish(arr)
+
+    def publish_zero(self, times: int = 3, spacing_s: float = 0.02) -> None:
+        """Publish zero velocity a few times (end, error, shutdown)."""
+        for i in range(times):
+            try:
+                self.pub_cmd.publish(_twist(0.0, 0.0))
+            except Exception:
+                return
+            if i + 1 < times:
+                time.sleep(spacing_s)
+
+    def _drain_log(self) -> None:
+        for line in self.ex.pop_log():
+            if line.startswith("error"):
+                rospy.logerr("executor: %s", line)
+            elif "WARNING" in line or line.startswith(("stale", "reset")):
+                rospy.logwarn("executor: %s", line)
+            else:
+                rospy.loginfo("executor: %s", line)
+
+    def finish(self) -> None:
+        """End of the trajectory: summary, output files, and shutdown when ``exit_on_finish``."""
+        self.publish_zero()
+        with self.lock:
+            summary = self.ex.summary()
+        st = self.status_dict(rospy.get_time())
+        for key in ("rate_hz_achieved", "period_jitter_ms_p50", "period_jitter_ms_p99",
+                    "period_jitter_ms_max", "latency_ms_p50", "latency_ms_p99"):
+            summary[key] = st.get(key)
+        print(format_summary(summary), flush=True)
+        if self.output_dir:
+            try:
+                with self.lock:
+                    paths = write_run_outputs(self.ex, self.output_dir, extra=summary)
+                for p in paths.values():
+                    print(f"executor: wrote {p}", flush=True)
+            except Exception as exc:
+                rospy.logerr("executor: could not write the run outputs to %s: %s", self.output_dir, exc)
+        if self.exit_on_finish:
+            self.done.set()
+            rospy.signal_shutdown("trajectory finished")
+
+    # -- loops
+    def run_rate(self) -> None:
+        """Thread + rospy.Rate (works under simulated time)."""
+        rate = rospy.Rate(self.params.rate_hz)
+        while not rospy.is_shutdown() and not self.done.is_set():
+            try:
+                self.tick()
+                rate.sleep()
+            except rospy.ROSTimeMovedBackwardsException:
+                self._time_backwards()
+                rate = rospy.Rate(self.params.rate_hz)
+            except rospy.ROSInterruptException:
+                break
+            except Exception as exc:
+                self._loop_error(exc)
+
+    def run_monotonic(self) -> None:
+        """Thread sleeping to absolute monotonic deadlines (wall time), with optional phase lock."""
+        period = 1.0 / self.params.rate_hz
+        self.next_deadline = time.monotonic() + period
+        while not rospy.is_shutdown() and not self.done.is_set():
+            try:
+                self.tick()
+            except Exception as exc:
+                self._loop_error(exc)
+            adj = 0.0
+            if self.phase_lock and self.phase_err != 0.0:
+                adj = max(-self.phase_max_s, min(self.phase_max_s, self.phase_err))
+                self.phase_err -= adj
+            self.next_deadline += period + adj
+            now = time.monotonic()
+            if self.next_deadline < now - period:  # fell behind by more than a period: resync
+                self.next_deadline = now + period
+            delay = self.next_deadline - now
+            if delay > 0:
+                time.sleep(delay)
+
+    def run_timer(self) -> None:
+        """rospy.Timer (jitter comparison); jumps of ROS time are caught in the callback."""
+
+        def cb(_ev: Any) -> None:
+            try:
+                self.tick()
+            except Exception as exc:
+                self._loop_error(exc)
+
+        timer = rospy.Timer(rospy.Duration(1.0 / self.params.rate_hz), cb, reset=True)
+        while not rospy.is_shutdown() and not self.done.is_set():
+            self.done.wait(0.2)
+        timer.shutdown()
+
+    def _time_backwards(self) -> None:
+        rospy.logwarn("executor: ROS time moved backwards: zero velocity, executor reset")
+        with self.lock:
+            self.ex.reset("ROS time moved backwards")
+        self.publish_zero(1)
+        self.last_status = self.last_ref = self.last_markers = -1e9
+        self._drain_log()
+
+    def _loop_error(self, exc: Exception) -> None:
+        rospy.logerr_throttle(1.0, "executor: error in the command loop (zero velocity): %s: %s",
+                              type(exc).__name__, exc)
+        self.publish_zero(1)
+
+    def spin(self) -> None:
+        """Run the loop chosen by ``~loop`` until shutdown."""
+        kind = self.loop_kind
+        if kind == "monotonic" and rospy.get_param("/use_sim_time", False):
+            rospy.loginfo("executor: /use_sim_time is set: using the rospy.Rate loop")
+            kind = "rate"
+        if kind == "timer":
+            self.run_timer()
+            return
+        target = self.run_monotonic if kind == "monotonic" else self.run_rate
+        th = threading.Thread(target=target, name="executor_loop", daemon=True)
+        th.start()
+        while th.is_alive() and not rospy.is_shutdown():
+            th.join(0.2)
+
+    def on_shutdown(self) -> None:
+        """``rospy.on_shutdown``: stop the loop and publish zero a few times."""
+        self.done.set()
+        self.publish_zero(times=5, spacing_s=0.02)
+
+
+def _ms(x: Optional[float]) -> Optional[float]:
+    return None if x is None else x * 1e3
+
+
+def format_summary(s: Dict[str, Any]) -> str:
+    """Human-readable run summary (printed at the end)."""
+
+    def f(key: str, scale: float = 1.0, unit: str = "", fmt: str = "{:.4f}") -> str:
+        v = s.get(key)
+        return "n/a" if v is None else fmt.format(v * scale) + unit
+
+    lines = [
+        "==== executor run summary ====",
+        f"trajectory {s.get('trajectory')}  mode {s.get('mode')}  heading {s.get('heading_source')}"
+        f"  k {f('k', fmt='{:.4g}')}  m {f('m', fmt='{:.4g}')}",
+        f"duration {f('duration_s', unit=' s', fmt='{:.2f}')}  state {s.get('state')}",
+        f"error ({s.get('error_source')}): RMS {f('rms_error_m', 100, ' cm', '{:.2f}')}"
+        f"  max {f('max_error_m', 100, ' cm', '{:.2f}')}  final {f('final_error_m', 100, ' cm', '{:.2f}')}",
+        f"transmissions used {s.get('transmissions_used')}  (triggers {s.get('triggers')},"
+        f" poses accepted {s.get('poses_accepted')}, rejected {s.get('rejected_poses')})",
+        f"velocity-limit violations {s.get('velocity_limit_violations')}  (saturated commands"
+        f" {s.get('saturated_commands')}, max |v| {f('max_abs_v_mps', fmt='{:.3f}')} m/s,"
+        f" max |w| {f('max_abs_w_radps', fmt='{:.3f}')} rad/s)",
+        f"rate {f('rate_hz_achieved', fmt='{:.2f}')} Hz  jitter p50/p99/max "
+        f"{f('period_jitter_ms_p50', fmt='{:.3f}')}/{f('period_jitter_ms_p99', fmt='{:.3f}')}/"
+        f"{f('period_jitter_ms_max', fmt='{:.3f}')} ms  latency p50/p99 {f('latency_ms_p50', fmt='{:.2f}')}/"
+        f"{f('latency_ms_p99', fmt='{:.2f}')} ms",
+    ]
+    return "\n".join(lines)
+
+
+def _fail_and_exit(pub: Optional[Any], message: str) -> int:
+    rospy.logfatal("%s: %s (robot kept stopped)", rospy.get_name(), message)
+    if pub is not None:
+        deadline = time.monotonic() + 1.0
+        while pub.get_num_connections() == 0 and time.monotonic() < deadline and not rospy.is_shutdown():
+            time.sleep(0.02)
+        for _ in range(5):
+            pub.publish(_twist(0.0, 0.0))
+            time.sleep(0.02)
+    sys.stderr.flush()
+    return EXIT_ERROR
+
+
+def _stay_in_error(pub_cmd: Any, pub_status: Any, message: str, rate_hz: float) -> int:
+    """``exit_on_error: false``: publish zero and the error status until shutdown."""
+    rospy.logerr("%s: %s; staying up in state error, publishing zero velocity", rospy.get_name(), message)
+    period = 1.0 / rate_hz if rate_hz > 0 else 1.0 / 120.0
+    status = to_json({"state": "error", "reason": message, "error": message})
+    k = 0
+    next_t = time.monotonic()
+    while not rospy.is_shutdown():
+        pub_cmd.publish(_twist(0.0, 0.0))
+        if k % max(1, int(0.1 / period)) == 0:
+            pub_status.publish(String(data=status))
+        k += 1
+        next_t += period
+        time.sleep(max(0.0, next_t - time.monotonic()))
+    return 0
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Entry point of ``scripts/executor``."""
+    rospy.init_node("executor", argv=argv)
+    topic = rospy.get_param("~cmd_vel_topic", "cmd_vel")
+    pub = rospy.Publisher(topic if isinstance(topic, str) and topic else "cmd_vel", Twist, queue_size=1,
+                          tcp_nodelay=True)
+    status_pub = rospy.Publisher("executor/status", String, queue_size=2, latch=True)
+    try:
+        node = ExecutorNode(pub, status_pub)
+    except (TrackingError, ValueError) as exc:
+        if rospy.get_param("~exit_on_error", True) is False:
+            rate = rospy.get_param("~rate_hz", 120.0)
+            ok_rate = (isinstance(rate, (int, float)) and not isinstance(rate, bool) and math.isfinite(rate)
+                       and rate > 0)
+            return _stay_in_error(pub, status_pub, str(exc), float(rate) if ok_rate else 120.0)
+        return _fail_and_exit(pub, str(exc))
+    rospy.on_shutdown(node.on_shutdown)
+    node.spin()
+    return node.exit_code
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
