@@ -416,3 +416,23 @@ def test_thesis_import_cli_round_trip(tmp_path):
     tr = load_csv(out)
     assert len(tr) == 316
     assert tr.comments and "circle.csv" in tr.comments[0]
+
+
+def test_import_cli_synthetic_and_errors(tmp_path, capsys):
+    from trajectory_tracking.cli.trajectories import main_import
+
+    src = write(tmp_path, "10,20,30\n1,2,3\n", "in.csv")
+    out = tmp_path / "out.csv"
+    assert main_import([str(src), str(out), "--h", "0.5", "--scale", "0.1,2", "--offset=-1,1"]) == 0
+    tr = load_csv(out)
+    np.testing.assert_allclose(tr.xy, [[0, 3], [1, 5], [2, 7]])
+    np.testing.assert_allclose(tr.t, [0, 0.5, 1.0])
+    capsys.readouterr()
+    assert main_import([str(tmp_path / "missing.csv"), str(out), "--h", "0.5"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "missing.csv: no such file" in err and "Traceback" not in err
+    assert main_import([str(src), str(out), "--h", "-1"]) == 2
+    assert "error: h:" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as info:
+        main_import([str(src), str(out), "--h", "0.5", "--offset", "abc"])
+    assert info.value.code == 2
