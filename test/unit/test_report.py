@@ -1,0 +1,298 @@
+"""report: metrics and figures from synthetic bags and the thesis' hardware CSV (no ROS)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rosbags")
+pytestmark = pytest.mark.ros
+
+from trajectory_tracking import bagio, report  # noqa: E402
+from trajectory_tracking.bagio import BagTopicMissingError, BagWriter  # noqa: E402
+from trajectory_tracking.cli import hardware_to_bag  # noqa: E402
+from trajectory_tracking.cli import report as report_cli  # noqa: E402
+
+THESIS = Path(__file__).resolve().parents[3] / "shared" / "thesis-data"
+RATE = 120.0
+T0 = 10.0  # bag start [s]
+RUN_S = 6.0
+OFFSET = 0.01  # constant error of the synthetic robot [m]
+
+
+def circle(t: np.ndarray) -> np.ndarray:
+    s = 0.1 * (t - T0)  # 0.1 rad/s on a 0.5 m circle: v_r = 0.05 m/s
+    return np.stack([0.5 * np.cos(s), 0.5 * np.sin(s)], axis=-1)
+
+
+def synthetic_bag(
+    path: Path,
+    *,
+    over_limit: int = 0,
+    bound: Optional[float] = 0.05,
+    nan_cmd: bool = False,
+    with_status: bool = True,
+    with_reference: bool = True,
+    mode: str = "closed_loop",
+    jitter_s: float = 0.0,
+) -> Path:
+    """A closed-loop-like run: reference at 120 Hz, robot 1 cm off it (along x), poses at 10 Hz."""
+    rng = np.random.default_rng(3)
+    with BagWriter(path, overwrite=True) as w:
+        n_cmd = int(RUN_S * RATE)
+        for i in range(n_cmd):
+            t = T0 + i / RATE + (rng.uniform(-jitter_s, jitter_s) if 0 < i < n_cmd - 1 else 0.0)
+            zr = circle(np.array(t))
+            if with_reference:
+                w.write_point(bagio.REFERENCE, t, float(zr[0]), float(zr[1]), stamp=t)
+            v = 0.05
+            if i < over_limit:
+                v = 0.3
+            if nan_cmd and i == 5:
+                v = math.nan
+            w.write_twist(bagio.CMD_VEL, t, v, 0.1)
+        for j in range(int(RUN_S * 10)):
+            t = T0 + j / 10.0
+            zr = circle(np.array(t))
+            w.write_pose(bagio.RAW_ZB, t + 0.002, float(zr[0]) + OFFSET, float(zr[1]), 0.0, stamp=t)
+            w.write_pose(bagio.DELIVERED_ZB, t + 0.05, float(zr[0]) + OFFSET, float(zr[1]), 0.0, stamp=t)
+            w.write_uint32(bagio.TRANSMISSIONS, t + 0.05, j + 1)
+            if mode == "intermittent" and j % 5 == 0:
+                w.write_header(bagio.REQUEST, t + 0.01)
+            if with_status:
+                st = {
+                    "state": "running",
+                    "mode": mode,
+                    "e_norm": OFFSET,
+                    "bound": bound,
+                    "k": 1.0,
+                    "m": 0.1,
+                    "rate_hz": RATE,
+                    "transmissions_used": j + 1,
+                }
+                w.write_string(bagio.STATUS, t + 0.001, json.dumps(st))
+    return path
+
+
+def test_metrics_of_a_known_run(tmp_path: Path) -> None:
+    bag = report.load_bag(synthetic_bag(tmp_path / "run.bag"))
+    rep = report.analyse(bag, report.ReportParams(epsilon_m=0.02))
+    m = rep.metrics
+    assert m["mode"] == "closed_loop"
+    assert m["rms_error_m"] == pytest.approx(OFFSET, abs=1e-6)
+    assert m["max_error_m"] == pytest.approx(OFFSET, abs=1e-6)
+    assert m["final_error_m"] == pytest.approx(OFFSET, abs=1e-6)
+    assert m["fraction_within_epsilon"] == pytest.approx(1.0)
+    assert m["bound_violations"] == 0 and m["bound_samples"] > 50
+    assert m["limit_violations"]["total"] == 0
+    assert m["velocity_bound_violations"]["checked"] and m["velocity_bound_violations"]["total"] == 0
+    assert m["transmissions"] == 60 and m["transmissions_source"] == bagio.TRANSMISSIONS
+    rate = m["command_rate"]
+    assert rate["achieved_hz"] == pytest.approx(RATE, rel=1e-6)
+    assert rate["jitter_ms"]["max"] < 1e-3
+    assert rep.violations == 0
+    # ε below the error: never within
+    m2 = report.analyse(bag, report.ReportParams(epsilon_m=0.005)).metrics
+    assert m2["fraction_within_epsilon"] == 0.0
+    json.dumps(m, allow_nan=False)
+
+
+def test_limit_bound_and_velocity_bound_violations(tmp_path: Path) -> None:
+    bag = report.load_bag(synthetic_bag(tmp_path / "bad.bag", over_limit=7, bound=0.004))
+    rep = report.analyse(bag)
+    m = rep.metrics
+    assert m["limit_violations"]["v"] == 7 and m["limit_violations"]["w"] == 0
+    # v_r + k min(m, e) = 0.05 + 0.01 < 0.3: the same commands break (2.15), except the first,
+    # sent before the first status (no e_norm known yet: not checked)
+    assert m["velocity_bound_violations"]["v"] == 6
+    # error 1 cm > bound 4 mm + tolerance 5 mm
+    assert m["bound_violations"] == m["bound_samples"] > 0
+    assert m["max_error_over_bound_m"] == pytest.approx(OFFSET - 0.004, abs=1e-6)
+    assert rep.violations == 7 + 6 + m["bound_violations"]
+    loose = report.analyse(bag, report.ReportParams(bound_tolerance_m=0.01)).metrics
+    assert loose["bound_violations"] == 0
+
+
+def test_jitter_is_measured(tmp_path: Path) -> None:
+    bag = report.load_bag(synthetic_bag(tmp_path / "jit.bag", jitter_s=0.001))
+    rate = report.analyse(bag).metrics["command_rate"]
+    assert 0.2 < rate["jitter_ms"]["p50"] < 1.2
+    assert rate["jitter_ms"]["max"] <= 2.0 + 1e-6
+
+
+def test_intermittent_skips_2_15_and_counts_requests(tmp_path: Path) -> None:
+    bag = report.load_bag(synthetic_bag(tmp_path / "int.bag", mode="intermittent"))
+    m = report.analyse(bag).metrics
+    assert m["requests"] == 12
+    assert not m["velocity_bound_violations"]["checked"]
+    assert "intermittent" in m["velocity_bound_violations"]["reason"]
+
+
+def test_no_status_uses_defaults_and_says_so(tmp_path: Path) -> None:
+    bag = report.load_bag(synthetic_bag(tmp_path / "nost.bag", with_status=False))
+    rep = report.analyse(bag)
+    assert rep.metrics["epsilon_m"] == report.DEFAULTS["epsilon_m"]
+    assert any("epsilon_m" in n for n in rep.notes)
+    assert rep.metrics["bound_samples"] == 0
+
+
+def test_missing_reference_is_a_clear_error(tmp_path: Path) -> None:
+    p = synthetic_bag(tmp_path / "noref.bag", with_reference=False)
+    with pytest.raises(BagTopicMissingError, match="/executor/reference"):
+        report.load_bag(p)
+
+
+def test_figures_are_written(tmp_path: Path) -> None:
+    bag = report.load_bag(synthetic_bag(tmp_path / "fig.bag", mode="intermittent"))
+    files = report.write_figures(report.analyse(bag), tmp_path / "out")
+    names = sorted(f.name for f in files)
+    assert names == [
+        "report.png",
+        "report_error.png",
+        "report_path.png",
+        "report_triggers.png",
+        "report_velocity.png",
+    ]
+    for f in files:
+        assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and f.stat().st_size > 5000
+
+
+# ---------------------------------------------------------------------------- the command
+def test_cli_ok_and_fail_on_violation(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    good = synthetic_bag(tmp_path / "good.bag")
+    assert report_cli.main([str(good), "--out", str(tmp_path / "g"), "--no-figures"]) == 0
+    metrics = json.loads((tmp_path / "g" / "metrics.json").read_text())
+    assert metrics["rms_error_m"] == pytest.approx(OFFSET, abs=1e-6)
+    assert (
+        report_cli.main([str(good), "--out", str(tmp_path / "g"), "--no-figures", "--fail-on-violation"]) == 0
+    )
+    bad = synthetic_bag(tmp_path / "bad.bag", over_limit=3)
+    assert report_cli.main([str(bad), "--out", str(tmp_path / "b"), "--no-figures"]) == 0
+    assert (
+        report_cli.main([str(bad), "--out", str(tmp_path / "b"), "--no-figures", "--fail-on-violation"]) == 1
+    )
+    err = capsys.readouterr().err
+    assert "violation" in err and "Traceback" not in err
+
+
+def test_cli_default_out_dir_next_to_bag(tmp_path: Path) -> None:
+    good = synthetic_bag(tmp_path / "run_1.bag")
+    assert report_cli.main([str(good), "--quiet"]) == 0
+    assert (tmp_path / "run_1" / "metrics.json").exists()
+    assert (tmp_path / "run_1" / "report.png").exists()
+
+
+@pytest.mark.parametrize("case", ["nan", "missing", "unreadable", "absent", "epsilon"])
+def test_cli_errors_exit_2_without_traceback(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], case: str
+) -> None:
+    if case == "nan":
+        p = synthetic_bag(tmp_path / "nan.bag", nan_cmd=True)
+        want = "non-finite"
+    elif case == "missing":
+        p = synthetic_bag(tmp_path / "noref.bag", with_reference=False)
+        want = "/executor/reference"
+    elif case == "unreadable":
+        p = tmp_path / "junk.bag"
+        p.write_bytes(b"#ROSBAG V2.0\n" + b"\x00" * 64)
+        want = "not a readable ROS 1 bag"
+    elif case == "absent":
+        p = tmp_path / "absent.bag"
+        want = "no such file"
+    else:
+        p = synthetic_bag(tmp_path / "e.bag")
+        with pytest.raises(SystemExit) as info:
+            report_cli.main([str(p), "--epsilon", "-1"])
+        assert info.value.code == 2
+        assert "--epsilon" in capsys.readouterr().err
+        return
+    assert report_cli.main([str(p), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and want in err and "Traceback" not in err
+    assert err.count("\n") == 1
+
+
+def test_cli_runs_as_a_script_without_ros(tmp_path: Path) -> None:
+    """``scripts/report`` with the venv only: no ROS path, no ROS modules imported."""
+    import os
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[2]
+    good = synthetic_bag(tmp_path / "s.bag")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("ROS")}
+    env["PYTHONPATH"] = str(root / "src")
+    code = (
+        "import runpy, sys; sys.argv = ['report', {!r}, '--no-figures', '--quiet']; "
+        "sys.modules['rospy'] = None; sys.modules['rosbag'] = None; "
+        "runpy.run_path({!r}, run_name='__main__')"
+    ).format(str(good), str(root / "scripts" / "report"))
+    res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+
+
+# ---------------------------------------------------------------------------- hardware CSV
+def test_hardware_csv_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.csv"
+    bad.write_text("1,2,3\n4,5,6\n")
+    assert hardware_to_bag.main([str(bad), str(tmp_path / "o.bag")]) == 2
+    assert "need 3 rows" in capsys.readouterr().err
+    bad.write_text("1,2,3\n4,nan,6\n7,8,9\n")
+    assert hardware_to_bag.main([str(bad), str(tmp_path / "o.bag")]) == 2
+    assert "sample 2" in capsys.readouterr().err
+    bad.write_text("1,2\n4,x\n7,8\n")
+    assert hardware_to_bag.main([str(bad), str(tmp_path / "o.bag")]) == 2
+    assert "row 2" in capsys.readouterr().err
+    assert hardware_to_bag.main([str(tmp_path / "absent.csv"), str(tmp_path / "o.bag")]) == 2
+
+
+def test_hardware_csv_synthetic_round_trip(tmp_path: Path) -> None:
+    csv = tmp_path / "hw.csv"
+    n = 50
+    x = np.linspace(0, 0.5, n)
+    th = np.full(n, 0.2)
+    csv.write_text("\n".join(",".join(f"{v:.6f}" for v in row) for row in (x, np.zeros(n), th)) + "\n")
+    out = tmp_path / "hw.bag"
+    info = hardware_to_bag.convert(str(csv), str(out), rate_hz=20.0, start_s=2.0, l_m=0.05)
+    assert info["samples"] == n and info["duration_s"] == pytest.approx((n - 1) / 20.0)
+    bag = bagio.read_bag(out)
+    zb = bag[bagio.RAW_ZB]
+    np.testing.assert_allclose(zb.t, 2.0 + np.arange(n) / 20.0)
+    np.testing.assert_allclose(zb["x"], x, atol=1e-6)
+    np.testing.assert_allclose(zb["yaw"], 0.2, atol=1e-6)
+    zc = bag[bagio.RAW_ZC]
+    np.testing.assert_allclose(zc["x"], x - 0.05 * math.cos(0.2), atol=1e-6)
+    assert json.loads(bag[bagio.STATUS].text[0])["mode"] == "hardware_csv"
+
+
+@pytest.mark.thesis_data
+def test_thesis_hardware_run_through_the_report(tmp_path: Path) -> None:
+    hw = THESIS / "hardware_results.csv"
+    logo = THESIS / "logo.csv"
+    if not (hw.exists() and logo.exists()):
+        pytest.skip(f"thesis data not found at {THESIS} (a clone without ../shared): skipped")
+    from trajectory_tracking.trajectory import import_thesis_csv
+
+    # the logo reference of Experiment 2 (thesis-data README: p / 1000 * 1.5, then the offsets), h = 0.08
+    ref = import_thesis_csv(logo, h=0.08, scale=1.5 / 1000, offset=(-1.5 / 2 * 1.1, -1.5 / 2 * 0.96))
+    ref_csv = tmp_path / "logo.csv"
+    ref.save_csv(ref_csv)
+    # default rate: 10 Hz, stated in the output; 5059 samples -> 505.8 s
+    out10 = tmp_path / "hw10.bag"
+    info = hardware_to_bag.convert(str(hw), str(out10))
+    assert info["samples"] == 5059 and info["duration_s"] == pytest.approx(5058 / 10.0)
+    # the reading under which the run spans the logo's 26 s (5058 periods / 26 s = 194.5 Hz)
+    out = tmp_path / "hw.bag"
+    hardware_to_bag.convert(str(hw), str(out), rate_hz=5058 / 26.0, trajectory=str(ref_csv), k=1.0, m=0.1)
+    rep = report.analyse(report.load_bag(out))
+    m = rep.metrics
+    assert m["samples"] > 5000
+    assert m["rms_error_m"] < 0.05 and m["max_error_m"] < 0.08  # measured: 3.0 cm RMS, 6.2 cm max
+    assert m["transmissions"] is None and m["command_rate"]["achieved_hz"] is None
+    files = report.write_figures(rep, tmp_path / "fig")
+    assert len(files) == 5
