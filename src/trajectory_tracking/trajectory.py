@@ -39,6 +39,21 @@ import numpy as np
 
 from .errors import ParameterError, TrajectoryError
 
+__all__ = [
+    "HEADER",
+    "HEADER_SEGMENT",
+    "Trajectory",
+    "arc_length_resample",
+    "format_csv",
+    "import_thesis_csv",
+    "load",
+    "load_csv",
+    "resolve",
+    "save_csv",
+    "shipped_dirs",
+    "shipped_names",
+]
+
 PathLike = Union[str, "os.PathLike[str]"]
 
 #: Header of a single-segment file and of a multi-segment file.
@@ -59,6 +74,7 @@ class Trajectory:
     """A sampled reference ``z_r(t)`` for the base point.
 
     Arrays are converted to float (int for ``segment``), validated and made read-only.
+    Equality is identity (``eq=False``): compare the arrays to compare contents.
 
     Attributes:
         t: sample times [s], shape (N,), strictly increasing, N >= 2.
@@ -140,6 +156,11 @@ class Trajectory:
         save_csv(path, self, comments=comments)
 
     # ------------------------------------------------------------------ basic properties
+    def __repr__(self) -> str:
+        """Short summary (the arrays are not printed)."""
+        return (f"Trajectory(source={self.source!r}, samples={len(self)}, duration={self.duration:.6g} s, "
+                f"speed_max={self.speed_max:.6g} m/s, segments={self.n_segments})")
+
     def __len__(self) -> int:
         """Number of samples N."""
         return int(self.t.shape[0])
