@@ -369,28 +369,23 @@ def _tube(ax: Any, zr: np.ndarray, radius: np.ndarray, color: str = "tab:red", l
     ax.plot([], [], color=color, alpha=0.3, lw=6, label=label)
 
 
-def experiment_3(
-    out_dir: Path, trials: int = EXP3_TRIALS, seed: int = SEED, quiet: bool = False
-) -> Dict[str, Any]:
-    """Experiment 3, traffic circle with the (3.8) tube: thesis Fig 3.2 (``exp3_traffic_circle.png``)."""
+def experiment_3_run(trials: int = EXP3_TRIALS, seed: int = SEED) -> SimResult:
+    """The Experiment 3 run: robust controller on the traffic circle from the sidewalk."""
     traj = trajmod.load("traffic_circle")
     v0 = np.asarray(traj.velocity()[0], dtype=float)
     th0 = math.atan2(v0[1], v0[0])
     right = np.array([math.sin(th0), -math.cos(th0)])
     zb0 = np.asarray(traj.xy[0], dtype=float) + EXP3_START_OFFSET_M * right
     noise = NoiseModel(a=EXP3_NOISE[0], b=EXP3_NOISE[1], relative_to="reference")
-    res = simulate(
-        traj,
-        "robust",
-        l=EXP3_L_M,
-        k=EXP3_K,
-        m=EXP3_M,
-        start_base=(zb0[0], zb0[1], th0),
-        noise=noise,
-        delay_steps=0,
-        trials=trials,
-        seed=seed,
-    )
+    return simulate(traj, "robust", l=EXP3_L_M, k=EXP3_K, m=EXP3_M, start_base=(zb0[0], zb0[1], th0),
+                    noise=noise, delay_steps=0, trials=trials, seed=seed)
+
+
+def experiment_3(
+    out_dir: Path, trials: int = EXP3_TRIALS, seed: int = SEED, quiet: bool = False
+) -> Dict[str, Any]:
+    """Experiment 3, traffic circle with the (3.8) tube: thesis Fig 3.2 (``exp3_traffic_circle.png``)."""
+    res = experiment_3_run(trials, seed)
     fig, ax = pl.figure(1, 2, (13, 5.5))
     a = ax[0, 0]
     if res.bound is not None:
@@ -408,7 +403,7 @@ def experiment_3(
     pl.save(fig, out_dir / "exp3_traffic_circle.png")
     d = _summary(res)[0]
     if res.bound is not None:
-        d["min_margin_to_3_8"] = float(np.min(res.bound - res.e_norm))
+        d["min_margin_to_3_8_after_t0"] = float(np.min((res.bound - res.e_norm)[:, 1:]))
     return {
         "experiment": 3,
         "figures": ["exp3_traffic_circle.png"],
