@@ -1,0 +1,234 @@
+"""Unit tests of the simulator (trajectory_tracking.simulation) and the noise models."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from trajectory_tracking import trajectory
+from trajectory_tracking.errors import ParameterError, TrackingError
+from trajectory_tracking.noise import NoiseModel, smooth_unit_noise
+from trajectory_tracking.simulation import make_reference, simulate
+
+SEED = 11
+L = 0.3
+START = (1.6, 1.0, math.pi / 4)
+
+#: Lag-1 autocorrelation above which noise counts as smooth (uniform i.i.d. is ~0).
+SMOOTH_AUTOCORR_MIN = 0.9
+
+
+@pytest.fixture(scope="module")
+def circle() -> trajectory.Trajectory:
+    return trajectory.load("circle")
+
+
+@pytest.fixture(scope="module")
+def lane() -> trajectory.Trajectory:
+    return trajectory.load("lane_change")
+
+
+# ----------------------------------------------------------------------------------- reference
+def test_reference_forward_difference(circle):
+    ref = make_reference(circle)
+    assert ref.h == pytest.approx(0.02)
+    np.testing.assert_allclose(ref.zr_dot[:-1], np.diff(ref.zr, axis=0) / ref.h, atol=1e-12)
+    assert np.all(ref.zr_dot[-1] == 0.0)  # the reference stops at its last sample
+
+
+def test_reference_resampled(circle):
+    ref = make_reference(circle, dt=0.005)
+    assert ref.h == 0.005
+    assert len(ref.t) == math.floor(circle.duration / 0.005 + 1e-9) + 1
+    np.testing.assert_allclose(ref.zr, circle.sample(ref.t + circle.t[0]), atol=1e-12)
+
+
+# ----------------------------------------------------------------------------------- shapes
+@pytest.mark.parametrize("controller", ["open_loop", "continuous", "robust", "intermittent"])
+def test_shapes_and_finiteness(circle, controller):
+    noise = NoiseModel(a=0.1, b=0.1, relative_to="reference")
+    res = simulate(circle, controller, l=L, k=1.3, m=0.3, start=START, noise=noise, delay_steps=2,
+                   epsilon=0.2, p=0.25, trials=7, seed=SEED)
+    T, S = 7, len(circle)
+    assert res.zb.shape == (T, S, 2) and res.zc.shape == (T, S, 2)
+    for a in (res.theta, res.v, res.w, res.e_norm, res.n_v, res.n_w, res.trigger):
+        assert a.shape == (T, S)
+    for a in (res.zb, res.theta, res.v, res.w, res.e_norm):
+        assert np.all(np.isfinite(a))
+    if res.bound is not None:
+        assert res.bound.shape == (T, S)
+        assert np.all(np.isfinite(res.bound[res.bound_valid]))  # never NaN where a bound exists
+    if controller == "open_loop":
+        assert res.bound is None and res.v_bound is None
+    if controller == "intermittent":
+        assert res.trigger[:, 0].all() and res.trigger.sum() > T
+    else:
+        assert not res.trigger.any()
+    summ = res.summary()
+    assert len(summ) == 1 and summ[0]["trials"] == T
+
+
+def test_base_point_geometry(circle):
+    res = simulate(circle, "continuous", l=L, k=1.0, m=1.0, start=START)
+    np.testing.assert_allclose(res.zb[0, :, 0], res.zc[0, :, 0] + L * np.cos(res.theta[0]), atol=1e-12)
+    np.testing.assert_allclose(res.zb[0, :, 1], res.zc[0, :, 1] + L * np.sin(res.theta[0]), atol=1e-12)
+    assert res.zc[0, 0].tolist() == [START[0], START[1]] and res.theta[0, 0] == START[2]
+
+
+def test_default_start_is_on_the_reference(circle):
+    res = simulate(circle, "continuous", l=L, k=1.0, m=1.0)
+    assert res.e_norm[0, 0] < 1e-12
+    assert res.e_norm.max() < 0.02  # tracks from the start (discretisation only)
+
+
+def test_start_base(circle):
+    res = simulate(circle, "continuous", l=L, k=1.0, m=1.0, start_base=(2.0, 1.0, 0.5))
+    np.testing.assert_allclose(res.zb[0, 0], [2.0, 1.0])
+    assert res.e_norm[0, 0] == pytest.approx(1.0)
+
+
+def test_seeded_and_reproducible(lane):
+    noise = NoiseModel(a=0.1, b=0.5, relative_to="command")
+    a = simulate(lane, "robust", l=2, k=2, m=5, noise=noise, delay_steps=4, trials=30, seed=3)
+    b = simulate(lane, "robust", l=2, k=2, m=5, noise=noise, delay_steps=4, trials=30, seed=3)
+    c = simulate(lane, "robust", l=2, k=2, m=5, noise=noise, delay_steps=4, trials=30, seed=4)
+    np.testing.assert_array_equal(a.e_norm, b.e_norm)
+    assert not np.array_equal(a.e_norm, c.e_norm)
+    assert len({round(float(x), 12) for x in a.e_norm[:, -1]}) == 30  # trials differ
+
+
+def test_noiseless_trials_identical(circle):
+    res = simulate(circle, "continuous", l=L, k=2, m=1, start=START, trials=5)
+    assert np.all(res.e_norm == res.e_norm[0])
+
+
+def test_vectorized_equals_one_trial_at_a_time(lane):
+    """Rows are independent: a batch's rows equal separate runs with the same draws."""
+    noise = NoiseModel(a=0.2, b=1.0, relative_to="command")
+    # group 0 of a batch draws first from the generator: it equals a lone run with the same seed
+    batch = simulate(lane, "robust", l=2, k=2, m=5, noise=[noise, noise], delay_steps=[4, 8], trials=25,
+                     seed=5)
+    alone = simulate(lane, "robust", l=2, k=2, m=5, noise=noise, delay_steps=4, trials=25, seed=5)
+    np.testing.assert_array_equal(batch.e_norm[batch.group == 0], alone.e_norm)
+    # noiseless levels: each batch row equals the separate single-trial run of its delay
+    batch = simulate(lane, "robust", l=2, k=2, m=5, delay_steps=[0, 4, 8], trials=2)
+    for gi, d in enumerate((0, 4, 8)):
+        single = simulate(lane, "robust", l=2, k=2, m=5, delay_steps=d, trials=1)
+        np.testing.assert_array_equal(batch.e_norm[batch.group == gi][0], single.e_norm[0])
+
+
+def test_groups_labels_and_summary(lane):
+    noises = [NoiseModel(), NoiseModel(a=0.1, b=0.5, relative_to="command")]
+    res = simulate(lane, "robust", l=2, k=2, m=5, noise=noises, delay_steps=[0, 4], trials=10, seed=1,
+                   group_labels=["quiet", "noisy"])
+    summ = res.summary()
+    assert [d["label"] for d in summ] == ["quiet", "noisy"]
+    assert summ[0]["rms"] < summ[1]["rms"]
+    assert summ[1]["delay_steps"] == 4
+
+
+def test_open_loop_keeps_the_initial_offset(circle):
+    res = simulate(circle, "open_loop", l=L, start_base=(1.2, 1.0, math.pi / 2), integrator="euler_base")
+    # noiseless, base-point Euler: ė = ż_r − J J⁻¹ ż_r = 0 exactly, the offset never shrinks
+    np.testing.assert_allclose(res.e_norm[0], 0.2, atol=1e-9)
+
+
+def test_delay_seconds_round_to_steps(lane):
+    res = simulate(lane, "robust", l=2, k=2, m=5, delay_s=0.33)
+    assert res.delay_steps == [4]  # 0.33 s / 0.08 s = 4.1
+
+
+def test_integrators_agree_as_h_shrinks(circle):
+    out = {}
+    for integ in ("euler", "euler_base", "rk4"):
+        out[integ] = simulate(circle, "continuous", l=L, k=2, m=1, start=START, dt=0.001, integrator=integ)
+    for integ in ("euler_base", "rk4"):
+        assert np.abs(out[integ].e_norm - out["euler"].e_norm).max() < 2e-3
+
+
+def test_clamp_respects_limits_and_drops_the_bound(circle):
+    res = simulate(circle, "continuous", l=L, k=2, m=1, start=START, limits=(1.5, 5.0), clamp=True)
+    assert np.abs(res.v).max() <= 1.5 and np.abs(res.w).max() <= 5.0
+    assert res.bound is None and "clipped" in res.bound_reason[0]
+
+
+def test_intermittent_noiseless_model_between_triggers(circle):
+    """Between triggers the controller's heading is the noiseless model's: with no noise realised
+    (a tiny bound) the model and the robot coincide, so θ̂ = θ."""
+    res = simulate(circle, "intermittent", l=L, dt=0.01, start_base=(2.0, 1.0, 0.5),
+                   noise=NoiseModel(a=1e-9, b=1e-9, relative_to="absolute"), epsilon=0.2, p=0.25)
+    np.testing.assert_allclose(res.theta_hat[0], res.theta[0], atol=1e-6)
+
+
+# ----------------------------------------------------------------------------------- noise
+@pytest.mark.parametrize("model", ["uniform", "smooth"])
+@pytest.mark.parametrize("relative_to", ["absolute", "reference", "command"])
+def test_noise_within_its_bounds(lane, model, relative_to):
+    nz = NoiseModel(a=0.3, b=0.6, model=model, relative_to=relative_to)
+    res = simulate(lane, "robust", l=2, k=2, m=5, noise=nz, delay_steps=2, trials=200, seed=SEED)
+    if relative_to == "absolute":
+        bv, bw = 0.3, 0.6
+    elif relative_to == "reference":
+        bv, bw = 0.3 * res.v_r, 0.6 * res.v_r / 2
+    else:
+        bv, bw = 0.3 * np.abs(res.v), 0.6 * np.abs(res.w)
+    assert np.all(np.abs(res.n_v) <= bv + 1e-12) and np.all(np.abs(res.n_w) <= bw + 1e-12)
+    assert np.all(np.abs(res.n_v) <= res.n_v_bar[0] + 1e-9)  # the scalar bound given to (3.8)
+    assert np.all(np.abs(res.n_w) <= res.n_w_bar[0] + 1e-9)
+    assert np.abs(res.n_w).max() > 0.5 * np.max(bw)  # and it is used
+
+
+def test_smooth_noise_is_bounded_and_smooth():
+    rng = np.random.default_rng(0)
+    xv, xw = smooth_unit_noise(rng, 500, 2000, 0.01)
+    assert np.abs(xv).max() <= 1.0 and np.abs(xw).max() <= 1.0
+    assert np.abs(xv).max() > 0.7  # reaches a good part of the bound
+    ac = np.mean(xv[:, 1:] * xv[:, :-1]) / np.mean(xv * xv)
+    assert ac > SMOOTH_AUTOCORR_MIN
+    u = NoiseModel(a=1, b=1).unit(np.random.default_rng(0), 500, 2000, 0.01)[0]
+    assert abs(np.mean(u[:, 1:] * u[:, :-1]) / np.mean(u * u)) < 0.05
+
+
+def test_noise_model_validation():
+    with pytest.raises(ParameterError, match="--noise-v"):
+        NoiseModel(a=-1)
+    with pytest.raises(ParameterError, match="--noise-model"):
+        NoiseModel(model="gaussian")
+    with pytest.raises(ParameterError, match="--noise-relative-to"):
+        NoiseModel(relative_to="speed")
+
+
+# ----------------------------------------------------------------------------------- bad parameters
+@pytest.mark.parametrize("kwargs,name", [
+    ({"l": 0.0}, "l"),
+    ({"l": -0.1}, "l"),
+    ({"k": 0.0}, "k"),
+    ({"m": -1.0}, "m"),
+    ({"trials": 0}, "--trials"),
+    ({"controller": "pid"}, "--controller"),
+    ({"integrator": "rk45"}, "--integrator"),
+    ({"controller": "intermittent", "epsilon": 0.0, "p": 0.25}, "--epsilon"),
+    ({"controller": "intermittent", "epsilon": 0.2, "p": 1.0}, "--p"),
+    ({"controller": "intermittent", "epsilon": 0.2, "p": -0.1}, "--p"),
+    ({"controller": "intermittent", "epsilon": 0.2, "p": 0.25}, "--noise-v"),  # needs noise bounds
+    ({"dt": 0.0}, "--dt"),
+    ({"delay_steps": -1}, "--delay-steps"),
+    ({"start": (1.0, 2.0)}, "--start"),
+])
+def test_bad_parameters(circle, kwargs, name):
+    args = {"l": L, "k": 1.0, "m": 1.0}
+    args.update(kwargs)
+    controller = args.pop("controller", "continuous")
+    with pytest.raises(TrackingError) as exc:
+        simulate(circle, controller, **args)
+    assert str(exc.value).startswith(name) or name in str(exc.value)
+
+
+def test_bound_unavailable_is_reported_not_nan(lane):
+    noise = NoiseModel(a=0.3, b=1.5, relative_to="command")
+    res = simulate(lane, "robust", l=2, k=2, m=5, noise=noise, delay_steps=12, trials=3, seed=1)
+    assert res.bound is None and not res.bound_valid.any()
+    assert "π/2" in res.bound_reason[0]
+    assert res.summary()[0]["bound"] is None
