@@ -1,0 +1,40 @@
+<?xml version="1.0"?>
+<!--
+  record.launch: rosbag record of a run, included by sim.launch and hardware.launch when
+  record:=true (it can also be started alone next to a running graph):
+
+    roslaunch trajectory_tracking sim.launch record:=true
+    roslaunch trajectory_tracking record.launch sim:=false prefix:=lab_run   # next to hardware.launch
+
+  The bag is BAG_DIR/PREFIX_YYYY-MM-DD-HH-MM-SS.bag (rosbag's own -o naming: date and time of
+  the start); the line "record: writing <path>" states the exact file before recording starts
+  (rosbag writes <path>.active while recording and renames it when the launch ends).
+
+  Recorded: cmd_vel; the raw motion capture (/vrpn_client_node/zb/pose, zc/pose) and what the
+  link delivered (link/zb/pose, link/zc/pose); link/request, link/transmissions; the executor's
+  reference, status and markers; the planner's trajectory; in simulation (sim:=true) the
+  ground truth odom and tf. `report BAG` reads it without ROS.
+-->
+<launch>
+  <arg name="bag_dir" default="$(env HOME)/.ros/trajectory_tracking" doc="directory of the bags (created)"/>
+  <arg name="prefix" default="run" doc="file name prefix; rosbag appends _YYYY-MM-DD-HH-MM-SS.bag"/>
+  <arg name="sim" default="true" doc="also record the simulator's ground truth (odom, tf)"/>
+  <arg name="markers" default="true" doc="also record executor/markers (for RViz on replay)"/>
+  <arg name="extra_topics" default="" doc="more topics, space separated"/>
+  <arg name="record_args" default="" doc="more rosbag record options, e.g. --lz4 or --duration=20"/>
+
+  <arg name="_sim_topics" value="$(eval '/odom /tf' if arg('sim') else '')"/>
+  <arg name="_marker_topics" value="$(eval '/executor/markers' if arg('markers') else '')"/>
+
+  <!-- The launch-prefix creates the directory, names the file as `rosbag record -o` would,
+       prints it, then runs rosbag record (the node's command line, "$@") with -O on exactly
+       that file. bash gets: $0 = bag_dir, $1 = prefix, then the node's command line. -->
+  <node pkg="rosbag" type="record" name="$(anon record)" output="screen"
+        launch-prefix="bash -c 'mkdir -p &quot;$0&quot; &amp;&amp; f=&quot;$0/$1_`date +%Y-%m-%d-%H-%M-%S`.bag&quot; &amp;&amp; echo &quot;record: writing $f&quot; &amp;&amp; shift &amp;&amp; exec &quot;$@&quot; -O &quot;$f&quot;' &quot;$(arg bag_dir)&quot; &quot;$(arg prefix)&quot;"
+        args="$(arg record_args)
+              /cmd_vel
+              /vrpn_client_node/zb/pose /vrpn_client_node/zc/pose
+              /link/zb/pose /link/zc/pose /link/request /link/transmissions
+              /executor/reference /executor/status /trajectory
+              $(arg _marker_topics) $(arg _sim_topics) $(arg extra_topics)"/>
+</launch>
