@@ -427,8 +427,10 @@ class ExecutorNode:
                 self._loop_error(exc)
             adj = 0.0
             if self.phase_lock and self.phase_err != 0.0:
-                adj = max(-self.phase_max_s, min(self.phase_max_s, self.phase_err))
-                self.phase_err -= adj
+                # tick too late after the arrival (err > 0): shorten this period, and vice versa
+                step = max(-self.phase_max_s, min(self.phase_max_s, self.phase_err))
+                self.phase_err -= step
+                adj = -step
             self.next_deadline += period + adj
             now = time.monotonic()
             if self.next_deadline < now - period:  # fell behind by more than a period: resync

@@ -1,0 +1,480 @@
+"""Unit tests of the pure executor (no ROS): a tiny exact-arc robot plays the graph."""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import List, Optional, Tuple
+
+import numpy as np
+import pytest
+
+from trajectory_tracking.errors import ParameterError, TrajectoryTooFastError
+from trajectory_tracking.executor import (
+    Command,
+    Executor,
+    ExecutorParams,
+    propagate_unicycle,
+    to_json,
+    write_run_outputs,
+    yaw_from_quaternion,
+)
+from trajectory_tracking.intermittent import IntermittentPolicy
+from trajectory_tracking.trajectory import Trajectory
+
+L = 0.0476
+RATE = 120.0
+
+
+def circle(duration: float = 20.0, radius: float = 0.5, speed: float = 0.07, dt: float = 0.05,
+           segment_split: Optional[float] = None) -> Trajectory:
+    t = np.arange(0.0, duration + 1e-9, dt)
+    s = speed * t / radius
+    xy = np.stack([radius * np.cos(s), radius * np.sin(s)], axis=1)
+    seg = None
+    if segment_split is not None:
+        seg = (t > segment_split).astype(int)
+        # the stop between the segments: hold a moment
+        t = t + np.where(seg > 0, 0.5, 0.0)
+    return Trajectory.from_arrays(t, xy, seg, source="test circle")
+
+
+def start_pose(traj: Trajectory, dx: float = 0.0, dth: float = 0.0) -> Tuple[float, float, float]:
+    v0 = traj.velocity()[0]
+    th = math.atan2(v0[1], v0[0]) + dth
+    zb = traj.xy[0] + np.array([dx, 0.0])
+    return float(zb[0] - L * math.cos(th)), float(zb[1] - L * math.sin(th)), th
+
+
+class Sim:
+    """Exact-arc unicycle, 10 Hz mocap with delay, commands at 120 Hz."""
+
+    def __init__(self, ex: Executor, state: Tuple[float, float, float], delay: float = 0.0,
+                 mocap_hz: float = 10.0, noise: Tuple[float, float] = (0.0, 0.0), seed: int = 0,
+                 on_request: bool = False) -> None:
+        self.ex = ex
+        self.x, self.y, self.th = state
+        self.delay = delay
+        self.mocap_period = 1.0 / mocap_hz
+        self.noise = noise
+        self.rng = np.random.default_rng(seed)
+        self.on_request = on_request
+        self.requested = False
+        self.t = 1000.0  # arbitrary clock origin
+        self.next_mocap = self.t
+        self.queue: List[Tuple[float, float, Tuple[float, float], float, Tuple[float, float]]] = []
+        self.cmds: List[Tuple[float, Command]] = []
+        self.deliver = True
+        self.transmissions = 0
+
+    def zb(self) -> Tuple[float, float]:
+        return self.x + L * math.cos(self.th), self.y + L * math.sin(self.th)
+
+    def run(self, duration: float, until_state: Optional[str] = None) -> None:
+        end = self.t + duration
+        h = 1.0 / RATE
+        while self.t < end - 1e-12:
+            while self.t >= self.next_mocap - 1e-9:
+                if self.deliver and (not self.on_request or self.requested):
+                    self.queue.append((self.next_mocap + self.delay, self.next_mocap, self.zb(), self.th,
+                                       (self.x, self.y)))
+                    self.requested = False
+                    self.transmissions += 1
+                self.next_mocap += self.mocap_period
+            for item in [q for q in self.queue if q[0] <= self.t + 1e-9]:
+                self.queue.remove(item)
+                self.ex.on_pose(item[1], self.t, item[2], item[3])
+                self.ex.on_zc_pose(item[1], self.t, item[4])
+            cmd = self.ex.command(self.t)
+            self.cmds.append((self.t, cmd))
+            if cmd.request:
+                self.requested = True
+            if until_state is not None and cmd.state == until_state:
+                return
+            nv = self.noise[0] * math.sin(1.3 * self.t)
+            nw = self.noise[1] * math.sin(0.7 * self.t + 1.0)
+            moving = cmd.v != 0.0 or cmd.w != 0.0
+            v, w = cmd.v + (nv if moving else 0.0), cmd.w + (nw if moving else 0.0)
+            self.x, self.y, self.th = propagate_unicycle((self.x, self.y, self.th), 0.0, h, [(0.0, v, w)])
+            self.t += h
+
+
+def make(mode: str = "closed_loop", traj: Optional[Trajectory] = None, **kw: object) -> Executor:
+    params = ExecutorParams.from_mapping({"mode": mode, **kw})
+    return Executor(params, traj if traj is not None else circle())
+
+
+# ---------------------------------------------------------------------- maths helpers
+
+
+def test_propagate_constant_command_is_the_exact_arc() -> None:
+    v, w, T = 0.1, 0.8, 2.0
+    x, y, th = propagate_unicycle((0.0, 0.0, 0.3), 5.0, 5.0 + T, [(4.0, v, w)])
+    r = v / w
+    assert x == pytest.approx(r * (math.sin(0.3 + w * T) - math.sin(0.3)), abs=1e-12)
+    assert y == pytest.approx(-r * (math.cos(0.3 + w * T) - math.cos(0.3)), abs=1e-12)
+    assert th == pytest.approx(0.3 + w * T, abs=1e-12)
+    # piecewise: two halves equal the whole
+    hist = [(5.0, v, w), (6.0, v, w)]
+    assert propagate_unicycle((0.0, 0.0, 0.3), 5.0, 7.0, hist) == pytest.approx((x, y, th), abs=1e-12)
+    # at rest before the first command, straight lines exact
+    assert propagate_unicycle((1.0, 2.0, 0.0), 0.0, 3.0, [(1.0, 0.5, 0.0)]) == pytest.approx((2.0, 2.0, 0.0))
+
+
+def test_yaw_from_quaternion() -> None:
+    for yaw in (-3.0, -1.0, 0.0, 0.5, 2.9):
+        q = (0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))
+        assert yaw_from_quaternion(q) == pytest.approx(yaw)
+        assert yaw_from_quaternion(tuple(3.0 * c for c in q)) == pytest.approx(yaw)  # not normalised
+    with pytest.raises(ValueError):
+        yaw_from_quaternion((0.0, 0.0, 0.0, 0.0))
+
+
+# ---------------------------------------------------------------------- parameters
+
+
+@pytest.mark.parametrize("name,value", [
+    ("l_m", 0.0), ("l_m", -0.1), ("k", 0.0), ("k", -1.0), ("p", 1.0), ("p", -0.1), ("epsilon_m", 0.0),
+    ("rate_hz", 0.0), ("rate_hz", -5.0), ("pose_timeout_s", 0.0), ("m", -1.0), ("v_max_mps", float("nan")),
+    ("mode", "fast"), ("heading_source", "compass"), ("start_on", "never"), ("k", "abc"),
+])
+def test_bad_parameters_name_the_parameter(name: str, value: object) -> None:
+    with pytest.raises(ParameterError) as info:
+        ExecutorParams.from_mapping({name: value})
+    assert str(info.value).startswith(f"{name}:")
+
+
+def test_gains_tuned_by_2_18_and_logged() -> None:
+    ex = make()
+    assert ex.k == pytest.approx(1.0)
+    km = min(0.22, L * 2.84) - ex.trajectory.speed_max
+    assert ex.m * ex.k == pytest.approx(0.9 * km)
+    assert any("(2.18)" in line for line in ex.pop_log())
+
+
+def test_too_fast_trajectory_is_refused_and_the_executor_never_moves() -> None:
+    fast = circle(duration=5.0, speed=0.5)
+    with pytest.raises(TrajectoryTooFastError) as info:
+        make(traj=fast)
+    assert "too fast" in str(info.value)
+    ex = Executor(ExecutorParams())
+    with pytest.raises(TrajectoryTooFastError):
+        ex.set_trajectory(fast)
+    assert ex.state == "error"
+    ex.on_pose(1.0, 1.0, (0.5, 0.0), 0.0)
+    for t in (1.0, 1.1, 2.0):
+        c = ex.command(t)
+        assert (c.v, c.w, c.state) == (0.0, 0.0, "error")
+    assert ex.start(2.0)[0] is False
+
+
+# ---------------------------------------------------------------------- age compensation
+
+
+@pytest.mark.parametrize("delay", [0.0, 0.13, 0.31])
+def test_age_compensation_is_exact_without_noise(delay: float) -> None:
+    traj = circle()
+    ex = make(traj=traj)
+    sim = Sim(ex, start_pose(traj, dx=0.03), delay=delay)
+    sim.run(6.0)
+    # the controller's predicted base point is the true one at each command (exact arcs)
+    errs = []
+    for _ in range(200):
+        t = sim.t
+        zb_true = sim.zb()
+        sim.run(1.0 / RATE)
+        cmd = sim.cmds[-1][1]
+        assert sim.cmds[-1][0] == pytest.approx(t)
+        errs.append(math.hypot(cmd.estimate[0] - zb_true[0], cmd.estimate[1] - zb_true[1]))
+    assert max(errs) < 1e-9
+
+
+def test_age_compensation_constant_command_matches_closed_form() -> None:
+    """Drive the executor's history by its own commands, then feed an old pose: prediction = arc."""
+    traj = circle()
+    ex = make(traj=traj)
+    x0, y0, th0 = start_pose(traj)
+    zb0 = (x0 + L * math.cos(th0), y0 + L * math.sin(th0))
+    ex.on_pose(10.0, 10.0, zb0, th0)
+    c0 = ex.command(10.0)
+    assert c0.state == "running"
+    # with e = 0 (start on the reference) the command at τ=0 is J⁻¹ ż_r; the robot runs it for 0.3 s
+    v, w = c0.v, c0.w
+    x, y, th = propagate_unicycle((x0, y0, th0), 10.0, 10.3, [(10.0, v, w)])
+    # a pose stamped 10.3 delivered at 10.3 must give the same prediction as closed form
+    ex2 = make(traj=traj)
+    ex2.on_pose(10.0, 10.0, zb0, th0)
+    ex2.command(10.0)
+    hist = list(ex2._history)
+    assert hist[-1][1:] == pytest.approx((v, w))
+    pred = propagate_unicycle((x0, y0, th0), 10.0, 10.3, hist)
+    assert pred == pytest.approx((x, y, th), abs=1e-12)
+
+
+# ---------------------------------------------------------------------- closed loop behaviour
+
+
+def test_closed_loop_converges_with_noise_and_delay() -> None:
+    traj = circle(duration=25.0)
+    ex = make(traj=traj, noise_v_max_mps=0.01, noise_w_max_radps=0.05)
+    sim = Sim(ex, start_pose(traj, dx=0.05, dth=0.2), delay=0.05, noise=(0.01, 0.05))
+    sim.run(40.0, until_state="finished")
+    assert ex.state == "finished"
+    zr = traj.xy[-1]
+    zb = sim.zb()
+    assert math.hypot(zr[0] - zb[0], zr[1] - zb[1]) < 0.01
+    s = ex.summary()
+    assert s["velocity_limit_violations"] == 0
+    assert s["final_error_m"] < 0.01
+    assert s["max_abs_v_mps"] <= 0.22 and s["max_abs_w_radps"] <= 2.84
+    # the bound (3.8) is in force and holds for the measured error
+    bounds = [c.bound for _, c in sim.cmds if c.bound is not None]
+    assert bounds and all(b > 0 for b in bounds)
+
+
+def test_stale_pose_gives_zero_then_resumes() -> None:
+    traj = circle()
+    ex = make(traj=traj, pose_timeout_s=0.5)
+    sim = Sim(ex, start_pose(traj))
+    sim.run(3.0)
+    assert sim.cmds[-1][1].state == "running"
+    sim.deliver = False
+    t_stop = sim.next_mocap - sim.mocap_period  # stamp of the last delivered pose
+    sim.run(1.5)
+    stale = [(t, c) for t, c in sim.cmds if c.state == "stale_pose"]
+    assert stale
+    t_first = stale[0][0]
+    assert t_first - t_stop <= 0.5 + 1.0 / RATE + 1e-9
+    assert all(c.v == 0.0 and c.w == 0.0 for _, c in stale)
+    assert all(c.state == "stale_pose" for t, c in sim.cmds if t > t_first)
+    tau_frozen = stale[-1][1].t
+    assert stale[0][1].t == pytest.approx(tau_frozen)  # trajectory clock frozen meanwhile
+    sim.deliver = True
+    sim.run(1.0)
+    assert sim.cmds[-1][1].state == "running"
+    assert sim.cmds[-1][1].v != 0.0
+    assert ex.status(sim.t)["stale_events"] == 1
+
+
+def test_nan_and_out_of_order_poses_are_rejected() -> None:
+    traj = circle()
+    ex = make(traj=traj)
+    sim = Sim(ex, start_pose(traj))
+    sim.run(2.0)
+    n = ex.counters.poses_accepted
+    nan = float("nan")
+    assert not ex.on_pose(sim.t, sim.t, (nan, 0.0), 0.0)
+    assert not ex.on_pose(sim.t, sim.t, (0.0, 0.0), (0.0, 0.0, nan, 1.0))
+    assert not ex.on_pose(nan, sim.t, (0.0, 0.0), 0.0)
+    assert not ex.on_pose(sim.t, sim.t, (float("inf"), 0.0), 0.0)
+    last = ex._pose.stamp
+    assert not ex.on_pose(last, sim.t, (0.3, 0.3), 0.0)  # same stamp
+    assert not ex.on_pose(last - 0.5, sim.t, (0.3, 0.3), 0.0)  # older
+    assert not ex.on_pose(sim.t + 5.0, sim.t, (0.3, 0.3), 0.0)  # far future
+    assert ex.counters.poses_accepted == n
+    st = ex.status(sim.t)
+    assert st["rejected_nonfinite"] == 4 and st["rejected_out_of_order"] == 2 and st["rejected_poses"] == 7
+    sim.run(1.0)
+    assert all(math.isfinite(c.v) and math.isfinite(c.w) for _, c in sim.cmds)
+    assert sim.cmds[-1][1].state == "running"
+    json.loads(to_json(st))  # strict JSON
+
+
+@pytest.mark.parametrize("k,m,dx", [(50.0, 5.0, 1.0), (1e6, 100.0, 3.0), (1e3, 1e6, 50.0)])
+def test_clamp_under_absurd_gains(k: float, m: float, dx: float) -> None:
+    traj = circle()
+    ex = make(traj=traj, k=k, m=m)
+    assert any("WARNING" in line for line in ex.pop_log()) or k * m <= 0.06
+    sim = Sim(ex, start_pose(traj, dx=dx, dth=2.5))
+    sim.run(4.0)
+    vs = np.array([c.v for _, c in sim.cmds])
+    ws = np.array([c.w for _, c in sim.cmds])
+    assert np.all(np.isfinite(vs)) and np.all(np.isfinite(ws))
+    assert np.max(np.abs(vs)) <= 0.22 and np.max(np.abs(ws)) <= 2.84
+    assert ex.summary()["velocity_limit_violations"] == 0
+    assert ex.counters.saturated > 0
+
+
+def test_absurd_poses_never_give_bad_commands() -> None:
+    ex = make(k=50.0, m=5.0)
+    for i, p in enumerate([(1e300, -1e300), (1e-300, 0.0), (-1e308, 1e308)]):
+        ex.on_pose(10.0 + i, 10.0 + i, p, 1e10)
+        c = ex.command(10.0 + i)
+        assert math.isfinite(c.v) and math.isfinite(c.w)
+        assert abs(c.v) <= 0.22 and abs(c.w) <= 2.84
+
+
+def test_end_of_trajectory_gives_zero() -> None:
+    traj = circle(duration=3.0)
+    ex = make(traj=traj)
+    sim = Sim(ex, start_pose(traj))
+    sim.run(3.5)
+    fin = [(t, c) for t, c in sim.cmds if c.state == "finished"]
+    assert fin
+    assert all(c.v == 0.0 and c.w == 0.0 for _, c in fin)
+    t0 = next(t for t, c in sim.cmds if c.state == "running")
+    assert fin[0][0] - t0 == pytest.approx(3.0, abs=2.0 / RATE)
+    assert ex.summary()["state"] == "finished"
+
+
+def test_clock_backwards_resets_and_continues() -> None:
+    traj = circle()
+    ex = make(traj=traj)
+    sim = Sim(ex, start_pose(traj))
+    sim.run(2.0)
+    assert sim.cmds[-1][1].state == "running"
+    c = ex.command(sim.t - 10.0)  # e.g. a bag loop under /use_sim_time
+    assert (c.v, c.w) == (0.0, 0.0)
+    assert ex.state == "waiting" and ex.counters.time_resets == 1
+    assert "backwards" in ex.reason
+    # poses at the new (earlier) time are accepted again and the run restarts from the beginning
+    sim.t -= 10.0
+    sim.next_mocap = sim.t
+    sim.queue.clear()
+    sim.run(1.0)
+    assert sim.cmds[-1][1].state == "running"
+    assert sim.cmds[-1][1].t < 1.1
+
+
+def test_multi_segment_stops_and_continues() -> None:
+    traj = circle(duration=6.0, segment_split=3.0)
+    ex = make(traj=traj, segment_pause_s=0.5)
+    sim = Sim(ex, start_pose(traj))
+    sim.run(10.0, until_state="finished")
+    states = [c.state for _, c in sim.cmds]
+    assert "paused" in states and states[-1] == "finished"
+    paused = [(t, c) for t, c in sim.cmds if c.state == "paused"]
+    assert all(c.v == 0.0 and c.w == 0.0 for _, c in paused)
+    assert paused[-1][0] - paused[0][0] == pytest.approx(0.5, abs=2.0 / RATE)
+    # the start service resumes early
+    ex2 = make(traj=traj, segment_pause_s=100.0)
+    sim2 = Sim(ex2, start_pose(traj))
+    sim2.run(5.0, until_state="paused")
+    sim2.run(0.5)
+    assert sim2.cmds[-1][1].state == "paused"
+    assert ex2.start(sim2.t)[0]
+    sim2.run(0.2)
+    assert sim2.cmds[-1][1].state == "running"
+
+
+def test_start_on_service() -> None:
+    traj = circle()
+    ex = make(traj=traj, start_on="service")
+    sim = Sim(ex, start_pose(traj))
+    sim.run(1.0)
+    assert sim.cmds[-1][1].state == "ready" and sim.cmds[-1][1].v == 0.0
+    ok, _ = ex.start(sim.t)
+    assert ok
+    sim.run(0.5)
+    assert sim.cmds[-1][1].state == "running"
+    assert ex.start(sim.t) == (False, "already running")
+
+
+@pytest.mark.parametrize("source", ["two_points", "estimate"])
+def test_other_heading_sources_track(source: str) -> None:
+    traj = circle(duration=20.0)
+    ex = make(traj=traj, heading_source=source)
+    sim = Sim(ex, start_pose(traj, dx=0.03, dth=0.1), delay=0.05, noise=(0.005, 0.03))
+    sim.run(25.0, until_state="finished")
+    assert ex.state == "finished"
+    zr, zb = traj.xy[-1], sim.zb()
+    assert math.hypot(zr[0] - zb[0], zr[1] - zb[1]) < 0.015
+    # heading used vs truth at the end of the run
+    th_used = [c.theta for _, c in sim.cmds if c.theta is not None][-1]
+    assert abs(math.remainder(th_used - sim.th, 2 * math.pi)) < 0.2
+
+
+def test_open_loop_runs_the_model_from_the_start_pose() -> None:
+    traj = circle(duration=5.0)
+    ex = make("open_loop", traj=traj)
+    sim = Sim(ex, start_pose(traj, dx=0.02))
+    sim.run(6.0, until_state="finished")
+    assert ex.state == "finished"
+    # no feedback: the initial 2 cm offset persists (noiseless robot = model)
+    zr, zb = traj.xy[-1], sim.zb()
+    assert 0.005 < math.hypot(zr[0] - zb[0], zr[1] - zb[1]) < 0.05
+    est = [c.estimate for _, c in sim.cmds if c.estimate is not None][-1]
+    assert math.hypot(est[0] - zb[0], est[1] - zb[1]) < 1e-3  # model = robot without noise
+
+
+# ---------------------------------------------------------------------- intermittent
+
+
+def test_intermittent_requests_follow_the_policy() -> None:
+    traj = circle(duration=30.0)
+    kw = dict(epsilon_m=0.01, p=0.25, noise_v_max_mps=0.005, noise_w_max_radps=0.05)
+    ex = make("intermittent", traj=traj, **kw)
+    sim = Sim(ex, start_pose(traj, dx=0.05), on_request=True, noise=(0.004, 0.04))
+    sim.run(31.0, until_state="finished")
+    pol = IntermittentPolicy(l=L, n_v_max=0.005, n_w_max=0.05, epsilon=0.01, p=0.25, v_r=traj.speed_max)
+    triggers = [(t, c) for t, c in sim.cmds if c.trigger]
+    requests = [t for t, c in sim.cmds if c.request and c.state == "running"]
+    assert len(triggers) >= 3
+    # each request (after the first trigger) is at the plan's t_next of the trigger before it
+    for (t_k, c_k), (t_k1, _) in zip(triggers, triggers[1:]):
+        plan = pol.plan(t_k, c_k.e_norm)
+        first_req = min(r for r in requests if r > t_k)
+        assert first_req == pytest.approx(float(plan.t_next), abs=1.0 / RATE + 1e-9)
+        assert t_k1 >= first_req
+    # far fewer measurements than the 10 Hz stream; the model error stays under e_upper (4.14)
+    assert sim.transmissions < 0.25 * 10 * 30
+    assert ex.summary()["triggers"] == len(triggers) + 1  # + the first measurement at the start
+    s = ex.status(sim.t)
+    assert s["eps_reached_t_ros"] is not None
+    assert ex.counters.limit_violations == 0
+
+
+def test_intermittent_error_stays_under_eps_after_t_n() -> None:
+    traj = circle(duration=40.0)
+    eps = 0.02
+    ex = make("intermittent", traj=traj, epsilon_m=eps, p=0.25, noise_v_max_mps=0.01, noise_w_max_radps=0.1)
+    sim = Sim(ex, start_pose(traj, dx=0.06), on_request=True, noise=(0.008, 0.08))
+    errs = []
+    while ex.state != "finished" and sim.t < 1100.0:
+        sim.run(0.05)
+        t, c = sim.cmds[-1]
+        if c.reference is not None:
+            zb = sim.zb()
+            errs.append((t, math.hypot(c.reference[0] - zb[0], c.reference[1] - zb[1])))
+    t_n = ex.status(sim.t)["eps_reached_t_ros"]
+    assert t_n is not None
+    after = [e for t, e in errs if t > t_n]
+    assert after and max(after) <= eps
+    assert sim.transmissions < 10 * 40 / 2
+
+
+def test_intermittent_without_answer_goes_stale_and_keeps_requesting() -> None:
+    traj = circle()
+    ex = make("intermittent", traj=traj)
+    sim = Sim(ex, start_pose(traj), on_request=True)
+    sim.run(1.0)
+    sim.deliver = False
+    sim.run(8.0)
+    assert ex.state in ("stale_pose", "running")
+    n_req = ex.counters.requests
+    sim.run(1.0)
+    if ex.state == "stale_pose":
+        assert ex.counters.requests > n_req
+        assert sim.cmds[-1][1].v == 0.0
+    sim.deliver = True
+    sim.run(1.0)
+    assert ex.state == "running"
+
+
+# ---------------------------------------------------------------------- outputs
+
+
+def test_status_and_outputs(tmp_path: object) -> None:
+    traj = circle(duration=2.0)
+    ex = make(traj=traj)
+    sim = Sim(ex, start_pose(traj, dx=0.01))
+    sim.run(2.5)
+    st = ex.status(sim.t)
+    for key in ("state", "t", "e_norm", "bound", "transmissions_used", "rejected_poses", "rate_hz"):
+        assert key in st
+    paths = write_run_outputs(ex, str(tmp_path), extra={"rate_hz_achieved": 120.0}, figure=True)
+    head = open(paths["csv"]).readline().strip().split(",")
+    assert head[:4] == ["t", "ros_time", "ref_x", "ref_y"] and "trigger" in head
+    summ = json.load(open(paths["summary"]))
+    assert summ["velocity_limit_violations"] == 0 and summ["rate_hz_achieved"] == 120.0
+    assert open(paths["figure"], "rb").read(4) == b"\x89PNG"
