@@ -86,6 +86,8 @@ class RobotState:
         summary: the executor's own end-of-run figures, if it publishes them.
         message: a line from the backend (errors, warnings), shown in the window.
         mode: executor mode (``closed_loop``, ``intermittent``, ``open_loop``).
+        trigger_xy: where the robot was at each trigger since the last poll (intermittent mode),
+            when the backend sees them; None: the window marks each ``transmissions`` increment.
     """
 
     base_xy: Optional[Tuple[float, float]] = None
@@ -100,6 +102,7 @@ class RobotState:
     summary: Optional[Dict[str, Any]] = None
     message: str = ""
     mode: str = "closed_loop"
+    trigger_xy: Optional[List[Tuple[float, float]]] = None
 
 
 class Backend(Protocol):
@@ -234,6 +237,8 @@ class PlannerApp:
         self._last_tx = 0
         self.screenshot_requested = False
         self.frames = 0
+        self._bg: Optional[Any] = None
+        self._last_key: Optional[Tuple[Any, ...]] = None
 
     # ------------------------------------------------------------------ planning
     def _e0(self, traj_first: np.ndarray) -> float:
@@ -502,7 +507,9 @@ class PlannerApp:
         if st.run_id > self._sent_run_id or state in RUNNING_STATES:
             self._seen_running = True
         if self._seen_running:
-            if st.transmissions > self._last_tx and st.mode == "intermittent" and st.base_xy is not None:
+            if st.trigger_xy is not None:
+                self.triggers.extend(st.trigger_xy)
+            elif st.transmissions > self._last_tx and st.mode == "intermittent" and st.base_xy is not None:
                 self.triggers.append(st.base_xy)
             if st.e_norm is not None and st.t is not None and math.isfinite(st.e_norm):
                 if not self.err_t or st.t > self.err_t[-1]:
@@ -561,9 +568,16 @@ class PlannerApp:
                 y += f.get_linesize()
         return y
 
-    def draw(self) -> None:
-        """Render one frame."""
-        scr = self.screen
+    def _pxs(self, pts: Any) -> List[Tuple[int, int]]:
+        """Many world points to integer pixels in one vectorized call."""
+        p = np.rint(self.arena.to_pixel(np.asarray(pts, dtype=float).reshape(-1, 2))).astype(int)
+        return [(int(a), int(b)) for a, b in p]
+
+    def _background(self) -> Any:
+        """Arena, grid, border, scale bar and legend: drawn once, blitted every frame."""
+        if self._bg is not None:
+            return self._bg
+        scr = pygame.Surface(self.screen.get_size())
         scr.fill(BG)
         a = self.arena
         x0, y0 = self._px((a.x_min_m, a.y_min_m + a.height_m))
@@ -585,6 +599,29 @@ class PlannerApp:
             pygame.draw.line(scr, TEXT, (tx, by - 6), (tx, by + 6), 2)
         lab = self.small.render(f"{bar:g} m", True, TEXT)
         scr.blit(lab, (bx + bl // 2 - lab.get_width() // 2, by - 20))
+        self._legend(scr, x1, y1)
+        self._bg = scr
+        return scr
+
+    def _frame_key(self) -> Tuple[Any, ...]:
+        """What the frame shows, rounded to pixels: an unchanged key means no redraw is needed."""
+        st = self.state
+
+        def pk(xy: Optional[Tuple[float, float]]) -> Any:
+            return None if xy is None else self._px(xy)
+
+        return (self.phase, st.state, pk(st.base_xy), None if st.theta is None else round(st.theta, 2),
+                pk(st.ref_xy), None if st.t is None else round(st.t, 1),
+                None if st.e_norm is None else round(st.e_norm, 4),
+                None if st.bound is None else round(st.bound, 4), st.transmissions, st.message, st.mode,
+                len(self.drawn), len(self.trail), len(self.triggers), len(self.segments), self.seg_index,
+                self.speed, self.speed_note, self.message, id(self.traj), id(self.preview), id(self.summary))
+
+    def draw(self) -> None:
+        """Render one frame."""
+        scr = self.screen
+        scr.blit(self._background(), (0, 0))
+        a = self.arena
         st = self.state
         # robot body (Burger footprint ~ 0.14 m x 0.18 m: a 0.09 m radius disc about the centroid)
         if st.base_xy is not None and st.theta is not None:
@@ -599,18 +636,18 @@ class PlannerApp:
                 col = PATH if i == self.seg_index else DRAWN
                 if len(poly) > 1:
                     wid = 3 if i == self.seg_index else 2
-                    pygame.draw.lines(scr, col, False, [self._px(p) for p in poly], wid)
+                    pygame.draw.lines(scr, col, False, self._pxs(poly), wid)
         elif len(self.drawn) > 1:
             col = PATH if self.traj is not None or self.phase == "running" else DRAWN
-            pygame.draw.lines(scr, col, False, [self._px(p) for p in self.drawn], 3)
+            pygame.draw.lines(scr, col, False, self._pxs(self.drawn), 3)
         if self.traj is not None and self.phase in ("preview", "running"):
             pygame.draw.circle(scr, PATH, self._px(self.traj.xy[0]), 5)
             pygame.draw.circle(scr, PATH, self._px(self.traj.xy[-1]), 5, 1)
         # run overlays
         if len(self.trail) > 1:
-            pygame.draw.lines(scr, TRAIL, False, [self._px(p) for p in self.trail], 2)
-        for p in self.triggers:
-            pygame.draw.circle(scr, TRIGGER, self._px(p), 4)
+            pygame.draw.lines(scr, TRAIL, False, self._pxs(self.trail), 2)
+        for q in self._pxs(self.triggers) if self.triggers else []:
+            pygame.draw.circle(scr, TRIGGER, q, 4)
         if self.phase == "running" and st.ref_xy is not None:
             if st.bound is not None and math.isfinite(st.bound) and st.bound > 0:
                 r = max(2, round(st.bound * a.px_per_m))
@@ -624,18 +661,17 @@ class PlannerApp:
             tip = (c[0] + 0.12 * math.cos(st.theta), c[1] + 0.12 * math.sin(st.theta))
             pygame.draw.line(scr, ROBOT, self._px(c), self._px(tip), 3)
             pygame.draw.circle(scr, TRAIL, self._px(st.base_xy), 4)
-        self._legend(x1 + 0, y1)
         self._draw_panel()
 
-    def _legend(self, x_right: int, y_bottom: int) -> None:
+    def _legend(self, surf: Any, x_right: int, y_bottom: int) -> None:
         items = [(PATH, "path"), (REF, "reference z_r(t)"), (TRAIL, "base point z_b trail"),
                  (BOUND, "error bound"), (TRIGGER, "trigger")]
         f = self.small
         x = x_right - 150
         y = y_bottom - 8 - len(items) * f.get_linesize()
         for col, name in items:
-            pygame.draw.circle(self.screen, col, (x, y + f.get_linesize() // 2), 4)
-            self.screen.blit(f.render(name, True, TEXT), (x + 10, y))
+            pygame.draw.circle(surf, col, (x, y + f.get_linesize() // 2), 4)
+            surf.blit(f.render(name, True, TEXT), (x + 10, y))
             y += f.get_linesize()
 
     def _draw_panel(self) -> None:
@@ -706,11 +742,15 @@ class PlannerApp:
             if not self.running:
                 return
         self._update()
-        self.draw()
-        if self.screenshot_requested:
-            self.screenshot_requested = False
-            self.screenshot()
-        pygame.display.flip()
+        key = self._frame_key()
+        if key != self._last_key or self.screenshot_requested:
+            # redraw only when something visible changed (saves CPU for the 120 Hz executor)
+            self._last_key = key
+            self.draw()
+            if self.screenshot_requested:
+                self.screenshot_requested = False
+                self.screenshot()
+            pygame.display.flip()
         self.frames += 1
 
     def run(self, max_frames: Optional[int] = None) -> int:

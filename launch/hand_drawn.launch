@@ -1,0 +1,88 @@
+<?xml version="1.0"?>
+<!--
+  hand_drawn.launch: the hand-drawn trajectory planner window on the simulated robot (default)
+  or on a real TurtleBot3 + OptiTrack (hardware:=true).
+
+    roslaunch trajectory_tracking hand_drawn.launch
+    roslaunch trajectory_tracking hand_drawn.launch mode:=intermittent
+    roslaunch trajectory_tracking hand_drawn.launch arena_width:=3 arena_height:=2 load:=city_street_tb3
+    roslaunch trajectory_tracking hand_drawn.launch hardware:=true server:=192.168.1.2
+
+  The executor takes its trajectory from the `trajectory` topic (its ~trajectory param empty),
+  starts on receipt and stays up between runs (exit_on_finish false). The planner is required:
+  closing its window (or Escape) ends the launch, the executor publishes zero on shutdown and
+  the robot's cmd_vel watchdog stops it (see docs/README_planner.md).
+-->
+<launch>
+  <arg name="hardware" default="false" doc="true: real TurtleBot3 + OptiTrack (hardware.launch) instead of the simulator"/>
+  <arg name="mode" default="closed_loop" doc="closed_loop | intermittent | open_loop"/>
+  <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
+  <arg name="k" default="" doc="gain k [1/s] of (2.8) for the executor and the preview; empty: tuned by (2.18)"/>
+  <arg name="m" default="" doc="saturation m [m] of (2.8); empty: tuned by (2.18)"/>
+  <!-- arena (to scale in the window) -->
+  <arg name="arena_width" default="1.5" doc="arena width [m]"/>
+  <arg name="arena_height" default="1.5" doc="arena height [m]"/>
+  <arg name="arena_x_min" default="$(eval -0.5 * float(arg('arena_width')))" doc="world x of the arena's left edge [m]"/>
+  <arg name="arena_y_min" default="$(eval -0.5 * float(arg('arena_height')))" doc="world y of the arena's bottom edge [m]"/>
+  <arg name="load" default="" doc="trajectory file or shipped name for the l key (and loaded at start when set)"/>
+  <arg name="speed" default="0.05" doc="initial speed [m/s]"/>
+  <!-- simulated robot (ignored with hardware:=true) -->
+  <arg name="start_x" default="0.0" doc="simulated robot's initial centroid x [m]"/>
+  <arg name="start_y" default="0.0" doc="simulated robot's initial centroid y [m]"/>
+  <arg name="start_theta" default="0.0" doc="simulated robot's initial heading [rad]"/>
+  <arg name="noise_v" default="0.01" doc="actuation noise bound on v [m/s]"/>
+  <arg name="noise_w" default="0.05" doc="actuation noise bound on w [rad/s]"/>
+  <arg name="delay" default="0.0" doc="link delay [s]"/>
+  <arg name="drop" default="0.0" doc="link drop probability"/>
+  <arg name="seed" default="0" doc="noise seed"/>
+  <arg name="rviz" default="false" doc="also start RViz"/>
+  <arg name="output_dir" default="$(env HOME)/.ros/trajectory_tracking" doc="executor's run outputs (each run overwrites)"/>
+  <arg name="record" default="false" doc="record a bag"/>
+  <!-- hardware -->
+  <arg name="server" default="" doc="OptiTrack / VRPN server address (hardware:=true)"/>
+  <!-- the planner -->
+  <arg name="planner_args" default="" doc="extra planner command-line arguments, e.g. --screenshot /tmp/p.png"/>
+
+  <arg name="executor_extra"
+       default="{trajectory: '', exit_on_finish: false, start_on: receipt, k: '$(arg k)', m: '$(arg m)'}"/>
+
+  <include unless="$(arg hardware)" file="$(find trajectory_tracking)/launch/sim.launch">
+    <arg name="trajectory" value=""/>
+    <arg name="mode" value="$(arg mode)"/>
+    <arg name="heading_source" value="$(arg heading_source)"/>
+    <arg name="noise_v" value="$(arg noise_v)"/>
+    <arg name="noise_w" value="$(arg noise_w)"/>
+    <arg name="delay" value="$(arg delay)"/>
+    <arg name="drop" value="$(arg drop)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="rviz" value="$(arg rviz)"/>
+    <arg name="record" value="$(arg record)"/>
+    <arg name="output_dir" value="$(arg output_dir)"/>
+    <arg name="executor_extra" value="$(arg executor_extra)"/>
+    <arg name="robot_sim_extra"
+         value="{initial_x_m: $(arg start_x), initial_y_m: $(arg start_y), initial_theta_rad: $(arg start_theta)}"/>
+  </include>
+
+  <include if="$(arg hardware)" file="$(find trajectory_tracking)/launch/hardware.launch">
+    <arg name="trajectory" value=""/>
+    <arg name="mode" value="$(arg mode)"/>
+    <arg name="heading_source" value="$(arg heading_source)"/>
+    <arg name="server" value="$(arg server)"/>
+    <arg name="executor_extra" value="$(arg executor_extra)"/>
+  </include>
+
+  <node pkg="trajectory_tracking" type="planner" name="planner" required="true" output="screen"
+        args="$(arg planner_args)">
+    <rosparam command="load" file="$(find trajectory_tracking)/config/planner.yaml"/>
+    <param name="arena_width_m" value="$(arg arena_width)"/>
+    <param name="arena_height_m" value="$(arg arena_height)"/>
+    <param name="arena_x_min_m" value="$(arg arena_x_min)"/>
+    <param name="arena_y_min_m" value="$(arg arena_y_min)"/>
+    <param name="speed_mps" value="$(arg speed)"/>
+    <param name="mode" value="$(arg mode)"/>
+    <param name="load_file" value="$(arg load)"/>
+    <param name="load_at_start" value="$(eval arg('load') != '')"/>
+    <param name="k" value="$(arg k)"/>
+    <param name="m" value="$(arg m)"/>
+  </node>
+</launch>

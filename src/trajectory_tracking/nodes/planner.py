@@ -1,0 +1,379 @@
+"""ROS node ``planner``: the hand-drawn trajectory planner window on the ROS graph.
+
+The window is :class:`trajectory_tracking.planner_ui.PlannerApp` (pygame, ~30 fps, main
+thread); this module is its ROS backend. ROS callbacks (rospy's threads) only store the
+latest messages under a lock; the window polls a copy each frame, so nothing here ever delays
+the executor's 120 Hz loop, which runs in its own node.
+
+Topics:
+    subscribes ``~pose_topic`` (/vrpn_client_node/zb/pose, geometry_msgs/PoseStamped, world):
+        the robot's base point and heading, straight from the motion capture (so the display
+        works on hardware too); ``executor/status`` (std_msgs/String, JSON: state, t, e_norm,
+        bound, transmissions_used, ...); ``executor/reference`` (geometry_msgs/PointStamped);
+        ``link/transmissions`` (std_msgs/UInt32): each increment in ``intermittent`` mode is a
+        trigger, drawn as a dot where the robot was.
+    publishes ``trajectory`` (nav_msgs/Path, frame ``world``, each pose's ``header.stamp`` its
+        time from 0, not latched: the executor takes it when it is not running and, with
+        ``start_on: receipt``, starts at once); ``cmd_vel`` (geometry_msgs/Twist) only when
+        quitting: ``~stop_repeats`` zero commands.
+
+Stopping (Escape, closing the window, Ctrl-C, roslaunch shutting down): the executor has no
+abort service, so the planner publishes zero ``cmd_vel`` ``~stop_repeats`` times and exits.
+``hand_drawn.launch`` marks the planner ``required``: its exit ends the launch, the executor's
+``on_shutdown`` publishes zero and stops publishing, and the robot's own ``cmd_vel`` watchdog
+(0.5 s, OpenCR firmware and ``robot_sim``) is the last line. Between runs the executor is in
+``finished`` and already commands zero.
+
+Gains and limits: read from the executor's parameters (``~executor_ns``/k, m, tune_margin,
+l_m, v_max_mps, w_max_radps), so the preview (2.15) and the speed cap use exactly what the
+executor will use; ``k``/``m`` unset there means tuned per trajectory by (2.18), which the
+preview mirrors. ``~k``/``~m`` here override (only for the preview: keep them equal).
+
+Parameters (private; defaults in brackets; commented in ``config/planner.yaml``):
+    ~arena_width_m (1.5), ~arena_height_m (1.5): arena size [m];
+    ~arena_x_min_m, ~arena_y_min_m (minus half the size): world coordinates of its lower-left corner [m];
+    ~window_width_px (1100), ~window_height_px (760); ~fps (30);
+    ~speed_mps (0.05), ~speed_step_mps (0.005), ~speed_min_mps (0.005): speed selector [m/s];
+    ~ds_m (0.005): arc-length spacing of the trajectory samples [m];
+    ~mode (from ~executor_ns/mode, else closed_loop): for the display;
+    ~load_file (""): trajectory file or shipped name for the ``l`` key (``--load FILE`` loads one at start);
+    ~load_at_start (false): load ``~load_file`` at start (hand_drawn.launch sets it when ``load`` is given);
+    ~save_dir (~/.ros/trajectory_tracking/drawn): where ``s`` saves;
+    ~screenshot_path (~/.ros/trajectory_tracking/planner.png): where ``p`` / SIGUSR1 writes;
+    ~pose_topic (/vrpn_client_node/zb/pose); ~executor_ns (/executor);
+    ~send_wait_s (3.0): how long ``send`` waits for the executor to subscribe [s];
+    ~stop_repeats (5): zero ``cmd_vel`` messages published when quitting.
+
+Command line: ``planner [--load FILE] [--screenshot PNG] [--max-frames N]``; ``planner --offline
+...`` runs :mod:`trajectory_tracking.cli.planner_offline` instead (no ROS needed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import threading
+import time
+from typing import Any, Dict, List, Optional, Tuple
+
+import rospy
+from geometry_msgs.msg import PointStamped, PoseStamped, Twist
+from nav_msgs.msg import Path
+from std_msgs.msg import String, UInt32
+
+from trajectory_tracking.errors import ParameterError, TrackingError
+from trajectory_tracking.model import RobotLimits
+from trajectory_tracking.planner import Gains, yaw_from_quaternion
+from trajectory_tracking.trajectory import Trajectory
+
+RUNNING = ("running", "paused", "stale_pose")
+
+
+def trajectory_to_path(traj: Trajectory, frame_id: str = "world", stamp: Optional[Any] = None) -> Path:
+    """Trajectory -> nav_msgs/Path: one pose per sample, ``header.stamp`` = its time (from 0).
+
+    Args:
+        traj: the trajectory (its times are shifted so the first is 0).
+        frame_id: frame of the poses.
+        stamp: the Path's own header stamp (default now).
+
+    Returns:
+        The message.
+    """
+    msg = Path()
+    msg.header.frame_id = frame_id
+    msg.header.stamp = stamp if stamp is not None else rospy.Time.now()
+    t0 = float(traj.t[0])
+    for t, (x, y) in zip(traj.t, traj.xy):
+        ps = PoseStamped()
+        ps.header.frame_id = frame_id
+        ps.header.stamp = rospy.Time.from_sec(float(t) - t0)
+        ps.pose.position.x = float(x)
+        ps.pose.position.y = float(y)
+        ps.pose.orientation.w = 1.0
+        msg.poses.append(ps)
+    return msg
+
+
+def _opt_float(raw: Any, name: str) -> Optional[float]:
+    """A gain parameter: unset/``""``/None -> None (tuned), else a finite number."""
+    if raw is None or raw == "":
+        return None
+    try:
+        val = float(raw)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name}: must be a number or empty, got {raw!r}") from None
+    if not math.isfinite(val):
+        raise ParameterError(f"{name}: must be finite, got {raw!r}")
+    return val
+
+
+def _num(name: str, default: float, positive: bool = True) -> float:
+    raw = rospy.get_param(name, default)
+    if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(float(raw)):
+        raise ParameterError(f"{name}: must be a finite number, got {raw!r}")
+    if positive and not float(raw) > 0:
+        raise ParameterError(f"{name}: must be > 0, got {raw!r}")
+    return float(raw)
+
+
+def _str(name: str, default: str) -> str:
+    raw = rospy.get_param(name, default)
+    if not isinstance(raw, str):
+        raise ParameterError(f"{name}: must be a string, got {raw!r}")
+    return raw
+
+
+class RosBackend:
+    """The planner's backend on the ROS graph (see the module docstring).
+
+    Args:
+        mode: executor mode (for the trigger display).
+        pose_topic: the motion capture's base-point topic.
+        send_wait_s: how long :meth:`send` waits for a subscriber on ``trajectory`` [s].
+        stop_repeats: zero ``cmd_vel`` messages published by :meth:`stop`.
+        settle_s: after ``finished``, wait this long before measuring the final error on the
+            stopped robot (its base point from the motion capture against the trajectory's end) [s].
+    """
+
+    def __init__(self, mode: str, pose_topic: str, send_wait_s: float = 3.0, stop_repeats: int = 5,
+                 settle_s: float = 0.3) -> None:
+        self.mode = mode
+        self.settle_s = settle_s
+        self.send_wait_s = send_wait_s
+        self.stop_repeats = stop_repeats
+        self.lock = threading.Lock()
+        self._base: Optional[Tuple[float, float]] = None
+        self._theta: Optional[float] = None
+        self._status: Dict[str, Any] = {}
+        self._ref: Optional[Tuple[float, float]] = None
+        self._link_tx: Optional[int] = None
+        self._triggers: List[Tuple[float, float]] = []
+        self._run_id = 0
+        self._was_running = False
+        self._sent: Optional[Trajectory] = None
+        self._summary: Optional[Dict[str, Any]] = None
+        self._message = ""
+        self._stopped = False
+        self._finished_mono: Optional[float] = None
+        self.pub_path = rospy.Publisher("trajectory", Path, queue_size=1)
+        self.pub_cmd = rospy.Publisher("cmd_vel", Twist, queue_size=1)
+        self.subs = [
+            rospy.Subscriber(pose_topic, PoseStamped, self._on_pose, queue_size=1, tcp_nodelay=True),
+            rospy.Subscriber("executor/status", String, self._on_status, queue_size=5),
+            rospy.Subscriber("executor/reference", PointStamped, self._on_ref, queue_size=1),
+            rospy.Subscriber("link/transmissions", UInt32, self._on_tx, queue_size=10),
+        ]
+
+    # -- callbacks (rospy threads): store, never compute much
+    def _on_pose(self, msg: PoseStamped) -> None:
+        p, q = msg.pose.position, msg.pose.orientation
+        if not all(math.isfinite(v) for v in (p.x, p.y, q.x, q.y, q.z, q.w)):
+            return
+        with self.lock:
+            self._base = (p.x, p.y)
+            self._theta = yaw_from_quaternion(q.x, q.y, q.z, q.w)
+
+    def _on_status(self, msg: String) -> None:
+        try:
+            st = json.loads(msg.data)
+        except ValueError:
+            return
+        if not isinstance(st, dict):
+            return
+        with self.lock:
+            self._status = st
+            state = str(st.get("state", ""))
+            running = state in RUNNING
+            if running and not self._was_running:
+                self._run_id += 1
+                self._summary = None
+            if self._was_running and state == "finished":
+                self._finished_mono = time.monotonic()
+            self._was_running = running
+            if state == "error":
+                self._message = "executor error: " + str(st.get("error") or st.get("reason") or "")
+
+    def _on_ref(self, msg: PointStamped) -> None:
+        with self.lock:
+            self._ref = (msg.point.x, msg.point.y)
+
+    def _on_tx(self, msg: UInt32) -> None:
+        with self.lock:
+            if self._link_tx is not None and msg.data > self._link_tx and self._base is not None \
+                    and self._was_running and self.mode == "intermittent":
+                self._triggers.append(self._base)
+            self._link_tx = int(msg.data)
+
+    # -- the Backend interface (window thread)
+    def send(self, traj: Trajectory) -> None:
+        """Publish the trajectory (nav_msgs/Path); waits up to ``send_wait_s`` for the executor.
+
+        Raises:
+            TrackingError: nobody subscribes to ``trajectory``, or the executor is running.
+        """
+        with self.lock:
+            state = str(self._status.get("state", ""))
+        if state in RUNNING:
+            raise TrackingError(f"the executor is {state}: wait for the run to end")
+        if state == "error":
+            raise TrackingError("the executor is in error state (see its log); restart the launch")
+        deadline = time.monotonic() + self.send_wait_s
+        while self.pub_path.get_num_connections() == 0:
+            if time.monotonic() > deadline or rospy.is_shutdown():
+                raise TrackingError(f"no executor subscribes to {self.pub_path.resolved_name}")
+            time.sleep(0.05)
+        with self.lock:
+            self._sent = traj
+            self._triggers = []
+            self._message = ""
+        self.pub_path.publish(trajectory_to_path(traj))
+        rospy.loginfo("planner: sent %d poses, %.2f s, max speed %.3f m/s", len(traj), traj.duration,
+                      traj.speed_max)
+
+    def poll(self) -> Any:
+        """A copy of the latest state (a ``RobotState``)."""
+        from trajectory_tracking.planner_ui import RobotState
+
+        with self.lock:
+            st = dict(self._status)
+            tx = st.get("transmissions_used")
+            if not isinstance(tx, (int, float)):
+                tx = self._link_tx or 0
+            state = str(st.get("state", "unknown" if not st else ""))
+            if self._finished_mono is not None:
+                # The final error is measured on the stopped robot: wait until the motion capture
+                # has a pose taken after the stop (10 Hz: 0.3 s is ample); report "running" until then.
+                if time.monotonic() - self._finished_mono < self.settle_s:
+                    state = "running"
+                else:
+                    self._finished_mono = None
+                    if self._sent is not None and self._base is not None:
+                        end = self._sent.xy[-1]
+                        self._summary = {"final": math.hypot(end[0] - self._base[0], end[1] - self._base[1])}
+            trig, self._triggers = self._triggers, []
+            rs = RobotState(
+                base_xy=self._base, theta=self._theta, state=state or "unknown",
+                t=_f(st.get("t")), ref_xy=self._ref if state in RUNNING else None,
+                e_norm=_f(st.get("e_norm")), bound=_f(st.get("bound")), transmissions=int(tx),
+                run_id=self._run_id, summary=dict(self._summary) if self._summary else None,
+                message=self._message, mode=str(st.get("mode", self.mode)),
+            )
+        rs.trigger_xy = trig
+        return rs
+
+    def stop(self) -> None:
+        """Leave the robot stopped: zero ``cmd_vel`` ``stop_repeats`` times (see the module docstring)."""
+        if self._stopped:
+            return
+        self._stopped = True
+        zero = Twist()
+        for _ in range(self.stop_repeats):
+            try:
+                self.pub_cmd.publish(zero)
+            except rospy.ROSException:
+                break
+            time.sleep(0.02)
+        rospy.loginfo("planner: published zero cmd_vel x%d", self.stop_repeats)
+
+    def close(self) -> None:
+        """Unsubscribe and shut the node down (a required node ends the launch)."""
+        for s in self.subs:
+            s.unregister()
+        if not rospy.is_shutdown():
+            rospy.signal_shutdown("planner window closed")
+
+
+def _f(x: Any) -> Optional[float]:
+    if isinstance(x, bool) or not isinstance(x, (int, float)):
+        return None
+    return float(x) if math.isfinite(float(x)) else None
+
+
+def _read_config(mode_default: str) -> Tuple[Any, str, float, int, str]:
+    """Planner parameters -> (PlannerConfig, pose topic, send wait, stop repeats, executor ns)."""
+    from trajectory_tracking.planner_ui import PlannerConfig
+
+    ns = _str("~executor_ns", "/executor").rstrip("/")
+
+    def ex(name: str, default: Any) -> Any:
+        return rospy.get_param(f"{ns}/{name}", default)
+
+    k = _opt_float(rospy.get_param("~k", ex("k", None)), "k")
+    m = _opt_float(rospy.get_param("~m", ex("m", None)), "m")
+    margin = float(ex("tune_margin", 0.9))
+    limits = RobotLimits(float(ex("v_max_mps", 0.22)), float(ex("w_max_radps", 2.84)),
+                         float(ex("l_m", 0.0476)))
+    w = _num("~arena_width_m", 1.5)
+    h = _num("~arena_height_m", 1.5)
+    home = os.path.join(os.environ.get("ROS_HOME", os.path.expanduser("~/.ros")), "trajectory_tracking")
+    cfg = PlannerConfig(
+        arena_width_m=w, arena_height_m=h,
+        arena_x_min_m=_num("~arena_x_min_m", -w / 2, positive=False),
+        arena_y_min_m=_num("~arena_y_min_m", -h / 2, positive=False),
+        window_px=(int(_num("~window_width_px", 1100)), int(_num("~window_height_px", 760))),
+        speed_mps=_num("~speed_mps", 0.05), speed_step_mps=_num("~speed_step_mps", 0.005),
+        speed_min_mps=_num("~speed_min_mps", 0.005), ds_m=_num("~ds_m", 0.005),
+        gains=Gains(k=k, m=m, margin=margin), limits=limits,
+        mode=_str("~mode", str(ex("mode", mode_default))),
+        load_file=_str("~load_file", ""),
+        save_dir=os.path.expanduser(_str("~save_dir", os.path.join(home, "drawn"))),
+        screenshot_path=os.path.expanduser(_str("~screenshot_path", os.path.join(home, "planner.png"))),
+        fps=_num("~fps", 30.0),
+    )
+    stop_repeats = int(_num("~stop_repeats", 5))
+    return cfg, _str("~pose_topic", "/vrpn_client_node/zb/pose"), _num("~send_wait_s", 3.0), stop_repeats, ns
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Run the planner node; ``--offline`` runs the ROS-free planner instead."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if "--offline" in args:
+        from trajectory_tracking.cli.planner_offline import main as offline_main
+
+        return offline_main(args)
+    rospy.init_node("planner")
+    ap = argparse.ArgumentParser(prog="planner")
+    ap.add_argument("--load", default="", help="trajectory file or shipped name to load at start")
+    ap.add_argument("--screenshot", default="", help="screenshot file (p key / SIGUSR1)")
+    ap.add_argument("--max-frames", type=int, default=None, help="quit after this many frames (tests)")
+    a = ap.parse_args(rospy.myargv(args))
+    try:
+        cfg, pose_topic, wait_s, repeats, _ns = _read_config("closed_loop")
+    except TrackingError as exc:
+        rospy.logfatal("planner: %s", exc)
+        return 2
+    if a.screenshot:
+        cfg.screenshot_path = os.path.abspath(a.screenshot)
+    from trajectory_tracking.planner_ui import PlannerApp, install_screenshot_signal
+
+    backend = RosBackend(cfg.mode, pose_topic, wait_s, repeats)
+    app = PlannerApp(backend, cfg)
+    install_screenshot_signal(app)
+
+    def _on_shutdown() -> None:  # roslaunch / Ctrl-C: let the window loop end itself
+        import pygame
+
+        app.running = False
+        try:
+            pygame.event.post(pygame.event.Event(pygame.QUIT))
+        except Exception:  # pygame may already be gone
+            pass
+
+    rospy.on_shutdown(_on_shutdown)
+    load = a.load or (cfg.load_file if rospy.get_param("~load_at_start", False) is True else "")
+    if load:
+        app.load(load)
+    rospy.loginfo("planner: arena %.2f x %.2f m, mode %s, gains %s", cfg.arena_width_m, cfg.arena_height_m,
+                  cfg.mode, f"k {cfg.gains.k}, m {cfg.gains.m}" if cfg.gains.fixed else "tuned by (2.18)")
+    try:
+        return app.run(max_frames=a.max_frames)
+    finally:
+        backend.stop()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
