@@ -461,7 +461,7 @@ def experiment_4(
     G = len(res.group_labels)
     fig, ax = pl.figure(2, G, (4.2 * G, 7.5))
     for gi in range(G):
-        pl.plot_paths(ax[0, gi], res, gi, color=LEVEL_COLORS[gi])
+        pl.plot_paths(ax[0, gi], res, gi, color=LEVEL_COLORS[gi], equal=False)
         ax[0, gi].set_title(res.group_labels[gi], fontsize=9)
         pl.plot_error(ax[1, gi], obs, gi, color=LEVEL_COLORS[gi], bound_label="(3.8), observed n̄")
         ax[1, gi].legend(fontsize=7)
@@ -643,7 +643,7 @@ def experiment_7(
     fig, ax = pl.figure(2, G, (4.2 * G, 7.5))
     levels = []
     for gi, res in enumerate(runs):
-        pl.plot_paths(ax[0, gi], res, 0, color=LEVEL_COLORS[gi])
+        pl.plot_paths(ax[0, gi], res, 0, color=LEVEL_COLORS[gi], equal=False)
         ax[0, gi].set_title(res.group_labels[0], fontsize=9)
         pl.plot_error(ax[1, gi], res, 0, color=LEVEL_COLORS[gi], epsilon=EXP7_LEVELS[gi][1], triggers=True)
         ax[1, gi].legend(fontsize=7)

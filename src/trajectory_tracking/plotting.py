@@ -34,8 +34,11 @@ def _rows(res: SimResult, group: Optional[int]) -> np.ndarray:
 
 
 def plot_paths(ax: Any, res: SimResult, group: Optional[int] = None, color: str = "tab:blue",
-               label: str = "base point $z_b$", reference: bool = True) -> None:
-    """Reference and base-point paths (x-y plane) of up to ``MAX_TRIALS_DRAWN`` trials."""
+               label: str = "base point $z_b$", reference: bool = True, equal: bool = True) -> None:
+    """Reference and base-point paths (x-y plane) of up to ``MAX_TRIALS_DRAWN`` trials.
+
+    ``equal=False`` leaves the aspect free (long thin paths such as the lane change).
+    """
     if reference:
         ax.plot(res.zr[:, 0], res.zr[:, 1], **REF_STYLE)
     rows = _rows(res, group)
@@ -47,7 +50,8 @@ def plot_paths(ax: Any, res: SimResult, group: Optional[int] = None, color: str 
         ax.plot(res.zb[rows[0], 0, 0], res.zb[rows[0], 0, 1], "o", color=color, ms=5)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_aspect("equal", adjustable="datalim")
+    if equal:
+        ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
 
 
