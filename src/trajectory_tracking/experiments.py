@@ -8,9 +8,12 @@ city street run on the TurtleBot3) and has no simulation here.
 Readings taken where the thesis leaves a choice:
 
 - Experiment 2 (logo): the robot starts at the hardware run's first pose (base point and
-  heading) so the two paths are comparable, the commands are clipped to the Burger limits as
-  the robot does (so (2.10) is not claimed), and the comparison is by path deviation (the
-  hardware file has no time stamps).
+  heading) so the paths are comparable; the logo at h = 0.08 s needs up to 0.38 m/s, beyond
+  the Burger (and (2.18) has no room), so two simulations are shown: (2.7) as the thesis
+  simulates it (commands unclipped, compared with the limits) and the same with the commands
+  clipped to the Burger limits (what the robot would execute at that timing; no (2.10) claim
+  then). The comparison is by distance to the reference path (the hardware file has no time
+  stamps; the hardware run evidently followed the logo more slowly).
 - Experiment 3 (traffic circle): the robust controller (3.2) with no extra delay (the
   heading estimator's one-step window) and the base point starting ``EXP3_START_OFFSET_M`` to
   the right of the road ("on the sidewalk"), which is larger than ``m`` (so the saturated
@@ -300,16 +303,31 @@ def experiment_2(
     traj = trajmod.import_thesis_csv(logo, h=EXP2_H_S, scale=EXP2_LOGO_SCALE, offset=EXP2_LOGO_OFFSET_M)
     hw = load_hardware(hardware)
     limits = (model.BURGER.v_max, model.BURGER.w_max)
-    res = simulate(
-        traj, "continuous", l=EXP2_L_M, k=EXP2_K, m=EXP2_M, start_base=tuple(hw[0]), limits=limits, clamp=True
-    )
+    common: Dict[str, Any] = {
+        "l": EXP2_L_M,
+        "k": EXP2_K,
+        "m": EXP2_M,
+        "start_base": tuple(hw[0]),
+        "limits": limits,
+    }
+    res = simulate(traj, "continuous", **common)  # the thesis' simulation: commands not clipped
+    res_clip = simulate(traj, "continuous", clamp=True, **common)  # what the Burger executes at that timing
     ref = np.asarray(traj.xy, dtype=float)
     dev_sim = _path_deviation(res.zb[0], ref)
+    dev_clip = _path_deviation(res_clip.zb[0], ref)
     dev_hw = _path_deviation(hw[:, :2], ref)
     fig, ax = pl.figure(1, 2, (12, 5.5))
     a = ax[0, 0]
     a.plot(ref[:, 0], ref[:, 1], **pl.REF_STYLE)
-    a.plot(res.zb[0, :, 0], res.zb[0, :, 1], color="tab:blue", lw=1.2, label="simulation")
+    a.plot(res.zb[0, :, 0], res.zb[0, :, 1], color="tab:blue", lw=1.2, label="simulation (2.7)")
+    a.plot(
+        res_clip.zb[0, :, 0],
+        res_clip.zb[0, :, 1],
+        color="tab:green",
+        lw=0.9,
+        alpha=0.8,
+        label="simulation, commands clipped to the Burger limits",
+    )
     a.plot(hw[:, 0], hw[:, 1], color="tab:red", lw=1.0, alpha=0.8, label="hardware (OptiTrack)")
     a.set_aspect("equal", adjustable="datalim")
     a.set_xlabel("x [m]")
@@ -318,22 +336,28 @@ def experiment_2(
     a.legend(fontsize=8)
     a.set_title("paths")
     b = ax[0, 1]
-    b.plot(np.linspace(0, 1, len(dev_sim)), dev_sim, color="tab:blue", label="simulation")
-    b.plot(np.linspace(0, 1, len(dev_hw)), dev_hw, color="tab:red", alpha=0.8, label="hardware")
+    for dev, c, lab in (
+        (dev_sim, "tab:blue", "simulation"),
+        (dev_clip, "tab:green", "simulation, clipped"),
+        (dev_hw, "tab:red", "hardware"),
+    ):
+        b.plot(np.linspace(0, 1, len(dev)), dev, color=c, alpha=0.85, label=lab)
     b.set_xlabel("fraction of the run [-]")
     b.set_ylabel("distance to the reference path [m]")
     b.grid(True, alpha=0.3)
     b.legend(fontsize=8)
-    b.set_title("path deviation")
-    fig.suptitle(
-        "Experiment 2 (thesis Fig 3.1): logo, ℓ = 0.0469 m, k = 1, m = 0.1, h = 0.08 s, Burger limits"
-    )
+    b.set_title("path deviation (the hardware file has no time stamps)")
+    fig.suptitle("Experiment 2 (thesis Fig 3.1): logo, ℓ = 0.0469 m, k = 1, m = 0.1, h = 0.08 s")
     pl.save(fig, out_dir / "exp2_logo.png")
     try:
         km = control.admissible_km(limits[0], limits[1], EXP2_L_M, float(traj.speed_max))
         km_note = f"admissible m k = {km:g}"
     except TrackingError as exc:
         km_note = str(exc)
+
+    def dev_stats(d: np.ndarray) -> Dict[str, float]:
+        return {"mean": float(d.mean()), "max": float(d.max())}
+
     return {
         "experiment": 2,
         "figures": ["exp2_logo.png"],
@@ -343,16 +367,16 @@ def experiment_2(
             "m": EXP2_M,
             "h": EXP2_H_S,
             "limits": limits,
-            "clamped": True,
             "start_base": hw[0].tolist(),
+            "v_r_max": float(traj.speed_max),
         },
         "summary": _summary(res),
+        "summary_clipped": _summary(res_clip),
         "check_2_18": km_note,
         "path_deviation": {
-            "simulation_mean": float(dev_sim.mean()),
-            "simulation_max": float(dev_sim.max()),
-            "hardware_mean": float(dev_hw.mean()),
-            "hardware_max": float(dev_hw.max()),
+            "simulation": dev_stats(dev_sim),
+            "simulation_clipped": dev_stats(dev_clip),
+            "hardware": dev_stats(dev_hw),
         },
     }
 
@@ -377,8 +401,18 @@ def experiment_3_run(trials: int = EXP3_TRIALS, seed: int = SEED) -> SimResult:
     right = np.array([math.sin(th0), -math.cos(th0)])
     zb0 = np.asarray(traj.xy[0], dtype=float) + EXP3_START_OFFSET_M * right
     noise = NoiseModel(a=EXP3_NOISE[0], b=EXP3_NOISE[1], relative_to="reference")
-    return simulate(traj, "robust", l=EXP3_L_M, k=EXP3_K, m=EXP3_M, start_base=(zb0[0], zb0[1], th0),
-                    noise=noise, delay_steps=0, trials=trials, seed=seed)
+    return simulate(
+        traj,
+        "robust",
+        l=EXP3_L_M,
+        k=EXP3_K,
+        m=EXP3_M,
+        start_base=(zb0[0], zb0[1], th0),
+        noise=noise,
+        delay_steps=0,
+        trials=trials,
+        seed=seed,
+    )
 
 
 def experiment_3(
@@ -397,8 +431,7 @@ def experiment_3(
     ax[0, 1].legend(fontsize=8)
     ax[0, 1].set_title("tracking error and (3.8)")
     fig.suptitle(
-        "Experiment 3 (thesis Fig 3.2): traffic circle, n̄_v = 0.5 v_r, n̄_w = 0.5 w_r, "
-        "ℓ = 1.5, k = 1, m = 3"
+        "Experiment 3 (thesis Fig 3.2): traffic circle, n̄_v = 0.5 v_r, n̄_w = 0.5 w_r, ℓ = 1.5, k = 1, m = 3"
     )
     pl.save(fig, out_dir / "exp3_traffic_circle.png")
     d = _summary(res)[0]

@@ -65,8 +65,11 @@ def test_experiment_2_with_thesis_data(tmp_path):
     assert cli.main(["2", "--out", str(tmp_path), "--logo", str(logo), "--hardware", str(hw), "--quiet"]) == 0
     data = _check_outputs(tmp_path, 2)
     dev = data["path_deviation"]
-    assert dev["hardware_mean"] < 0.05 and dev["simulation_mean"] < 0.2
-    assert data["summary"][0]["max_v"] <= 0.22 + 1e-12  # clipped to the Burger's limits
+    assert dev["hardware"]["mean"] < 0.01 and dev["simulation"]["mean"] < 0.05
+    assert dev["simulation_clipped"]["mean"] > dev["simulation"]["mean"]  # too fast for the Burger
+    assert data["summary_clipped"][0]["max_v"] <= 0.22 + 1e-12  # clipped to the Burger's limits
+    assert data["summary"][0]["bound"] == "(2.10)" and data["summary_clipped"][0]["bound"] is None
+    assert "too fast" in data["check_2_18"]
 
 
 def test_experiment_4_levels(tmp_path):
