@@ -238,6 +238,7 @@ class PlannerApp:
         self.screenshot_requested = False
         self.frames = 0
         self._bg: Optional[Any] = None
+        self.last_paths: List[np.ndarray] = []  # shown (grey) with the trail after a run
         self._last_key: Optional[Tuple[Any, ...]] = None
 
     # ------------------------------------------------------------------ planning
@@ -435,6 +436,9 @@ class PlannerApp:
         elif ev.type == pygame.MOUSEBUTTONDOWN and getattr(ev, "button", 0) == 1:
             if self.phase in ("draw", "done", "preview") and not self.segments and self._in_arena(ev.pos):
                 self.drawing = True
+                self.last_paths = []
+                self.trail = []
+                self.triggers = []
                 self.drawn = [self._world(ev.pos)]
                 self.traj = None
                 self.preview = None
@@ -550,6 +554,8 @@ class PlannerApp:
                             f"space starts segment {self.seg_index + 1}")
         else:
             self.phase = "done"
+            self.last_paths = ([np.asarray(p) for p in self.segments] if self.segments
+                               else [np.asarray(self.drawn)] if len(self.drawn) > 1 else [])
             self.segments = []
             self.drawn = []
             self.message = "run finished: draw a new path (or l to load)"
@@ -615,6 +621,7 @@ class PlannerApp:
                 None if st.e_norm is None else round(st.e_norm, 4),
                 None if st.bound is None else round(st.bound, 4), st.transmissions, st.message, st.mode,
                 len(self.drawn), len(self.trail), len(self.triggers), len(self.segments), self.seg_index,
+                len(self.last_paths),
                 self.speed, self.speed_note, self.message, id(self.traj), id(self.preview), id(self.summary))
 
     def draw(self) -> None:
@@ -630,7 +637,10 @@ class PlannerApp:
             rr = max(3, round(0.09 * a.px_per_m))
             pygame.draw.circle(scr, BODY, self._px(c), rr)
             pygame.draw.circle(scr, ROBOT, self._px(c), rr, 1)
-        # drawn polyline / planned segments
+        # drawn polyline / planned segments (and the last run's, grey, until the next drawing)
+        for poly in self.last_paths:
+            if len(poly) > 1:
+                pygame.draw.lines(scr, DRAWN, False, self._pxs(poly), 3)
         if self.segments:
             for i, poly in enumerate(self.segments):
                 col = PATH if i == self.seg_index else DRAWN

@@ -1,0 +1,229 @@
+"""The planner's real window under Xvfb, driven by xdotool, against the simulated ROS graph.
+
+``roslaunch -p PORT trajectory_tracking hand_drawn.launch`` (its own master) on a private X
+display; xdotool drags a path with the mouse, presses space, Up, space; the simulated robot
+follows it; the test reads ``executor/status`` and the planner's printed summary, asserts the
+final error is under 2 cm, writes screenshots (``import -window root``, ImageMagick) and quits
+with Escape, which must end the launch (the planner is required) with the robot stopped.
+
+Run: ``./rosenv .venv/bin/python -m pytest -q test/xvfb/test_planner_xvfb.py``. Screenshots go to
+``$PLANNER_SCREENSHOT_DIR`` when set (else the test's tmp dir); ``PLANNER_XVFB_MODE=intermittent``
+runs the event-triggered executor instead (final error under ε = 5 cm, fewer transmissions).
+Skips (with the reason) without Xvfb, xdotool, roslaunch, rospy or the built workspace.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _need(tool: str) -> None:
+    if shutil.which(tool) is None:
+        pytest.skip(f"{tool} is not installed (Debian: apt-get install xvfb xdotool imagemagick)")
+
+
+def _free_display() -> int:
+    for n in range(91, 200):
+        if not os.path.exists(f"/tmp/.X{n}-lock") and not os.path.exists(f"/tmp/.X11-unix/X{n}"):
+            return n
+    pytest.skip("no free X display number")
+    return -1
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _xdo(env, *args: str) -> str:
+    return subprocess.run(["xdotool", *args], env=env, check=True, capture_output=True, text=True,
+                          timeout=10).stdout
+
+
+def _shot(env, path: Path, window: str = "root") -> None:
+    if shutil.which("import"):
+        subprocess.run(["import", "-window", window, str(path)], env=env, check=True, timeout=30)
+    else:  # xwd + convert
+        xwd = path.with_suffix(".xwd")
+        where = ["-root"] if window == "root" else ["-id", window]
+        subprocess.run(["xwd", *where, "-silent", "-out", str(xwd)], env=env, check=True, timeout=30)
+        subprocess.run(["convert", str(xwd), str(path)], env=env, check=True, timeout=30)
+
+
+@pytest.fixture
+def xdisplay():
+    _need("Xvfb")
+    _need("xdotool")
+    n = _free_display()
+    proc = subprocess.Popen(["Xvfb", f":{n}", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    sock = f"/tmp/.X11-unix/X{n}"
+    for _ in range(100):
+        if os.path.exists(sock):
+            break
+        time.sleep(0.05)
+    else:
+        proc.kill()
+        pytest.skip("Xvfb did not start")
+    yield f":{n}"
+    proc.terminate()
+    try:
+        proc.wait(5)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+def test_drawn_path_is_followed(xdisplay, tmp_path):
+    if not (ROOT / ".ws" / "devel" / "setup.bash").exists():
+        pytest.skip("no catkin workspace: run `make setup`")
+    _need("roslaunch")
+    rospy = pytest.importorskip("rospy")
+    from std_msgs.msg import String
+
+    from trajectory_tracking.planner import ArenaTransform
+
+    out_dir = Path(os.environ.get("PLANNER_SCREENSHOT_DIR", str(tmp_path)))
+    mode = os.environ.get("PLANNER_XVFB_MODE", "closed_loop")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    port = _free_port()
+    env = dict(os.environ, DISPLAY=xdisplay, ROS_MASTER_URI=f"http://localhost:{port}",
+               ROS_HOME=str(tmp_path / "ros"), PYGAME_HIDE_SUPPORT_PROMPT="1")
+    log = open(tmp_path / "launch.log", "w")
+    launch = subprocess.Popen(
+        [str(ROOT / "rosenv"), "roslaunch", "-p", str(port), "trajectory_tracking", "hand_drawn.launch",
+         f"mode:={mode}", f"output_dir:={tmp_path / 'run'}",
+         f"planner_args:=--screenshot {out_dir / 'planner_app.png'}"],
+        env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+    def logtext() -> str:
+        log.flush()
+        return (tmp_path / "launch.log").read_text(errors="replace")
+
+    try:
+        # -- the window
+        win = ""
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not win:
+            assert launch.poll() is None, "roslaunch exited early:\n" + logtext()[-3000:]
+            r = subprocess.run(["xdotool", "search", "--classname", "planner"], env=env,
+                               capture_output=True, text=True)
+            win = r.stdout.split()[0] if r.stdout.split() else ""
+            time.sleep(0.5)
+        assert win, "the planner window did not appear:\n" + logtext()[-3000:]
+        geo = dict(re.findall(r"(\w+)=(\d+)", _xdo(env, "getwindowgeometry", "--shell", win)))
+        wx, wy, ww, wh = (int(geo[k]) for k in ("X", "Y", "WIDTH", "HEIGHT"))
+        arena = ArenaTransform.fit(1.5, 1.5, -0.75, -0.75, (ww - 360, wh))  # as PlannerApp (defaults)
+
+        # -- the graph, seen from here
+        os.environ["ROS_MASTER_URI"] = env["ROS_MASTER_URI"]
+        rospy.init_node("planner_xvfb_test", anonymous=True, disable_signals=True)
+        from geometry_msgs.msg import PoseStamped
+
+        pose = rospy.wait_for_message("/vrpn_client_node/zb/pose", PoseStamped, timeout=30)
+        zb = np.array([pose.pose.position.x, pose.pose.position.y])
+        statuses = []
+        lock = threading.Lock()
+
+        def on_status(msg):
+            with lock:
+                statuses.append(json.loads(msg.data))
+
+        rospy.Subscriber("/executor/status", String, on_status)
+        time.sleep(1.0)
+
+        def to_screen(xy):
+            p = arena.to_pixel(np.asarray(xy, dtype=float))
+            return str(round(wx + p[0])), str(round(wy + p[1]))
+
+        # -- draw: from 1 cm ahead of the robot's base point, an arch 0.4 m long and 0.25 m high
+        s = np.linspace(0.0, 1.0, 61)
+        pts = np.column_stack([zb[0] + 0.01 + 0.4 * s, zb[1] + 0.25 * np.sin(np.pi * s)])
+        _xdo(env, "mousemove", *to_screen(pts[0]))
+        time.sleep(0.2)
+        _xdo(env, "mousedown", "1")
+        for p in pts[1:]:
+            _xdo(env, "mousemove", *to_screen(p))
+            time.sleep(0.02)
+        _xdo(env, "mouseup", "1")
+        time.sleep(0.3)
+        _xdo(env, "key", "space")  # time it at the current speed, preview the (2.15) bounds
+        time.sleep(0.3)
+        _xdo(env, "key", "Up")  # +0.005 m/s
+        time.sleep(0.3)
+        _shot(env, out_dir / "planner_preview.png", win)
+        _xdo(env, "key", "space")  # send
+        t_sent = time.monotonic()
+
+        # -- the run
+        mid_done = False
+        finished = False
+        while time.monotonic() - t_sent < 60:
+            with lock:
+                st = statuses[-1] if statuses else {}
+            if st.get("state") == "running" and not mid_done and (st.get("t") or 0) > 6.0:
+                _shot(env, out_dir / "planner_running.png", win)
+                mid_done = True
+            if "planner: run finished" in logtext():
+                finished = True
+                break
+            time.sleep(0.2)
+        text = logtext()
+        assert finished, "the run did not finish:\n" + text[-3000:]
+        with lock:
+            seen = [x.get("state") for x in statuses]
+        assert "running" in seen and seen[-1] == "finished"
+        time.sleep(0.5)
+        _shot(env, out_dir / "planner_done.png", win)
+        _shot(env, out_dir / "planner_screen.png")  # the whole X screen
+        m = re.search(r"planner: run finished: RMS error\s+([\d.]+) cm; max error\s+([\d.]+) cm; "
+                      r"final error\s+([\d.]+) cm; transmissions\s+(\d+)", text)
+        assert m, text[-3000:]
+        rms_cm, max_cm, final_cm, tx = float(m[1]), float(m[2]), float(m[3]), int(m[4])
+        print(f"planner summary: RMS {rms_cm} cm, max {max_cm} cm, final {final_cm} cm, transmissions {tx}")
+        if mode == "intermittent":  # the guarantee is ‖e‖ <= ε (executor.yaml: 5 cm) after t_N
+            assert final_cm < 5.0 and 1 <= tx < 60
+        else:
+            assert final_cm < 2.0
+            assert tx > 50  # the 10 Hz stream over a ~12 s run
+        ex = re.search(r"error \(measured\): RMS ([\d.]+) cm\s+max ([\d.]+) cm\s+final ([\d.]+) cm", text)
+        if ex:
+            print(f"executor summary: RMS {ex[1]} cm, max {ex[2]} cm, final {ex[3]} cm")
+            assert float(ex[3]) < (5.0 if mode == "intermittent" else 2.0)
+        # the trajectory it ran: what the window sent (speed 0.055 m/s after one Up)
+        sent = re.search(r"planner: sent (\d+) poses, ([\d.]+) s, max speed ([\d.]+) m/s", text)
+        assert sent and float(sent[3]) == pytest.approx(0.055, abs=1e-3)
+
+        # -- Escape: the planner quits, the launch ends (required node), robot stopped
+        _xdo(env, "key", "Escape")
+        launch.wait(30)
+        text = logtext()
+        assert "published zero cmd_vel" in text
+        assert math.isfinite(final_cm)
+    finally:
+        if launch.poll() is None:
+            os.killpg(launch.pid, signal.SIGINT)
+            try:
+                launch.wait(20)
+            except subprocess.TimeoutExpired:
+                os.killpg(launch.pid, signal.SIGKILL)
+        log.close()
+        try:
+            rospy.signal_shutdown("test done")
+        except Exception:
+            pass
