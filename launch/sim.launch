@@ -1,0 +1,105 @@
+<?xml version="1.0"?>
+<!--
+  sim.launch: the embedded default. Simulated TurtleBot3 Burger (robot_sim), simulated
+  OptiTrack (mocap_sim), imperfect link (link) and the executor. The run ends by itself when
+  the trajectory ends: the executor is required, exits, and roslaunch shuts the graph down
+  (the executor prints the summary).
+
+    roslaunch trajectory_tracking sim.launch                        # circle_tb3, closed loop
+    roslaunch trajectory_tracking sim.launch mode:=intermittent     # link becomes on_request
+    roslaunch trajectory_tracking sim.launch trajectory:=lane_change_tb3 delay:=0.2 drop:=0.1
+-->
+<launch>
+  <!-- what to track and how -->
+  <arg name="trajectory" default="circle_tb3" doc="shipped trajectory name or CSV path"/>
+  <arg name="mode" default="closed_loop" doc="open_loop | closed_loop | intermittent"/>
+  <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
+  <arg name="pose_timeout" default="0.5" doc="executor watchdog: no fresh pose for this long -> zero velocity [s]"/>
+  <arg name="output_dir" default="$(env HOME)/.ros/trajectory_tracking" doc="executor's run summary / figure directory"/>
+  <!-- robot start: base point at the trajectory's start plus these offsets -->
+  <arg name="start_dx" default="0.05" doc="base-point start offset along x [m]"/>
+  <arg name="start_dy" default="0.0" doc="base-point start offset along y [m]"/>
+  <arg name="start_dtheta" default="0.0" doc="heading offset from the trajectory's initial direction [rad]"/>
+  <!-- robot actuation noise (bounds, 3.1) and mocap noise -->
+  <arg name="noise_v" default="0.01" doc="actuation noise bound on v [m/s]"/>
+  <arg name="noise_w" default="0.05" doc="actuation noise bound on w [rad/s]"/>
+  <arg name="noise_model" default="smooth" doc="smooth | uniform"/>
+  <arg name="seed" default="0" doc="seed of the robot's noise (mocap uses seed+1, link seed+2)"/>
+  <arg name="mocap_noise" default="0.0005" doc="mocap position noise (std dev per axis) [m]"/>
+  <arg name="mocap_rate" default="10.0" doc="mocap rate [Hz]"/>
+  <!-- link -->
+  <arg name="delay" default="0.0" doc="link delay [s]"/>
+  <arg name="jitter" default="0.0" doc="link jitter: extra delay uniform in [0, jitter] [s]"/>
+  <arg name="drop" default="0.0" doc="link drop probability"/>
+  <arg name="link_mode" default="$(eval 'on_request' if arg('mode') == 'intermittent' else 'stream')"
+       doc="stream | on_request; derived from mode (intermittent -> on_request)"/>
+  <!-- extras -->
+  <arg name="record" default="false" doc="record a bag in ~/.ros/trajectory_tracking/"/>
+  <arg name="rviz" default="false" doc="start RViz with rviz/tracking.rviz"/>
+  <arg name="executor" default="true" doc="start the executor (false: bring your own)"/>
+  <arg name="executor_required" default="true" doc="the run ends when the executor exits"/>
+  <arg name="executor_extra" default="{}" doc="YAML dict of extra executor private params, e.g. {k: 1.0}"/>
+  <arg name="robot_sim_extra" default="{}" doc="YAML dict of extra robot_sim private params"/>
+  <arg name="mocap_sim_extra" default="{}" doc="YAML dict of extra mocap_sim private params"/>
+  <arg name="link_extra" default="{}" doc="YAML dict of extra link private params"/>
+  <arg name="output" default="screen" doc="node output: screen | log"/>
+
+  <node pkg="trajectory_tracking" type="robot_sim" name="robot_sim" output="$(arg output)">
+    <rosparam command="load" file="$(find trajectory_tracking)/config/robot_sim.yaml"/>
+    <param name="initial_pose_from_trajectory" value="$(arg trajectory)"/>
+    <param name="initial_offset_x_m" value="$(arg start_dx)"/>
+    <param name="initial_offset_y_m" value="$(arg start_dy)"/>
+    <param name="initial_offset_theta_rad" value="$(arg start_dtheta)"/>
+    <param name="noise_v_mps" value="$(arg noise_v)"/>
+    <param name="noise_w_radps" value="$(arg noise_w)"/>
+    <param name="noise_model" value="$(arg noise_model)"/>
+    <param name="seed" value="$(arg seed)"/>
+    <rosparam subst_value="true">$(arg robot_sim_extra)</rosparam>
+  </node>
+
+  <node pkg="trajectory_tracking" type="mocap_sim" name="mocap_sim" output="$(arg output)">
+    <rosparam command="load" file="$(find trajectory_tracking)/config/mocap_sim.yaml"/>
+    <param name="position_noise_m" value="$(arg mocap_noise)"/>
+    <param name="rate_hz" value="$(arg mocap_rate)"/>
+    <param name="seed" value="$(eval int(arg('seed')) + 1)"/>
+    <rosparam subst_value="true">$(arg mocap_sim_extra)</rosparam>
+  </node>
+
+  <node pkg="trajectory_tracking" type="link" name="link" output="$(arg output)">
+    <rosparam command="load" file="$(find trajectory_tracking)/config/link.yaml"/>
+    <param name="mode" value="$(arg link_mode)"/>
+    <param name="delay_s" value="$(arg delay)"/>
+    <param name="jitter_s" value="$(arg jitter)"/>
+    <param name="drop_probability" value="$(arg drop)"/>
+    <param name="seed" value="$(eval int(arg('seed')) + 2)"/>
+    <rosparam subst_value="true">$(arg link_extra)</rosparam>
+  </node>
+
+  <node if="$(arg executor)" pkg="trajectory_tracking" type="executor" name="executor"
+        required="$(arg executor_required)" output="screen">
+    <rosparam command="load" file="$(find trajectory_tracking)/config/burger.yaml"/>
+    <rosparam command="load" file="$(find trajectory_tracking)/config/executor.yaml"/>
+    <param name="trajectory" value="$(arg trajectory)"/>
+    <param name="mode" value="$(arg mode)"/>
+    <param name="heading_source" value="$(arg heading_source)"/>
+    <param name="pose_timeout_s" value="$(arg pose_timeout)"/>
+    <param name="output_dir" value="$(arg output_dir)"/>
+    <rosparam subst_value="true">$(arg executor_extra)</rosparam>
+  </node>
+
+  <!-- Recording. A colleague's launch/record.launch will replace this group; when it exists:
+         <include if="$(arg record)" file="$(find trajectory_tracking)/launch/record.launch"/>
+       Until then: rosbag record of the graph's topics into ~/.ros/trajectory_tracking/
+       (prefix "run", rosbag appends the date and time; the launch-prefix creates the directory). -->
+  <group if="$(arg record)">
+    <node pkg="rosbag" type="record" name="record" output="screen"
+          launch-prefix="bash -c 'mkdir -p $(env HOME)/.ros/trajectory_tracking &amp;&amp; exec &quot;$0&quot; &quot;$@&quot;'"
+          args="-o $(env HOME)/.ros/trajectory_tracking/run
+                /cmd_vel /odom /tf /vrpn_client_node/zb/pose /vrpn_client_node/zc/pose
+                /link/zb/pose /link/zc/pose /link/request /link/transmissions
+                /trajectory /executor/status /executor/reference /executor/markers"/>
+  </group>
+
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
+        args="-d $(find trajectory_tracking)/rviz/tracking.rviz"/>
+</launch>

@@ -1,0 +1,141 @@
+"""ROS node ``link``: the imperfect channel between the motion capture and the executor.
+
+A thin wrapper over :class:`trajectory_tracking.link_core.LinkCore` (in-process delay,
+jitter, drops; no netem). Subscribes the raw poses ``zb_topic`` and ``zc_topic``
+(geometry_msgs/PoseStamped, tcp_nodelay, queue 1: only the latest matters) and, in
+``on_request`` mode, ``link/request`` (std_msgs/Header: "send me the current sample"; the
+executor's intermittent mode). Publishes the delivered samples, untouched (the header stamp
+stays the measurement time, so the executor compensates the age), on ``link/zb/pose`` and
+``link/zc/pose``, and ``link/transmissions`` (std_msgs/UInt32, latched: cumulative number of
+``zb`` samples delivered, published on every delivery and at 1 Hz).
+
+With no delay and no jitter a sample is forwarded in its arrival callback (no added latency);
+otherwise a delivery thread sleeps until the next due time (wall clock, monotonic).
+
+Parameters (private; defaults in brackets; all in ``config/link.yaml``):
+    ~mode (str, stream): ``stream`` (forward every sample after its delay unless dropped) or
+        ``on_request`` (forward the latest sample only when a request arrives).
+    ~delay_s (float, 0.0): fixed delay δ [s], >= 0.
+    ~jitter_s (float, 0.0): extra delay, uniform in [0, jitter_s] [s], >= 0.
+    ~drop_probability (float, 0.0): loss probability per message (stream) or reply
+        (on_request), in [0, 1].
+    ~seed (int, 2): seed of the jitter and drops; -1 draws one from the OS.
+    ~zb_topic (str, /vrpn_client_node/zb/pose), ~zc_topic (str, /vrpn_client_node/zc/pose):
+        raw pose topics.
+    ~transmissions_rate_hz (float, 1.0): periodic republication rate of the count [Hz], > 0.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from typing import Dict
+
+import rospy
+from geometry_msgs.msg import PoseStamped
+from std_msgs.msg import Header, UInt32
+
+from trajectory_tracking.link_core import MODES, LinkCore
+from trajectory_tracking.nodes.common import get_param, run_node
+
+
+class LinkNode:
+    """The node (see the module docstring)."""
+
+    def __init__(self) -> None:
+        mode = get_param("~mode", "stream", str, choices=MODES)
+        seed = get_param("~seed", 2, int, minimum=-1)
+        self.core = LinkCore(
+            delay_s=get_param("~delay_s", 0.0, minimum=0.0),
+            jitter_s=get_param("~jitter_s", 0.0, minimum=0.0),
+            drop_probability=get_param("~drop_probability", 0.0, minimum=0.0, maximum=1.0),
+            seed=None if seed < 0 else seed, mode=mode)
+        zb_topic = get_param("~zb_topic", "/vrpn_client_node/zb/pose", str, allow_empty=False)
+        zc_topic = get_param("~zc_topic", "/vrpn_client_node/zc/pose", str, allow_empty=False)
+        count_rate = get_param("~transmissions_rate_hz", 1.0, minimum=0.0, exclusive_minimum=True)
+        self.cond = threading.Condition()
+        self.pubs: Dict[str, rospy.Publisher] = {
+            "zb": rospy.Publisher("link/zb/pose", PoseStamped, queue_size=10, tcp_nodelay=True),
+            "zc": rospy.Publisher("link/zc/pose", PoseStamped, queue_size=10, tcp_nodelay=True),
+        }
+        self.count_pub = rospy.Publisher("link/transmissions", UInt32, queue_size=1, latch=True)
+        self.count_pub.publish(UInt32(0))
+        rospy.Subscriber(zb_topic, PoseStamped, self.on_pose, callback_args="zb", queue_size=1,
+                         tcp_nodelay=True)
+        rospy.Subscriber(zc_topic, PoseStamped, self.on_pose, callback_args="zc", queue_size=1,
+                         tcp_nodelay=True)
+        rospy.Subscriber("link/request", Header, self.on_request, queue_size=10, tcp_nodelay=True)
+        self.thread = threading.Thread(target=self.deliver_loop, name="link_delivery", daemon=True)
+        self.thread.start()
+        self.timer = rospy.Timer(rospy.Duration(1.0 / count_rate), self.on_count_timer, reset=True)
+        rospy.on_shutdown(self.on_shutdown)
+        rospy.loginfo("link: mode %s, delay %.3f s, jitter %.3f s, drop %.3f; %s, %s -> link/{zb,zc}/pose",
+                      mode, self.core.delay_s, self.core.jitter_s, self.core.drop_probability,
+                      zb_topic, zc_topic)
+
+    def on_pose(self, msg: PoseStamped, key: str) -> None:
+        """A raw sample: hand it to the core; publish what is due now, wake the delivery thread."""
+        with self.cond:
+            now = time.monotonic()
+            self.core.offer(key, msg, now)
+            out = self.core.due(now) if self.core.is_immediate else []
+            self.cond.notify()
+        self.publish(out)
+
+    def on_request(self, _msg: Header) -> None:
+        """A request from the executor (on_request mode)."""
+        with self.cond:
+            now = time.monotonic()
+            self.core.request(now)
+            out = self.core.due(now) if self.core.is_immediate else []
+            self.cond.notify()
+        self.publish(out)
+
+    def publish(self, out: list) -> None:
+        """Publish delivered samples, then the transmission count if zb samples were among them."""
+        if not out:
+            return
+        for key, msg in out:
+            self.pubs[key].publish(msg)
+        if any(key == "zb" for key, _ in out):
+            self.count_pub.publish(UInt32(self.core.transmissions))
+
+    def deliver_loop(self) -> None:
+        """Delivery thread: sleep until the next due sample, publish it."""
+        while not rospy.is_shutdown():
+            with self.cond:
+                nxt = self.core.next_due()
+                now = time.monotonic()
+                if nxt is None or nxt > now:
+                    self.cond.wait(0.2 if nxt is None else min(0.2, nxt - now))
+                    now = time.monotonic()
+                out = self.core.due(now)
+            try:
+                self.publish(out)
+            except rospy.ROSException:  # publisher closed during shutdown
+                return
+
+    def on_count_timer(self, _event: rospy.timer.TimerEvent) -> None:
+        """Republish the cumulative count at ``transmissions_rate_hz``."""
+        self.count_pub.publish(UInt32(self.core.transmissions))
+
+    def on_shutdown(self) -> None:
+        """Log the communication statistics."""
+        s = self.core.stats
+        rospy.loginfo("link: delivered %s, dropped %d, requests %d, received %s",
+                      dict(s.delivered), s.dropped, s.requests, dict(s.received))
+
+
+def _body() -> None:
+    LinkNode()
+    rospy.spin()
+
+
+def main() -> int:
+    """Entry point of ``scripts/link``."""
+    return run_node("link", _body)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

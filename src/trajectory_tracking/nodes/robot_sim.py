@@ -1,0 +1,180 @@
+"""ROS node ``robot_sim``: a simulated TurtleBot3 Burger (unicycle (2.1), firmware clamp, noise).
+
+Subscribes ``cmd_vel`` (geometry_msgs/Twist, tcp_nodelay); integrates the unicycle with the
+OpenCR firmware's behaviour (clamp to ``v_max_mps``/``w_max_radps``, stop after
+``cmd_timeout_s`` of silence, NaN/Inf command -> zero, logged once) and bounded smooth
+actuation noise (3.1) (:mod:`trajectory_tracking.robot_sim_core`); publishes the ground truth
+as nav_msgs/Odometry on ``odom`` (frame ``odom_frame``, child ``base_frame``; the twist is the
+velocity actually executed, noise included) and the TF ``odom_frame -> base_frame``.
+
+A steady ``rospy.Timer`` (``reset=True``: survives ROS time jumping backwards, which also
+stops the robot until the next command) integrates at ``integration_rate_hz``; every command
+first integrates the previous one up to its arrival, so timing does not depend on that rate.
+
+Parameters (private, SI units; defaults in brackets; all in ``config/robot_sim.yaml``):
+    ~integration_rate_hz (float, 400): integration timer rate [Hz], > 0.
+    ~odom_rate_hz (float, 100): odometry + TF publication rate [Hz], > 0 (<= integration rate).
+    ~v_max_mps (float, 0.22): firmware clamp on |v| [m/s].
+    ~w_max_radps (float, 2.84): firmware clamp on |w| [rad/s].
+    ~cmd_timeout_s (float, 0.5): silence after which the robot stops [s].
+    ~noise_v_mps (float, 0.01): bound n̄_v of the actuation noise on v [m/s], >= 0.
+    ~noise_w_radps (float, 0.05): bound n̄_w of the actuation noise on w [rad/s], >= 0.
+    ~noise_model (str, smooth): ``smooth`` (sum of sinusoids, bounded) or ``uniform``
+        (i.i.d. per integration step).
+    ~noise_f_max_hz (float, 1.0): highest frequency of the smooth noise [Hz].
+    ~seed (int, 0): seed of the noise; -1 draws one from the OS.
+    ~initial_x_m, ~initial_y_m (float, 0.0): initial centroid position [m].
+    ~initial_theta_rad (float, 0.0): initial heading [rad].
+    ~initial_pose_from_trajectory (str, ""): shipped trajectory name or CSV path; when set, the
+        initial pose puts the base point at the trajectory's start plus the offsets below,
+        heading along the trajectory's initial direction (overrides ~initial_*).
+    ~initial_offset_x_m, ~initial_offset_y_m (float, 0.0): base-point start offset [m].
+    ~initial_offset_theta_rad (float, 0.0): heading offset from the trajectory direction [rad].
+    ~base_point_offset_m (float, 0.0476): ℓ [m], used only with ~initial_pose_from_trajectory.
+    ~odom_frame (str, odom), ~base_frame (str, base_footprint): frame ids.
+    ~publish_tf (bool, true): broadcast the TF.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+
+import numpy as np
+import rospy
+import tf2_ros
+from geometry_msgs.msg import TransformStamped, Twist
+from nav_msgs.msg import Odometry
+
+from trajectory_tracking.nodes.common import (
+    LogOnce,
+    all_finite,
+    get_param,
+    quaternion_from_yaw,
+    run_node,
+    twist_to_vw,
+)
+from trajectory_tracking.robot_sim_core import RobotSimCore, initial_pose_from_start, make_noise
+
+
+def _initial_pose() -> tuple:
+    name = get_param("~initial_pose_from_trajectory", "", str)
+    if not name:
+        return (get_param("~initial_x_m", 0.0), get_param("~initial_y_m", 0.0),
+                get_param("~initial_theta_rad", 0.0))
+    from trajectory_tracking.trajectory import load  # imported late: only when needed
+
+    traj = load(name)
+    l = get_param("~base_point_offset_m", 0.0476, minimum=0.0, exclusive_minimum=True)  # noqa: E741
+    pose = initial_pose_from_start(traj.xy, l, get_param("~initial_offset_x_m", 0.0),
+                                   get_param("~initial_offset_y_m", 0.0),
+                                   get_param("~initial_offset_theta_rad", 0.0))
+    rospy.loginfo("robot_sim: initial pose from trajectory %s: centroid (%.4f, %.4f) m, theta %.4f rad",
+                  name, *pose)
+    return pose
+
+
+class RobotSimNode:
+    """The node: parameters, subscriptions, timers (see the module docstring)."""
+
+    def __init__(self) -> None:
+        rate = get_param("~integration_rate_hz", 400.0, minimum=0.0, exclusive_minimum=True)
+        odom_rate = get_param("~odom_rate_hz", 100.0, minimum=0.0, exclusive_minimum=True)
+        seed = get_param("~seed", 0, int, minimum=-1)
+        rng = np.random.default_rng(None if seed < 0 else seed)
+        kind = get_param("~noise_model", "smooth", str, choices=("smooth", "uniform"))
+        f_max = get_param("~noise_f_max_hz", 1.0, minimum=0.0, exclusive_minimum=True)
+        noise_v = make_noise(kind, get_param("~noise_v_mps", 0.01, minimum=0.0), rng, f_max)
+        noise_w = make_noise(kind, get_param("~noise_w_radps", 0.05, minimum=0.0), rng, f_max)
+        x, y, theta = _initial_pose()
+        self.odom_frame = get_param("~odom_frame", "odom", str, allow_empty=False)
+        self.base_frame = get_param("~base_frame", "base_footprint", str, allow_empty=False)
+        publish_tf = get_param("~publish_tf", True, bool)
+        self.core = RobotSimCore(
+            x, y, theta, rospy.get_time(),
+            v_max=get_param("~v_max_mps", 0.22, minimum=0.0, exclusive_minimum=True),
+            w_max=get_param("~w_max_radps", 2.84, minimum=0.0, exclusive_minimum=True),
+            cmd_timeout_s=get_param("~cmd_timeout_s", 0.5, minimum=0.0, exclusive_minimum=True),
+            noise_v=noise_v, noise_w=noise_w, max_step_s=1.0 / rate)
+        self.lock = threading.Lock()
+        self.warn_nan = LogOnce("robot_sim: non-finite cmd_vel treated as zero")
+        self.warn_back = LogOnce("robot_sim: ROS time moved backwards; robot stopped, clock reset")
+        self.odom_pub = rospy.Publisher("odom", Odometry, queue_size=10)
+        self.tf = tf2_ros.TransformBroadcaster() if publish_tf else None
+        self.odom_period = 1.0 / odom_rate
+        self.next_odom = 0.0
+        self.was_timed_out = True
+        rospy.Subscriber("cmd_vel", Twist, self.on_cmd, queue_size=10, tcp_nodelay=True)
+        self.timer = rospy.Timer(rospy.Duration(1.0 / rate), self.on_timer, reset=True)
+        rospy.loginfo("robot_sim: integrating at %.0f Hz, odom at %.0f Hz, clamp %.3g m/s %.3g rad/s, "
+                      "timeout %.2f s, noise %s ±%.3g m/s ±%.3g rad/s", rate, odom_rate, self.core.v_max,
+                      self.core.w_max, self.core.cmd_timeout_s, kind, noise_v.bound, noise_w.bound)
+
+    def on_cmd(self, msg: Twist) -> None:
+        """A command: integrate the previous one up to now, then take it (NaN/Inf -> zero)."""
+        v, w = twist_to_vw(msg)
+        with self.lock:
+            t = rospy.get_time()
+            if t < self.core.t:
+                self.warn_back()
+            if not self.core.command(v, w, t):
+                self.warn_nan()
+
+    def on_timer(self, _event: rospy.timer.TimerEvent) -> None:
+        """Integrate to now; publish odometry and TF at ``odom_rate_hz``."""
+        with self.lock:
+            now = rospy.get_time()
+            if not self.core.advance(now):
+                self.warn_back()
+                self.next_odom = now
+            timed_out = self.core.timed_out(now)
+            if timed_out and not self.was_timed_out:
+                rospy.loginfo_throttle(5.0, "robot_sim: cmd_vel silent for %.2f s: stopped",
+                                       self.core.cmd_timeout_s)
+            self.was_timed_out = timed_out
+            if now < self.next_odom:
+                return
+            self.next_odom = max(self.next_odom + self.odom_period, now - self.odom_period)
+            x, y, theta = self.core.pose
+            v, w = self.core.v_applied, self.core.w_applied
+        if not all_finite((x, y, theta, v, w)):  # cannot happen with finite inputs; never publish NaN
+            rospy.logerr_throttle(5.0, "robot_sim: non-finite state, odometry not published")
+            return
+        self.publish(rospy.Time.from_sec(now), x, y, theta, v, w)
+
+    def publish(self, stamp: rospy.Time, x: float, y: float, theta: float, v: float, w: float) -> None:
+        """Publish ``odom`` and the TF for the pose ``(x, y, θ)`` and executed ``(v, w)``."""
+        q = quaternion_from_yaw(theta)
+        odom = Odometry()
+        odom.header.stamp = stamp
+        odom.header.frame_id = self.odom_frame
+        odom.child_frame_id = self.base_frame
+        odom.pose.pose.position.x = x
+        odom.pose.pose.position.y = y
+        odom.pose.pose.orientation = q
+        odom.twist.twist.linear.x = v
+        odom.twist.twist.angular.z = w
+        self.odom_pub.publish(odom)
+        if self.tf is not None:
+            tfm = TransformStamped()
+            tfm.header.stamp = stamp
+            tfm.header.frame_id = self.odom_frame
+            tfm.child_frame_id = self.base_frame
+            tfm.transform.translation.x = x
+            tfm.transform.translation.y = y
+            tfm.transform.rotation = q
+            self.tf.sendTransform(tfm)
+
+
+def _body() -> None:
+    RobotSimNode()
+    rospy.spin()
+
+
+def main() -> int:
+    """Entry point of ``scripts/robot_sim``."""
+    return run_node("robot_sim", _body)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
