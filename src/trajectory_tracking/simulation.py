@@ -501,15 +501,16 @@ def simulate(
     group = np.repeat(np.arange(G), trials)
     rng = np.random.default_rng(seed)
 
-    # --- noise, drawn up front: (T, S) each -------------------------------------------------
+    # --- noise, drawn up front (per trial, (T, S)), stored time-major (S, T) like every buffer
+    # of the loop below, so that each step reads and writes contiguous rows
     v_r_max = float(ref.v_r.max())
     cmd_v_max = v_r_max + k * m  # a priori |v| bound, any θ̂ (cf. (2.15))
     if controller == "open_loop":
         cmd_v_max = v_r_max
-    nv_add = np.zeros((T, S))
-    nw_add = np.zeros((T, S))
-    nv_mul = np.zeros((T, S))
-    nw_mul = np.zeros((T, S))
+    nv_add = np.zeros((S, T))
+    nw_add = np.zeros((S, T))
+    nv_mul = np.zeros((S, T))
+    nw_mul = np.zeros((S, T))
     n_v_bar: List[float] = []
     n_w_bar: List[float] = []
     any_mul = False
@@ -518,10 +519,10 @@ def simulate(
         xi_v, xi_w = nz.unit(rng, trials, S, h)
         a_v, a_w = nz.scale(xi_v, xi_w, ref.v_r, l)
         if nz.relative_to == "command":
-            nv_mul[rows], nw_mul[rows] = a_v, a_w
+            nv_mul[:, rows], nw_mul[:, rows] = a_v.T, a_w.T
             any_mul = any_mul or not nz.is_zero
         else:
-            nv_add[rows], nw_add[rows] = a_v, a_w
+            nv_add[:, rows], nw_add[:, rows] = a_v.T, a_w.T
         nb = nz.bounds(v_r_max, l, v_cmd_max=cmd_v_max, w_cmd_max=cmd_v_max / l)
         n_v_bar.append(nb[0])
         n_w_bar.append(nb[1])
@@ -532,24 +533,25 @@ def simulate(
     yc = np.full(T, y0)
     th = np.full(T, th0)
 
-    zb_h = np.empty((T, S, 2))
-    zc_h = np.empty((T, S, 2))
-    th_h = np.empty((T, S))
-    v_h = np.empty((T, S))
-    w_h = np.empty((T, S))
-    nv_h = np.empty((T, S))
-    nw_h = np.empty((T, S))
-    e_h = np.empty((T, S))
-    trig = np.zeros((T, S), dtype=bool)
+    # time-major buffers (S, T), transposed to (T, S) views after the loop
+    zb_h = np.empty((S, T, 2))
+    zc_h = np.empty((S, T, 2))
+    th_h = np.empty((S, T))
+    v_h = np.empty((S, T))
+    w_h = np.empty((S, T))
+    nv_h = np.empty((S, T))
+    nw_h = np.empty((S, T))
+    e_h = np.empty((S, T))
+    trig = np.zeros((S, T), dtype=bool)
     clipped = np.zeros(T, dtype=bool)
-    thh_h: Optional[FloatArray] = None if controller == "continuous" else np.empty((T, S))
+    thh_h: Optional[FloatArray] = None if controller == "continuous" else np.empty((S, T))
 
     zr, zrd = ref.zr, ref.zr_dot
     rows_all = np.arange(T)
     dly = np.asarray(delays)[group]  # (T,) heading delay per trial [steps]
     # robust: direction history and cumulative commanded rotation h Σ w
     if controller == "robust":
-        wcum = np.zeros((T, S + 1))  # h Σ_{i<s} w[i]
+        wcum = np.zeros((S + 1, T))  # h Σ_{i<s} w[i]
     # open loop / intermittent: internal noiseless model (centroid form) and its heading
     mx, my, mth = xc.copy(), yc.copy(), th.copy()
     # intermittent state: the plan in force per trial, and a log of every plan
@@ -562,7 +564,7 @@ def simulate(
         ux = np.zeros(T)
         uy = np.zeros(T)
         t_f = np.zeros(T)
-        plan_id = np.full((T, S), -1)
+        plan_id = np.full((S, T), -1)
         log: Dict[str, List[FloatArray]] = {key: [] for key in _PLAN_KEYS}
         n_plans = 0
 
@@ -572,40 +574,40 @@ def simulate(
         yb = yc + l * sn
         ex = zr[s, 0] - xb
         ey = zr[s, 1] - yb
-        zb_h[:, s, 0] = xb
-        zb_h[:, s, 1] = yb
-        zc_h[:, s, 0] = xc
-        zc_h[:, s, 1] = yc
-        th_h[:, s] = th
-        e_h[:, s] = np.hypot(ex, ey)
+        zb_h[s, :, 0] = xb
+        zb_h[s, :, 1] = yb
+        zc_h[s, :, 0] = xc
+        zc_h[s, :, 1] = yc
+        th_h[s] = th
+        e_h[s] = np.hypot(ex, ey)
 
         if controller == "continuous":  # (2.7), exact state
             v, w = control.continuous_control(th, l, zrd[s], np.stack((ex, ey), axis=-1), k, m)
         elif controller == "robust":  # (3.2) with θ̂ of (3.6)
-            dead = np.full(T, th0) if s == 0 else thh_h[:, s - 1] + h * w_h[:, s - 1]  # type: ignore[index]
+            dead = np.full(T, th0) if s == 0 else thh_h[s - 1] + h * w_h[s - 1]  # type: ignore[index]
             j = s - 1 - dly  # the newest pair (p[j], p[j+1] = p[t - d]) gives θ[j]
             ok = j >= 0
             if ok.any():
                 jj = np.where(ok, j, 0)
-                est = robust.estimate_heading(zc_h[rows_all, jj], zc_h[rows_all, jj + 1], v_h[rows_all, jj],
-                                              wcum[:, s] - wcum[rows_all, jj], l=0.0, fallback=dead)
+                est = robust.estimate_heading(zc_h[jj, rows_all], zc_h[jj + 1, rows_all], v_h[jj, rows_all],
+                                              wcum[s] - wcum[jj, rows_all], l=0.0, fallback=dead)
                 thh = np.where(ok, est, dead)
             else:
                 thh = dead
-            thh_h[:, s] = thh  # type: ignore[index]
+            thh_h[s] = thh  # type: ignore[index]
             v, w = robust.robust_control(thh, l, zrd[s], np.stack((ex, ey), axis=-1), k, m)
         elif controller == "open_loop":  # J(θ̂)⁻¹ ż_r, θ̂ from the noiseless model
-            thh_h[:, s] = mth  # type: ignore[index]
+            thh_h[s] = mth  # type: ignore[index]
             v, w = _jinv_apply(mth, l, zrd[s, 0], zrd[s, 1])
         else:  # intermittent (4.6)/(4.7)
             fire = next_idx == s
             if fire.any():
                 idx = np.nonzero(fire)[0]
                 mx[idx], my[idx], mth[idx] = xc[idx], yc[idx], th[idx]  # exact state at t_k: Δ(t_k) = 0
-                trig[idx, s] = True
+                trig[s, idx] = True
                 for gi in np.unique(group[idx]):
                     ii = idx[group[idx] == gi]
-                    plan = policies[gi].plan(np.full(len(ii), ref.t[s]), e_h[ii, s])
+                    plan = policies[gi].plan(np.full(len(ii), ref.t[s]), e_h[s, ii])
                     t_f[ii] = plan.t_f
                     # (4.7): u = ê(t_k) / (t_f − t_k), ê(t_k) = e(t_k)
                     span = np.asarray(plan.t_f) - ref.t[s]
@@ -615,14 +617,14 @@ def simulate(
                     # t_{k+1} rounded down to a sample, at least one step ahead
                     nxt = np.floor((np.asarray(plan.t_next) - ref.t[0]) / h + 1e-9)
                     next_idx[ii] = np.maximum(np.minimum(nxt, S), s + 1).astype(int)
-                    plan_id[ii, s] = n_plans + np.arange(len(ii))
+                    plan_id[s, ii] = n_plans + np.arange(len(ii))
                     n_plans += len(ii)
                     for key, val in (("trial", ii), ("step", np.full(len(ii), s)), ("t_k", plan.t_k),
                                      ("e_k", plan.e_k), ("p_k", plan.p_k), ("t_f", plan.t_f),
                                      ("b1", plan.b1), ("b2", plan.b2), ("t_next", plan.t_next),
                                      ("case", plan.case), ("guaranteed", plan.guaranteed_next_error)):
                         log[key].append(np.broadcast_to(np.asarray(val), (len(ii),)).copy())
-            thh_h[:, s] = mth  # type: ignore[index]
+            thh_h[s] = mth  # type: ignore[index]
             # u on [t_k, t_f] and 0 after (4.7); the step straddling t_f is weighted by its share
             frac = np.clip((t_f - ref.t[s]) / h, 0.0, 1.0)
             v, w = _jinv_apply(mth, l, zrd[s, 0] + frac * ux, zrd[s, 1] + frac * uy)  # (4.6), (4.8)
@@ -633,25 +635,33 @@ def simulate(
             vc, wc = model.clamp_command(v, w, robot)
             clipped |= (vc != v) | (wc != w)
             v, w = np.asarray(vc, dtype=float), np.asarray(wc, dtype=float)
-        v_h[:, s] = v
-        w_h[:, s] = w
+        v_h[s] = v
+        w_h[s] = w
         # executed velocities (3.1)
         if any_mul:
-            nv = nv_add[:, s] + nv_mul[:, s] * v
-            nw = nw_add[:, s] + nw_mul[:, s] * w
+            nv = nv_add[s] + nv_mul[s] * v
+            nw = nw_add[s] + nw_mul[s] * w
         else:
-            nv = nv_add[:, s]
-            nw = nw_add[:, s]
-        nv_h[:, s] = nv
-        nw_h[:, s] = nw
+            nv = nv_add[s]
+            nw = nw_add[s]
+        nv_h[s] = nv
+        nw_h[s] = nw
         if s == S - 1:
             break
         xc_n, yc_n, th_n = _step(integrator, xc, yc, th, v + nv, w + nw, h, l)
         if controller == "robust":
-            wcum[:, s + 1] = wcum[:, s] + h * w
+            wcum[s + 1] = wcum[s] + h * w
         elif controller in ("open_loop", "intermittent"):  # the noiseless model (4.1)
             mx, my, mth = _step(integrator, mx, my, mth, v, w, h, l)
         xc, yc, th = xc_n, yc_n, th_n
+
+    # back to (T, S, ...) (views of the time-major buffers)
+    zb_h, zc_h = zb_h.transpose(1, 0, 2), zc_h.transpose(1, 0, 2)
+    th_h, v_h, w_h, nv_h, nw_h, e_h, trig = th_h.T, v_h.T, w_h.T, nv_h.T, nw_h.T, e_h.T, trig.T
+    if thh_h is not None:
+        thh_h = thh_h.T
+    if controller == "intermittent":
+        plan_id = plan_id.T
 
     # --- guarantees ------------------------------------------------------------------------
     if noise_bounds == "observed":
