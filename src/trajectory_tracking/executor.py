@@ -523,6 +523,8 @@ class Executor:
         self._awaiting = False  # intermittent: a measurement is requested and not yet in
         self._awaiting_since: Optional[float] = None
         self._eps_reached_t: Optional[float] = None
+        self._triggers_to_eps: Optional[int] = None
+        self._lemma9_n: Optional[int] = None
         self._start_requested = False
         self._last_cmd = (0.0, 0.0)
 
@@ -987,6 +989,8 @@ class Executor:
         self._history.clear()
         self._plan = None
         self._eps_reached_t = None
+        self._triggers_to_eps = None
+        self._lemma9_n = None
         if self._pose is not None:
             self._pred = None
             self._use_pose(now)
@@ -1174,8 +1178,14 @@ class Executor:
         if not (math.isfinite(t_f) and t_f >= now):
             t_f = now
         case = 2 if e_k <= self.params.epsilon_m else 1
+        if self._lemma9_n is None and pol is not None:
+            try:
+                self._lemma9_n = int(pol.triggers_needed(e_k))  # Lemma 9 from the first measurement
+            except TrackingError:
+                self._lemma9_n = None
         if case == 2 and self._eps_reached_t is None:
             self._eps_reached_t = now
+            self._triggers_to_eps = self.counters.triggers
         self._plan = _Plan(t_k=now, t_next=t_next, t_f=t_f, e_hat_k=e_hat, plan=plan, e_k=e_k, case=case)
 
     def _optimal_u(self, now: float) -> Tuple[float, float]:
@@ -1227,6 +1237,8 @@ class Executor:
             "triggers": c.triggers,
             "requests": c.requests,
             "eps_reached_t_ros": self._eps_reached_t,
+            "triggers_to_eps": self._triggers_to_eps,
+            "lemma9_N": self._lemma9_n,
             "next_trigger_ros": pl.t_next if pl is not None else None,
             "commands": c.commands,
             "saturated_commands": c.saturated,
@@ -1273,6 +1285,8 @@ class Executor:
             "poses_accepted": c.poses_accepted,
             "rejected_poses": c.rejected,
             "eps_reached_t_ros": self._eps_reached_t,
+            "triggers_to_eps": self._triggers_to_eps,
+            "lemma9_N": self._lemma9_n,
             "max_abs_v_mps": float(np.max(np.abs(vs))) if vs.size else 0.0,
             "max_abs_w_radps": float(np.max(np.abs(ws))) if ws.size else 0.0,
             "saturated_commands": c.saturated,
