@@ -84,6 +84,12 @@
     <param name="heading_source" value="$(arg heading_source)"/>
     <param name="pose_timeout_s" value="$(arg pose_timeout)"/>
     <param name="output_dir" value="$(arg output_dir)"/>
+    <!-- keep the executor's assumptions (guarantees (3.8), (4.14)) consistent with the simulated
+         channel and robot: worst pose age = link delay + jitter + one mocap period + 20 ms, and
+         noise bounds at least the robot's (executor.yaml's values when those are larger) -->
+    <param name="delay_s" value="$(eval float(arg('delay')) + float(arg('jitter')) + 1.0 / float(arg('mocap_rate')) + 0.02)"/>
+    <param name="noise_v_max_mps" value="$(eval max(float(arg('noise_v')), 0.01))"/>
+    <param name="noise_w_max_radps" value="$(eval max(float(arg('noise_w')), 0.1))"/>
     <rosparam subst_value="true">$(arg executor_extra)</rosparam>
   </node>
 

@@ -1,11 +1,16 @@
 <?xml version="1.0"?>
 <!--
-  sim_graph.launch: the shared rostest launch, the whole simulated graph (robot_sim, mocap_sim,
-  link, executor). MINIMAL VERSION written by the executor's owner so that the executor's
-  rostests could run before the graph owner's version landed; the graph owner replaces it
-  (keep these argument names, or update test/rostest/{convergence,intermittent,limits,bad_input}.test).
-  Executor private parameters beyond these arguments are set by the .test files with
-  <param name="/executor/NAME"> after the include.
+  sim_graph.launch: THE shared rostest launch: the whole simulated graph (robot_sim, mocap_sim,
+  link, executor) through launch/sim.launch, with an argument for everything and test-friendly
+  defaults (node output to the log). Every .test under test/rostest includes it:
+
+    <include file="$(find trajectory_tracking)/test/launch/sim_graph.launch">
+      <arg name="trajectory" value="circle_tb3"/>
+    </include>
+    <param name="/executor/exit_on_finish" value="false"/>   (extra private params after the include)
+    <test test-name="..." pkg="trajectory_tracking" type="..." time-limit="..."> <param .../> </test>
+
+  Argument meanings and defaults: launch/sim.launch (docs/README_graph.md).
 -->
 <launch>
   <arg name="trajectory" default="circle_tb3"/>
@@ -16,8 +21,24 @@
   <arg name="start_dx" default="0.05"/>
   <arg name="start_dy" default="0.0"/>
   <arg name="start_dtheta" default="0.0"/>
+  <arg name="noise_v" default="0.01"/>
+  <arg name="noise_w" default="0.05"/>
+  <arg name="noise_model" default="smooth"/>
+  <arg name="seed" default="0"/>
+  <arg name="mocap_noise" default="0.0005"/>
+  <arg name="mocap_rate" default="10.0"/>
   <arg name="delay" default="0.0"/>
+  <arg name="jitter" default="0.0"/>
+  <arg name="drop" default="0.0"/>
+  <arg name="link_mode" default="$(eval 'on_request' if arg('mode') == 'intermittent' else 'stream')"/>
+  <arg name="executor" default="true"/>
+  <arg name="executor_required" default="true"/>
+  <arg name="executor_extra" default="{}"/>
+  <arg name="robot_sim_extra" default="{}"/>
+  <arg name="mocap_sim_extra" default="{}"/>
+  <arg name="link_extra" default="{}"/>
   <arg name="output" default="log"/>
+
   <include file="$(find trajectory_tracking)/launch/sim.launch">
     <arg name="trajectory" value="$(arg trajectory)"/>
     <arg name="mode" value="$(arg mode)"/>
@@ -27,7 +48,24 @@
     <arg name="start_dx" value="$(arg start_dx)"/>
     <arg name="start_dy" value="$(arg start_dy)"/>
     <arg name="start_dtheta" value="$(arg start_dtheta)"/>
+    <arg name="noise_v" value="$(arg noise_v)"/>
+    <arg name="noise_w" value="$(arg noise_w)"/>
+    <arg name="noise_model" value="$(arg noise_model)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="mocap_noise" value="$(arg mocap_noise)"/>
+    <arg name="mocap_rate" value="$(arg mocap_rate)"/>
     <arg name="delay" value="$(arg delay)"/>
+    <arg name="jitter" value="$(arg jitter)"/>
+    <arg name="drop" value="$(arg drop)"/>
+    <arg name="link_mode" value="$(arg link_mode)"/>
+    <arg name="record" value="false"/>
+    <arg name="rviz" value="false"/>
+    <arg name="executor" value="$(arg executor)"/>
+    <arg name="executor_required" value="$(arg executor_required)"/>
+    <arg name="executor_extra" value="$(arg executor_extra)"/>
+    <arg name="robot_sim_extra" value="$(arg robot_sim_extra)"/>
+    <arg name="mocap_sim_extra" value="$(arg mocap_sim_extra)"/>
+    <arg name="link_extra" value="$(arg link_extra)"/>
     <arg name="output" value="$(arg output)"/>
   </include>
 </launch>
