@@ -71,8 +71,9 @@
     <arg name="executor_extra" value="$(arg executor_extra)"/>
   </include>
 
+  <!-- nice: the window yields the CPU to the executor's 120 Hz loop on a small machine -->
   <node pkg="trajectory_tracking" type="planner" name="planner" required="true" output="screen"
-        args="$(arg planner_args)">
+        args="$(arg planner_args)" launch-prefix="nice -n 10">
     <rosparam command="load" file="$(find trajectory_tracking)/config/planner.yaml"/>
     <param name="arena_width_m" value="$(arg arena_width)"/>
     <param name="arena_height_m" value="$(arg arena_height)"/>

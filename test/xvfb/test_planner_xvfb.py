@@ -133,7 +133,7 @@ def test_drawn_path_is_followed(xdisplay, tmp_path):
         # -- the graph, seen from here
         os.environ["ROS_MASTER_URI"] = env["ROS_MASTER_URI"]
         rospy.init_node("planner_xvfb_test", anonymous=True, disable_signals=True)
-        from geometry_msgs.msg import PoseStamped
+        from geometry_msgs.msg import PoseStamped, Twist
 
         pose = rospy.wait_for_message("/vrpn_client_node/zb/pose", PoseStamped, timeout=30)
         zb = np.array([pose.pose.position.x, pose.pose.position.y])
@@ -209,11 +209,35 @@ def test_drawn_path_is_followed(xdisplay, tmp_path):
         sent = re.search(r"planner: sent (\d+) poses, ([\d.]+) s, max speed ([\d.]+) m/s", text)
         assert sent and float(sent[3]) == pytest.approx(0.055, abs=1e-3)
 
-        # -- Escape: the planner quits, the launch ends (required node), robot stopped
+        # -- draw again, send, and quit with Escape in the middle of the run: the planner
+        #    publishes zero, the launch ends (required node), the last command is zero
+        cmds = []
+        rospy.Subscriber("/cmd_vel", Twist, lambda msg: cmds.append((msg.linear.x, msg.angular.z)))
+        time.sleep(0.5)
+        pose = rospy.wait_for_message("/vrpn_client_node/zb/pose", PoseStamped, timeout=10)
+        zb = np.array([pose.pose.position.x, pose.pose.position.y])
+        pts2 = np.column_stack([zb[0] - 0.01 - 0.3 * s, zb[1] + 0.2 * np.sin(np.pi * s)])
+        _xdo(env, "mousemove", *to_screen(pts2[0]))
+        time.sleep(0.2)
+        _xdo(env, "mousedown", "1")
+        for p in pts2[1:]:
+            _xdo(env, "mousemove", *to_screen(p))
+            time.sleep(0.02)
+        _xdo(env, "mouseup", "1")
+        time.sleep(0.3)
+        _xdo(env, "key", "space")
+        time.sleep(0.3)
+        _xdo(env, "key", "space")
+        time.sleep(3.0)
+        moving = [c for c in cmds[-60:] if abs(c[0]) > 1e-3 or abs(c[1]) > 1e-3]
+        assert moving, "the second run did not start"
         _xdo(env, "key", "Escape")
         launch.wait(30)
         text = logtext()
         assert "published zero cmd_vel" in text
+        time.sleep(0.5)
+        assert cmds[-1] == (0.0, 0.0), f"last cmd_vel {cmds[-1]}"
+        print(f"after Escape: last cmd_vel {cmds[-1]}, launch exit status {launch.returncode}")
         assert math.isfinite(final_cm)
     finally:
         if launch.poll() is None:
