@@ -797,6 +797,8 @@ class Executor:
         self._start_requested = True
         if self.params.mode != "open_loop" and self._pose is None:
             return True, "will start at the first pose"
+        if self._pose is None:
+            return True, "starting the open-loop model on the reference (no pose)"
         return True, "starting"
 
     # ------------------------------------------------------------------ the command
@@ -838,7 +840,9 @@ class Executor:
         if self.state in ("waiting", "ready", "finished"):
             request = False
             if traj is not None and self.state != "finished":
-                need_pose = p.mode != "open_loop"
+                # open loop starts its model from the first pose; without one only the start
+                # service starts it (the model then starts on the reference)
+                need_pose = not (p.mode == "open_loop" and self._start_requested)
                 have_pose = self._pose is not None and (now - self._pose.stamp) <= p.pose_timeout_s
                 if need_pose and not have_pose:
                     self.state, self.reason = "waiting", "waiting for a first pose"

@@ -478,3 +478,14 @@ def test_status_and_outputs(tmp_path: object) -> None:
     summ = json.load(open(paths["summary"]))
     assert summ["velocity_limit_violations"] == 0 and summ["rate_hz_achieved"] == 120.0
     assert open(paths["figure"], "rb").read(4) == b"\x89PNG"
+
+
+def test_open_loop_waits_for_the_start_pose_or_the_service() -> None:
+    traj = circle(duration=2.0)
+    ex = make("open_loop", traj=traj)
+    assert ex.command(5.0).state == "waiting"
+    assert ex.command(6.0).state == "waiting"
+    ok, msg = ex.start(6.0)
+    assert ok and "no pose" in msg
+    c = ex.command(6.01)
+    assert c.state == "running" and c.estimate == pytest.approx(tuple(traj.xy[0]))
