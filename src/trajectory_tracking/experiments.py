@@ -393,7 +393,9 @@ def _tube(ax: Any, zr: np.ndarray, radius: np.ndarray, color: str = "tab:red", l
     ax.plot([], [], color=color, alpha=0.3, lw=6, label=label)
 
 
-def experiment_3_run(trials: int = EXP3_TRIALS, seed: int = SEED) -> SimResult:
+def experiment_3_run(
+    trials: int = EXP3_TRIALS, seed: int = SEED, progress: Optional[Callable[[int], None]] = None
+) -> SimResult:
     """The Experiment 3 run: robust controller on the traffic circle from the sidewalk."""
     traj = trajmod.load("traffic_circle")
     v0 = np.asarray(traj.velocity()[0], dtype=float)
@@ -412,6 +414,7 @@ def experiment_3_run(trials: int = EXP3_TRIALS, seed: int = SEED) -> SimResult:
         delay_steps=0,
         trials=trials,
         seed=seed,
+        progress=progress,
     )
 
 
@@ -419,7 +422,8 @@ def experiment_3(
     out_dir: Path, trials: int = EXP3_TRIALS, seed: int = SEED, quiet: bool = False
 ) -> Dict[str, Any]:
     """Experiment 3, traffic circle with the (3.8) tube: thesis Fig 3.2 (``exp3_traffic_circle.png``)."""
-    res = experiment_3_run(trials, seed)
+    with Progress(len(trajmod.load("traffic_circle")), "experiment 3", quiet=quiet) as bar:
+        res = experiment_3_run(trials, seed, progress=lambda _s: bar.update())
     fig, ax = pl.figure(1, 2, (13, 5.5))
     a = ax[0, 0]
     if res.bound is not None:
@@ -462,7 +466,11 @@ def exp4_noise_levels() -> List[NoiseModel]:
 
 
 def experiment_4_run(
-    trials: int = EXP4_TRIALS, seed: int = SEED, noise_bounds: str = "a_priori", traj: Any = None
+    trials: int = EXP4_TRIALS,
+    seed: int = SEED,
+    noise_bounds: str = "a_priori",
+    traj: Any = None,
+    progress: Optional[Callable[[int], None]] = None,
 ) -> SimResult:
     """The Experiment 4 Monte Carlo run (all 4 levels in one vectorized call)."""
     traj = trajmod.load("lane_change") if traj is None else traj
@@ -482,6 +490,7 @@ def experiment_4_run(
         seed=seed,
         group_labels=labels,
         noise_bounds=noise_bounds,
+        progress=progress,
     )
 
 
@@ -489,8 +498,9 @@ def experiment_4(
     out_dir: Path, trials: int = EXP4_TRIALS, seed: int = SEED, quiet: bool = False
 ) -> Dict[str, Any]:
     """Experiment 4, lane change, 4 levels of noise and delay: thesis Fig 3.3 (``exp4_lane_change.png``)."""
-    res = experiment_4_run(trials, seed)
-    obs = experiment_4_run(trials, seed, noise_bounds="observed")
+    with Progress(2 * len(trajmod.load("lane_change")), "experiment 4", quiet=quiet) as bar:
+        res = experiment_4_run(trials, seed, progress=lambda _s: bar.update())
+        obs = experiment_4_run(trials, seed, noise_bounds="observed", progress=lambda _s: bar.update())
     G = len(res.group_labels)
     fig, ax = pl.figure(2, G, (4.2 * G, 7.5))
     for gi in range(G):
@@ -534,7 +544,9 @@ def experiment_4(
 
 
 # ------------------------------------------------------------------------------------------------
-def experiment_6_run(trials: int = EXP6_TRIALS, seed: int = SEED) -> SimResult:
+def experiment_6_run(
+    trials: int = EXP6_TRIALS, seed: int = SEED, progress: Optional[Callable[[int], None]] = None
+) -> SimResult:
     """The Experiment 6 run: intermittent feedback on the circle resampled at h = 0.005 s."""
     traj = trajmod.load("circle")
     zb0 = _offset_start(traj, EXP6_START_OFFSET_M, EXP6_THETA0_RAD)  # base-point pose
@@ -550,6 +562,7 @@ def experiment_6_run(trials: int = EXP6_TRIALS, seed: int = SEED) -> SimResult:
         p=EXP6_P,
         trials=trials,
         seed=seed,
+        progress=progress,
     )
 
 
@@ -561,7 +574,9 @@ def experiment_6(
     Writes ``exp6_error.png`` (thesis Fig 4.2: ‖e‖ with e_upper (4.14) and ε) and
     ``exp6_triggers.png`` (thesis Fig 4.3: the trigger instants and inter-trigger times).
     """
-    res = experiment_6_run(trials, seed)
+    steps = int(trajmod.load("circle").duration / EXP6_H_S + 1e-9) + 1
+    with Progress(steps, "experiment 6", quiet=quiet) as bar:
+        res = experiment_6_run(trials, seed, progress=lambda _s: bar.update())
     assert res.plans is not None and res.bound is not None
     fig, ax = pl.figure(1, 2, (12, 5))
     pl.plot_paths(ax[0, 0], res, 0)

@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -398,6 +398,7 @@ def simulate(
     group_labels: Optional[Sequence[str]] = None,
     noise_bounds: str = "a_priori",
     clamp: bool = False,
+    progress: Optional[Callable[[int], None]] = None,
 ) -> SimResult:
     """Simulate ``trials`` runs of a controller on a trajectory (vectorized over trials).
 
@@ -435,6 +436,7 @@ def simulate(
         clamp: saturate the commands to ``limits`` (:func:`trajectory_tracking.model.clamp_command`)
             as a real robot does; the guarantees assume unclipped commands, so trials whose
             commands were clipped get no error bound (the reason says so).
+        progress: called with the number of steps done after each step (e.g. a progress bar).
 
     Returns:
         The :class:`SimResult`.
@@ -646,6 +648,8 @@ def simulate(
             nw = nw_add[s]
         nv_h[s] = nv
         nw_h[s] = nw
+        if progress is not None:
+            progress(s + 1)
         if s == S - 1:
             break
         xc_n, yc_n, th_n = _step(integrator, xc, yc, th, v + nv, w + nw, h, l)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import os
 import subprocess
 import sys
@@ -12,6 +13,7 @@ import pytest
 
 from trajectory_tracking.cli import experiments as cli_experiments
 from trajectory_tracking.cli import simulate as cli_simulate
+from trajectory_tracking.progress import Progress
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -127,3 +129,31 @@ def test_experiments_cli_bad_inputs(capsys, tmp_path):
     assert "--out" in capsys.readouterr().err
     assert cli_experiments.main(["2", "--out", str(tmp_path), "--logo", str(tmp_path / "none.csv")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_delay_only_for_the_robust_controller(capsys):
+    rc, _, err = run(capsys, "--controller", "continuous", "--delay-steps", "4")
+    assert rc == 2 and err.startswith("error: --delay")
+
+
+class _Tty(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_progress_bar_silent_unless_tty():
+    quiet_stream = io.StringIO()
+    with Progress(10, "x", stream=quiet_stream) as bar:
+        for _ in range(10):
+            bar.update()
+    assert quiet_stream.getvalue() == ""  # not a terminal
+    tty = _Tty()
+    with Progress(10, "mc", quiet=True, stream=tty) as bar:
+        bar.update(10)
+    assert tty.getvalue() == ""  # --quiet
+    tty = _Tty()
+    with Progress(4, "mc", stream=tty) as bar:
+        for _ in range(4):
+            bar.update()
+    text = tty.getvalue()
+    assert "mc [" in text and "4/4" in text and text.endswith("\n")

@@ -27,9 +27,13 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from trajectory_tracking import control, model
-from trajectory_tracking.errors import TrackingError
+from trajectory_tracking.errors import TrackingError, require
 from trajectory_tracking.noise import NOISE_MODELS, RELATIVE_TO, NoiseModel
+from trajectory_tracking.progress import Progress
 from trajectory_tracking.simulation import CONTROLLERS, INTEGRATORS, SimResult, simulate
+
+PROGRESS_MIN_TRIALS = 1000
+"""Runs with at least this many trials show a progress bar on stderr (when it is a terminal)."""
 
 THESIS_L_M = 0.3
 """Default base-point offset ℓ [m] (thesis scale, Experiment 1)."""
@@ -170,13 +174,20 @@ def run(args: argparse.Namespace) -> Tuple[SimResult, Dict[str, Any]]:
     noise = NoiseModel(a=args.noise_v, b=args.noise_w, model=args.noise_model,
                        relative_to=args.noise_relative_to)
     eps, p = args.epsilon, args.p
+    if args.controller != "robust":
+        delay = args.delay if args.delay is not None else args.delay_steps
+        require(not delay, "--delay", f"only the robust controller has a heading delay (got {delay} with "
+                f"--controller {args.controller})")
     if args.controller == "intermittent":
         eps = 0.2 if eps is None else eps
         p = 0.25 if p is None else p
-    res = simulate(traj, args.controller, l=l, k=args.k, m=args.m, dt=args.dt, start=args.start,
-                   noise=noise, delay_steps=args.delay_steps, delay_s=args.delay, epsilon=eps, p=p,
-                   trials=args.trials, seed=args.seed, integrator=args.integrator,
-                   limits=(limits.v_max, limits.w_max))
+    steps = len(traj) if args.dt is None else int(traj.duration / args.dt + 1e-9) + 1
+    with Progress(steps, f"simulate {args.trials} trials",
+                  quiet=args.quiet or args.trials < PROGRESS_MIN_TRIALS) as bar:
+        res = simulate(traj, args.controller, l=l, k=args.k, m=args.m, dt=args.dt, start=args.start,
+                       noise=noise, delay_steps=args.delay_steps, delay_s=args.delay, epsilon=eps, p=p,
+                       trials=args.trials, seed=args.seed, integrator=args.integrator,
+                       limits=(limits.v_max, limits.w_max), progress=lambda _done: bar.update())
     info = {"trajectory": str(args.trajectory), "l": l, "v_max": v_max, "w_max": w_max,
             "km_check": _km_check(args.k, args.m, v_max, w_max, l, float(res.v_r.max())),
             "epsilon": eps, "p": p}
