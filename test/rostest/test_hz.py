@@ -1,0 +1,67 @@
+#!/usr/bin/env python3
+"""rostest (b), with hztest: rates of every topic of the graph in one window, in percent.
+
+Waits (deadline ~wait_s) for the executor to be tracking (a non-zero cmd_vel), then records
+for ~duration_s and checks, from receipt times: cmd_vel at ~cmd_hz within ~cmd_tolerance
+(fraction), the raw mocap poses (zb, zc) and the link's delivered poses at ~pose_hz within
+~pose_tolerance, odom at ~odom_hz within ~odom_tolerance. Prints the measured rates and
+period statistics (MEASURED lines) for the record.
+"""
+import sys
+import time
+import unittest
+
+import rospy
+import rostest
+from geometry_msgs.msg import PoseStamped, Twist
+from graph_test_util import Recorder, is_zero_twist, percentile, wait_until
+from nav_msgs.msg import Odometry
+
+PKG = "trajectory_tracking"
+
+
+def rate_of(items):
+    if len(items) < 2:
+        return 0.0
+    return (len(items) - 1) / (items[-1][0] - items[0][0])
+
+
+class GraphRates(unittest.TestCase):
+    def test_rates(self):
+        p = {k: float(rospy.get_param("~" + k, d)) for k, d in [
+            ("cmd_hz", 120.0), ("cmd_tolerance", 0.02), ("pose_hz", 10.0), ("pose_tolerance", 0.02),
+            ("odom_hz", 100.0), ("odom_tolerance", 0.05), ("duration_s", 8.0), ("wait_s", 20.0)]}
+        recs = {
+            "cmd_vel": (Recorder("/cmd_vel", Twist), p["cmd_hz"], p["cmd_tolerance"]),
+            "/vrpn_client_node/zb/pose": (Recorder("/vrpn_client_node/zb/pose", PoseStamped), p["pose_hz"],
+                                          p["pose_tolerance"]),
+            "/vrpn_client_node/zc/pose": (Recorder("/vrpn_client_node/zc/pose", PoseStamped), p["pose_hz"],
+                                          p["pose_tolerance"]),
+            "link/zb/pose": (Recorder("/link/zb/pose", PoseStamped), p["pose_hz"], p["pose_tolerance"]),
+            "link/zc/pose": (Recorder("/link/zc/pose", PoseStamped), p["pose_hz"], p["pose_tolerance"]),
+            "odom": (Recorder("/odom", Odometry), p["odom_hz"], p["odom_tolerance"]),
+        }
+        cmd = recs["cmd_vel"][0]
+        ok = wait_until(lambda: any(not is_zero_twist(m) for _, m in cmd.snapshot()), p["wait_s"], 0.05)
+        self.assertTrue(ok, f"no non-zero cmd_vel within {p['wait_s']:g} s: executor not tracking")
+        t0 = time.monotonic()
+        wait_until(lambda: time.monotonic() - t0 >= p["duration_s"], p["duration_s"] + 1.0, 0.05)
+        t1 = time.monotonic()
+        failures = []
+        for name, (rec, hz, tol) in recs.items():
+            items = [it for it in rec.snapshot() if t0 <= it[0] <= t1]
+            rate = rate_of(items)
+            periods = [b[0] - a[0] for a, b in zip(items, items[1:])]
+            dev_ms = [abs(d - 1.0 / hz) * 1e3 for d in periods]
+            print(f"MEASURED {name}: {rate:.3f} Hz (target {hz:g} +- {100 * tol:g} %, error "
+                  f"{100 * (rate - hz) / hz:+.2f} %), n={len(items)}, |period - 1/hz| p50/p99/max "
+                  f"{percentile(dev_ms, 50):.3f}/{percentile(dev_ms, 99):.3f}/"
+                  f"{max(dev_ms) if dev_ms else float('nan'):.3f} ms", flush=True)
+            if abs(rate - hz) > tol * hz:
+                failures.append(f"{name}: {rate:.3f} Hz not within {100 * tol:g} % of {hz:g} Hz")
+        self.assertFalse(failures, "; ".join(failures))
+
+
+if __name__ == "__main__":
+    rospy.init_node("test_hz")
+    rostest.rosrun(PKG, "graph_rates", GraphRates, sys.argv)
