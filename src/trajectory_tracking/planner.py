@@ -448,11 +448,12 @@ def step_speed(
         ``(new_speed, reason)``: ``reason`` says why the press was refused or limited (else ``None``).
     """
     require(step > 0, "speed_step", f"must be > 0, got {step!r}")
-    # Next point of the step grid in the pressed direction, so presses give round numbers.
+    # Next point of the step grid in the pressed direction, so presses give round numbers; a speed
+    # within 0.1 % of a step of a grid point (e.g. a loaded segment's 0.0699999 m/s) counts as on it.
     if direction > 0:
-        target = (math.floor(speed / step + 1e-6) + 1) * step
+        target = (math.floor(speed / step + 1e-3) + 1) * step
     else:
-        target = (math.ceil(speed / step - 1e-6) - 1) * step
+        target = (math.ceil(speed / step - 1e-3) - 1) * step
     if direction > 0 and target > cap + SPEED_EPS:
         if speed >= cap - SPEED_EPS:
             return min(speed, max(cap, v_min)), f"speed capped at {cap:.3f} m/s by (2.15)"

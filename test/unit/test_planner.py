@@ -139,6 +139,10 @@ def test_step_speed_never_exceeds_cap():
     for _ in range(50):
         v, why = step_speed(v, -1, 0.005, 0.005, cap)
     assert v == pytest.approx(0.005)
+    # a speed a hair off the grid (a loaded segment's) moves a whole step
+    assert step_speed(0.0699999, +1, 0.005, 0.005, cap)[0] == pytest.approx(0.075)
+    assert step_speed(0.0850001, -1, 0.005, 0.005, cap)[0] == pytest.approx(0.080)
+    assert step_speed(0.0720, +1, 0.005, 0.005, cap)[0] == pytest.approx(0.075)
 
 
 def test_gains_fixed_and_tuned():
