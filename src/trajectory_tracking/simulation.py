@@ -399,6 +399,7 @@ def simulate(
     noise_bounds: str = "a_priori",
     clamp: bool = False,
     progress: Optional[Callable[[int], None]] = None,
+    heading_source: str = "centroid",
 ) -> SimResult:
     """Simulate ``trials`` runs of a controller on a trajectory (vectorized over trials).
 
@@ -437,6 +438,11 @@ def simulate(
             as a real robot does; the guarantees assume unclipped commands, so trials whose
             commands were clipped get no error bound (the reason says so).
         progress: called with the number of steps done after each step (e.g. a progress bar).
+        heading_source: robust controller: which positions (3.6) differences: ``"centroid"``
+            (the thesis' MATLAB, a rigid body on the centroid) or ``"base"`` (base-point samples,
+            direction corrected by the commanded ``atan2(ℓ w, v)``, see
+            :func:`~trajectory_tracking.robust.estimate_heading`; exact without noise under
+            ``euler_base``, but the noise then also tilts the chord, beyond (3.3)).
 
     Returns:
         The :class:`SimResult`.
@@ -490,6 +496,8 @@ def simulate(
                     "the intermittent controller needs a priori noise bounds: use absolute or reference")
             require(nz.a > 0 or nz.b > 0, "--noise-v/--noise-w",
                     "the intermittent policy needs n̄_v > 0 or n̄_w > 0 (η₁ > 0 in (4.16))")
+    require(heading_source in ("centroid", "base"), "heading_source",
+            f"must be 'centroid' or 'base', got {heading_source!r}")
     require(noise_bounds in ("a_priori", "observed"), "noise_bounds",
             f"must be 'a_priori' or 'observed', got {noise_bounds!r}")
     if limits is not None:
@@ -591,8 +599,14 @@ def simulate(
             ok = j >= 0
             if ok.any():
                 jj = np.where(ok, j, 0)
-                est = robust.estimate_heading(zc_h[jj, rows_all], zc_h[jj + 1, rows_all], v_h[jj, rows_all],
-                                              wcum[s] - wcum[jj, rows_all], l=0.0, fallback=dead)
+                turn = wcum[s] - wcum[jj, rows_all]
+                if heading_source == "centroid":  # the thesis' atan2(Δy_c / v, Δx_c / v)
+                    est = robust.estimate_heading(zc_h[jj, rows_all], zc_h[jj + 1, rows_all],
+                                                  v_h[jj, rows_all], turn, l=0.0, fallback=dead)
+                else:  # base-point chord, corrected by atan2(ℓ w, v)
+                    est = robust.estimate_heading(zb_h[jj, rows_all], zb_h[jj + 1, rows_all],
+                                                  v_h[jj, rows_all], turn, w=w_h[jj, rows_all], l=l,
+                                                  fallback=dead)
                 thh = np.where(ok, est, dead)
             else:
                 thh = dead
@@ -767,6 +781,6 @@ def simulate(
         limits=None if limits is None else (float(limits[0]), float(limits[1])),
         params={"l": l, "k": k, "m": m, "h": h, "trials": trials, "seed": seed, "epsilon": epsilon, "p": p,
                 "start": (x0, y0, th0), "noise": [nz.describe() for nz in noises],
-                "noise_bounds": noise_bounds},
+                "noise_bounds": noise_bounds, "heading_source": heading_source},
         plans=plans, extra=extra,
     )

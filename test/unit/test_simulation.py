@@ -135,6 +135,16 @@ def test_open_loop_keeps_the_initial_offset(circle):
     np.testing.assert_allclose(res.e_norm[0], 0.2, atol=1e-9)
 
 
+@pytest.mark.parametrize("source,integrator", [("centroid", "euler"), ("base", "euler_base")])
+def test_noiseless_heading_estimate_is_exact(lane, source, integrator):
+    """(3.6) without noise recovers θ exactly: centroid chords under the centroid Euler, base-point
+    chords (corrected by atan2(ℓ w, v)) under the base-point Euler."""
+    res = simulate(lane, "robust", l=2, k=2, m=5, delay_steps=4, start_base=(0.0, 1.0, 0.3),
+                   integrator=integrator, heading_source=source)
+    err = np.abs(np.mod(res.theta - res.theta_hat + np.pi, 2 * np.pi) - np.pi)
+    assert err.max() < 1e-9
+
+
 def test_delay_seconds_round_to_steps(lane):
     res = simulate(lane, "robust", l=2, k=2, m=5, delay_s=0.33)
     assert res.delay_steps == [4]  # 0.33 s / 0.08 s = 4.1

@@ -94,6 +94,9 @@ def build_parser() -> argparse.ArgumentParser:
     g = p.add_mutually_exclusive_group()
     g.add_argument("--delay", type=float, default=None, help="heading delay δ [s] (robust)")
     g.add_argument("--delay-steps", type=int, default=None, help="heading delay δ [steps] (robust)")
+    p.add_argument("--heading-source", choices=("centroid", "base"), default="centroid",
+                   help="positions the robust heading estimate (3.6) differences (default: centroid, "
+                        "the thesis')")
     p.add_argument("--epsilon", type=float, default=None,
                    help="target radius ε [m] (intermittent, default 0.2)")
     p.add_argument("--p", type=float, default=None,
@@ -187,7 +190,8 @@ def run(args: argparse.Namespace) -> Tuple[SimResult, Dict[str, Any]]:
         res = simulate(traj, args.controller, l=l, k=args.k, m=args.m, dt=args.dt, start=args.start,
                        noise=noise, delay_steps=args.delay_steps, delay_s=args.delay, epsilon=eps, p=p,
                        trials=args.trials, seed=args.seed, integrator=args.integrator,
-                       limits=(limits.v_max, limits.w_max), progress=lambda _done: bar.update())
+                       limits=(limits.v_max, limits.w_max), progress=lambda _done: bar.update(),
+                       heading_source=args.heading_source)
     info = {"trajectory": str(args.trajectory), "l": l, "v_max": v_max, "w_max": w_max,
             "km_check": _km_check(args.k, args.m, v_max, w_max, l, float(res.v_r.max())),
             "epsilon": eps, "p": p}
