@@ -251,3 +251,46 @@ def test_intermittent_triggers_drawn_and_screenshot(tmp_path):
     assert len(app.triggers) >= 2
     key(app, pygame.K_p)
     assert shot.exists() and shot.stat().st_size > 1000
+
+
+class FakeClock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+
+@pytest.mark.parametrize("mode", ["closed_loop", "intermittent"])
+def test_offline_backend_follows_the_drawn_path(mode):
+    from trajectory_tracking.cli.planner_offline import SimBackend
+
+    clock = FakeClock()
+    be = SimBackend(gains=Gains(k=1.0, m=0.05), mode=mode, start_base=(0.0, 0.0, 0.0), clock=clock)
+    app = make_app(be, mode=mode, gains=Gains(k=1.0, m=0.05))
+    post_drag(app, l_path())
+    key(app, pygame.K_SPACE)
+    key(app, pygame.K_UP)
+    key(app, pygame.K_SPACE)
+    assert app.phase == "running"
+    for _ in range(400):
+        clock.t += 0.1
+        app.step()
+        if app.phase == "done":
+            break
+    assert app.phase == "done"
+    s = app.summary
+    assert s.final < 0.02 and s.max < 0.05
+    if mode == "intermittent":
+        assert 1 <= s.transmissions < 40 and app.triggers
+    else:
+        assert s.transmissions > 100  # the 10 Hz stream over ~13 s
+    # the robot stays where the run ended; the next run starts from there
+    assert np.hypot(*(np.asarray(be.pose[:2]) - [0.42, 0.3])) < 0.02
+
+
+def test_offline_cli_opens_and_quits():
+    from trajectory_tracking.cli.planner_offline import main
+
+    assert main(["--offline", "--max-frames", "3", "--arena-width", "2", "--mode", "intermittent"]) == 0
+    assert main(["--offline", "--max-frames", "2", "--load", "city_street_tb3", "--arena-width", "2"]) == 0
