@@ -710,3 +710,81 @@ class BagWriter:
         b.string(child_frame_id).pose(x, y, 0.0, yaw).f64(*([0.0] * 36))
         b.f64(v, 0, 0, 0, 0, w).f64(*([0.0] * 36))
         self._write(topic, "nav_msgs/msg/Odometry", t, b.bytes())
+
+
+def rewrite_bag(
+    src: PathLike,
+    dst: PathLike,
+    topics: Optional[Iterable[str]] = None,
+    max_rate_hz: Optional[Dict[str, float]] = None,
+    compression: Optional[str] = "bz2",
+    overwrite: bool = False,
+) -> Dict[str, int]:
+    """Copy a bag's messages (raw, unchanged) into a new bag, optionally thinned and compressed.
+
+    Used to make the small regression bags: e.g. the simulator's ``odom`` kept at 20 Hz.
+
+    Args:
+        src: the bag to read.
+        dst: the bag to write.
+        topics: topics to keep (``None``: all).
+        max_rate_hz: topic -> highest rate kept [Hz] (a message is kept when at least ``1/rate``
+            after the last kept one, in bag time).
+        compression: ``"bz2"``, ``"lz4"`` or ``None``.
+        overwrite: replace ``dst`` if it exists.
+
+    Returns:
+        Messages written per topic.
+
+    Raises:
+        BagUnreadableError: ``src`` cannot be read.
+        BagError: ``dst`` exists (without ``overwrite``) or a bad ``compression``.
+    """
+    serde = _serde()
+    out = Path(os.fspath(dst))
+    if out.exists():
+        if not overwrite:
+            raise BagError(f"{out}: exists (pass overwrite=True to replace it)")
+        out.unlink()
+    formats = {"bz2": "BZ2", "lz4": "LZ4"}
+    if compression is not None and compression not in formats:
+        raise BagError(f"compression: must be 'bz2', 'lz4' or None, got {compression!r}")
+    wanted = None if topics is None else {normalize_topic(t) for t in topics}
+    rates = {normalize_topic(k): float(v) for k, v in (max_rate_hz or {}).items()}
+    reader = _open_reader(os.fspath(src))
+    writer = serde.Writer(out)
+    if compression is not None:
+        writer.set_compression(getattr(writer.CompressionFormat, formats[compression]))
+    counts: Dict[str, int] = {}
+    last: Dict[str, float] = {}
+    try:
+        writer.open()
+        conns = [c for c in reader.connections if wanted is None or normalize_topic(c.topic) in wanted]
+        out_conn: Dict[int, Any] = {}
+        for c in conns:
+            ext = getattr(c, "ext", None)
+            out_conn[c.id] = writer.add_connection(
+                normalize_topic(c.topic),
+                c.msgtype,
+                msgdef=getattr(c.msgdef, "data", c.msgdef),
+                md5sum=c.digest,
+                callerid=getattr(ext, "callerid", None),
+                latching=getattr(ext, "latching", None),
+            )
+        if conns:
+            for c, ts, raw in reader.messages(connections=conns):
+                name = normalize_topic(c.topic)
+                t = ts * 1e-9
+                if name in rates and name in last and t - last[name] < 1.0 / rates[name] - 1e-9:
+                    continue
+                last[name] = t
+                writer.write(out_conn[c.id], ts, raw)
+                counts[name] = counts.get(name, 0) + 1
+    except BagError:
+        raise
+    except Exception as exc:
+        raise BagUnreadableError(f"{src}: cannot copy the bag ({type(exc).__name__}: {exc})") from None
+    finally:
+        reader.close()
+        writer.close()
+    return counts

@@ -310,10 +310,9 @@ def analyse(bag: BagData, params: Optional[ReportParams] = None) -> Report:
             # v_r of the reference (finite difference), held, neighbour max; e from the status
             sp = np.linalg.norm(np.diff(rxy, axis=0), axis=1) / np.diff(rt)
             sp = _neighbour_max(np.concatenate([sp, [sp[-1] if sp.size else 0.0]]))
-            # reference stamps are the executor's clock; commands are bag times: use the bag
-            # time of the reference messages for both
-            ref_bag_t = ref.t[order][keep]
-            v_r = _held(ref_bag_t, sp, t_cmd)
+            # the reference's stamps are the executor's clock, a command's bag time is a little
+            # after its tick's: the speed in force at a command is the one at the latest stamp
+            v_r = _held(rt, sp, t_cmd)
             v_r = np.where(np.isnan(v_r), 0.0, v_r)
             e_cmd = (
                 _held(t_status, _neighbour_max(enorm_s), t_cmd)
@@ -375,6 +374,17 @@ def analyse(bag: BagData, params: Optional[ReportParams] = None) -> Report:
         "delivered_poses": len(dlv) if dlv is not None else 0,
         "raw_poses": len(pose),
         "command_rate": rate,
+        "executor_timing": {
+            k: _last_value(statuses, k)
+            for k in (
+                "rate_hz_achieved",
+                "period_jitter_ms_p50",
+                "period_jitter_ms_p99",
+                "period_jitter_ms_max",
+                "latency_ms_p50",
+                "latency_ms_p99",
+            )
+        },
         "notes": notes,
     }
     odom = bag.get(bagio.ODOM)

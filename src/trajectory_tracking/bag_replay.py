@@ -1,0 +1,317 @@
+"""Deterministic replay of a recorded run through the executor's pure core (no ROS graph).
+
+A bag recorded by the project's graph holds what the executor received (the delivered poses
+``/link/zb/pose``, ``/link/zc/pose``, with their bag receive times) and what it sent
+(``/cmd_vel``). :func:`replay` feeds the poses into a fresh
+:class:`trajectory_tracking.executor.Executor` at their recorded times, asks it for a command
+at each recorded tick, and returns the replayed commands next to the recorded ones.
+
+Tick times. ``cmd_vel`` (geometry_msgs/Twist) carries no stamp, and its bag time is the
+recorder's receive time, a fraction of a millisecond after the executor's clock reading. Each
+tick that publishes ``executor/reference`` (or, in intermittent mode, ``link/request``) stamps
+it with that clock reading, so :func:`tick_times` takes, for each ``cmd_vel`` message, the stamp
+of such a message published by the same tick (the latest stamp no later than the ``cmd_vel``'s
+bag time and within ``match_s`` before it), and falls back to the bag time otherwise. With the
+executor's ``reference_rate_hz`` above its ``rate_hz`` (the regression bags are recorded so)
+every running tick is stamped: the replay then uses the executor's own clock readings.
+
+Pose arrival times are the recorder's receive times (not the executor's): a pose that reached
+the recorder just after a tick may have reached the executor just before it, and then the
+replayed command for that tick uses the previous pose (predicted forward). That is the one
+source of difference; the tolerances of the tests are stated for it.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
+
+import numpy as np
+
+from . import bagio
+from .bagio import BagData
+from .executor import Executor, ExecutorParams
+from .trajectory import Trajectory, load
+
+#: Replay tolerances per mode: the replayed commands may differ from the recorded ones by at
+#: most these (see the module docstring for the one source of difference).
+TOLERANCES: Dict[str, Dict[str, float]] = {
+    "closed_loop": {"dv_p99": 1e-3, "dw_p99": 2e-2, "dv_max": 5e-3, "dw_max": 1e-1},
+    "intermittent": {"dv_p99": 1e-3, "dw_p99": 2e-2, "dv_max": 5e-3, "dw_max": 1e-1},
+}
+
+#: A ``cmd_vel`` message and the request of the same tick are at most this far apart [s].
+MATCH_S = 0.004
+
+#: A ``cmd_vel`` reaches the recorder at most this long after the tick that sent it [s].
+MAX_LAG_S = 0.1
+
+#: A pose whose bag time is within this of a tick's time may have reached the executor on
+#: either side of that tick [s] (see the module docstring).
+ORDER_WINDOW_S = 0.003
+
+
+@dataclass
+class ReplayResult:
+    """Replayed and recorded commands at each recorded tick.
+
+    Attributes:
+        t: tick times used (executor clock where stamped, else bag time) [s], shape (N,).
+        stamped: whether each tick time is the executor's own stamp, shape (N,).
+        v, w: replayed commands [m/s, rad/s].
+        v_rec, w_rec: recorded ``cmd_vel`` [m/s, rad/s].
+        states: executor state after each replayed tick.
+        poses_fed: delivered poses given to the executor.
+        poses_accepted: of those, accepted by it.
+        ambiguous: ticks with a pose recorded within the order window.
+        reordered: of those, ticks where the pose had to go on the other side of the tick
+            than its bag time says.
+    """
+
+    t: np.ndarray
+    stamped: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+    v_rec: np.ndarray
+    w_rec: np.ndarray
+    states: List[str]
+    poses_fed: int
+    poses_accepted: int
+    ambiguous: int = 0
+    reordered: int = 0
+
+    @property
+    def dv(self) -> np.ndarray:
+        """``|v − v_rec|`` [m/s]."""
+        return np.abs(self.v - self.v_rec)
+
+    @property
+    def dw(self) -> np.ndarray:
+        """``|w − w_rec|`` [rad/s]."""
+        return np.abs(self.w - self.w_rec)
+
+    def summary(self) -> Dict[str, Any]:
+        """Statistics of the differences (JSON-able)."""
+        out: Dict[str, Any] = {
+            "ticks": len(self.t),
+            "stamped_ticks": int(np.sum(self.stamped)),
+            "poses_fed": self.poses_fed,
+            "poses_accepted": self.poses_accepted,
+            "running_ticks": sum(1 for s in self.states if s == "running"),
+            "ambiguous_ticks": self.ambiguous,
+            "reordered_ticks": self.reordered,
+        }
+        for name, d in (("dv", self.dv), ("dw", self.dw)):
+            out[f"{name}_max"] = float(np.max(d)) if d.size else 0.0
+            out[f"{name}_p99"] = float(np.percentile(d, 99)) if d.size else 0.0
+            out[f"{name}_p50"] = float(np.percentile(d, 50)) if d.size else 0.0
+        out["v_rms"] = float(np.sqrt(np.mean(self.v_rec**2))) if self.v_rec.size else 0.0
+        out["w_rms"] = float(np.sqrt(np.mean(self.w_rec**2))) if self.w_rec.size else 0.0
+        return out
+
+
+def _greedy_match(t: np.ndarray, stamps: np.ndarray, max_lag_s: float) -> Tuple[np.ndarray, np.ndarray]:
+    """Pair the messages of each tick in publish order.
+
+    ``stamps[k]`` goes with the first unmatched ``t[j]`` received at or after it (and at most
+    ``max_lag_s`` after).
+    """
+    out = t.copy()
+    stamped = np.zeros(t.shape, dtype=bool)
+    k = 0
+    for j in range(t.size):
+        while k < stamps.size and t[j] - stamps[k] > max_lag_s:
+            k += 1  # a stamp with no cmd_vel (cut at the start of the bag)
+        if k < stamps.size and stamps[k] <= t[j] + 1e-6:
+            out[j] = stamps[k]
+            stamped[j] = True
+            k += 1
+    return out, stamped
+
+
+def tick_times(bag: BagData, max_lag_s: float = MAX_LAG_S) -> Tuple[np.ndarray, np.ndarray]:
+    """The executor's clock reading of each recorded ``cmd_vel`` (see the module docstring).
+
+    The ``executor/reference`` messages are paired with the ``cmd_vel`` messages in publish
+    order (both go out once per running tick, cmd_vel first); ticks without a reference (before
+    the start, stale poses, pauses) take the stamp of the ``link/request`` of the same tick if
+    there is one within ``max_lag_s`` before, else their bag time.
+
+    Returns:
+        ``(times, stamped)``: shape (N,) each, N the number of ``cmd_vel`` messages.
+    """
+    cmd = bag.require(bagio.CMD_VEL, "the recorded commands")
+    t = cmd.t.copy()
+    stamped = np.zeros(t.shape, dtype=bool)
+    ref = bag.get(bagio.REFERENCE)
+    if ref is not None and ref.stamp is not None:
+        t, stamped = _greedy_match(cmd.t, ref.stamp, max_lag_s)
+    req = bag.get(bagio.REQUEST)
+    if req is not None and req.stamp is not None and not np.all(stamped):
+        free = np.flatnonzero(~stamped)
+        s = req.stamp
+        idx = np.searchsorted(s, cmd.t[free], side="right") - 1
+        ok = idx >= 0
+        cand = s[np.clip(idx, 0, None)]
+        near = ok & (cmd.t[free] - cand <= min(max_lag_s, MATCH_S)) & (cmd.t[free] - cand >= 0)
+        taken = set(np.round(t[stamped], 9).tolist())
+        for j, c, hit in zip(free, cand, near):
+            if hit and round(float(c), 9) not in taken:
+                t[j] = c
+                stamped[j] = True
+                taken.add(round(float(c), 9))
+    # a tick without a stamp (a recorder hiccup dropped or delayed its reference; before the
+    # start): its bag time minus the recorder's typical lag, kept between its neighbours
+    if np.any(stamped) and not np.all(stamped):
+        lag = float(np.median(cmd.t[stamped] - t[stamped]))
+        free = np.flatnonzero(~stamped)
+        guess = cmd.t[free] - lag
+        idx = np.flatnonzero(stamped)
+        pos = np.searchsorted(idx, free)
+        lo = np.where(pos > 0, t[idx[np.clip(pos - 1, 0, None)]], -np.inf)
+        hi = np.where(pos < idx.size, t[idx[np.clip(pos, None, idx.size - 1)]], np.inf)
+        t[free] = np.clip(guess, lo + 1e-6, hi - 1e-6)
+    return t, stamped
+
+
+def _params(config: Mapping[str, Any]) -> ExecutorParams:
+    values = {k: v for k, v in config.items() if k in ExecutorParams.__dataclass_fields__}
+    return ExecutorParams.from_mapping(values)
+
+
+def replay(
+    bag: BagData,
+    executor_params: Mapping[str, Any],
+    trajectory: Union[str, Trajectory],
+    pose_topic: str = bagio.DELIVERED_ZB,
+    zc_topic: str = bagio.DELIVERED_ZC,
+    t_max: Optional[float] = None,
+    order_window_s: float = ORDER_WINDOW_S,
+) -> ReplayResult:
+    """Feed the bag's delivered poses into a fresh executor at their recorded times.
+
+    Args:
+        bag: the recording (needs ``cmd_vel`` and the delivered poses).
+        executor_params: the executor's parameters of the recorded run (``ExecutorParams``
+            fields; others are ignored).
+        trajectory: the trajectory of the run (name, path, or the object).
+        pose_topic: the executor's ``zb`` input.
+        zc_topic: its ``zc`` input (``two_points`` heading only).
+        t_max: replay only the ticks up to this bag time [s].
+        order_window_s: a pose recorded within this of a tick is *ambiguous*: both orders are
+            tried (see the module docstring); 0 feeds every pose at its bag time.
+
+    Returns:
+        The replayed and recorded commands.
+    """
+    params = _params(executor_params)
+    traj = trajectory if isinstance(trajectory, Trajectory) else load(trajectory)
+    ex = Executor(params, traj)
+    ticks, stamped = tick_times(bag)
+    cmd = bag.require(bagio.CMD_VEL)
+    zb = bag.require(pose_topic, "the poses the executor received")
+    assert zb.stamp is not None
+    zb_stamp = zb.stamp
+    poses: List[Tuple[float, int, int]] = [(float(t), 0, i) for i, t in enumerate(zb.t)]
+    zc = bag.get(zc_topic) if params.heading_source == "two_points" else None
+    if zc is not None:
+        poses.extend((float(t), 1, i) for i, t in enumerate(zc.t))
+    poses.sort()
+    n_ticks = len(ticks) if t_max is None else int(np.searchsorted(cmd.t, t_max, side="right"))
+    v_rec, w_rec = cmd["v"][:n_ticks], cmd["w"][:n_ticks]
+    # start_on = service: the recorded run was started by the service between the last tick
+    # before the first reference (the first running tick publishes it) and that tick
+    start_tick = -1
+    if params.start_on == "service":
+        ref = bag.get(bagio.REFERENCE)
+        if ref is not None and ref.stamp is not None:
+            hits = np.flatnonzero(np.abs(ticks[:n_ticks] - float(ref.stamp[0])) < 1e-9)
+            start_tick = int(hits[0]) if hits.size else -1
+    counts = {"fed": 0, "accepted": 0}
+
+    def feed(target: Executor, ev: Tuple[float, int, int], now: float) -> None:
+        _, kind, i = ev
+        if kind == 0:
+            q = (zb["qx"][i], zb["qy"][i], zb["qz"][i], zb["qw"][i])
+            counts["fed"] += 1
+            counts["accepted"] += bool(target.on_pose(float(zb_stamp[i]), now, (zb["x"][i], zb["y"][i]), q))
+        else:
+            assert zc is not None and zc.stamp is not None
+            target.on_zc_pose(float(zc.stamp[i]), now, (zc["x"][i], zc["y"][i]))
+
+    v = np.zeros(n_ticks)
+    w = np.zeros(n_ticks)
+    states = [""] * n_ticks
+    p = 0
+    ambiguous = flipped = 0
+    for i in range(n_ticks):
+        t = float(ticks[i])
+        while p < len(poses) and poses[p][0] <= t - order_window_s:
+            feed(ex, poses[p], poses[p][0])
+            p += 1
+        amb = []
+        q = p
+        while q < len(poses) and poses[q][0] < t + order_window_s:
+            amb.append(poses[q])
+            q += 1
+        if i == start_tick:
+            ex.start(t)
+        natural = sum(1 for ev in amb if ev[0] <= t)
+        if not amb or order_window_s <= 0:
+            for ev in amb[:natural]:
+                feed(ex, ev, ev[0])
+            p += natural
+            c = ex.command(t)
+        else:
+            # unrecorded order: try feeding the first k ambiguous poses before the tick, keep
+            # the k whose command is closest to the recorded one (ties: the bag's order)
+            ambiguous += 1
+            saved = dict(counts)
+            best: Optional[Tuple[float, int, Executor, Any, Dict[str, int]]] = None
+            order = [natural, *[k for k in range(len(amb) + 1) if k != natural]]
+            for k in order:
+                trial = copy.deepcopy(ex)
+                counts.update(saved)
+                for ev in amb[:k]:
+                    feed(trial, ev, min(ev[0], t))
+                ct = trial.command(t)
+                err = abs(ct.v - v_rec[i]) + abs(ct.w - w_rec[i])
+                if best is None or err < best[0] - 1e-12:
+                    best = (err, k, trial, ct, dict(counts))
+            assert best is not None
+            _, k, ex, c, got = best
+            counts.update(got)
+            flipped += k != natural
+            p += k
+        v[i], w[i], states[i] = c.v, c.w, c.state
+    while p < len(poses) and (t_max is None or poses[p][0] <= t_max):
+        feed(ex, poses[p], poses[p][0])
+        p += 1
+    return ReplayResult(
+        t=ticks[:n_ticks],
+        stamped=stamped[:n_ticks],
+        v=v,
+        w=w,
+        v_rec=v_rec,
+        w_rec=w_rec,
+        states=states,
+        poses_fed=counts["fed"],
+        poses_accepted=counts["accepted"],
+        ambiguous=ambiguous,
+        reordered=flipped,
+    )
+
+
+def load_sidecar(bag_path: Union[str, Path]) -> Dict[str, Any]:
+    """The run's configuration written next to a regression bag (``NAME.json`` for ``NAME.bag``)."""
+    p = Path(bag_path).with_suffix(".json")
+    return dict(json.loads(p.read_text(encoding="utf-8")))
+
+
+def finite_or_zero(x: float) -> float:
+    """``x`` if finite, else 0."""
+    return x if math.isfinite(x) else 0.0
