@@ -44,7 +44,7 @@ Parameters (private; defaults in brackets; commented in ``config/burger.yaml`` a
         ``phase_lock_max_us`` per period so that ticks fall just after pose arrivals (cuts the
         pose-to-command latency without changing the rate).
     ~phase_lock_max_us (float, 150), ~phase_lock_target_us (float, 400).
-    ~catchup_s (float, 0.1): ``monotonic`` loop: after a stall shorter than this the missed ticks
+    ~catchup_s (float, 0.5): ``monotonic`` loop: after a stall shorter than this the missed ticks
         are published at once (the average rate stays ``rate_hz``); after a longer one the loop
         resynchronises.
 """
@@ -138,7 +138,7 @@ class ExecutorNode:
         self.phase_lock = _param("phase_lock", True, bool)
         self.phase_max_s = _param("phase_lock_max_us", 150.0, float) * 1e-6
         self.phase_target_s = _param("phase_lock_target_us", 400.0, float) * 1e-6
-        self.catchup_s = max(0.0, _param("catchup_s", 0.1, float))
+        self.catchup_s = max(0.0, _param("catchup_s", 0.5, float))
         self.status_period = 1.0 / max(1e-3, _param("status_rate_hz", 10.0, float))
         self.reference_period = 1.0 / max(1e-3, _param("reference_rate_hz", 30.0, float))
         self.marker_period = 1.0 / max(1e-3, _param("marker_rate_hz", 2.0, float))
