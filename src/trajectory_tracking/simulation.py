@@ -107,8 +107,8 @@ def make_reference(traj: Any, dt: Optional[float] = None) -> Reference:
 
     Args:
         traj: a :class:`trajectory_tracking.trajectory.Trajectory` (``t``, ``xy``, ``sample(t)``).
-        dt: step [s]; ``None`` keeps the trajectory's samples (non-uniform samples are then
-            resampled at their mean period).
+        dt: step [s]; ``None`` keeps the trajectory's samples (non-uniform samples, e.g. a
+            multi-segment trajectory with a stop gap, are resampled at their median period).
 
     Returns:
         The :class:`Reference`.
@@ -123,7 +123,7 @@ def make_reference(traj: Any, dt: Optional[float] = None) -> Reference:
     if dt is None and uniform:
         h, src = mean_h, traj
     else:
-        h = float(dt) if dt is not None else mean_h
+        h = float(dt) if dt is not None else float(np.median(periods))
         src = traj.resample(h)
     tt = np.asarray(src.t, dtype=float) - float(src.t[0])
     zr = np.array(src.xy, dtype=float)
