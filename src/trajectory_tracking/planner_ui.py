@@ -526,8 +526,11 @@ class PlannerApp:
             self.phase = "preview"
             self.message = (f"the executor did not start within {self.cfg.start_timeout_s:.0f} s "
                             f"(state {st.state!r}{': ' + st.message if st.message else ''})")
-        elif state == "error" and self._seen_running:
-            self.message = "executor error: " + (st.message or "see its log")
+        elif state == "error":
+            # the executor stopped for good (it commands zero): end the run, say why
+            self.phase = "done"
+            self.segments = []
+            self.message = "executor error, robot stopped: " + (st.message or "see its log")
 
     def _finish(self) -> None:
         st = self.state

@@ -244,6 +244,13 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def pygame_error() -> Any:
+    """The exception class of pygame (imported late: this module imports without pygame)."""
+    import pygame
+
+    return pygame.error
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     """Run the offline planner window; returns the exit status."""
     a = build_parser().parse_args(argv)
@@ -254,7 +261,12 @@ def main(argv: Optional[List[str]] = None) -> int:
                              time_scale=a.time_scale, seed=a.seed)
         from trajectory_tracking.planner_ui import PlannerApp, install_screenshot_signal
 
-        app = PlannerApp(backend, cfg)
+        try:
+            app = PlannerApp(backend, cfg)
+        except pygame_error() as exc:
+            print(f"error: cannot open the window ({exc}); is DISPLAY set? (headless: Xvfb or "
+                  "SDL_VIDEODRIVER=dummy)", file=sys.stderr)
+            return 2
         install_screenshot_signal(app)
         if a.load:
             app.load(a.load)

@@ -351,7 +351,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     from trajectory_tracking.planner_ui import PlannerApp, install_screenshot_signal
 
     backend = RosBackend(cfg.mode, pose_topic, wait_s, repeats)
-    app = PlannerApp(backend, cfg)
+    try:
+        app = PlannerApp(backend, cfg)
+    except Exception as exc:  # pygame.error: no display, ...
+        rospy.logfatal("planner: cannot open the window (%s); is DISPLAY set? (headless: Xvfb)", exc)
+        backend.close()
+        return 2
     install_screenshot_signal(app)
 
     def _on_shutdown() -> None:  # roslaunch / Ctrl-C: let the window loop end itself
