@@ -60,15 +60,33 @@ def kill_node(name):
     """
     master = rosgraph.Master(rospy.get_name())
     uri = master.lookupNode(name)
-    code, msg, _ = xmlrpc.client.ServerProxy(uri).shutdown(rospy.get_name(), "killed by the shutdown test")
+    try:
+        proxy = xmlrpc.client.ServerProxy(uri)
+        code, msg, _ = proxy.shutdown(rospy.get_name(), "killed by the shutdown test")
+    except (OSError, xmlrpc.client.ProtocolError) as exc:
+        # rospy may close its XML-RPC server before answering: the request was received
+        # (the caller checks that the node leaves the graph).
+        return True, f"no answer ({exc})"
     return code == 1, msg
 
 
+class _TimeoutTransport(xmlrpc.client.Transport):
+    def make_connection(self, host):
+        conn = super().make_connection(host)
+        conn.timeout = 1.0
+        return conn
+
+
 def node_alive(name):
+    """True when ``name`` is registered and answers ``getPid`` (what ``rosnode ping`` does)."""
     try:
-        rosgraph.Master(rospy.get_name()).lookupNode(name)
-        return True
-    except rosgraph.MasterError:
+        uri = rosgraph.Master(rospy.get_name()).lookupNode(name)
+    except (rosgraph.MasterError, OSError):
+        return False
+    try:
+        code, _, _ = xmlrpc.client.ServerProxy(uri, transport=_TimeoutTransport()).getPid(rospy.get_name())
+        return code == 1
+    except (OSError, xmlrpc.client.Error):
         return False
 
 
