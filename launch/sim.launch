@@ -34,7 +34,7 @@
   <arg name="link_mode" default="$(eval 'on_request' if arg('mode') == 'intermittent' else 'stream')"
        doc="stream | on_request; derived from mode (intermittent -> on_request)"/>
   <!-- extras -->
-  <arg name="record" default="false" doc="record a bag in ~/.ros/trajectory_tracking/"/>
+  <arg name="record" default="false" doc="record a bag in ~/.ros/trajectory_tracking/ (launch/record.launch)"/>
   <arg name="rviz" default="false" doc="start RViz with rviz/tracking.rviz"/>
   <arg name="executor" default="true" doc="start the executor (false: bring your own)"/>
   <arg name="executor_required" default="true" doc="the run ends when the executor exits"/>
@@ -93,18 +93,10 @@
     <rosparam subst_value="true">$(arg executor_extra)</rosparam>
   </node>
 
-  <!-- Recording. A colleague's launch/record.launch will replace this group; when it exists:
-         <include if="$(arg record)" file="$(find trajectory_tracking)/launch/record.launch"/>
-       Until then: rosbag record of the graph's topics into ~/.ros/trajectory_tracking/
-       (prefix "run", rosbag appends the date and time; the launch-prefix creates the directory). -->
-  <group if="$(arg record)">
-    <node pkg="rosbag" type="record" name="record" output="screen"
-          launch-prefix="bash -c 'mkdir -p $(env HOME)/.ros/trajectory_tracking &amp;&amp; exec &quot;$0&quot; &quot;$@&quot;'"
-          args="-o $(env HOME)/.ros/trajectory_tracking/run
-                /cmd_vel /odom /tf /vrpn_client_node/zb/pose /vrpn_client_node/zc/pose
-                /link/zb/pose /link/zc/pose /link/request /link/transmissions
-                /trajectory /executor/status /executor/reference /executor/markers"/>
-  </group>
+  <!-- Recording (launch/record.launch): ~/.ros/trajectory_tracking/run_YYYY-MM-DD-HH-MM-SS.bag -->
+  <include if="$(arg record)" file="$(find trajectory_tracking)/launch/record.launch">
+    <arg name="sim" value="true"/>
+  </include>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
         args="-d $(find trajectory_tracking)/rviz/tracking.rviz"/>

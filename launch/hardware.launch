@@ -1,0 +1,91 @@
+<?xml version="1.0"?>
+<!--
+  hardware.launch: a real TurtleBot3 Burger tracked by OptiTrack. No simulator.
+
+    OptiTrack/Motive (VRPN) -> vrpn_client_ros -> link -> executor (cmd_vel) -> TurtleBot3
+
+  On the robot (same ROS master as this PC): roslaunch turtlebot3_bringup turtlebot3_robot.launch
+  On this PC:  roslaunch trajectory_tracking hardware.launch server:=192.168.1.10 trajectory:=circle_tb3
+  Motive: stream over VRPN (port 3883) two rigid bodies named $(arg base_body) (marker set centred
+  on the base point, l = 0.0476 m ahead of the wheel axle centre, oriented along the robot) and
+  $(arg centroid_body) (on the centroid; needed by heading_source:=two_points).
+
+  check_hardware runs first (required): if vrpn_client_ros is not installed, the server is
+  missing or the mode is open_loop, it prints what to do and the launch stops. If
+  vrpn_client_ros runs on another machine of the same master, pass vrpn:=false.
+  The executor's exit at the end of the trajectory ends the launch (it publishes zero first).
+-->
+<launch>
+  <arg name="server" default="" doc="VRPN server (Motive host name or IP); required when vrpn is true"/>
+  <arg name="vrpn_port" default="3883" doc="VRPN port"/>
+  <arg name="vrpn" default="true" doc="start vrpn_client_ros here (false: it runs elsewhere)"/>
+  <arg name="base_body" default="zb" doc="Motive rigid body at the base point"/>
+  <arg name="centroid_body" default="zc" doc="Motive rigid body at the centroid"/>
+  <arg name="trajectory" default="circle_tb3" doc="shipped trajectory name or CSV path"/>
+  <arg name="mode" default="closed_loop" doc="closed_loop | intermittent (open_loop is refused)"/>
+  <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
+  <arg name="pose_timeout" default="0.5" doc="no fresh pose for this long -> zero velocity [s]"/>
+  <arg name="assumed_delay" default="0.15" doc="executor's worst pose age for its guarantees [s] (network + 10 Hz)"/>
+  <arg name="delay" default="0.0" doc="extra delay added by the link, on top of the real network [s]"/>
+  <arg name="jitter" default="0.0" doc="extra link jitter [s]"/>
+  <arg name="drop" default="0.0" doc="extra link drop probability"/>
+  <arg name="link_mode" default="$(eval 'on_request' if arg('mode') == 'intermittent' else 'stream')"
+       doc="stream | on_request; derived from mode"/>
+  <arg name="cmd_vel_topic" default="/cmd_vel" doc="where the robot listens (e.g. /tb3_0/cmd_vel)"/>
+  <arg name="output_dir" default="$(env HOME)/.ros/trajectory_tracking/hardware" doc="executor's run outputs"/>
+  <arg name="executor_extra" default="{}" doc="YAML dict of extra executor private params, e.g. {k: 1.0}"/>
+  <arg name="record" default="false" doc="record a bag in ~/.ros/trajectory_tracking/ (launch/record.launch)"/>
+  <arg name="rviz" default="false" doc="start RViz with rviz/tracking.rviz"/>
+
+  <node pkg="trajectory_tracking" type="check_hardware" name="check_hardware" required="true" output="screen">
+    <param name="vrpn" value="$(arg vrpn)"/>
+    <param name="server" value="$(arg server)"/>
+    <param name="mode" value="$(arg mode)"/>
+  </node>
+
+  <!-- vrpn_client_ros: /vrpn_client_node/<body>/pose (geometry_msgs/PoseStamped, frame world) -->
+  <node if="$(arg vrpn)" pkg="vrpn_client_ros" type="vrpn_client_node" name="vrpn_client_node" output="screen">
+    <rosparam subst_value="true">
+      server: "$(arg server)"
+      port: $(arg vrpn_port)
+      update_frequency: 100.0
+      frame_id: world
+      use_server_time: false
+      broadcast_tf: true
+      refresh_tracker_frequency: 1.0
+    </rosparam>
+  </node>
+
+  <node pkg="trajectory_tracking" type="link" name="link" output="screen">
+    <rosparam command="load" file="$(find trajectory_tracking)/config/link.yaml"/>
+    <param name="mode" value="$(arg link_mode)"/>
+    <param name="delay_s" value="$(arg delay)"/>
+    <param name="jitter_s" value="$(arg jitter)"/>
+    <param name="drop_probability" value="$(arg drop)"/>
+    <param name="zb_topic" value="/vrpn_client_node/$(arg base_body)/pose"/>
+    <param name="zc_topic" value="/vrpn_client_node/$(arg centroid_body)/pose"/>
+  </node>
+
+  <node pkg="trajectory_tracking" type="executor" name="executor" required="true" output="screen">
+    <rosparam command="load" file="$(find trajectory_tracking)/config/burger.yaml"/>
+    <rosparam command="load" file="$(find trajectory_tracking)/config/executor.yaml"/>
+    <param name="trajectory" value="$(arg trajectory)"/>
+    <param name="mode" value="$(arg mode)"/>
+    <param name="heading_source" value="$(arg heading_source)"/>
+    <param name="pose_timeout_s" value="$(arg pose_timeout)"/>
+    <param name="delay_s" value="$(eval float(arg('assumed_delay')) + float(arg('delay')) + float(arg('jitter')))"/>
+    <param name="output_dir" value="$(arg output_dir)"/>
+    <rosparam subst_value="true">$(arg executor_extra)</rosparam>
+    <remap from="cmd_vel" to="$(arg cmd_vel_topic)"/>
+  </node>
+
+  <!-- Recording (launch/record.launch): ~/.ros/trajectory_tracking/hardware_YYYY-MM-DD-HH-MM-SS.bag -->
+  <include if="$(arg record)" file="$(find trajectory_tracking)/launch/record.launch">
+    <arg name="sim" value="false"/>
+    <arg name="prefix" value="hardware"/>
+    <arg name="extra_topics" value="$(arg cmd_vel_topic) /vrpn_client_node/$(arg base_body)/pose /vrpn_client_node/$(arg centroid_body)/pose"/>
+  </include>
+
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
+        args="-d $(find trajectory_tracking)/rviz/tracking.rviz"/>
+</launch>

@@ -1,0 +1,43 @@
+<?xml version="1.0"?>
+<!--
+  traffic_circle.launch: Experiment 3 at TurtleBot3 scale: approach, roundabout and exit at 0.07 m/s; as in the thesis the robot starts off the road (12 cm to the side, 'on the sidewalk'), heading 0.3 rad off.
+  Simulated TurtleBot3 Burger (launch/sim.launch) on the shipped trajectory traffic_circle_tb3, starting with
+  the base point offset by (-0.05, -0.12) m from the trajectory's start and the heading 0.3 rad off
+  its initial direction. Every other sim.launch argument can be passed through:
+    roslaunch trajectory_tracking traffic_circle.launch mode:=intermittent rviz:=true
+-->
+<launch>
+  <arg name="mode" default="closed_loop" doc="open_loop | closed_loop | intermittent"/>
+  <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
+  <arg name="start_dx" default="-0.05"/>
+  <arg name="start_dy" default="-0.12"/>
+  <arg name="start_dtheta" default="0.3"/>
+  <arg name="noise_v" default="0.01"/>
+  <arg name="noise_w" default="0.05"/>
+  <arg name="mocap_noise" default="0.0005"/>
+  <arg name="delay" default="0.0"/>
+  <arg name="jitter" default="0.0"/>
+  <arg name="drop" default="0.0"/>
+  <arg name="seed" default="0"/>
+  <arg name="record" default="false"/>
+  <arg name="rviz" default="false"/>
+  <arg name="output_dir" default="$(env HOME)/.ros/trajectory_tracking/traffic_circle"/>
+  <include file="$(find trajectory_tracking)/launch/sim.launch">
+    <arg name="trajectory" value="traffic_circle_tb3"/>
+    <arg name="mode" value="$(arg mode)"/>
+    <arg name="heading_source" value="$(arg heading_source)"/>
+    <arg name="start_dx" value="$(arg start_dx)"/>
+    <arg name="start_dy" value="$(arg start_dy)"/>
+    <arg name="start_dtheta" value="$(arg start_dtheta)"/>
+    <arg name="noise_v" value="$(arg noise_v)"/>
+    <arg name="noise_w" value="$(arg noise_w)"/>
+    <arg name="mocap_noise" value="$(arg mocap_noise)"/>
+    <arg name="delay" value="$(arg delay)"/>
+    <arg name="jitter" value="$(arg jitter)"/>
+    <arg name="drop" value="$(arg drop)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="record" value="$(arg record)"/>
+    <arg name="rviz" value="$(arg rviz)"/>
+    <arg name="output_dir" value="$(arg output_dir)"/>
+  </include>
+</launch>

@@ -1,0 +1,73 @@
+"""ROS node ``check_hardware``: checks run first by ``launch/hardware.launch``, with readable errors.
+
+roslaunch cannot test whether a package is installed, so ``hardware.launch`` starts this
+node, ``required``: when a check fails it logs what is wrong and how to fix it, and exits,
+which ends the launch; when every check passes it logs so and stays up (doing nothing) so
+that the launch goes on.
+
+Checks:
+    - ``vrpn_client_ros`` is installed (``rospkg.RosPack().get_path``), when ``~vrpn`` is true;
+    - ``~server`` (the OptiTrack/Motive host) is set, when ``~vrpn`` is true;
+    - ``~mode`` is ``closed_loop`` or ``intermittent`` (open loop on a real robot has no
+      feedback and no watchdog: refused);
+
+Parameters (private):
+    ~vrpn (bool, true): whether this launch starts vrpn_client_ros.
+    ~server (str, ""): VRPN server host (Motive's machine).
+    ~mode (str, closed_loop): the executor's mode.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import List
+
+import rospy
+
+from trajectory_tracking.nodes.common import get_param
+
+HARDWARE_MODES = ("closed_loop", "intermittent")
+"""Executor modes allowed on the real robot."""
+
+
+def problems(vrpn: bool, server: str, mode: str) -> List[str]:
+    """The failed checks, as messages telling how to fix them (empty: all good)."""
+    out = []
+    if vrpn:
+        try:
+            import rospkg
+
+            rospkg.RosPack().get_path("vrpn_client_ros")
+        except Exception as exc:  # rospkg.ResourceNotFound, or rospkg missing
+            out.append(f"package vrpn_client_ros is not installed ({type(exc).__name__}: {exc}). "
+                       "Install it (Ubuntu + Noetic: sudo apt install ros-noetic-vrpn-client-ros; "
+                       "or build https://github.com/ros-drivers/vrpn_client_ros in your workspace), "
+                       "or run vrpn_client_ros elsewhere on this ROS master and pass vrpn:=false.")
+        if not server:
+            out.append("no VRPN server: pass server:=<Motive host or IP> (Motive: enable streaming, "
+                       "VRPN port 3883, rigid bodies named like base_body and centroid_body).")
+    if mode not in HARDWARE_MODES:
+        out.append(f"mode {mode!r} is not allowed on the real robot: use closed_loop or intermittent.")
+    return out
+
+
+def main() -> int:
+    """Entry point of ``scripts/check_hardware``."""
+    rospy.init_node("check_hardware")
+    vrpn = get_param("~vrpn", True, bool)
+    server = get_param("~server", "", str)
+    mode = get_param("~mode", "closed_loop", str)
+    bad = problems(vrpn, server, mode)
+    if bad:
+        for msg in bad:
+            rospy.logfatal("hardware.launch: %s", msg)
+        rospy.logfatal("hardware.launch: %d check(s) failed; stopping the launch", len(bad))
+        return 1
+    rospy.loginfo("hardware.launch: checks passed (vrpn_client_ros %s, server %r, mode %s)",
+                  "found" if vrpn else "not started here", server, mode)
+    rospy.spin()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
