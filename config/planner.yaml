@@ -33,4 +33,5 @@ load_file: ""             # trajectory file or shipped name for the l key (multi
 # screenshot_path: ~/.ros/trajectory_tracking/planner.png   # where p / SIGUSR1 writes (default)
 send_wait_s: 3.0          # how long to wait for the executor to subscribe to `trajectory` [s]
 stop_repeats: 5           # zero cmd_vel messages published when quitting
+cmd_vel_topic: cmd_vel    # where they go (hand_drawn.launch sets the robot's topic with hardware:=true)
 load_at_start: false     # load load_file when the window opens (hand_drawn.launch: true when its load arg is set)

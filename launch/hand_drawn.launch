@@ -40,6 +40,9 @@
   <arg name="record" default="false" doc="record a bag"/>
   <!-- hardware -->
   <arg name="server" default="" doc="OptiTrack / VRPN server address (hardware:=true)"/>
+  <arg name="vrpn" default="true" doc="hardware: start vrpn_client_ros here (false: it runs elsewhere)"/>
+  <arg name="base_body" default="zb" doc="mocap rigid body at the base point (the planner displays it)"/>
+  <arg name="cmd_vel_topic" default="/cmd_vel" doc="hardware: where the robot listens (the planner's stop too)"/>
   <!-- the planner -->
   <arg name="planner_args" default="" doc="extra planner command-line arguments, e.g. --screenshot /tmp/p.png"/>
 
@@ -68,6 +71,14 @@
     <arg name="mode" value="$(arg mode)"/>
     <arg name="heading_source" value="$(arg heading_source)"/>
     <arg name="server" value="$(arg server)"/>
+    <arg name="vrpn" value="$(arg vrpn)"/>
+    <arg name="base_body" value="$(arg base_body)"/>
+    <arg name="cmd_vel_topic" value="$(arg cmd_vel_topic)"/>
+    <arg name="delay" value="$(arg delay)"/>
+    <arg name="drop" value="$(arg drop)"/>
+    <arg name="rviz" value="$(arg rviz)"/>
+    <arg name="record" value="$(arg record)"/>
+    <arg name="output_dir" value="$(arg output_dir)"/>
     <arg name="executor_extra" value="$(arg executor_extra)"/>
   </include>
 
@@ -85,5 +96,7 @@
     <param name="load_at_start" value="$(eval arg('load') != '')"/>
     <param name="k" value="$(arg k)"/>
     <param name="m" value="$(arg m)"/>
+    <param name="pose_topic" value="/vrpn_client_node/$(arg base_body)/pose"/>
+    <param name="cmd_vel_topic" value="$(eval arg('cmd_vel_topic') if arg('hardware') else 'cmd_vel')"/>
   </node>
 </launch>

@@ -42,7 +42,8 @@ Parameters (private; defaults in brackets; commented in ``config/planner.yaml``)
     ~screenshot_path (~/.ros/trajectory_tracking/planner.png): where ``p`` / SIGUSR1 writes;
     ~pose_topic (/vrpn_client_node/zb/pose); ~executor_ns (/executor);
     ~send_wait_s (3.0): how long ``send`` waits for the executor to subscribe [s];
-    ~stop_repeats (5): zero ``cmd_vel`` messages published when quitting.
+    ~stop_repeats (5): zero ``cmd_vel`` messages published when quitting;
+    ~cmd_vel_topic (cmd_vel): where they go (hand_drawn.launch: the robot's topic on hardware).
 
 Command line: ``planner [--load FILE] [--screenshot PNG] [--max-frames N]``; ``planner --offline
 ...`` runs :mod:`trajectory_tracking.cli.planner_offline` instead (no ROS needed).
@@ -135,12 +136,13 @@ class RosBackend:
         pose_topic: the motion capture's base-point topic.
         send_wait_s: how long :meth:`send` waits for a subscriber on ``trajectory`` [s].
         stop_repeats: zero ``cmd_vel`` messages published by :meth:`stop`.
+        cmd_vel_topic: where the zero commands of :meth:`stop` go.
         settle_s: after ``finished``, wait this long before measuring the final error on the
             stopped robot (its base point from the motion capture against the trajectory's end) [s].
     """
 
     def __init__(self, mode: str, pose_topic: str, send_wait_s: float = 3.0, stop_repeats: int = 5,
-                 settle_s: float = 0.3) -> None:
+                 settle_s: float = 0.3, cmd_vel_topic: str = "cmd_vel") -> None:
         self.mode = mode
         self.settle_s = settle_s
         self.send_wait_s = send_wait_s
@@ -160,7 +162,7 @@ class RosBackend:
         self._stopped = False
         self._finished_mono: Optional[float] = None
         self.pub_path = rospy.Publisher("trajectory", Path, queue_size=1)
-        self.pub_cmd = rospy.Publisher("cmd_vel", Twist, queue_size=1)
+        self.pub_cmd = rospy.Publisher(cmd_vel_topic, Twist, queue_size=1)
         self.subs = [
             rospy.Subscriber(pose_topic, PoseStamped, self._on_pose, queue_size=1, tcp_nodelay=True),
             rospy.Subscriber("executor/status", String, self._on_status, queue_size=5),
@@ -350,7 +352,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         cfg.screenshot_path = os.path.abspath(a.screenshot)
     from trajectory_tracking.planner_ui import PlannerApp, install_screenshot_signal
 
-    backend = RosBackend(cfg.mode, pose_topic, wait_s, repeats)
+    backend = RosBackend(cfg.mode, pose_topic, wait_s, repeats,
+                         cmd_vel_topic=_str("~cmd_vel_topic", "cmd_vel"))
     try:
         app = PlannerApp(backend, cfg)
     except Exception as exc:  # pygame.error: no display, ...
