@@ -40,8 +40,28 @@ from .trajectory import Trajectory, load
 #: Replay tolerances per mode: the replayed commands may differ from the recorded ones by at
 #: most these (see the module docstring for the one source of difference).
 TOLERANCES: Dict[str, Dict[str, float]] = {
-    "closed_loop": {"dv_p99": 1e-3, "dw_p99": 2e-2, "dv_max": 5e-3, "dw_max": 1e-1},
-    "intermittent": {"dv_p99": 1e-3, "dw_p99": 2e-2, "dv_max": 5e-3, "dw_max": 1e-1},
+    # p50: a tick whose time and inputs are in the bag reproduces the recorded command to float
+    # rounding (measured 0; 1e-6 leaves room for another libm/numpy, and a 1 % change of k
+    # already moves the median by ~5e-5 m/s); p99: the ticks next to an ambiguous pose order
+    # or an unrecorded tick time (measured 2e-10 m/s, 3e-7 rad/s; 3e-4 rad/s in a loaded run);
+    # max: a tick whose time is not in the bag at all (a recorder or executor stall on the
+    # 2-core machine; measured 2e-3 m/s, 1.8e-2 rad/s)
+    "closed_loop": {
+        "dv_p50": 1e-6,
+        "dw_p50": 1e-6,
+        "dv_p99": 1e-5,
+        "dw_p99": 1e-3,
+        "dv_max": 5e-3,
+        "dw_max": 5e-2,
+    },
+    "intermittent": {
+        "dv_p50": 1e-6,
+        "dw_p50": 1e-6,
+        "dv_p99": 1e-5,
+        "dw_p99": 1e-3,
+        "dv_max": 5e-3,
+        "dw_max": 5e-2,
+    },
 }
 
 #: A ``cmd_vel`` message and the request of the same tick are at most this far apart [s].
@@ -49,6 +69,9 @@ MATCH_S = 0.004
 
 #: A ``cmd_vel`` reaches the recorder at most this long after the tick that sent it [s].
 MAX_LAG_S = 0.1
+
+#: Messages the recorder received within this of each other were taken in one batch [s].
+BATCH_S = 0.0015
 
 #: A pose whose bag time is within this of a tick's time may have reached the executor on
 #: either side of that tick [s] (see the module docstring).
@@ -114,22 +137,35 @@ class ReplayResult:
         return out
 
 
-def _greedy_match(t: np.ndarray, stamps: np.ndarray, max_lag_s: float) -> Tuple[np.ndarray, np.ndarray]:
-    """Pair the messages of each tick in publish order.
+def _pair_by_order(
+    cmd_t: np.ndarray, stamps: np.ndarray, stamp_bag_t: np.ndarray, max_lag_s: float
+) -> Tuple[np.ndarray, np.ndarray]:
+    """Pair each stamped message of a tick with that tick's ``cmd_vel``.
 
-    ``stamps[k]`` goes with the first unmatched ``t[j]`` received at or after it (and at most
-    ``max_lag_s`` after).
+    Both go out once per tick, ``cmd_vel`` first, so the recorder normally receives a tick's
+    ``cmd_vel`` just before its stamped message: message ``k`` (stamp ``stamps[k]``, received
+    at ``stamp_bag_t[k]``) goes with the last ``cmd_vel`` received before it, unless that one
+    was received before the stamp (then the two arrived swapped: the next one), and always
+    after the previous pair's ``cmd_vel`` (pairs keep their order; a dropped message does not
+    shift the later pairs).
     """
-    out = t.copy()
-    stamped = np.zeros(t.shape, dtype=bool)
-    k = 0
-    for j in range(t.size):
-        while k < stamps.size and t[j] - stamps[k] > max_lag_s:
-            k += 1  # a stamp with no cmd_vel (cut at the start of the bag)
-        if k < stamps.size and stamps[k] <= t[j] + 1e-6:
-            out[j] = stamps[k]
-            stamped[j] = True
-            k += 1
+    out = cmd_t.copy()
+    stamped = np.zeros(cmd_t.shape, dtype=bool)
+    n = cmd_t.size
+    prev = -1
+    last_before = np.searchsorted(cmd_t, stamp_bag_t, side="right") - 1
+    for k in range(stamps.size):
+        s = stamps[k]
+        j = int(last_before[k])
+        if j < 0 or cmd_t[j] < s - 1e-6:
+            j += 1
+        if j <= prev:
+            j = prev + 1
+        if j >= n or cmd_t[j] < s - 1e-6 or cmd_t[j] - s > max_lag_s:
+            continue
+        out[j] = s
+        stamped[j] = True
+        prev = j
     return out, stamped
 
 
@@ -149,7 +185,7 @@ def tick_times(bag: BagData, max_lag_s: float = MAX_LAG_S) -> Tuple[np.ndarray, 
     stamped = np.zeros(t.shape, dtype=bool)
     ref = bag.get(bagio.REFERENCE)
     if ref is not None and ref.stamp is not None:
-        t, stamped = _greedy_match(cmd.t, ref.stamp, max_lag_s)
+        t, stamped = _pair_by_order(cmd.t, ref.stamp, ref.t, max_lag_s)
     req = bag.get(bagio.REQUEST)
     if req is not None and req.stamp is not None and not np.all(stamped):
         free = np.flatnonzero(~stamped)
@@ -178,6 +214,45 @@ def tick_times(bag: BagData, max_lag_s: float = MAX_LAG_S) -> Tuple[np.ndarray, 
     return t, stamped
 
 
+def recorder_lag_corrector(cmd_t: np.ndarray, ticks: np.ndarray, stamped: np.ndarray) -> Any:
+    """Estimate when the executor received a message from when the recorder did.
+
+    Under load the recorder falls behind (its receive times, the bag times, come late by up to
+    tens of milliseconds). Its excess lag at a moment is measured on the stamped ticks: the
+    ``cmd_vel`` bag time minus the tick's stamp, minus the median (the normal latency). A
+    pose's arrival at the executor is estimated as its bag time minus the excess lag of the
+    ``cmd_vel`` received nearest to it.
+
+    Returns:
+        A function: bag times (N,) -> estimated arrival times (N,).
+    """
+    idx = np.flatnonzero(stamped)
+    if idx.size == 0:
+        return lambda tb: np.asarray(tb, dtype=float)
+    bag_t = cmd_t[idx]
+    lag = cmd_t[idx] - ticks[idx]
+    excess = np.maximum(lag - float(np.median(lag)), 0.0)
+
+    def correct(tb: np.ndarray) -> np.ndarray:
+        tb = np.asarray(tb, dtype=float)
+        out = tb.copy()
+        lo = np.searchsorted(bag_t, tb - BATCH_S, side="left")
+        hi = np.searchsorted(bag_t, tb + BATCH_S, side="right")
+        for n in range(tb.size):
+            if hi[n] > lo[n]:
+                # the recorder took this pose in one batch with these commands: the largest
+                # excess lag of the batch is that of its oldest message
+                out[n] = tb[n] - float(np.max(excess[lo[n] : hi[n]]))
+            else:
+                j = int(np.clip(np.searchsorted(bag_t, tb[n]), 0, bag_t.size - 1))
+                if j > 0 and abs(tb[n] - bag_t[j - 1]) < abs(bag_t[j] - tb[n]):
+                    j -= 1
+                out[n] = tb[n] - float(excess[j])
+        return out
+
+    return correct
+
+
 def _params(config: Mapping[str, Any]) -> ExecutorParams:
     values = {k: v for k, v in config.items() if k in ExecutorParams.__dataclass_fields__}
     return ExecutorParams.from_mapping(values)
@@ -191,6 +266,7 @@ def replay(
     zc_topic: str = bagio.DELIVERED_ZC,
     t_max: Optional[float] = None,
     order_window_s: float = ORDER_WINDOW_S,
+    forced: bool = True,
 ) -> ReplayResult:
     """Feed the bag's delivered poses into a fresh executor at their recorded times.
 
@@ -204,6 +280,10 @@ def replay(
         t_max: replay only the ticks up to this bag time [s].
         order_window_s: a pose recorded within this of a tick is *ambiguous*: both orders are
             tried (see the module docstring); 0 feeds every pose at its bag time.
+        forced: after each tick, the executor's command history (what its age compensation
+            integrates) holds the *recorded* command of that tick, so each tick is replayed
+            from the recorded past and a difference at one tick (an unrecorded tick time)
+            does not propagate to the later ones; ``False``: free-running replay.
 
     Returns:
         The replayed and recorded commands.
@@ -216,10 +296,11 @@ def replay(
     zb = bag.require(pose_topic, "the poses the executor received")
     assert zb.stamp is not None
     zb_stamp = zb.stamp
-    poses: List[Tuple[float, int, int]] = [(float(t), 0, i) for i, t in enumerate(zb.t)]
+    arrival = recorder_lag_corrector(cmd.t, ticks, stamped)
+    poses: List[Tuple[float, int, int]] = [(float(t), 0, i) for i, t in enumerate(arrival(zb.t))]
     zc = bag.get(zc_topic) if params.heading_source == "two_points" else None
     if zc is not None:
-        poses.extend((float(t), 1, i) for i, t in enumerate(zc.t))
+        poses.extend((float(t), 1, i) for i, t in enumerate(arrival(zc.t)))
     poses.sort()
     n_ticks = len(ticks) if t_max is None else int(np.searchsorted(cmd.t, t_max, side="right"))
     v_rec, w_rec = cmd["v"][:n_ticks], cmd["w"][:n_ticks]
@@ -248,10 +329,12 @@ def replay(
     states = [""] * n_ticks
     p = 0
     ambiguous = flipped = 0
+    last_t = -math.inf
     for i in range(n_ticks):
         t = float(ticks[i])
         while p < len(poses) and poses[p][0] <= t - order_window_s:
-            feed(ex, poses[p], poses[p][0])
+            # a pose kept after the previous tick arrives, for the executor, after that tick
+            feed(ex, poses[p], max(poses[p][0], last_t))
             p += 1
         amb = []
         q = p
@@ -263,7 +346,7 @@ def replay(
         natural = sum(1 for ev in amb if ev[0] <= t)
         if not amb or order_window_s <= 0:
             for ev in amb[:natural]:
-                feed(ex, ev, ev[0])
+                feed(ex, ev, max(ev[0], last_t))
             p += natural
             c = ex.command(t)
         else:
@@ -277,7 +360,7 @@ def replay(
                 trial = copy.deepcopy(ex)
                 counts.update(saved)
                 for ev in amb[:k]:
-                    feed(trial, ev, min(ev[0], t))
+                    feed(trial, ev, max(min(ev[0], t), last_t))
                 ct = trial.command(t)
                 err = abs(ct.v - v_rec[i]) + abs(ct.w - w_rec[i])
                 if best is None or err < best[0] - 1e-12:
@@ -288,8 +371,11 @@ def replay(
             flipped += k != natural
             p += k
         v[i], w[i], states[i] = c.v, c.w, c.state
+        last_t = t
+        if forced:
+            _force_last_command(ex, t, float(v_rec[i]), float(w_rec[i]))
     while p < len(poses) and (t_max is None or poses[p][0] <= t_max):
-        feed(ex, poses[p], poses[p][0])
+        feed(ex, poses[p], max(poses[p][0], last_t))
         p += 1
     return ReplayResult(
         t=ticks[:n_ticks],
@@ -304,6 +390,18 @@ def replay(
         ambiguous=ambiguous,
         reordered=flipped,
     )
+
+
+def _force_last_command(ex: Executor, t: float, v: float, w: float) -> None:
+    """Make the recorded command the one the executor remembers having sent at ``t``.
+
+    Uses the executor's private command history (``_history``: ``(t, v, w)`` entries, the
+    input of its age compensation (2.1)); a public hook in :class:`Executor` would be better.
+    """
+    hist = getattr(ex, "_history", None)
+    if hist and hist[-1][0] == t:
+        hist[-1] = (t, v, w)
+        ex._last_cmd = (v, w)
 
 
 def load_sidecar(bag_path: Union[str, Path]) -> Dict[str, Any]:

@@ -85,6 +85,10 @@ TOPICS = [
     "/executor/status",
 ]
 
+#: Recordings tried per case until one replays within tolerance (a loaded machine delays the
+#: recorder, and a tick time or pose order it did not catch cannot be replayed exactly).
+ATTEMPTS = 3
+
 #: Topics thinned in the committed bags [Hz] (the simulator's ground truth comes at its own rate).
 THIN_HZ = {"/odom": 20.0}
 
@@ -287,11 +291,23 @@ def main(argv: Optional[List[str]] = None) -> int:
                 f"{name}: recording {case['duration_s']:g} s of {case['mode']} on {case['trajectory']} ...",
                 flush=True,
             )
-            try:
-                bag, params = record_case(name, case, tmp)
-            except (RuntimeError, subprocess.SubprocessError, OSError) as exc:
-                print(f"error: {exc}", file=sys.stderr)
-                return 2
+            for attempt in range(1, ATTEMPTS + 1):
+                try:
+                    bag, params = record_case(name, case, tmp)
+                except (RuntimeError, subprocess.SubprocessError, OSError) as exc:
+                    print(f"error: {exc}", file=sys.stderr)
+                    return 2
+                probe = {"case": {"name": name, **case}, "executor_params": params}
+                ok_probe, s_probe = replay_check(bag, probe)
+                if ok_probe:
+                    break
+                print(
+                    f"{name}: attempt {attempt}: the recording does not replay within tolerance "
+                    f"(|dw| p50 {s_probe['dw_p50']:.1e}, p99 {s_probe['dw_p99']:.1e}: ticks or poses the "
+                    f"recorder got late, a loaded machine)"
+                    + ("; recording again" if attempt < ATTEMPTS else ""),
+                    flush=True,
+                )
             metrics = report.analyse(report.load_bag(bag)).metrics
             side = {
                 "case": {"name": name, **case},
