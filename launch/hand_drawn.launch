@@ -17,8 +17,10 @@
   <arg name="hardware" default="false" doc="true: real TurtleBot3 + OptiTrack (hardware.launch) instead of the simulator"/>
   <arg name="mode" default="closed_loop" doc="closed_loop | intermittent | open_loop"/>
   <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
-  <arg name="k" default="" doc="gain k [1/s] of (2.8) for the executor and the preview; empty: tuned by (2.18)"/>
-  <arg name="m" default="" doc="saturation m [m] of (2.8); empty: tuned by (2.18)"/>
+  <!-- Fixed gains by default, so that the speed cap depends on where the drawing starts
+       (v_r <= min(v_max, l w_max) - k min(m, e0), (2.15)); empty k and m: tuned by (2.18) per trajectory. -->
+  <arg name="k" default="1.0" doc="gain k [1/s] of (2.8) for the executor and the preview; empty: tuned by (2.18)"/>
+  <arg name="m" default="0.05" doc="saturation m [m] of (2.8); empty: tuned by (2.18)"/>
   <!-- arena (to scale in the window) -->
   <arg name="arena_width" default="1.5" doc="arena width [m]"/>
   <arg name="arena_height" default="1.5" doc="arena height [m]"/>
