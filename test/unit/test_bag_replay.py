@@ -1,0 +1,111 @@
+"""Deterministic bag replay: the committed regression bags through the executor's pure core.
+
+No ROS graph: the bag is read with rosbags, the delivered poses go into
+:class:`trajectory_tracking.executor.Executor` at their recorded times, and its commands are
+compared with the recorded ``cmd_vel`` tick by tick, within
+:data:`trajectory_tracking.bag_replay.TOLERANCES` (median 1e-6, p99 1e-5 m/s and 1e-3 rad/s,
+max 5e-3 m/s and 5e-2 rad/s; see there for what each covers). A failure means the executor now
+computes different commands from the same inputs: its behaviour changed. Re-record with
+``./rosenv rosrun trajectory_tracking rerecord_bags`` if that was intended.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Dict
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rosbags")
+pytestmark = pytest.mark.ros
+
+from trajectory_tracking import bagio  # noqa: E402
+from trajectory_tracking.bag_replay import TOLERANCES, replay, tick_times  # noqa: E402
+
+BAGS = Path(__file__).resolve().parents[1] / "bags"
+CASES = ["closed_loop", "intermittent"]
+
+
+def load(name: str) -> Any:
+    bag_path = BAGS / f"{name}.bag"
+    side = json.loads(bag_path.with_suffix(".json").read_text(encoding="utf-8"))
+    return bagio.read_bag(bag_path), side
+
+
+@pytest.fixture(scope="module", params=CASES)
+def case(request: pytest.FixtureRequest) -> Dict[str, Any]:
+    bag, side = load(request.param)
+    res = replay(bag, side["executor_params"], side["case"]["trajectory"])
+    return {"name": request.param, "bag": bag, "side": side, "res": res, "summary": res.summary()}
+
+
+def test_bags_are_small_and_complete() -> None:
+    for name in CASES:
+        p = BAGS / f"{name}.bag"
+        assert p.stat().st_size < 1_000_000
+        topics = bagio.bag_topics(p)
+        for t in (bagio.CMD_VEL, bagio.DELIVERED_ZB, bagio.RAW_ZB, bagio.REFERENCE, bagio.STATUS,
+                  bagio.TRANSMISSIONS, bagio.ODOM):
+            assert topics[t][1] > 0, f"{name}: {t} empty"
+        if name == "intermittent":
+            assert topics[bagio.REQUEST][1] > 0
+
+
+def test_replay_reproduces_the_recorded_commands(case: Dict[str, Any]) -> None:
+    s = case["summary"]
+    tol = TOLERANCES[case["side"]["case"]["mode"]]
+    assert s["running_ticks"] > 1500  # ~18 s at 120 Hz, most of it running
+    assert s["stamped_ticks"] > 0.9 * s["ticks"]  # tick times from the executor's own clock
+    assert s["poses_accepted"] >= s["poses_fed"] - 2
+    failed = {k: (s[k], v) for k, v in tol.items() if not s[k] <= v}
+    assert not failed, f"{case['name']}: replay differs from the recording (value, tolerance): {failed}; {s}"
+
+
+def test_replayed_states_match_the_status(case: Dict[str, Any]) -> None:
+    """The replayed executor runs when the recorded one did (status messages, 10 Hz)."""
+    bag, res = case["bag"], case["res"]
+    st = bag[bagio.STATUS]
+    rec = [json.loads(x) for x in st.text]
+    assert {d["mode"] for d in rec} == {case["side"]["case"]["mode"]}
+    running_t = np.array([d["ros_time"] for d in rec if d["state"] == "running"])
+    assert running_t.size > 100
+    idx = np.clip(np.searchsorted(res.t, running_t) - 1, 0, len(res.t) - 1)
+    states = [res.states[i] for i in idx]
+    assert sum(s == "running" for s in states) >= 0.97 * len(states)
+
+
+def test_tick_times_come_from_the_executor_clock(case: Dict[str, Any]) -> None:
+    bag = case["bag"]
+    t, stamped = tick_times(bag)
+    lag = bag[bagio.CMD_VEL].t[stamped] - t[stamped]
+    assert np.all(lag >= -1e-6)
+    assert np.median(lag) < 0.005  # the recorder gets a command within ms of the tick
+    assert np.all(np.diff(t) >= -1e-6)
+
+
+@pytest.mark.parametrize("name,change", [("closed_loop", {"k_scale": 1.05}),
+                                         ("intermittent", {"p": 0.35})])
+def test_a_changed_controller_is_detected(name: str, change: Dict[str, float]) -> None:
+    """The tolerances are tight enough to see a 5 % gain change or another trigger margin."""
+    bag, side = load(name)
+    params = dict(side["executor_params"])
+    if "k_scale" in change:
+        m = json.loads(bag[bagio.STATUS].text[-1])
+        params["k"] = m["k"] * change["k_scale"]
+        params["m"] = m["m"]
+    else:
+        params.update(change)
+    s = replay(bag, params, side["case"]["trajectory"]).summary()
+    tol = TOLERANCES[side["case"]["mode"]]
+    assert any(s[k] > v for k, v in tol.items()), s
+
+
+def test_sidecar_matches_the_bag(case: Dict[str, Any]) -> None:
+    side, bag = case["side"], case["bag"]
+    last = json.loads(bag[bagio.STATUS].text[-1])
+    assert side["executor_params"]["mode"] == last["mode"]
+    assert side["executor_params"]["trajectory"] == side["case"]["trajectory"]
+    assert side["executor_params"]["start_on"] == "service"
+    assert side["executor_params"]["reference_rate_hz"] > side["executor_params"]["rate_hz"]
