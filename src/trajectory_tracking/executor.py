@@ -630,7 +630,10 @@ class Executor:
             last accepted one, a stamp in the future, a missing heading.
         """
         self.counters.poses_received += 1
-        self._check_clock(now_s)
+        if self._last_now is not None and math.isfinite(now_s) and now_s < self._last_now:
+            # only command() (the loop) decides that the clock jumped; a callback that read the
+            # clock just before a tick is merely late
+            now_s = self._last_now
         vals = [stamp_s, now_s, *list(zb_xy)]
         theta: Optional[float] = None
         try:

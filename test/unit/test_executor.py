@@ -489,3 +489,13 @@ def test_open_loop_waits_for_the_start_pose_or_the_service() -> None:
     assert ok and "no pose" in msg
     c = ex.command(6.01)
     assert c.state == "running" and c.estimate == pytest.approx(tuple(traj.xy[0]))
+
+
+def test_a_late_pose_callback_is_not_a_clock_jump() -> None:
+    traj = circle()
+    ex = make(traj=traj)
+    sim = Sim(ex, start_pose(traj))
+    sim.run(1.0)
+    zb = sim.zb()
+    assert ex.on_pose(sim.t - 0.05, sim.t - 0.01, zb, sim.th)  # clock read 10 ms before the last tick
+    assert ex.counters.time_resets == 0 and ex.state == "running"

@@ -187,9 +187,9 @@ class ExecutorNode:
     # ------------------------------------------------------------------ callbacks
     def _on_zb(self, msg: PoseStamped) -> None:
         arrival = time.monotonic()
-        now = rospy.get_time()
         q = msg.pose.orientation
         with self.lock:
+            now = rospy.get_time()
             ok = self.ex.on_pose(msg.header.stamp.to_sec(), now, (msg.pose.position.x, msg.pose.position.y),
                                  (q.x, q.y, q.z, q.w))
         if ok:
@@ -210,8 +210,8 @@ class ExecutorNode:
     def _on_zc(self, msg: PoseStamped) -> None:
         if self.params.heading_source != "two_points":
             return
-        now = rospy.get_time()
         with self.lock:
+            now = rospy.get_time()
             self.ex.on_zc_pose(msg.header.stamp.to_sec(), now, (msg.pose.position.x, msg.pose.position.y))
 
     def _on_path(self, msg: Path) -> None:
@@ -255,8 +255,8 @@ class ExecutorNode:
             self.t_first_mono = mono
         self.last_tick_mono = mono
         self.n_ticks += 1
-        now = rospy.get_time()
         with self.lock:
+            now = rospy.get_time()
             cmd = self.ex.command(now)
         self.pub_cmd.publish(_twist(cmd.v, cmd.w))
         if cmd.new_pose and self.latest_arrival_mono is not None:
