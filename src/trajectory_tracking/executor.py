@@ -528,13 +528,19 @@ class Executor:
         self._start_requested = False
         self._last_cmd = (0.0, 0.0)
 
-    def set_trajectory(self, trajectory: Trajectory) -> None:
+    def set_trajectory(self, trajectory: Trajectory, fatal: bool = True) -> None:
         """Install a trajectory and choose the gains (2.18); only when not running.
 
+        Args:
+            trajectory: the reference.
+            fatal: a refused trajectory puts the executor in ``error`` for good (a trajectory
+                given by parameter); ``False`` (a trajectory from the topic): it is only refused,
+                the executor keeps waiting for a better one.
+
         Raises:
-            TrajectoryTooFastError: the trajectory is too fast for the robot (2.18); the executor
-                goes to ``error`` and never moves.
-            ParameterError: bad gains.
+            TrajectoryTooFastError: the trajectory is too fast for the robot (2.18); with
+                ``fatal`` the executor goes to ``error`` and never moves.
+            ParameterError: bad gains, or a run is in progress.
         """
         if self.state in ("running", "paused", "stale_pose"):
             raise ParameterError("trajectory: a trajectory is running; the new one is ignored")
@@ -553,7 +559,8 @@ class Executor:
                 note = (f"gains tuned by (2.18): k = {k:.4g} 1/s, m = {m:.4g} m (m k = {m * k:.4g} <= "
                         f"{p.tune_margin:g} x {km:.4g} m/s, v_r_max = {v_r_max:.4g} m/s)")
         except (TrajectoryTooFastError, ParameterError) as exc:
-            self.fail(str(exc))
+            if fatal:
+                self.fail(str(exc))
             raise
         self.trajectory = trajectory
         self.k, self.m = k, m

@@ -499,3 +499,10 @@ def test_a_late_pose_callback_is_not_a_clock_jump() -> None:
     zb = sim.zb()
     assert ex.on_pose(sim.t - 0.05, sim.t - 0.01, zb, sim.th)  # clock read 10 ms before the last tick
     assert ex.counters.time_resets == 0 and ex.state == "running"
+
+
+def test_a_too_fast_topic_trajectory_is_only_refused() -> None:
+    ex = make(traj=circle())
+    with pytest.raises(TrajectoryTooFastError):
+        ex.set_trajectory(circle(duration=5.0, speed=0.5), fatal=False)
+    assert ex.state == "waiting" and ex.trajectory is not None

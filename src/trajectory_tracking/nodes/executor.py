@@ -167,6 +167,7 @@ class ExecutorNode:
         self.req_seq = 0
         self.last_status = self.last_ref = self.last_markers = -1e9
         self.path_marker_sent = False
+        self.path_marker: Optional[Marker] = None
         if self.traj_name:
             traj = load(self.traj_name)  # raises TrajectoryError (file:line: what)
             self.ex.set_trajectory(traj)  # raises TrajectoryTooFastError (2.18)
@@ -227,7 +228,7 @@ class ExecutorNode:
             if self.ex.state == "error":
                 return
             try:
-                self.ex.set_trajectory(traj)
+                self.ex.set_trajectory(traj, fatal=False)
             except TrackingError as exc:
                 rospy.logerr("executor: trajectory topic rejected: %s", exc)
                 self._drain_log()
@@ -333,13 +334,17 @@ class ExecutorNode:
             m.color = ColorRGBA(*rgba)
             return m
 
-        if traj is not None and not self.path_marker_sent:
-            m = marker(0, Marker.LINE_STRIP, "reference_path", (0.2, 0.4, 1.0, 0.8))
-            step = max(1, len(traj) // 2000)
-            m.points = [Point(float(x), float(y), 0.0) for x, y in traj.xy[::step]]
-            m.scale.x = 0.005
-            arr.markers.append(m)
-            self.path_marker_sent = True
+        if traj is not None:
+            # built once per trajectory, sent every time (the topic is latched: late RViz sees it)
+            if not self.path_marker_sent or self.path_marker is None:
+                m = marker(0, Marker.LINE_STRIP, "reference_path", (0.2, 0.4, 1.0, 0.8))
+                step = max(1, len(traj) // 2000)
+                m.points = [Point(float(x), float(y), 0.0) for x, y in traj.xy[::step]]
+                m.scale.x = 0.005
+                self.path_marker = m
+                self.path_marker_sent = True
+            self.path_marker.header.stamp = stamp
+            arr.markers.append(self.path_marker)
         if cmd is not None and cmd.reference is not None:
             m = marker(1, Marker.SPHERE, "reference", (0.1, 0.3, 1.0, 1.0))
             m.pose.position.x, m.pose.position.y = cmd.reference
