@@ -506,3 +506,26 @@ def test_a_too_fast_topic_trajectory_is_only_refused() -> None:
     with pytest.raises(TrajectoryTooFastError):
         ex.set_trajectory(circle(duration=5.0, speed=0.5), fatal=False)
     assert ex.state == "waiting" and ex.trajectory is not None
+
+
+@pytest.mark.ros
+def test_trajectory_from_path_message() -> None:
+    pytest.importorskip("rospy")
+    nav_msgs = pytest.importorskip("nav_msgs.msg")
+    geometry_msgs = pytest.importorskip("geometry_msgs.msg")
+    import rospy
+
+    from trajectory_tracking.nodes.executor import trajectory_from_path
+
+    path = nav_msgs.Path()
+    for i in range(5):
+        ps = geometry_msgs.PoseStamped()
+        ps.header.stamp = rospy.Time.from_sec(100.0 + 0.5 * i)
+        ps.pose.position.x, ps.pose.position.y = 0.1 * i, 0.0
+        path.poses.append(ps)
+    traj = trajectory_from_path(path)
+    assert traj.t[0] == 0.0 and traj.t_end == pytest.approx(2.0)
+    assert traj.speed_max == pytest.approx(0.2)
+    path.poses = path.poses[:1]
+    with pytest.raises(Exception, match="at least two"):
+        trajectory_from_path(path)
