@@ -51,6 +51,7 @@ Parameters (private; defaults in brackets; commented in ``config/burger.yaml`` a
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 import threading
@@ -124,6 +125,8 @@ class ExecutorNode:
 
     def __init__(self, pub_cmd: Any, pub_status: Any) -> None:
         self.lock = threading.RLock()
+        self.pub_lock = threading.Lock()  # orders the loop's cmd_vel against the shutdown zeros
+        self.stopping = False
         self.exit_code = 0
         self.done = threading.Event()
         self.pub_cmd = pub_cmd
@@ -259,7 +262,10 @@ class ExecutorNode:
         with self.lock:
             now = rospy.get_time()
             cmd = self.ex.command(now)
-        self.pub_cmd.publish(_twist(cmd.v, cmd.w))
+        with self.pub_lock:
+            if self.stopping:
+                return
+            self.pub_cmd.publish(_twist(cmd.v, cmd.w))
         if cmd.new_pose and self.latest_arrival_mono is not None:
             self.latency_stats.add(time.monotonic() - self.latest_arrival_mono)
         self.last_cmd = cmd
@@ -494,9 +500,52 @@ class ExecutorNode:
             th.join(0.2)
 
     def on_shutdown(self) -> None:
-        """``rospy.on_shutdown``: stop the loop and publish zero a few times."""
+        """Stop the loop and publish zero a few times.
+
+        Registered with ``rospy.on_shutdown`` and run first on an XML-RPC shutdown request (see
+        :func:`zero_before_xmlrpc_shutdown`).
+        """
+        with self.pub_lock:
+            first = not self.stopping
+            self.stopping = True
         self.done.set()
-        self.publish_zero(times=5, spacing_s=0.02)
+        if first:
+            self.publish_zero(times=5, spacing_s=0.02)
+
+
+def zero_before_xmlrpc_shutdown(hook: Any) -> bool:
+    """Run ``hook`` (publish zero) first when the node is shut down through XML-RPC.
+
+    ``rosnode kill`` calls the node's XML-RPC ``shutdown``, which closes every connection of the
+    node *before* ``signal_shutdown`` runs the ``rospy.on_shutdown`` hooks, so zeros published
+    there never leave the process. This wraps ``rospy.impl.masterslave.ROSHandler.shutdown``
+    so that ``hook`` runs while the connections are still up. SIGINT and ``signal_shutdown``
+    keep using ``rospy.on_shutdown``.
+
+    Returns:
+        Whether the wrapper is installed.
+    """
+    try:
+        from rospy.impl import masterslave
+    except ImportError:  # pragma: no cover - another rospy
+        return False
+    cls = masterslave.ROSHandler
+    orig = getattr(cls, "shutdown", None)
+    if orig is None:  # pragma: no cover
+        return False
+    base = getattr(orig, "_tt_original", orig)
+
+    @functools.wraps(base)
+    def shutdown(self: Any, caller_id: Any, msg: str = "") -> Any:
+        try:
+            hook()
+        except Exception as exc:
+            sys.stderr.write(f"executor: zero before shutdown failed: {exc}\n")
+        return base(self, caller_id, msg)
+
+    shutdown._tt_original = base  # type: ignore[attr-defined]
+    cls.shutdown = shutdown
+    return True
 
 
 def _ms(x: Optional[float]) -> Optional[float]:
@@ -577,6 +626,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             return _stay_in_error(pub, status_pub, str(exc), float(rate) if ok_rate else 120.0)
         return _fail_and_exit(pub, str(exc))
     rospy.on_shutdown(node.on_shutdown)
+    zero_before_xmlrpc_shutdown(node.on_shutdown)
     node.spin()
     return node.exit_code
 
