@@ -1,0 +1,154 @@
+#!/usr/bin/env python3
+"""rostest: a regression bag played into the executor under simulated time, commands compared.
+
+``bag_replay.test`` starts the executor (``/use_sim_time``; its 120 Hz loop on ROS time) and
+``rosbag play --clock --hz=1000 -l`` of the bag's delivered motion-capture topics
+(``/link/zb/pose``, ``/link/zc/pose``) only. This node:
+
+1. reads the recorded commands with rosbags (``trajectory_tracking.bagio``): the executor's
+   tick times (the stamps of its ``executor/reference``, see ``trajectory_tracking.bag_replay``)
+   and the recorded ``cmd_vel``;
+2. calls ``executor/start`` when the simulated clock reaches the recorded start (the recorded
+   run was started by the service), on every loop of the bag;
+3. records the executor's ``cmd_vel`` with the simulated time of receipt, and detects the
+   clock jumping back when the bag loops;
+4. after ``~loops`` loops compares each command received while running (from ``~settle_s``
+   after the start) with the recorded command in force at the same simulated time.
+
+Asserts, per loop: at least ``~min_fraction`` of the recorded running ticks got a command;
+``|Δv|``, ``|Δw|`` at the 95th percentile and at the max within ``~dv_p95``, ``~dw_p95``,
+``~dv_max``, ``~dw_max``; and that the executor survived every jump back (it keeps publishing,
+commands zero right after the jump, and tracks again after the next start).
+
+The executor's ticks under simulated time do not fall at the recorded ticks' phases (the
+clock comes in 1 ms steps, the loop is rospy.Rate), the start lands on another tick, and the
+pose arrivals move by up to a tick: a recorded and a replayed command a few milliseconds apart
+differ by what the command changes in that time, most at the ticks right after a pose. Hence
+tolerances in the m/s and 0.1 rad/s range, not the deterministic test's 1e-6
+(``test/unit/test_bag_replay.py``).
+
+Parameters (private): ~bag (path), ~loops (2), ~play_s (bag seconds per loop, as played),
+~settle_s (0.5), ~min_fraction (0.8), ~dv_p95, ~dw_p95, ~dv_max, ~dw_max, ~time_limit_s (100).
+"""
+import math
+import sys
+import threading
+import time
+import unittest
+
+import numpy as np
+import rospy
+import rostest
+from geometry_msgs.msg import Twist
+from std_srvs.srv import Trigger
+
+from trajectory_tracking import bagio
+from trajectory_tracking.bag_replay import tick_times
+
+PKG = "trajectory_tracking"
+
+
+class BagReplay(unittest.TestCase):
+    def setUp(self):
+        self.lock = threading.Lock()
+        self.cmds = []  # (loop, sim time, v, w)
+        self.loop = 0
+        self.last_t = None
+        self.jumps = []  # sim time before, after
+        self.bag_path = rospy.get_param("~bag")
+        bag = bagio.read_bag(self.bag_path)
+        ticks, _stamped = tick_times(bag)
+        cmd = bag[bagio.CMD_VEL]
+        ref = bag[bagio.REFERENCE]
+        self.rec_t = ticks
+        self.rec_v = cmd["v"]
+        self.rec_w = cmd["w"]
+        self.t_start = float(ref.stamp[0])  # first running tick of the recorded run
+        self.t_end = float(ref.stamp[-1])
+        self.bag_start = bag.start
+        self.play_s = float(rospy.get_param("~play_s", 12.0))
+        self.t_end = min(self.t_end, self.bag_start + self.play_s - 0.2)
+        self.loops = int(rospy.get_param("~loops", 2))
+        self.settle = float(rospy.get_param("~settle_s", 0.5))
+        self.sub = rospy.Subscriber("/cmd_vel", Twist, self._on_cmd, queue_size=200, tcp_nodelay=True)
+
+    def _on_cmd(self, msg):
+        t = rospy.get_time()
+        with self.lock:
+            self.cmds.append((self.loop, t, msg.linear.x, msg.angular.z))
+
+    def _clock(self):
+        """Simulated time, counting loops (the clock jumping back)."""
+        t = rospy.get_time()
+        with self.lock:
+            if self.last_t is not None and t < self.last_t - 1.0:
+                self.jumps.append((self.last_t, t))
+                self.loop += 1
+            self.last_t = t
+        return t
+
+    def _start(self):
+        rospy.wait_for_service("/executor/start", timeout=20.0)
+        res = rospy.ServiceProxy("/executor/start", Trigger)()
+        return res.success, res.message
+
+    def test_replay(self):
+        limit = float(rospy.get_param("~time_limit_s", 100.0))
+        deadline = time.monotonic() + limit
+        started = set()
+        messages = []
+        while time.monotonic() < deadline and not rospy.is_shutdown():
+            t = self._clock()
+            loop = self.loop
+            if loop >= self.loops:
+                break
+            if loop not in started and self.t_start - 0.006 <= t < self.t_end:
+                ok, msg = self._start()
+                messages.append((loop, t, ok, msg))
+                started.add(loop)
+            time.sleep(0.0005)
+        self.assertGreaterEqual(
+            self.loop, self.loops, f"the bag did not loop {self.loops} times in {limit} s (loop {self.loop})"
+        )
+        for loop, _t, ok, msg in messages:
+            self.assertTrue(ok, f"loop {loop}: executor/start failed: {msg}")
+        with self.lock:
+            cmds = list(self.cmds)
+        report = []
+        for loop in range(self.loops):
+            self._check_loop(loop, [c for c in cmds if c[0] == loop], report)
+        # the executor survived each jump: it published right after it, zero, then tracked again
+        for k, (before, after) in enumerate(self.jumps[: self.loops - 1]):
+            after_jump = [c for c in cmds if c[0] == k + 1 and c[1] < self.t_start - 0.05]
+            self.assertTrue(after_jump, f"jump {k + 1} ({before:.2f} -> {after:.2f} s): no cmd_vel after it")
+            self.assertTrue(all(c[2] == 0.0 and c[3] == 0.0 for c in after_jump),
+                            f"jump {k + 1}: non-zero command before the restart")
+        print("bag_replay: " + "; ".join(report), flush=True)
+
+    def _check_loop(self, loop, cmds, report):
+        t0 = self.t_start + self.settle
+        got = [(t, v, w) for _, t, v, w in cmds if t0 <= t <= self.t_end]
+        rec_running = np.sum((self.rec_t >= t0) & (self.rec_t <= self.t_end))
+        self.assertGreater(rec_running, 100, "bag: too few recorded running ticks")
+        frac = len(got) / float(rec_running)
+        self.assertGreaterEqual(frac, float(rospy.get_param("~min_fraction", 0.8)),
+                                f"loop {loop}: {len(got)} commands for {rec_running} recorded ticks")
+        t = np.array([g[0] for g in got])
+        # the recorded command in force at each receipt time
+        idx = np.clip(np.searchsorted(self.rec_t, t, side="right") - 1, 0, len(self.rec_t) - 1)
+        dv = np.abs(np.array([g[1] for g in got]) - self.rec_v[idx])
+        dw = np.abs(np.array([g[2] for g in got]) - self.rec_w[idx])
+        stats = {"dv_p95": float(np.percentile(dv, 95)), "dw_p95": float(np.percentile(dw, 95)),
+                 "dv_max": float(np.max(dv)), "dw_max": float(np.max(dw))}
+        report.append(f"loop {loop}: {len(got)} commands ({100 * frac:.0f} % of the recorded ticks), "
+                      + ", ".join(f"{k} {v:.2e}" for k, v in stats.items()))
+        print("bag_replay: " + report[-1], flush=True)
+        for key, val in stats.items():
+            tol = float(rospy.get_param("~" + key))
+            self.assertTrue(math.isfinite(val) and val <= tol,
+                            f"loop {loop}: {key} = {val:.3g} > {tol:g} ({report[-1]})")
+
+
+if __name__ == "__main__":
+    rospy.init_node("check_bag_replay")
+    rostest.rosrun(PKG, "bag_replay", BagReplay, sys.argv)
