@@ -434,6 +434,7 @@ class _Counters:
     limit_violations: int = 0
     stale_events: int = 0
     time_resets: int = 0
+    internal_errors: int = 0
 
     @property
     def rejected(self) -> int:
@@ -489,6 +490,8 @@ class Executor:
         self.records: List[Tuple[float, ...]] = []
         self._meas_errors: List[Tuple[float, float]] = []  # (τ, ‖z_r(τ(stamp)) − z_b‖) of accepted poses
         self._policy: Any = None
+        self._seg_ends: List[float] = []  # properties of the trajectory: kept by reset()
+        self._seg_starts: List[float] = []
         self._reset_state()
         if trajectory is not None:
             self.set_trajectory(trajectory)
@@ -510,8 +513,6 @@ class Executor:
         self._tick_t: List[float] = []  # ROS time of the ticks while running (τ lookup)
         self._tick_tau: List[float] = []
         self._seg_index = 0
-        self._seg_ends: List[float] = []
-        self._seg_starts: List[float] = []
         self._pause_until: Optional[float] = None
         self._start_time: Optional[float] = None
         self._e0: Optional[float] = None
@@ -841,6 +842,7 @@ class Executor:
         try:
             return self._command(now_s)
         except Exception as exc:  # a bug must stop the robot, not crash the loop
+            self.counters.internal_errors += 1
             self.log.append(f"error in command: {type(exc).__name__}: {exc}")
             return self._out(0.0, 0.0, None, f"internal error: {exc}", now_s)
 
@@ -1259,6 +1261,7 @@ class Executor:
             "velocity_limit_violations": c.limit_violations,
             "stale_events": c.stale_events,
             "time_resets": c.time_resets,
+            "internal_errors": c.internal_errors,
             "rate_hz": self.params.rate_hz,
         }
         return _jsonable(st)
@@ -1307,6 +1310,7 @@ class Executor:
             "velocity_limit_violations": c.limit_violations,
             "stale_events": c.stale_events,
             "time_resets": c.time_resets,
+            "internal_errors": c.internal_errors,
             "commands": c.commands,
         }
         return _jsonable(out)

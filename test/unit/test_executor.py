@@ -86,6 +86,7 @@ class Sim:
                 self.ex.on_pose(item[1], self.t, item[2], item[3])
                 self.ex.on_zc_pose(item[1], self.t, item[4])
             cmd = self.ex.command(self.t)
+            assert self.ex.counters.internal_errors == 0, self.ex.log
             self.cmds.append((self.t, cmd))
             if cmd.request:
                 self.requested = True
@@ -334,6 +335,16 @@ def test_clock_backwards_resets_and_continues() -> None:
     sim.run(1.0)
     assert sim.cmds[-1][1].state == "running"
     assert sim.cmds[-1][1].t < 1.1
+    assert sim.cmds[-1][1].v != 0.0 and sim.cmds[-1][1].reason == "tracking"
+    assert ex.counters.internal_errors == 0
+    assert not [line for line in ex.pop_log() if line.startswith("error")]
+    # and again: a second jump, then the run to the end
+    ex.command(sim.t - 10.0)
+    sim.t -= 10.0
+    sim.next_mocap = sim.t
+    sim.queue.clear()
+    sim.run(25.0, until_state="finished")
+    assert ex.state == "finished" and ex.counters.time_resets == 2 and ex.counters.internal_errors == 0
 
 
 def test_multi_segment_stops_and_continues() -> None:
