@@ -267,6 +267,7 @@ def replay(
     t_max: Optional[float] = None,
     order_window_s: float = ORDER_WINDOW_S,
     forced: bool = True,
+    executor: Optional[Executor] = None,
 ) -> ReplayResult:
     """Feed the bag's delivered poses into a fresh executor at their recorded times.
 
@@ -284,13 +285,16 @@ def replay(
             integrates) holds the *recorded* command of that tick, so each tick is replayed
             from the recorded past and a difference at one tick (an unrecorded tick time)
             does not propagate to the later ones; ``False``: free-running replay.
+        executor: replay into this executor (e.g. one that already ran: the replay's first
+            tick then moves its clock back, as a looping ``rosbag play`` does) instead of a
+            fresh one built from ``executor_params`` and ``trajectory``.
 
     Returns:
         The replayed and recorded commands.
     """
     params = _params(executor_params)
     traj = trajectory if isinstance(trajectory, Trajectory) else load(trajectory)
-    ex = Executor(params, traj)
+    ex = Executor(params, traj) if executor is None else executor
     ticks, stamped = tick_times(bag)
     cmd = bag.require(bagio.CMD_VEL)
     zb = bag.require(pose_topic, "the poses the executor received")

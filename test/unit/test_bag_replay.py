@@ -109,3 +109,28 @@ def test_sidecar_matches_the_bag(case: Dict[str, Any]) -> None:
     assert side["executor_params"]["trajectory"] == side["case"]["trajectory"]
     assert side["executor_params"]["start_on"] == "service"
     assert side["executor_params"]["reference_rate_hz"] > side["executor_params"]["rate_hz"]
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_replay_after_the_clock_jumps_back(name: str) -> None:
+    """A looping ``rosbag play``: the same executor replays the bag again after its clock went back.
+
+    It must reset (zero velocity, never die) and then reproduce the recorded commands like a
+    fresh executor.
+    """
+    from trajectory_tracking.bag_replay import _params
+    from trajectory_tracking.executor import Executor
+    from trajectory_tracking.trajectory import load as load_traj
+
+    bag, side = load(name)
+    ex = Executor(_params(side["executor_params"]), load_traj(side["case"]["trajectory"]))
+    params, traj, t_max = side["executor_params"], side["case"]["trajectory"], bag.start + 8.0
+    first = replay(bag, params, traj, t_max=t_max, executor=ex)
+    assert first.summary()["running_ticks"] > 500
+    second = replay(bag, params, traj, t_max=t_max, executor=ex)
+    assert ex.counters.time_resets >= 1
+    s = second.summary()
+    tol = TOLERANCES[side["case"]["mode"]]
+    assert s["running_ticks"] > 500, s
+    failed = {k: (s[k], v) for k, v in tol.items() if not s[k] <= v}
+    assert not failed, failed
