@@ -1190,7 +1190,7 @@ class Executor:
         t_next = float(getattr(plan, "t_next", now + 0.1))
         t_f = float(getattr(plan, "t_f", now))
         if not (math.isfinite(t_next) and t_next > now):
-            t_next = now + 1.0 / self.params.rate_hz
+            t_next = now + self.params.request_retry_s  # never a request storm
         if not (math.isfinite(t_f) and t_f >= now):
             t_f = now
         case = 2 if e_k <= self.params.epsilon_m else 1
