@@ -1,5 +1,6 @@
 # mocap_sim: simulated OptiTrack + vrpn_client_ros (trajectory_tracking.nodes.mocap_sim).
-# Publishes geometry_msgs/PoseStamped on <topic_prefix>/<body>/pose, frame frame_id.
+# Publishes geometry_msgs/PoseStamped on <topic_prefix>/<body>/pose, frame frame_id, from a
+# steady frame clock: frame k stamped T_0 + k / rate_hz, pose = ground truth at that time.
 
 rate_hz: 10.0                  # publication rate [Hz] (the thesis' hardware: 10 Hz)
 base_point_offset_m: 0.0476    # l [m]: the zb body is this far ahead of the centroid (2.2)
@@ -13,4 +14,6 @@ centroid_body: zc              # rigid body at the centroid
 frame_id: world
 odom_topic: odom               # ground truth from robot_sim
 max_odom_age_s: 0.5            # do not publish from ground truth older than this [s]
+catchup_s: 0.3                 # frames missed by a stall shorter than this are sent late, with
+                               # their own stamps (a steady 10 Hz frame clock); longer: skipped [s]
 # Service ~pause (std_srvs/SetBool): true stops the publication, false resumes it.

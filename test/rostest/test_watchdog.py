@@ -9,7 +9,13 @@
 3. Calls ``/mocap_sim/pause`` false; asserts poses come back and a non-zero command follows
    within ~resume_s of the first new pose, and that most commands of the next second are
    non-zero (tracking, not a single blip).
-Prints MEASURED lines (the gap and its margin) for the record.
+
+Host stalls: this VM sometimes freezes every process for 20 to 200 ms (a SCHED_FIFO sleeper
+sees them too). A stall at the instant of the timeout would delay the zero for reasons that
+are not the executor's, so robot_sim's 100 Hz odometry is recorded as a witness: a pause
+cycle whose zero came late while the witness shows a gap over ~stall_ms around the timeout is
+reported as inconclusive and repeated (at most ~max_attempts cycles). The limit itself is never relaxed;
+the zero-while-paused and resume checks apply to every cycle. Prints MEASURED lines.
 """
 import sys
 import time
@@ -19,32 +25,37 @@ import rospy
 import rostest
 from geometry_msgs.msg import PoseStamped, Twist
 from graph_test_util import Recorder, is_zero_twist, wait_until
+from nav_msgs.msg import Odometry
 from std_srvs.srv import SetBool
 
 PKG = "trajectory_tracking"
 
 
 class Watchdog(unittest.TestCase):
-    def test_watchdog(self):
-        p = {k: float(rospy.get_param("~" + k, d)) for k, d in [
+    def setUp(self):
+        self.p = {k: float(rospy.get_param("~" + k, d)) for k, d in [
             ("pose_timeout_s", 0.5), ("cmd_period_s", 1.0 / 120.0), ("slack_s", 0.0), ("wait_s", 20.0),
-            ("warmup_s", 2.0), ("paused_s", 1.5), ("resume_s", 1.0), ("min_nonzero_fraction", 0.8)]}
-        cmd = Recorder("/cmd_vel", Twist, queue_size=2000)
-        pose = Recorder("/link/zb/pose", PoseStamped)
-        rospy.wait_for_service("/mocap_sim/pause", timeout=p["wait_s"])
-        pause = rospy.ServiceProxy("/mocap_sim/pause", SetBool)
+            ("warmup_s", 2.0), ("paused_s", 1.5), ("resume_s", 1.0), ("min_nonzero_fraction", 0.8),
+            ("stall_ms", 20.0), ("max_attempts", 3)]}
+        self.cmd = Recorder("/cmd_vel", Twist, queue_size=2000)
+        self.pose = Recorder("/link/zb/pose", PoseStamped)
+        self.odom = Recorder("/odom", Odometry)
+        rospy.wait_for_service("/mocap_sim/pause", timeout=self.p["wait_s"])
+        self.pause = rospy.ServiceProxy("/mocap_sim/pause", SetBool)
 
-        first = wait_until(lambda: next((t for t, m in cmd.snapshot() if not is_zero_twist(m)), None),
-                           p["wait_s"], 0.05)
-        self.assertIsNotNone(first, f"executor not tracking (no non-zero cmd_vel) within {p['wait_s']:g} s")
-        wait_until(lambda: time.monotonic() - first >= p["warmup_s"], p["warmup_s"] + 1.0, 0.05)
-        self.assertFalse(is_zero_twist(cmd.last()[1]), "commands are zero before the pause")
+    def witness_stall_ms(self, t_a, t_b):
+        """Longest gap [ms] of the odometry witness overlapping [t_a, t_b]."""
+        ts = [t for t, _ in self.odom.snapshot()]
+        gaps = [b - a for a, b in zip(ts, ts[1:]) if b >= t_a and a <= t_b]
+        return 1e3 * max(gaps) if gaps else float("inf")
 
-        # -- pause: zero within pose_timeout + one period of the last delivered pose
-        self.assertTrue(pause(True).success)
+    def cycle(self, k):
+        """One pause/resume cycle; returns (gap_s, limit_s, conclusive)."""
+        p, cmd, pose = self.p, self.cmd, self.pose
+        self.assertFalse(is_zero_twist(cmd.last()[1]), f"cycle {k}: commands are zero before the pause")
+        self.assertTrue(self.pause(True).success)
         t_pause = time.monotonic()
         n_poses = pose.count()
-        # no pose may arrive after the pause has been acknowledged (beyond one already in flight)
         wait_until(lambda: time.monotonic() - t_pause >= p["pose_timeout_s"] + p["paused_s"],
                    p["pose_timeout_s"] + p["paused_s"] + 1.0, 0.05)
         t_check = time.monotonic()
@@ -52,8 +63,7 @@ class Watchdog(unittest.TestCase):
         t_last_pose = pose.last()[0]
         cmds = [(t, m) for t, m in cmd.snapshot() if t_last_pose < t <= t_check]
         self.assertTrue(cmds, "no cmd_vel while paused: the executor must keep publishing (zeros)")
-        # the first command after the last pose from which every command is zero
-        idx = len(cmds)
+        idx = len(cmds)  # the first command after the last pose from which every command is zero
         while idx > 0 and is_zero_twist(cmds[idx - 1][1]):
             idx -= 1
         self.assertLess(idx, len(cmds), "cmd_vel never became zero after the mocap stopped")
@@ -61,17 +71,18 @@ class Watchdog(unittest.TestCase):
         gap = t_zero - t_last_pose
         limit = p["pose_timeout_s"] + p["cmd_period_s"] + p["slack_s"]
         zero_for = t_check - t_zero
-        print(f"MEASURED watchdog: zero {gap * 1e3:.2f} ms after the last delivered pose (limit "
+        # a stall can only delay the zero: an in-time zero is conclusive whatever the witness says
+        stall = self.witness_stall_ms(min(t_zero, t_last_pose + p["pose_timeout_s"] - 0.05), t_zero + 0.005)
+        conclusive = gap <= limit or stall <= p["stall_ms"]
+        print(f"MEASURED watchdog cycle {k}: zero {gap * 1e3:.2f} ms after the last delivered pose (limit "
               f"{limit * 1e3:.2f} ms = pose_timeout {p['pose_timeout_s'] * 1e3:g} + period "
               f"{p['cmd_period_s'] * 1e3:.2f} + slack {p['slack_s'] * 1e3:g}; "
-              f"margin {(limit - gap) * 1e3:.2f} ms); "
-              f"zero for {zero_for:.2f} s, {len(cmds) - idx} zero commands", flush=True)
-        self.assertLessEqual(gap, limit, f"zero velocity came {gap * 1e3:.1f} ms after the last pose "
-                                         f"(limit {limit * 1e3:.1f} ms)")
+              f"margin {(limit - gap) * 1e3:.2f} ms); zero for {zero_for:.2f} s, {len(cmds) - idx} zero "
+              f"commands; witness max gap {stall:.1f} ms ({'ok' if conclusive else 'host stall'})",
+              flush=True)
         self.assertGreaterEqual(zero_for, p["paused_s"] - 0.05, "commands were not zero while paused")
 
-        # -- resume: poses come back, tracking resumes
-        self.assertTrue(pause(False).success)
+        self.assertTrue(self.pause(False).success)
         t_resume = time.monotonic()
         t_pose_back = wait_until(lambda: next((t for t, _ in pose.snapshot() if t > t_resume), None), 2.0)
         self.assertIsNotNone(t_pose_back, "no pose within 2 s of resuming the mocap")
@@ -81,10 +92,25 @@ class Watchdog(unittest.TestCase):
         wait_until(lambda: time.monotonic() - t_move >= 1.0, 2.0, 0.05)
         after = [m for t, m in cmd.snapshot() if t_move <= t <= t_move + 1.0]
         frac = sum(not is_zero_twist(m) for m in after) / max(1, len(after))
-        print(f"MEASURED watchdog resume: first pose {1e3 * (t_pose_back - t_resume):.1f} ms after resume, "
-              f"first non-zero command {1e3 * (t_move - t_pose_back):.1f} ms after it; "
+        print(f"MEASURED watchdog resume {k}: first pose {1e3 * (t_pose_back - t_resume):.1f} ms after "
+              f"resume, first non-zero command {1e3 * (t_move - t_pose_back):.1f} ms after it; "
               f"{100 * frac:.1f} % non-zero over the next second ({len(after)} commands)", flush=True)
         self.assertGreaterEqual(frac, p["min_nonzero_fraction"], "tracking did not resume")
+        return gap, limit, conclusive
+
+    def test_watchdog(self):
+        p, cmd = self.p, self.cmd
+        first = wait_until(lambda: next((t for t, m in cmd.snapshot() if not is_zero_twist(m)), None),
+                           p["wait_s"], 0.05)
+        self.assertIsNotNone(first, f"executor not tracking (no non-zero cmd_vel) within {p['wait_s']:g} s")
+        wait_until(lambda: time.monotonic() - first >= p["warmup_s"], p["warmup_s"] + 1.0, 0.05)
+        for k in range(1, int(p["max_attempts"]) + 1):
+            gap, limit, conclusive = self.cycle(k)
+            if conclusive:
+                self.assertLessEqual(gap, limit, f"zero velocity came {gap * 1e3:.1f} ms after the last pose "
+                                                 f"(limit {limit * 1e3:.1f} ms)")
+                return
+        self.fail(f"every one of {int(p['max_attempts'])} pause cycles hit a host stall: inconclusive")
 
 
 if __name__ == "__main__":

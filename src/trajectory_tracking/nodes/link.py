@@ -2,7 +2,7 @@
 
 A thin wrapper over :class:`trajectory_tracking.link_core.LinkCore` (in-process delay,
 jitter, drops; no netem). Subscribes the raw poses ``zb_topic`` and ``zc_topic``
-(geometry_msgs/PoseStamped, tcp_nodelay, queue 1: only the latest matters) and, in
+(geometry_msgs/PoseStamped, tcp_nodelay, queue 10: the link itself never loses a sample) and, in
 ``on_request`` mode, ``link/request`` (std_msgs/Header: "send me the current sample"; the
 executor's intermittent mode). Publishes the delivered samples, untouched (the header stamp
 stays the measurement time, so the executor compensates the age), on ``link/zb/pose`` and
@@ -61,9 +61,11 @@ class LinkNode:
         }
         self.count_pub = rospy.Publisher("link/transmissions", UInt32, queue_size=1, latch=True)
         self.count_pub.publish(UInt32(0))
-        rospy.Subscriber(zb_topic, PoseStamped, self.on_pose, callback_args="zb", queue_size=1,
+        # queue 10, not 1: the link is the channel, it must not lose samples itself (two frames
+        # can arrive back to back after a scheduling stall); only drop_probability drops.
+        rospy.Subscriber(zb_topic, PoseStamped, self.on_pose, callback_args="zb", queue_size=10,
                          tcp_nodelay=True)
-        rospy.Subscriber(zc_topic, PoseStamped, self.on_pose, callback_args="zc", queue_size=1,
+        rospy.Subscriber(zc_topic, PoseStamped, self.on_pose, callback_args="zc", queue_size=10,
                          tcp_nodelay=True)
         rospy.Subscriber("link/request", Header, self.on_request, queue_size=10, tcp_nodelay=True)
         self.thread = threading.Thread(target=self.deliver_loop, name="link_delivery", daemon=True)

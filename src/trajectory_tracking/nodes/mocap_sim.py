@@ -1,6 +1,6 @@
 """ROS node ``mocap_sim``: a simulated OptiTrack + ``vrpn_client_ros`` (two rigid bodies).
 
-Reads the ground truth from ``odom`` (nav_msgs/Odometry of ``robot_sim``; latest only) and
+Reads the ground truth from ``odom`` (nav_msgs/Odometry of ``robot_sim``; a 2 s history) and
 publishes geometry_msgs/PoseStamped exactly where ``vrpn_client_ros`` does,
 ``<topic_prefix>/<body>/pose`` (default ``/vrpn_client_node/zb/pose`` and
 ``/vrpn_client_node/zc/pose``), frame ``frame_id`` (``world``), at ``rate_hz``:
@@ -9,12 +9,21 @@ publishes geometry_msgs/PoseStamped exactly where ``vrpn_client_ros`` does,
   robot's orientation;
 - ``zc``: the centroid, with the robot's orientation.
 
-Both get independent position noise (``position_noise_model``: ``gaussian`` with standard
-deviation ``position_noise_m`` per axis, or ``bounded``: uniform in ``±position_noise_m`` per
-axis) and optional Gaussian yaw noise ``orientation_noise_rad``. The header stamp is the time
-of the ground-truth sample (the odometry stamp), as a motion-capture frame is stamped with its
-exposure time. The service ``~pause`` (std_srvs/SetBool: true pauses, false resumes) stops the
-publication, e.g. to test the executor's watchdog. Nothing non-finite is ever published.
+Frames come from a steady clock, like a motion-capture system's cameras: frame ``k`` is
+taken at ``T_k = T_0 + k / rate_hz`` (ROS time) and stamped ``T_k`` (the exposure time). Its
+pose is the ground truth at ``T_k``: the latest odometry sample not after ``T_k``, carried
+forward to ``T_k`` with that sample's executed twist by the exact unicycle solution (2.1)
+(robot_sim publishes odometry at 100 Hz, so this spans at most ~10 ms; it is what robot_sim
+itself integrates under a constant command). A frame that could not be sent on time (a
+scheduling stall) is sent late with its own stamp, up to ``catchup_s``; older missed frames
+are skipped. No frame is sent from ground truth older than ``max_odom_age_s`` (robot_sim
+gone), while paused, or before the first odometry.
+
+Both bodies get independent position noise (``position_noise_model``: ``gaussian`` with
+standard deviation ``position_noise_m`` per axis, or ``bounded``: uniform in
+``±position_noise_m`` per axis) and optional Gaussian yaw noise ``orientation_noise_rad``.
+The service ``~pause`` (std_srvs/SetBool: true pauses, false resumes) stops the publication,
+e.g. to test the executor's watchdog. Nothing non-finite is ever published.
 
 Parameters (private; defaults in brackets; all in ``config/mocap_sim.yaml``):
     ~rate_hz (float, 10): publication rate [Hz], > 0.
@@ -28,6 +37,8 @@ Parameters (private; defaults in brackets; all in ``config/mocap_sim.yaml``):
     ~frame_id (str, world): frame of the poses.
     ~odom_topic (str, odom): ground-truth topic.
     ~max_odom_age_s (float, 0.5): skip publishing when the latest odometry is older [s].
+    ~catchup_s (float, 0.3): frames missed by a stall shorter than this are sent late (with
+        their own stamps); after a longer stall the clock skips ahead [s].
 """
 
 from __future__ import annotations
@@ -35,7 +46,8 @@ from __future__ import annotations
 import math
 import sys
 import threading
-from typing import Optional, Tuple
+from collections import deque
+from typing import Deque, Optional, Tuple
 
 import numpy as np
 import rospy
@@ -50,6 +62,7 @@ from trajectory_tracking.nodes.common import (
     pose_to_xy_yaw,
     run_node,
 )
+from trajectory_tracking.robot_sim_core import unicycle_exact
 
 
 class MocapSimNode:
@@ -70,24 +83,66 @@ class MocapSimNode:
         self.frame_id = get_param("~frame_id", "world", str, allow_empty=False)
         odom_topic = get_param("~odom_topic", "odom", str, allow_empty=False)
         self.max_age = get_param("~max_odom_age_s", 0.5, minimum=0.0, exclusive_minimum=True)
+        self.catchup_s = get_param("~catchup_s", 0.3, minimum=0.0)
+        self.period = 1.0 / rate
         self.pub_b = rospy.Publisher(f"{prefix}/{zb}/pose", PoseStamped, queue_size=10, tcp_nodelay=True)
         self.pub_c = rospy.Publisher(f"{prefix}/{zc}/pose", PoseStamped, queue_size=10, tcp_nodelay=True)
         self.lock = threading.Lock()
-        self.latest: Optional[Tuple[rospy.Time, float, float, float]] = None
+        # odometry samples (stamp [s], x, y, yaw, v, w), oldest first, ~2 s at 100 Hz
+        self.history: Deque[Tuple[float, float, float, float, float, float]] = deque(maxlen=256)
         self.paused = False
         self.published = 0
-        rospy.Subscriber(odom_topic, Odometry, self.on_odom, queue_size=1, tcp_nodelay=True)
+        rospy.Subscriber(odom_topic, Odometry, self.on_odom, queue_size=10, tcp_nodelay=True)
         rospy.Service("~pause", SetBool, self.on_pause)
-        self.timer = rospy.Timer(rospy.Duration(1.0 / rate), self.on_timer, reset=True)
+        self.thread = threading.Thread(target=self.clock_loop, name="mocap_clock", daemon=True)
+        self.thread.start()
         rospy.loginfo("mocap_sim: %s/{%s,%s}/pose at %.1f Hz, l = %.4f m, %s position noise %.3g m",
                       prefix, zb, zc, rate, self.l, self.noise_model, self.noise)
 
     def on_odom(self, msg: Odometry) -> None:
-        """Keep the latest finite ground truth."""
+        """Keep the finite ground-truth samples (a short history, in stamp order)."""
         x, y, yaw = pose_to_xy_yaw(msg.pose.pose)
-        if all_finite((x, y, yaw)):
-            with self.lock:
-                self.latest = (msg.header.stamp, x, y, yaw)
+        v, w = float(msg.twist.twist.linear.x), float(msg.twist.twist.angular.z)
+        t = msg.header.stamp.to_sec()
+        if not all_finite((x, y, yaw, v, w, t)):
+            return
+        with self.lock:
+            if self.history and t < self.history[-1][0]:
+                self.history.clear()  # ROS time moved backwards: start afresh
+            self.history.append((t, x, y, yaw, v, w))
+
+    def ground_truth_at(self, t: float) -> Optional[Tuple[float, float, float]]:
+        """Centroid pose at ROS time ``t`` [s]: the latest sample not after ``t``, carried to ``t``."""
+        with self.lock:
+            sample = next((h for h in reversed(self.history) if h[0] <= t), None)
+        if sample is None or t - sample[0] > self.max_age:
+            return None
+        ts, x, y, yaw, v, w = sample
+        return unicycle_exact(x, y, yaw, v, w, t - ts)  # (2.1), exact for constant (v, w)
+
+    def clock_loop(self) -> None:
+        """The frame clock: frame k at T_0 + k / rate_hz (ROS time), late frames up to catchup_s."""
+        next_t = rospy.get_time() + self.period
+        while not rospy.is_shutdown():
+            now = rospy.get_time()
+            if now < next_t - 2.0 * self.period - 1.0:  # ROS time moved backwards
+                next_t = now + self.period
+                continue
+            if now < next_t:
+                try:
+                    rospy.sleep(next_t - now)
+                except rospy.ROSTimeMovedBackwardsException:
+                    next_t = rospy.get_time() + self.period
+                except rospy.ROSInterruptException:
+                    return
+                continue
+            if now - next_t > self.catchup_s:  # long stall: skip the missed frames
+                next_t += self.period * math.floor((now - next_t) / self.period)
+            try:
+                self.publish_frame(next_t)
+            except rospy.ROSException:  # publisher closed at shutdown
+                return
+            next_t += self.period
 
     def on_pause(self, req: SetBoolRequest) -> SetBoolResponse:
         """``~pause``: true pauses the publication, false resumes it."""
@@ -103,26 +158,27 @@ class MocapSimNode:
             return self.rng.normal(0.0, self.noise, size=2)
         return self.rng.uniform(-self.noise, self.noise, size=2)
 
-    def on_timer(self, _event: rospy.timer.TimerEvent) -> None:
-        """Publish one frame of both bodies from the latest ground truth."""
+    def publish_frame(self, t: float) -> None:
+        """Publish the frame taken at ROS time ``t`` [s] for both bodies (stamp ``t``)."""
         with self.lock:
-            if self.paused or self.latest is None:
+            if self.paused:
                 return
-            stamp, x, y, yaw = self.latest
-        age = rospy.get_time() - stamp.to_sec()
-        if age > self.max_age:
-            rospy.logwarn_throttle(5.0, "mocap_sim: ground truth is %.2f s old; not publishing", age)
+        pose = self.ground_truth_at(t)
+        if pose is None:
+            rospy.logwarn_throttle(5.0, "mocap_sim: no ground truth younger than %.2f s; not publishing",
+                                   self.max_age)
             return
+        x, y, yaw = pose
         yaw_b = yaw + (self.rng.normal(0.0, self.yaw_noise) if self.yaw_noise > 0 else 0.0)
         yaw_c = yaw + (self.rng.normal(0.0, self.yaw_noise) if self.yaw_noise > 0 else 0.0)
         bx, by = np.array([x + self.l * math.cos(yaw), y + self.l * math.sin(yaw)]) + self._noise()  # (2.2)
         cx, cy = np.array([x, y]) + self._noise()
         if not all_finite((bx, by, cx, cy, yaw_b, yaw_c)):
             return
+        stamp = rospy.Time.from_sec(t)
         self.pub_b.publish(make_pose_stamped(bx, by, yaw_b, stamp, self.frame_id))
         self.pub_c.publish(make_pose_stamped(cx, cy, yaw_c, stamp, self.frame_id))
         self.published += 1
-
 
 def _body() -> None:
     MocapSimNode()
