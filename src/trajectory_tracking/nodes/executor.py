@@ -290,7 +290,8 @@ class ExecutorNode:
         if cmd.state == "finished" and not self.finished_handled:
             self.finished_handled = True
             self.publish_status(now)
-            self.finish()
+            # summary, files and shutdown off the loop: the loop keeps publishing zero meanwhile
+            threading.Thread(target=self.finish, name="executor_finish", daemon=True).start()
 
     def status_dict(self, now: float) -> Dict[str, Any]:
         """The executor's status plus the node's timing statistics."""
