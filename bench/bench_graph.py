@@ -11,7 +11,10 @@ port), waits until the executor tracks, then measures for ``--duration`` seconds
 - from the executor's own statistics (``executor/status`` JSON: ``rate_hz_achieved``,
   ``period_jitter_ms_p50/p99/max``, ``latency_ms_p50/p99``: pose arrival in the executor to
   the first command computed with it), the last values of the window;
-- the CPU use of each node (``/proc/PID/stat``, percent of one core).
+- the CPU use of each node (``/proc/PID/stat``, percent of one core);
+- host stalls: this 2-core VM at times freezes every process for 20 to 200 ms (a SCHED_FIFO
+  sleeper sees them too); the gaps over 20 ms of robot_sim's 100 Hz odometry mark them, and
+  the jitter and latency p99 are also given outside those windows.
 
 Targets (issue 3): rate 120 Hz within 0.5 %, jitter p99 < 2 ms, latency p99 < 5 ms.
 
@@ -176,6 +179,16 @@ def run(args: argparse.Namespace, launch: subprocess.Popen) -> int:
     jit = np.abs(np.diff(cmds) - period) * 1e3
     idx = np.searchsorted(cmds, poses, side="right")
     lat = [(cmds[i] - tp) * 1e3 for tp, i in zip(poses, idx) if i < len(cmds)]
+    # Host stalls (every process frozen; see the module docstring): gaps over 20 ms of robot_sim's
+    # 100 Hz odometry. Excluding the command periods and poses within [gap start, gap end + 50 ms]
+    # shows the graph's own timing next to the raw figures.
+    stalls = [(a, b + 0.05) for a, b in zip(odoms, odoms[1:]) if b - a > 0.02] if len(odoms) > 1 else []
+
+    def in_stall(t: float) -> bool:
+        return any(a <= t <= b for a, b in stalls)
+
+    jit_clean = [j for j, a, b in zip(jit, cmds, cmds[1:]) if not (in_stall(a) or in_stall(b))]
+    lat_clean = [x for x, tp in zip(lat, poses) if not in_stall(tp) and not in_stall(tp + x * 1e-3)]
     cpu = {n: 100.0 * (cpu1[n] - cpu0[n]) / (t1 - t0) for n in pids
            if cpu0.get(n) is not None and cpu1.get(n) is not None}
 
@@ -192,6 +205,8 @@ def run(args: argparse.Namespace, launch: subprocess.Popen) -> int:
         ("period jitter max [ms]", f"{float(np.max(jit)):.3f}", s("period_jitter_ms_max"), "", None),
         ("pose -> command p50 [ms]", f"{pct(lat, 50):.3f}", s("latency_ms_p50"), "", None),
         ("pose -> command p99 [ms]", f"{pct(lat, 99):.3f}", s("latency_ms_p99"), "< 5", None),
+        ("jitter p99, no stall [ms]", f"{pct(jit_clean, 99):.3f}", "", "(outside host stalls)", None),
+        ("pose -> cmd p99, no stall", f"{pct(lat_clean, 99):.3f}", "", "(outside host stalls)", None),
     ]
     ex_lat99 = st.get("latency_ms_p99")
     if isinstance(ex_lat99, (int, float)):
@@ -212,7 +227,9 @@ def run(args: argparse.Namespace, launch: subprocess.Popen) -> int:
               "rate_hz": rate, "jitter_ms_p50": pct(jit, 50), "jitter_ms_p99": pct(jit, 99),
               "jitter_ms_max": float(np.max(jit)), "pose_to_cmd_ms_p50": pct(lat, 50),
               "pose_to_cmd_ms_p99": pct(lat, 99), "executor_status": st, "cpu_percent": cpu,
-              "cmd_periods_over_2x": late, "odom_max_gap_ms": float(np.max(gaps)),
+              "cmd_periods_over_2x": late, "stalls": len(stalls),
+              "jitter_ms_p99_outside_stalls": pct(jit_clean, 99),
+              "pose_to_cmd_ms_p99_outside_stalls": pct(lat_clean, 99), "odom_max_gap_ms": float(np.max(gaps)),
               "load_avg_1min": os.getloadavg()[0]}
     if args.json:
         args.json.write_text(json.dumps(result, indent=2, default=str))
