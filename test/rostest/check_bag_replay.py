@@ -8,8 +8,10 @@
 1. reads the recorded commands with rosbags (``trajectory_tracking.bagio``): the executor's
    tick times (the stamps of its ``executor/reference``, see ``trajectory_tracking.bag_replay``)
    and the recorded ``cmd_vel``;
-2. calls ``executor/start`` when the simulated clock reaches the recorded start (the recorded
-   run was started by the service), on every loop of the bag;
+2. calls ``executor/start`` when the simulated clock reaches the recorded start minus
+   ``~start_lead_s`` (the recorded run was started by the service; the executor starts at its
+   next tick, so this lands within about half a tick of the recorded start tick; the bag is
+   played at half speed so that the call's latency is small in simulated time), on every loop;
 3. records the executor's ``cmd_vel`` with the simulated time of receipt, and detects the
    clock jumping back when the bag loops;
 4. after ``~loops`` loops compares each command received while running (from ``~settle_s``
@@ -28,7 +30,8 @@ tolerances in the m/s and 0.1 rad/s range, not the deterministic test's 1e-6
 (``test/unit/test_bag_replay.py``).
 
 Parameters (private): ~bag (path), ~loops (2), ~play_s (bag seconds per loop, as played),
-~settle_s (0.5), ~min_fraction (0.8), ~dv_p95, ~dw_p95, ~dv_max, ~dw_max, ~time_limit_s (100).
+~settle_s (0.5), ~start_lead_s (0.004), ~min_fraction (0.8), ~dv_p95, ~dw_p95, ~dv_max,
+~dw_max, ~time_limit_s (100).
 """
 import math
 import sys
@@ -46,6 +49,9 @@ from trajectory_tracking import bagio
 from trajectory_tracking.bag_replay import tick_times
 
 PKG = "trajectory_tracking"
+
+GRACE_S = 0.1
+"""Commands received this soon (simulated time) after the clock jumped back may predate the jump."""
 
 
 class BagReplay(unittest.TestCase):
@@ -70,6 +76,7 @@ class BagReplay(unittest.TestCase):
         self.t_end = min(self.t_end, self.bag_start + self.play_s - 0.2)
         self.loops = int(rospy.get_param("~loops", 2))
         self.settle = float(rospy.get_param("~settle_s", 0.5))
+        self.start_lead = float(rospy.get_param("~start_lead_s", 0.004))
         self.sub = rospy.Subscriber("/cmd_vel", Twist, self._on_cmd, queue_size=200, tcp_nodelay=True)
 
     def _on_cmd(self, msg):
@@ -102,7 +109,7 @@ class BagReplay(unittest.TestCase):
             loop = self.loop
             if loop >= self.loops:
                 break
-            if loop not in started and self.t_start - 0.006 <= t < self.t_end:
+            if loop not in started and self.t_start - self.start_lead <= t < self.t_end:
                 ok, msg = self._start()
                 messages.append((loop, t, ok, msg))
                 started.add(loop)
@@ -118,11 +125,14 @@ class BagReplay(unittest.TestCase):
         for loop in range(self.loops):
             self._check_loop(loop, [c for c in cmds if c[0] == loop], report)
         # the executor survived each jump: it published right after it, zero, then tracked again
+        # (commands received within GRACE_S of sim time after the jump may have been sent before it)
         for k, (before, after) in enumerate(self.jumps[: self.loops - 1]):
-            after_jump = [c for c in cmds if c[0] == k + 1 and c[1] < self.t_start - 0.05]
+            after_jump = [c for c in cmds if c[0] == k + 1 and after + GRACE_S <= c[1] < self.t_start - 0.05]
             self.assertTrue(after_jump, f"jump {k + 1} ({before:.2f} -> {after:.2f} s): no cmd_vel after it")
-            self.assertTrue(all(c[2] == 0.0 and c[3] == 0.0 for c in after_jump),
-                            f"jump {k + 1}: non-zero command before the restart")
+            moving = [c for c in after_jump if c[2] != 0.0 or c[3] != 0.0]
+            self.assertFalse(
+                moving, f"jump {k + 1} ({before:.3f} -> {after:.3f} s): moving before the start: {moving[:3]}"
+            )
         print("bag_replay: " + "; ".join(report), flush=True)
 
     def _check_loop(self, loop, cmds, report):
