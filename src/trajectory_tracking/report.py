@@ -20,8 +20,9 @@ What the report measures (every time is the bag's, in seconds from the bag start
   ``|w| ≤ w_r + k min(m, ‖e‖)/ℓ`` with ``w_r = v_r/ℓ``, ``v_r`` the reference speed (finite
   difference of the published reference, the largest of the neighbouring samples) and ``‖e‖``
   the executor's own error estimate (``e_norm`` of the status, the largest of the neighbouring
-  status messages), ``k``, ``m`` from the status. They hold whatever the heading estimate,
-  because ``‖J(θ̂)⁻¹ u‖`` is at most ``‖u‖`` and ``‖u‖/ℓ``; they are the continuous law's
+  status messages), ``k``, ``m`` from the status; a command breaks it by more than
+  :data:`VELOCITY_BOUND_SLACK` (2 mm/s, the sampling of those inputs). They hold whatever
+  the heading estimate, because ``‖J(θ̂)⁻¹ u‖`` is at most ``‖u‖`` and ``‖u‖/ℓ``; they are the continuous law's
   bounds, so they are checked in ``closed_loop`` and ``open_loop`` only.
 * **Communication**: transmissions (last ``/link/transmissions`` value, else the number of
   delivered poses), requests (``/link/request``), and the trigger instants.
@@ -54,8 +55,10 @@ PathLike = Union[str, "os.PathLike[str]"]
 LIMIT_SLACK = 1e-9
 """Commands within this of a limit are not violations (float rounding of the clamp)."""
 
-VELOCITY_BOUND_SLACK = 1e-6
-"""Commands within this of a velocity bound (2.15) are not violations."""
+VELOCITY_BOUND_SLACK = 0.002
+"""Commands within this of the velocity bound (2.15) are not violations [m/s] (``/ℓ`` for ``w``):
+the check's inputs are sampled (``‖e‖`` from the 10 Hz status, ``v_r`` from the published
+reference), so between two samples the bound is known only to about this much."""
 
 
 class ReportDataError(BagDataError):
@@ -324,7 +327,7 @@ def analyse(bag: BagData, params: Optional[ReportParams] = None) -> Report:
             v_bound = np.where(running, v_r + gain, math.nan)
             w_bound = np.where(running, v_r / l_m + gain / l_m, math.nan)
             vb["v"] = int(np.sum(running & (np.abs(v) > v_bound + VELOCITY_BOUND_SLACK)))
-            vb["w"] = int(np.sum(running & (np.abs(w) > w_bound + VELOCITY_BOUND_SLACK)))
+            vb["w"] = int(np.sum(running & (np.abs(w) > w_bound + VELOCITY_BOUND_SLACK / l_m)))
             vb["total"] = vb["v"] + vb["w"]
             vb["checked"] = True
             vb["reason"] = "(2.15) with the status' k, m, e_norm and the reference speed"
