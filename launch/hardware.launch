@@ -36,6 +36,7 @@
   <arg name="executor_extra" default="{}" doc="YAML dict of extra executor private params, e.g. {k: 1.0}"/>
   <arg name="record" default="false" doc="record a bag in ~/.ros/trajectory_tracking/ (launch/record.launch)"/>
   <arg name="rviz" default="false" doc="start RViz with rviz/tracking.rviz"/>
+  <arg name="_assumed_delay" value="$(eval float(arg('assumed_delay')) + float(arg('delay')) + float(arg('jitter')))"/>
 
   <node pkg="trajectory_tracking" type="check_hardware" name="check_hardware" required="true" output="screen">
     <param name="vrpn" value="$(arg vrpn)"/>
@@ -69,12 +70,14 @@
   <node pkg="trajectory_tracking" type="executor" name="executor" required="true" output="screen">
     <rosparam command="load" file="$(find trajectory_tracking)/config/burger.yaml"/>
     <rosparam command="load" file="$(find trajectory_tracking)/config/executor.yaml"/>
-    <param name="trajectory" value="$(arg trajectory)"/>
-    <param name="mode" value="$(arg mode)"/>
-    <param name="heading_source" value="$(arg heading_source)"/>
-    <param name="pose_timeout_s" value="$(arg pose_timeout)"/>
-    <param name="delay_s" value="$(eval float(arg('assumed_delay')) + float(arg('delay')) + float(arg('jitter')))"/>
-    <param name="output_dir" value="$(arg output_dir)"/>
+    <rosparam subst_value="true">
+      trajectory: "$(arg trajectory)"
+      mode: "$(arg mode)"
+      heading_source: "$(arg heading_source)"
+      pose_timeout_s: $(arg pose_timeout)
+      output_dir: "$(arg output_dir)"
+      delay_s: $(arg _assumed_delay)
+    </rosparam>
     <rosparam subst_value="true">$(arg executor_extra)</rosparam>
     <remap from="cmd_vel" to="$(arg cmd_vel_topic)"/>
   </node>

@@ -43,35 +43,49 @@
   <arg name="mocap_sim_extra" default="{}" doc="YAML dict of extra mocap_sim private params"/>
   <arg name="link_extra" default="{}" doc="YAML dict of extra link private params"/>
   <arg name="output" default="screen" doc="node output: screen | log"/>
+  <!-- derived values ($(eval) must be a whole attribute, so they are computed here) -->
+  <arg name="_mocap_seed" value="$(eval int(arg('seed')) + 1)"/>
+  <arg name="_link_seed" value="$(eval int(arg('seed')) + 2)"/>
+  <arg name="_assumed_delay" value="$(eval float(arg('delay')) + float(arg('jitter')) + 1.0 / float(arg('mocap_rate')) + 0.02)"/>
+  <arg name="_assumed_noise_v" value="$(eval max(float(arg('noise_v')), 0.01))"/>
+  <arg name="_assumed_noise_w" value="$(eval max(float(arg('noise_w')), 0.1))"/>
 
   <node pkg="trajectory_tracking" type="robot_sim" name="robot_sim" output="$(arg output)">
     <rosparam command="load" file="$(find trajectory_tracking)/config/robot_sim.yaml"/>
-    <param name="initial_pose_from_trajectory" value="$(arg trajectory)"/>
-    <param name="initial_offset_x_m" value="$(arg start_dx)"/>
-    <param name="initial_offset_y_m" value="$(arg start_dy)"/>
-    <param name="initial_offset_theta_rad" value="$(arg start_dtheta)"/>
-    <param name="noise_v_mps" value="$(arg noise_v)"/>
-    <param name="noise_w_radps" value="$(arg noise_w)"/>
-    <param name="noise_model" value="$(arg noise_model)"/>
-    <param name="seed" value="$(arg seed)"/>
+    <!-- arguments as a rosparam block (not <param> tags, which roslaunch applies after every
+         <rosparam> of the node): so that the *_extra dict below overrides them -->
+    <rosparam subst_value="true">
+      initial_pose_from_trajectory: "$(arg trajectory)"
+      initial_offset_x_m: $(arg start_dx)
+      initial_offset_y_m: $(arg start_dy)
+      initial_offset_theta_rad: $(arg start_dtheta)
+      noise_v_mps: $(arg noise_v)
+      noise_w_radps: $(arg noise_w)
+      noise_model: "$(arg noise_model)"
+      seed: $(arg seed)
+    </rosparam>
     <rosparam subst_value="true">$(arg robot_sim_extra)</rosparam>
   </node>
 
   <node pkg="trajectory_tracking" type="mocap_sim" name="mocap_sim" output="$(arg output)">
     <rosparam command="load" file="$(find trajectory_tracking)/config/mocap_sim.yaml"/>
-    <param name="position_noise_m" value="$(arg mocap_noise)"/>
-    <param name="rate_hz" value="$(arg mocap_rate)"/>
-    <param name="seed" value="$(eval int(arg('seed')) + 1)"/>
+    <rosparam subst_value="true">
+      position_noise_m: $(arg mocap_noise)
+      rate_hz: $(arg mocap_rate)
+      seed: $(arg _mocap_seed)
+    </rosparam>
     <rosparam subst_value="true">$(arg mocap_sim_extra)</rosparam>
   </node>
 
   <node pkg="trajectory_tracking" type="link" name="link" output="$(arg output)">
     <rosparam command="load" file="$(find trajectory_tracking)/config/link.yaml"/>
-    <param name="mode" value="$(arg link_mode)"/>
-    <param name="delay_s" value="$(arg delay)"/>
-    <param name="jitter_s" value="$(arg jitter)"/>
-    <param name="drop_probability" value="$(arg drop)"/>
-    <param name="seed" value="$(eval int(arg('seed')) + 2)"/>
+    <rosparam subst_value="true">
+      mode: "$(arg link_mode)"
+      delay_s: $(arg delay)
+      jitter_s: $(arg jitter)
+      drop_probability: $(arg drop)
+      seed: $(arg _link_seed)
+    </rosparam>
     <rosparam subst_value="true">$(arg link_extra)</rosparam>
   </node>
 
@@ -79,17 +93,19 @@
         required="$(arg executor_required)" output="screen">
     <rosparam command="load" file="$(find trajectory_tracking)/config/burger.yaml"/>
     <rosparam command="load" file="$(find trajectory_tracking)/config/executor.yaml"/>
-    <param name="trajectory" value="$(arg trajectory)"/>
-    <param name="mode" value="$(arg mode)"/>
-    <param name="heading_source" value="$(arg heading_source)"/>
-    <param name="pose_timeout_s" value="$(arg pose_timeout)"/>
-    <param name="output_dir" value="$(arg output_dir)"/>
-    <!-- keep the executor's assumptions (guarantees (3.8), (4.14)) consistent with the simulated
-         channel and robot: worst pose age = link delay + jitter + one mocap period + 20 ms, and
-         noise bounds at least the robot's (executor.yaml's values when those are larger) -->
-    <param name="delay_s" value="$(eval float(arg('delay')) + float(arg('jitter')) + 1.0 / float(arg('mocap_rate')) + 0.02)"/>
-    <param name="noise_v_max_mps" value="$(eval max(float(arg('noise_v')), 0.01))"/>
-    <param name="noise_w_max_radps" value="$(eval max(float(arg('noise_w')), 0.1))"/>
+    <!-- the executor's assumptions follow the simulated channel and robot: worst pose age
+         delay_s = link delay + jitter + one mocap period + 20 ms; noise bounds at least the
+         robot's (executor.yaml's values when those are larger) -->
+    <rosparam subst_value="true">
+      trajectory: "$(arg trajectory)"
+      mode: "$(arg mode)"
+      heading_source: "$(arg heading_source)"
+      pose_timeout_s: $(arg pose_timeout)
+      output_dir: "$(arg output_dir)"
+      delay_s: $(arg _assumed_delay)
+      noise_v_max_mps: $(arg _assumed_noise_v)
+      noise_w_max_radps: $(arg _assumed_noise_w)
+    </rosparam>
     <rosparam subst_value="true">$(arg executor_extra)</rosparam>
   </node>
 
