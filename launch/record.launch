@@ -21,7 +21,7 @@
   <arg name="sim" default="true" doc="also record the simulator's ground truth (odom, tf)"/>
   <arg name="markers" default="true" doc="also record executor/markers (for RViz on replay)"/>
   <arg name="extra_topics" default="" doc="more topics, space separated"/>
-  <arg name="record_args" default="" doc="more rosbag record options, e.g. --lz4 or --duration=20"/>
+  <arg name="record_args" default="" doc="more rosbag record options, e.g. --bz2 or --duration=20 (not --lz4: Debian's recorder wrote unreadable multi-chunk LZ4 bags here)"/>
 
   <arg name="_sim_topics" value="$(eval '/odom /tf' if arg('sim') else '')"/>
   <arg name="_marker_topics" value="$(eval '/executor/markers' if arg('markers') else '')"/>
