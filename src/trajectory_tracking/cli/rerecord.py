@@ -2,7 +2,8 @@
 
 Each case (:data:`CASES`) runs ``sim.launch`` (simulated TurtleBot3 Burger, simulated OptiTrack,
 link, executor; its own ROS master on a free port) for ``duration_s`` seconds while ``rosbag
-record`` writes only the topics the tests need, LZ4-compressed (well under 1 MB). The executor's
+record`` writes only the topics the tests need, then copied bz2-compressed with ``odom`` thinned
+(well under 1 MB). The executor's
 parameters in force are read from the live parameter server and written next to the bag
 (``NAME.json``, with the case and the run's metrics), so the replay tests use exactly them.
 
