@@ -1,0 +1,96 @@
+#!/usr/bin/env python3
+"""rostest: ROS time jumping backwards (and NaN commands) do not kill the simulator nodes.
+
+Runs under /use_sim_time; this node is the clock. It drives the robot (v = ~v_mps) for
+~phase_s of simulated time from t = 1000 s, then moves the clock back to t = 500 s and drives
+again, then sends NaN commands. Asserts: robot_sim's odometry, mocap_sim's frames and the
+link's deliveries all continue after the jump (stamps after the new time); the robot moves
+again at ~v_mps (within the noise bound) after the jump; a NaN cmd_vel stops it (odometry
+twist exactly zero) and nothing published is ever NaN.
+"""
+import math
+import sys
+import threading
+import time
+import unittest
+
+import rospy
+import rostest
+from geometry_msgs.msg import PoseStamped, Twist
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+
+PKG = "trajectory_tracking"
+
+
+class TimeJump(unittest.TestCase):
+    def setUp(self):
+        self.lock = threading.Lock()
+        self.odom, self.mocap, self.link = [], [], []
+        rospy.Subscriber("/odom", Odometry, self._cb, callback_args=self.odom, queue_size=1000)
+        rospy.Subscriber("/vrpn_client_node/zb/pose", PoseStamped, self._cb, callback_args=self.mocap,
+                         queue_size=100)
+        rospy.Subscriber("/link/zb/pose", PoseStamped, self._cb, callback_args=self.link, queue_size=100)
+        self.clock = rospy.Publisher("/clock", Clock, queue_size=10)
+        self.cmd = rospy.Publisher("/cmd_vel", Twist, queue_size=10)
+        self.t = 1000.0
+
+    def _cb(self, msg, store):
+        with self.lock:
+            store.append(msg)
+
+    def drive(self, v, sim_s, dt=0.005):
+        deadline = time.monotonic() + 4.0 * sim_s + 5.0
+        end = self.t + sim_s
+        while self.t < end and time.monotonic() < deadline and not rospy.is_shutdown():
+            self.t += dt
+            self.clock.publish(Clock(clock=rospy.Time.from_sec(self.t)))
+            tw = Twist()
+            tw.linear.x = v
+            self.cmd.publish(tw)
+            time.sleep(dt)
+
+    def after(self, store, t0):
+        with self.lock:
+            return [m for m in store if m.header.stamp.to_sec() >= t0]
+
+    def test_time_jump_and_nan(self):
+        v = float(rospy.get_param("~v_mps", 0.1))
+        noise = float(rospy.get_param("~noise_v_mps", 0.01))
+        phase = float(rospy.get_param("~phase_s", 2.0))
+        # wait for the nodes (deadline): odometry flows once the clock runs
+        deadline = time.monotonic() + 20.0
+        while not self.after(self.odom, 0.0) and time.monotonic() < deadline:
+            self.drive(0.0, 0.05)
+        self.assertTrue(self.after(self.odom, 0.0), "no odometry under sim time")
+        self.drive(v, phase)
+        before = len(self.odom)
+        self.t = 500.0  # ROS time moves backwards by 500 s
+        self.drive(v, phase)
+        odom_after = self.after(self.odom, 500.0)
+        odom_after = [m for m in odom_after if m.header.stamp.to_sec() < 900.0]
+        mocap_after = [m for m in self.after(self.mocap, 500.0) if m.header.stamp.to_sec() < 900.0]
+        link_after = [m for m in self.after(self.link, 500.0) if m.header.stamp.to_sec() < 900.0]
+        print(f"MEASURED time jump: odometry {before} before, {len(odom_after)} after; mocap frames after "
+              f"{len(mocap_after)}, link deliveries after {len(link_after)}", flush=True)
+        self.assertGreater(len(odom_after), 50 * phase, "robot_sim stopped publishing after the jump")
+        self.assertGreater(len(mocap_after), 5 * phase, "mocap_sim stopped after the jump")
+        self.assertGreater(len(link_after), 5 * phase, "the link stopped after the jump")
+        moving = [m.twist.twist.linear.x for m in odom_after[len(odom_after) // 2:]]
+        self.assertTrue(all(abs(x - v) <= noise + 1e-9 for x in moving),
+                        f"robot not driving at {v} m/s after the jump: {moving[:5]}")
+        t_nan = self.t
+        self.drive(math.nan, 0.5)
+        stopped = [m for m in self.after(self.odom, t_nan + 0.05) if m.header.stamp.to_sec() < 900.0]
+        self.assertTrue(stopped and all(m.twist.twist.linear.x == 0.0 and m.twist.twist.angular.z == 0.0
+                                        for m in stopped), "a NaN cmd_vel did not stop the robot")
+        with self.lock:
+            values = [(m.pose.pose.position.x, m.pose.pose.position.y, m.twist.twist.linear.x)
+                      for m in self.odom] + [(m.pose.position.x, m.pose.position.y, 0.0)
+                                             for m in self.mocap + self.link]
+        self.assertTrue(all(math.isfinite(c) for row in values for c in row), "a NaN was published")
+
+
+if __name__ == "__main__":
+    rospy.init_node("test_time_jump")
+    rostest.rosrun(PKG, "time_jump", TimeJump, sys.argv)
