@@ -22,7 +22,8 @@ Usage::
     rerecord_bags [--cases closed_loop,intermittent] [--out test/bags] [--check] [--duration S]
 
 ``--check`` records into a temporary directory and compares, without replacing anything.
-Exit status 0, 1 when the behaviour changed (the bags are replaced unless ``--check``), 2 on
+Exit status 0, 1 when the behaviour changed (the bags are replaced unless ``--check``), 3 when
+a case gave no replayable recording in :data:`ATTEMPTS` tries (that bag is kept), 2 on
 error (no ROS, the graph did not run). Run it inside ``./rosenv`` (needs roslaunch and rosbag).
 """
 
@@ -266,6 +267,7 @@ def main(argv: Optional[List[str]] = None) -> int:
 
     out = Path(args.out)
     changed = False
+    unreplayable: List[str] = []
     tmp = Path(tempfile.mkdtemp(prefix="rerecord_"))
     try:
         for name in names:
@@ -329,7 +331,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                 f"|dw| max {s_new['dw_max']:.2e})"
             )
             if not ok_new:
-                changed = True
+                unreplayable.append(name)
             if old_side is not None:
                 diffs = compare_metrics(metrics, old_side.get("metrics", {}))
                 verdict.append(
@@ -337,7 +339,10 @@ def main(argv: Optional[List[str]] = None) -> int:
                     + ("within tolerance" if not diffs else "CHANGED: " + "; ".join(diffs))
                 )
                 changed |= bool(diffs)
-            if not args.check:
+            if not args.check and not ok_new:
+                verdict.append(f"{name}: NOT replaced: no replayable recording in {ATTEMPTS} attempts "
+                               "(the machine is too loaded; try again later)")
+            elif not args.check:
                 out.mkdir(parents=True, exist_ok=True)
                 shutil.copyfile(bag, out / f"{name}.bag")
                 (out / f"{name}.json").write_text(
@@ -350,8 +355,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         shutil.rmtree(tmp, ignore_errors=True)
     print(
         "rerecord_bags: the controller's behaviour " + ("CHANGED (see above)" if changed else "is unchanged")
+        + (f"; no replayable recording of {', '.join(unreplayable)}" if unreplayable else "")
     )
-    return 1 if changed else 0
+    if changed:
+        return 1
+    return 3 if unreplayable else 0
 
 
 if __name__ == "__main__":  # pragma: no cover
