@@ -134,3 +134,16 @@ def test_replay_after_the_clock_jumps_back(name: str) -> None:
     assert s["running_ticks"] > 500, s
     failed = {k: (s[k], v) for k, v in tol.items() if not s[k] <= v}
     assert not failed, failed
+
+
+def test_rerecord_metric_comparison_and_launch() -> None:
+    from trajectory_tracking.cli.rerecord import CASES, TOPICS, _launch_text, compare_metrics
+
+    old = {"rms_error_m": 0.008, "max_error_m": 0.045, "final_error_m": 0.002, "transmissions": 192}
+    assert compare_metrics(dict(old), old) == []
+    assert compare_metrics({**old, "rms_error_m": 0.0095}, old) == []  # within 3 mm + 30 %
+    diffs = compare_metrics({**old, "rms_error_m": 0.02, "transmissions": 10}, old)
+    assert len(diffs) == 2 and diffs[0].startswith("rms_error_m")
+    text = _launch_text(CASES["intermittent"], Path("/tmp/x.bag"))
+    assert '<arg name="mode" value="intermittent"/>' in text and "start_on: service" in text
+    assert all(t in text for t in TOPICS) and "--lz4" not in text
