@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 from pathlib import Path
 from typing import Optional
 
@@ -296,3 +297,30 @@ def test_thesis_hardware_run_through_the_report(tmp_path: Path) -> None:
     assert m["transmissions"] is None and m["command_rate"]["achieved_hz"] is None
     files = report.write_figures(rep, tmp_path / "fig")
     assert len(files) == 5
+
+
+# ---------------------------------------------------------------------------- launch files
+@pytest.mark.parametrize("launch,args,want", [
+    ("record.launch", ["bag_dir:=/tmp/bags", "prefix:=lab", "sim:=false"],
+     ["/cmd_vel", "/link/zb/pose", "/vrpn_client_node/zc/pose", "/link/request", "/link/transmissions",
+      "/executor/reference", "/executor/status"]),
+    ("record.launch", [], ["/odom", "/tf"]),
+    ("replay.launch", ["bag:=/tmp/run.bag", "loop:=true"], ["--clock", "-l", "/tmp/run.bag"]),
+])
+def test_launch_files_parse(launch: str, args: list, want: list, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The launch files resolve with roslaunch's own parser (skipped without roslaunch)."""
+    rl_config = pytest.importorskip("roslaunch.config", reason="roslaunch (ROS) is not installed")
+    root = Path(__file__).resolve().parents[2]
+    path = root / "launch" / launch
+    monkeypatch.setattr(sys, "argv", ["roslaunch", str(path), *args])  # roslaunch reads name:=value there
+    config = rl_config.load_config_default([str(path)], None, verbose=False)
+    node = next(n for n in config.nodes if n.package == "rosbag")
+    words = node.args.split()
+    for w in want:
+        assert w in words, (w, node.args)
+    if launch == "record.launch":
+        assert node.type == "record" and "/tmp/bags" in node.launch_prefix if args else True
+        if "sim:=false" in args:
+            assert "/odom" not in words and "lab" in node.launch_prefix
+    else:
+        assert config.params["/use_sim_time"].value is True
