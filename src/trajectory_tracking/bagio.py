@@ -320,7 +320,11 @@ def _open_reader(path: str) -> Any:
     try:
         reader.open()
     except Exception as exc:  # rosbags raises ReaderError, but also struct/OSError on garbage
-        raise BagUnreadableError(f"{path}: not a readable ROS 1 bag ({type(exc).__name__}: {exc})") from None
+        hint = ""
+        if path.endswith(".active") or "index" in str(exc).lower():
+            hint = "; an interrupted recording: `rosbag reindex` it first"
+        why = f"{type(exc).__name__}: {exc}"
+        raise BagUnreadableError(f"{path}: not a readable ROS 1 bag ({why}){hint}") from None
     return reader
 
 
