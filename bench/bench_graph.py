@@ -222,12 +222,15 @@ def run(args: argparse.Namespace, launch: subprocess.Popen) -> int:
     late = int(np.sum(np.diff(cmds) > 2.0 * period))
     print(f"cmd_vel periods > 2/120 s: {late}; robot_sim odom (100 Hz, another process) max gap "
           f"{float(np.max(gaps)):.1f} ms, gaps > 20 ms: {int(np.sum(gaps > 20.0))} (machine-wide stalls)")
+    late_poses = sum(x > 5.0 for x in lat)
+    print(f"poses whose next command came > 5 ms later: {late_poses} of {len(lat)} "
+          f"({sum(x > 5.0 for x in lat_clean)} outside host stalls)")
     print("CPU [% of one core]: " + ", ".join(f"{n.lstrip('/')} {c:.1f}" for n, c in cpu.items()))
     result = {"duration_s": args.duration, "trajectory": args.trajectory, "commands": len(cmds),
               "rate_hz": rate, "jitter_ms_p50": pct(jit, 50), "jitter_ms_p99": pct(jit, 99),
               "jitter_ms_max": float(np.max(jit)), "pose_to_cmd_ms_p50": pct(lat, 50),
               "pose_to_cmd_ms_p99": pct(lat, 99), "executor_status": st, "cpu_percent": cpu,
-              "cmd_periods_over_2x": late, "stalls": len(stalls),
+              "cmd_periods_over_2x": late, "stalls": len(stalls), "poses_over_5ms": late_poses,
               "jitter_ms_p99_outside_stalls": pct(jit_clean, 99),
               "pose_to_cmd_ms_p99_outside_stalls": pct(lat_clean, 99), "odom_max_gap_ms": float(np.max(gaps)),
               "load_avg_1min": os.getloadavg()[0]}
