@@ -9,8 +9,20 @@ catkin_python_setup()
 
 catkin_package()
 
-file(GLOB TT_SCRIPTS RELATIVE ${PROJECT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/scripts/*)
-catkin_install_python(PROGRAMS ${TT_SCRIPTS}
+catkin_install_python(PROGRAMS
+  scripts/check_hardware
+  scripts/executor
+  scripts/experiments
+  scripts/generate_trajectories
+  scripts/hardware_to_bag
+  scripts/import_thesis_trajectory
+  scripts/link
+  scripts/mocap_sim
+  scripts/planner
+  scripts/report
+  scripts/rerecord_bags
+  scripts/robot_sim
+  scripts/simulate
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 install(DIRECTORY config launch rviz trajectories
