@@ -9,7 +9,10 @@ catkin_python_setup()
 
 catkin_package()
 
-catkin_install_python(PROGRAMS
+# install(PROGRAMS) rather than catkin_install_python(): the scripts' shebang is already
+# `/usr/bin/env python3`, and no devel-space relay (which would pin /usr/bin/python3 and
+# hide the venv's packages from ./rosenv) is generated.
+install(PROGRAMS
   scripts/check_hardware
   scripts/executor
   scripts/experiments

@@ -17,7 +17,7 @@ APT_PACKAGES := python3-rospy python3-roslaunch python3-rosbag python3-rostest l
   ros-nav-msgs ros-std-msgs ros-std-srvs ros-visualization-msgs python3-dynamic-reconfigure \
   python3-venv python3-pip xvfb xdotool
 
-.PHONY: setup apt venv workspace run test lint typecheck compat unit rostest bench experiments clean
+.PHONY: setup apt venv links workspace run test lint typecheck compat unit rostest bench experiments clean
 
 setup: apt venv workspace
 
@@ -39,13 +39,22 @@ venv: apt $(VENV)/.stamp
 
 $(WS)/.stamp: CMakeLists.txt package.xml setup.py $(VENV)/.stamp
 	@echo "setup: catkin workspace $(WS)"
-	@mkdir -p $(WS)/src && ln -sfn $(ROOT) $(WS)/src/trajectory_tracking
+	@$(MAKE) --no-print-directory links
 	@cd $(WS) && . /opt/ros/noetic/setup.bash 2>/dev/null; \
 	  catkin_make -DPYTHON_EXECUTABLE=/usr/bin/python3 -DCATKIN_ENABLE_TESTING=ON > $(WS)/build.log 2>&1 \
 	  || { tail -40 $(WS)/build.log; exit 1; }
 	@touch $@
 
-workspace: venv $(WS)/.stamp
+workspace: venv links $(WS)/.stamp
+
+# The package in the workspace is a folder of links to the repository's top-level entries
+# (not a link to the repository itself, which holds .ws: rosrun's search would loop into it).
+PKG_LINK := $(WS)/src/trajectory_tracking
+links:
+	@if [ -L $(PKG_LINK) ]; then rm -f $(PKG_LINK); fi
+	@mkdir -p $(PKG_LINK)
+	@for f in $(ROOT)/*; do ln -sfn "$$f" "$(PKG_LINK)/$$(basename "$$f")"; done
+	@for l in $(PKG_LINK)/*; do [ -e "$$l" ] || rm -f "$$l"; done
 
 run: setup
 	@$(ROSENV) bash $(ROOT)/tools/run_main.sh "$(OUT)"

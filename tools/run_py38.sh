@@ -6,7 +6,7 @@ py38=$(ls "$HOME"/.pyenv/versions/3.8*/bin/python | tail -1)
 v="$root/.venv38"
 if [ ! -f "$v/.stamp" ]; then
   "$py38" -m venv "$v"
-  "$v/bin/pip" install -q --disable-pip-version-check "numpy<1.25" "pytest<8.4" "matplotlib<3.8"
+  "$v/bin/pip" install -q --disable-pip-version-check "numpy<1.25" "pytest<8.4" "matplotlib<3.8" "rosbags>=0.9.11,<0.10"
   touch "$v/.stamp"
 fi
 cd "$root"

@@ -10,7 +10,7 @@ for t in "${tests[@]}"; do
   echo "-- rostest $name"
   log="$(mktemp)"
   if rostest --text trajectory_tracking "$name" >"$log" 2>&1; then
-    pass=$((pass + 1)); grep -E '^(SUMMARY| \* RESULT| \* TESTS)' "$log" | head -3
+    pass=$((pass + 1)); grep -E '^ \* (RESULT|TESTS|ERRORS|FAILURES)' "$log" | tr -s ' \n' ' '; echo
   else
     fail=$((fail + 1)); bad+=("$name"); tail -60 "$log"
   fi
