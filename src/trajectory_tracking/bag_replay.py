@@ -399,13 +399,10 @@ def replay(
 def _force_last_command(ex: Executor, t: float, v: float, w: float) -> None:
     """Make the recorded command the one the executor remembers having sent at ``t``.
 
-    Uses the executor's private command history (``_history``: ``(t, v, w)`` entries, the
-    input of its age compensation (2.1)); a public hook in :class:`Executor` would be better.
+    :meth:`Executor.override_last_command`: the age compensation (2.1) of the later ticks then
+    integrates the recorded command, not the replayed one.
     """
-    hist = getattr(ex, "_history", None)
-    if hist and hist[-1][0] == t:
-        hist[-1] = (t, v, w)
-        ex._last_cmd = (v, w)
+    ex.override_last_command(t, v, w)
 
 
 def load_sidecar(bag_path: Union[str, Path]) -> Dict[str, Any]:

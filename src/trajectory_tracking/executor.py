@@ -61,6 +61,7 @@ __all__ = [
     "MODES",
     "START_ON",
     "STATES",
+    "STATUS_PARAMS",
     "Command",
     "Executor",
     "ExecutorParams",
@@ -95,6 +96,13 @@ BACKWARDS_TOLERANCE_S = 1e-3
 
 MAX_RECORDS = 250_000
 """Rows of the run record kept (about 35 min at 120 Hz); older rows are not dropped, new ones are."""
+
+
+STATUS_PARAMS = ("mode", "epsilon_m", "v_max_mps", "w_max_radps", "l_m", "p", "noise_v_max_mps",
+                 "noise_w_max_radps", "delay_s")
+"""Parameters copied into every :meth:`Executor.status` (constant for an executor): with ``k``
+and ``m`` (the gains in force) what a report needs to check (2.15), (3.8), (4.14) and (4.25)
+from a bag alone."""
 
 
 Heading = Union[float, Sequence[float], None]
@@ -490,6 +498,9 @@ class Executor:
         self.records: List[Tuple[float, ...]] = []
         self._meas_errors: List[Tuple[float, float]] = []  # (τ, ‖z_r(τ(stamp)) − z_b‖) of accepted poses
         self._policy: Any = None
+        # the parameters a report needs to check the guarantees from a bag alone: constant, so
+        # built once here and merged into every status (see STATUS_PARAMS)
+        self._status_params: Dict[str, Any] = _jsonable({n: getattr(params, n) for n in STATUS_PARAMS})
         self._seg_ends: List[float] = []  # properties of the trajectory: kept by reset()
         self._seg_starts: List[float] = []
         self._reset_state()
@@ -612,6 +623,35 @@ class Executor:
         self.log.append(f"reset: {reason}")
         self._reset_state()
         self.reason = f"reset: {reason}"
+
+    def override_last_command(self, t: float, v: float, w: float) -> bool:
+        """Replace the command the executor remembers having sent at ``t`` by ``(v, w)``.
+
+        The command history (``(t_i, v_i, w_i)``, the input of the age compensation (2.1) and of
+        the ``estimate`` heading) normally holds what :meth:`command` returned. When what was
+        actually sent differs, e.g. a bag replay that must continue from the *recorded* command
+        of each tick (:mod:`trajectory_tracking.bag_replay`), this makes the history hold it, so
+        the later predictions integrate the recorded past. Only the latest entry can be
+        replaced: call it right after :meth:`command` for the same ``t``. The value is used as
+        given (no clamp: it is what went out), it must be finite.
+
+        Args:
+            t: the time of the last :meth:`command` [s].
+            v: linear velocity sent at ``t`` [m/s].
+            w: angular velocity sent at ``t`` [rad/s].
+
+        Returns:
+            Whether the entry was replaced; ``False`` (nothing changed) when the latest command
+            in the history is not at ``t`` or ``v``/``w`` is not finite.
+        """
+        if not (math.isfinite(v) and math.isfinite(w)):
+            return False
+        h = self._history
+        if not h or h[-1][0] != t:
+            return False
+        h[-1] = (t, float(v), float(w))
+        self._last_cmd = (float(v), float(w))
+        return True
 
     # ------------------------------------------------------------------ inputs
     def on_pose(
@@ -1264,7 +1304,9 @@ class Executor:
             "internal_errors": c.internal_errors,
             "rate_hz": self.params.rate_hz,
         }
-        return _jsonable(st)
+        st = _jsonable(st)
+        st.update(self._status_params)  # constant part (STATUS_PARAMS), built once in __init__
+        return st
 
     def summary(self) -> Dict[str, Any]:
         """End-of-run summary: RMS, max and final error, transmissions, limit violations.

@@ -19,7 +19,14 @@ Readings taken where the thesis leaves a choice:
   the right of the road ("on the sidewalk"), which is larger than ``m`` (so the saturated
   phase shows) and small enough for (3.8) to exist (it needs ``‖e(0)‖² < c₃/γ``).
 - Experiment 4: the (3.8) bound is evaluated with the a priori command bound (the guarantee)
-  and with the observed one (see ``simulate(noise_bounds=...)``); both are reported.
+  and with the observed one (see ``simulate(noise_bounds=...)``); both are reported. At level 1
+  (no noise, e(0) = 0) the bound is 0 and the Euler scheme's own error (1.5 mm) crosses it,
+  within the discretisation allowance (``SimResult.discretisation_allowance``), which the
+  figure draws as a band and the metrics report (``allowance``, ``bound_crossings``).
+
+Error bounds and the time discretisation (see :mod:`trajectory_tracking.simulation`): (2.10)
+is the exact continuous-time error, so Experiment 1 reports the deviation from it; the upper
+bounds (3.8) and (4.14) count violations only beyond the discretisation allowance.
 - Experiment 7: the thesis gives no numbers; the levels are ``EXP7_LEVELS``
   (reference-relative noise fraction, ε).
 """
@@ -203,7 +210,7 @@ def experiment_1(out_dir: Path, quiet: bool = False) -> Dict[str, Any]:
                 "within_limits": d["max_v"] <= EXP1_V_MAX_MPS and d["max_w"] <= EXP1_W_MAX_RADPS,
                 "e0": float(res.e_norm[0, 0]),
                 "t_star_2_10": float(control.exact_t_star(float(res.e_norm[0, 0]), k, m)),
-                "max_abs_sim_minus_2_10": float(np.abs(res.e_norm[0] - res.bound[0]).max()),
+                "max_abs_sim_minus_2_10": res.exact_deviation(),
             }
         )
         cases.append(d)
@@ -224,13 +231,24 @@ def experiment_1(out_dir: Path, quiet: bool = False) -> Dict[str, Any]:
             res.t, res.e_norm[0], color=c, lw=1.5, label=f"Case {i + 1} simulated (k={k:g}, m={m:g})"
         )
         assert res.bound is not None
-        ax[0, 0].plot(res.t, res.bound[0], color=c, ls="--", lw=1.2, label=f"Case {i + 1} exact (2.10)")
+        dev = res.exact_deviation()
+        assert dev is not None
+        ax[0, 0].plot(
+            res.t,
+            res.bound[0],
+            color=c,
+            ls="--",
+            lw=1.2,
+            label=f"Case {i + 1} (2.10), exact in continuous time; |sim − (2.10)| ≤ {dev:.2g} m",
+        )
     ax[0, 0].set_xlabel("t [s]")
     ax[0, 0].set_ylabel("$\\|e\\|$ [m]")
     ax[0, 0].set_xlim(0, 4)
     ax[0, 0].grid(True, alpha=0.3)
     ax[0, 0].legend(fontsize=8)
-    ax[0, 0].set_title("Experiment 1 (thesis Fig 2.4): tracking error vs (2.10)")
+    ax[0, 0].set_title(
+        f"Experiment 1 (thesis Fig 2.4): tracking error vs (2.10); Euler, h = {EXP1_H_S:g} s", fontsize=10
+    )
     pl.save(fig, out_dir / "exp1_error.png")
     fig, ax = pl.figure(2, 2, (11, 7))
     for i, res in enumerate(results):
@@ -523,6 +541,7 @@ def experiment_4(
         d["bound_observed"] = d_o["bound"]
         d["bound_observed_reason"] = d_o["bound_reason"]
         d["bound_observed_violations"] = d_o["bound_violations"]
+        d["bound_observed_crossings"] = d_o["bound_crossings"]
         d["n_bar_observed"] = (d_o["n_v_bar"], d_o["n_w_bar"])
         levels.append(d)
     return {

@@ -1,7 +1,12 @@
 """Headless matplotlib figures of simulation results (Agg backend, PNG files).
 
 Bounds are drawn only where they exist (``SimResult.bound_valid``): a missing guarantee is
-left out of the figure (and named in the legend), never drawn as NaN.
+left out of the figure (and named in the legend), never drawn as NaN. The exact solution
+(2.10) is labelled as such (it is not an upper bound; the legend gives the simulated error's
+largest deviation from it). Where the simulated error crosses an upper bound ((3.8), (4.14)),
+as it does within the discretisation where the bound is 0, the allowance
+``SimResult.discretisation_allowance`` is drawn as a band above the bound, so a crossing within
+it does not read as a violation.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from trajectory_tracking.simulation import SimResult
+from trajectory_tracking.simulation import ALLOWANCE_FORMULA, INTEGRATOR_NAMES, SimResult
 
 FIG_DPI = 110
 """Resolution of the saved PNGs [dots per inch]."""
@@ -25,6 +30,8 @@ MAX_TRIALS_DRAWN = 20
 
 REF_STYLE = {"color": "k", "lw": 1.2, "ls": "--", "label": "reference $z_r$"}
 BOUND_STYLE = {"color": "tab:red", "lw": 1.4}
+ALLOWANCE_STYLE = {"color": "tab:red", "alpha": 0.15, "lw": 0}
+EXACT_STYLE = {"color": "tab:red", "lw": 1.4, "ls": "--"}
 PathLike = Union[str, Path]
 
 
@@ -65,12 +72,18 @@ def plot_error(ax: Any, res: SimResult, group: Optional[int] = None, color: str 
         ax.plot(res.t, res.e_norm[i], color=color, lw=1.0, alpha=alpha, label=label if n == 0 else None)
     if res.bound is not None and len(rows):
         valid = rows[res.bound_valid[rows]]
-        if len(valid):
+        if len(valid) and bool(res.bound_exact[valid].all()):
+            plot_exact(ax, res, valid, label=bound_label)
+        elif len(valid):
             lab = bound_label or f"bound {res.bound_kind}"
-            if res.controller == "intermittent":
-                ax.plot(res.t, res.bound[valid[0]], label=lab, **BOUND_STYLE)
+            if res.controller == "intermittent":  # the bound restarts at each trial's triggers
+                drawn = valid[:1]
+                env = res.bound[valid[0]]
             else:
-                ax.plot(res.t, res.bound[valid].max(axis=0), label=lab, **BOUND_STYLE)
+                drawn = valid
+                env = res.bound[valid].max(axis=0)
+            ax.plot(res.t, env, label=lab, **BOUND_STYLE)
+            plot_allowance(ax, res, drawn, env, group)
         elif group is not None and res.bound_reason[group]:
             ax.plot([], [], " ", label=f"no {res.bound_kind or 'bound'}: see JSON")
     if epsilon is not None:
@@ -83,6 +96,47 @@ def plot_error(ax: Any, res: SimResult, group: Optional[int] = None, color: str 
     ax.set_xlabel("t [s]")
     ax.set_ylabel("$\\|e\\|$ [m]")
     ax.grid(True, alpha=0.3)
+
+
+def plot_exact(ax: Any, res: SimResult, rows: np.ndarray, label: Optional[str] = None,
+               color: str = "tab:red") -> None:
+    """The exact continuous-time error (2.10) of ``rows``, with the simulated deviation in the legend."""
+    assert res.bound is not None
+    ax.plot(res.t, res.bound[rows[0]], **dict(EXACT_STYLE, color=color),
+            label=label or "(2.10): exact error in continuous time")
+    dev = float(np.abs(res.e_norm[rows] - res.bound[rows]).max())
+    ax.plot([], [], " ", label=f"|‖e‖ − (2.10)| ≤ {dev:.2g} m: "
+            f"{INTEGRATOR_NAMES.get(res.integrator, res.integrator)}, h = {res.params['h']:g} s")
+
+
+def plot_allowance(ax: Any, res: SimResult, rows: np.ndarray, env: np.ndarray,
+                   group: Optional[int] = None) -> bool:
+    """Band ``[env, env + allowance]`` above an upper bound, drawn only where the error crosses it.
+
+    Args:
+        ax: the axes.
+        res: the result.
+        rows: the trials whose bound ``env`` is (their envelope).
+        env: the drawn bound [m], ``(S,)``.
+        group: the group, whose trials (all of them, not only those drawn) decide whether the
+            bound is crossed.
+
+    Returns:
+        Whether the band was drawn (the bound is crossed somewhere, e.g. where it is 0).
+    """
+    assert res.bound is not None
+    sel = np.zeros(res.trials, dtype=bool)
+    sel[rows] = True
+    if group is not None and res.controller != "intermittent":
+        sel |= (res.group == group) & res.bound_valid & ~res.bound_exact
+    if res.bound_violations(sel, allowance=False) == 0:
+        return False
+    top = env + res.discretisation_allowance[rows].max(axis=0)
+    name = INTEGRATOR_NAMES.get(res.integrator, res.integrator)
+    formula = ALLOWANCE_FORMULA.get(res.integrator, "")
+    ax.fill_between(res.t, env, top, label=f"+ {name} discretisation allowance {formula}",
+                    **ALLOWANCE_STYLE)
+    return True
 
 
 def plot_velocities(ax_v: Any, ax_w: Any, res: SimResult, group: Optional[int] = None,

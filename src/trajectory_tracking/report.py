@@ -23,7 +23,14 @@ What the report measures (every time is the bag's, in seconds from the bag start
   status messages), ``k``, ``m`` from the status; a command breaks it by more than
   :data:`VELOCITY_BOUND_SLACK` (2 mm/s, the sampling of those inputs). They hold whatever
   the heading estimate, because ``‖J(θ̂)⁻¹ u‖`` is at most ``‖u‖`` and ``‖u‖/ℓ``; they are the continuous law's
-  bounds, so they are checked in ``closed_loop`` and ``open_loop`` only.
+  bounds, checked in ``closed_loop`` and ``open_loop``. In ``intermittent`` mode the bounds are
+  (4.25) (Lemma 11, :func:`trajectory_tracking.intermittent.velocity_bounds`):
+  ``|v| ≤ v_r + η₁/p̄``, ``|w| ≤ (v_r + η₁/p̄)/ℓ``, ``η₁ = sqrt(n̄_v² + ℓ² n̄_w²)``: the input
+  (4.7) has ``‖u‖ = ‖e(t_k)‖/(t_f − t_k) = η₁/p_k`` (4.16) on ``[t_k, t_f]`` and 0 after, so
+  ``p̄`` must bound every ``p_k`` from *below*: ``p̄ = min(p, 0.99)``, as
+  ``p_k = min(p_min + p, 0.99) ≥ min(p, 0.99)``. Checked when the status gives
+  ``noise_v_max_mps``, ``noise_w_max_radps`` and ``p`` (or the caller does), not for ``p = 0``
+  (``p_k`` then has no positive lower bound: no bound exists), with the same slack.
 * **Communication**: transmissions (last ``/link/transmissions`` value, else the number of
   delivered poses), requests (``/link/request``), and the trigger instants.
 * **Command rate** of ``/cmd_vel``: messages per second between the first and the last
@@ -31,9 +38,12 @@ What the report measures (every time is the bag's, in seconds from the bag start
   receive times: they include the recorder's own scheduling jitter, so they are an upper
   bound of the executor's.
 
-Parameters not in the bag (``ε``, ``v_max``, ``w_max``, ``ℓ``) come from the status when the
-executor publishes them (keys ``epsilon_m``, ``v_max_mps``, ``w_max_radps``, ``l_m``), else from
-the caller (:class:`ReportParams`; defaults: TurtleBot3 Burger and the executor's ε default).
+Parameters: the caller's (:class:`ReportParams`) when given, else the status' (the executor
+publishes ``epsilon_m``, ``v_max_mps``, ``w_max_radps``, ``l_m``, ``k``, ``m``, ``p``,
+``noise_v_max_mps``, ``noise_w_max_radps``, ``delay_s``, ``mode`` in every status), else, for
+bags recorded before the status carried them, the defaults :data:`DEFAULTS` (TurtleBot3 Burger
+and the executor's ε default) with a note; without the noise bounds and ``p`` (4.25) is not
+checked.
 """
 
 from __future__ import annotations
@@ -49,6 +59,8 @@ import numpy as np
 
 from . import bagio
 from .bagio import BagData, BagDataError
+from .errors import TrackingError
+from .intermittent import P_CAP, eta1, velocity_bounds
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -76,6 +88,11 @@ class ReportParams:
         w_max_radps: angular velocity limit [rad/s]; ``None``: status, else Burger 2.84.
         l_m: base-point offset ``ℓ`` [m]; ``None``: status, else Burger 0.0476.
         rate_hz: nominal command rate [Hz]; ``None``: status ``rate_hz``, else 120.
+        noise_v_max_mps: actuation-noise bound ``n̄_v`` [m/s] for (4.25); ``None``: the status',
+            else (4.25) is not checked.
+        noise_w_max_radps: ``n̄_w`` [rad/s] for (4.25); ``None``: the status', else not checked.
+        p: the policy's margin ``p`` for (4.25) (``p̄ = min(p, 0.99)``); ``None``: the status',
+            else not checked.
         bound_tolerance_m: a sample breaks the bound only by more than this [m].
         pose_topic: the measured base point (default the raw motion-capture stream).
     """
@@ -85,6 +102,9 @@ class ReportParams:
     w_max_radps: Optional[float] = None
     l_m: Optional[float] = None
     rate_hz: Optional[float] = None
+    noise_v_max_mps: Optional[float] = None
+    noise_w_max_radps: Optional[float] = None
+    p: Optional[float] = None
     bound_tolerance_m: float = 0.005
     pose_topic: str = bagio.RAW_ZB
 
@@ -114,6 +134,7 @@ class Series:
     t_tx: np.ndarray
     tx: np.ndarray
     span: Tuple[float, float]
+    velocity_law: str = "(2.15)"  # the law of v_bound, w_bound: "(2.15)" or "(4.25)"
 
 
 @dataclass
@@ -206,6 +227,16 @@ def _param(name: str, given: Optional[float], statuses: List[Dict[str, Any]], no
     return DEFAULTS[name]
 
 
+def _known(name: str, given: Optional[float], statuses: List[Dict[str, Any]]) -> Optional[float]:
+    """The caller's value, else the status' (finite number), else ``None`` (no default)."""
+    if given is not None:
+        return float(given)
+    v = _last_value(statuses, name)
+    if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v):
+        return float(v)
+    return None
+
+
 def _f(x: Any) -> Optional[float]:
     """JSON-safe float (None for NaN/Inf/None)."""
     if x is None:
@@ -276,7 +307,7 @@ def analyse(bag: BagData, params: Optional[ReportParams] = None) -> Report:
     # -- commands
     cmd = bag.get(bagio.CMD_VEL)
     lim: Dict[str, Any] = {"v": 0, "w": 0, "total": 0}
-    vb: Dict[str, Any] = {"v": 0, "w": 0, "total": 0, "checked": False, "reason": ""}
+    vb: Dict[str, Any] = {"v": 0, "w": 0, "total": 0, "checked": False, "reason": "", "law": None}
     rate: Dict[str, Any] = {
         "nominal_hz": rate_nominal,
         "achieved_hz": None,
@@ -305,11 +336,34 @@ def analyse(bag: BagData, params: Optional[ReportParams] = None) -> Report:
         rate["commands"] = len(t_cmd)
         k = _last_value(statuses, "k")
         m = _last_value(statuses, "m")
+        law = ""
+        eta = p_bar = k_f = m_f = math.nan
         if mode == "intermittent":
-            vb["reason"] = "intermittent mode: (4.25) needs the noise bounds and p̄, not in the bag"
+            n_v = _known("noise_v_max_mps", p.noise_v_max_mps, statuses)
+            n_w = _known("noise_w_max_radps", p.noise_w_max_radps, statuses)
+            pp = _known("p", p.p, statuses)
+            noise = {"noise_v_max_mps": n_v, "noise_w_max_radps": n_w, "p": pp}
+            missing = [name for name, val in noise.items() if val is None]
+            vb.update(noise)
+            if n_v is None or n_w is None or pp is None:
+                vb["reason"] = (
+                    f"intermittent mode: (4.25) needs {', '.join(missing)}, not in /executor/status"
+                    " (a bag recorded before the status carried them) nor given"
+                )
+            else:
+                p_bar = min(pp, P_CAP)  # lower bound on every p_k = min(p_min + p, 0.99)
+                try:
+                    eta = eta1(n_v, n_w, l_m)
+                    velocity_bounds(0.0, l_m, eta, p_bar)  # raises for p̄ ∉ (0, 1)
+                    law = "(4.25)"
+                except TrackingError as exc:
+                    vb["reason"] = f"intermittent mode: (4.25) does not exist for these parameters: {exc}"
         elif not (isinstance(k, (int, float)) and isinstance(m, (int, float))):
             vb["reason"] = "no k, m in /executor/status"
         else:
+            law = "(2.15)"
+            k_f, m_f = float(k), float(m)
+        if law:
             # v_r of the reference (finite difference), held, neighbour max; e from the status
             sp = np.linalg.norm(np.diff(rxy, axis=0), axis=1) / np.diff(rt)
             sp = _neighbour_max(np.concatenate([sp, [sp[-1] if sp.size else 0.0]]))
@@ -323,14 +377,27 @@ def analyse(bag: BagData, params: Optional[ReportParams] = None) -> Report:
                 else np.full(t_cmd.shape, math.nan)
             )
             running = ~np.isnan(e_cmd)
-            gain = float(k) * np.minimum(float(m), np.where(running, e_cmd, 0.0))
-            v_bound = np.where(running, v_r + gain, math.nan)
-            w_bound = np.where(running, v_r / l_m + gain / l_m, math.nan)
+            if law == "(2.15)":
+                gain = k_f * np.minimum(m_f, np.where(running, e_cmd, 0.0))
+                v_bound = np.where(running, v_r + gain, math.nan)
+                w_bound = np.where(running, v_r / l_m + gain / l_m, math.nan)
+                vb["reason"] = "(2.15) with the status' k, m, e_norm and the reference speed"
+            else:
+                # (4.25): ‖u‖ = η₁/p_k ≤ η₁/p̄ on [t_k, t_f], 0 after; independent of ‖e‖
+                vbd, wbd = velocity_bounds(v_r, l_m, eta, p_bar)
+                v_bound = np.where(running, vbd, math.nan)
+                w_bound = np.where(running, wbd, math.nan)
+                vb["eta1_mps"] = eta
+                vb["p_bar"] = p_bar
+                vb["u_max_mps"] = eta / p_bar
+                vb["reason"] = (
+                    "(4.25) with the noise bounds and p (status or given; p̄ = min(p, 0.99)) and the reference speed"
+                )
             vb["v"] = int(np.sum(running & (np.abs(v) > v_bound + VELOCITY_BOUND_SLACK)))
             vb["w"] = int(np.sum(running & (np.abs(w) > w_bound + VELOCITY_BOUND_SLACK / l_m)))
             vb["total"] = vb["v"] + vb["w"]
             vb["checked"] = True
-            vb["reason"] = "(2.15) with the status' k, m, e_norm and the reference speed"
+        vb["law"] = law or None
 
     # -- communication
     req = bag.get(bagio.REQUEST)
@@ -416,6 +483,7 @@ def analyse(bag: BagData, params: Optional[ReportParams] = None) -> Report:
         t_tx=tx_t,
         tx=tx_v,
         span=(float(rt[0] - t0), float(rt[-1] - t0)),
+        velocity_law=vb["law"] or "(2.15)",
     )
     return Report(metrics=metrics, series=series, notes=notes)
 
@@ -481,12 +549,19 @@ def _axes_error(ax: Any, s: Series, eps: float) -> None:
 
 
 def _axes_vel(
-    ax: Any, t: np.ndarray, x: np.ndarray, limit: float, bound: Optional[np.ndarray], name: str, unit: str
+    ax: Any,
+    t: np.ndarray,
+    x: np.ndarray,
+    limit: float,
+    bound: Optional[np.ndarray],
+    name: str,
+    unit: str,
+    law: str = "(2.15)",
 ) -> None:
     if t.size:
         ax.plot(t, np.abs(x), color="tab:blue", lw=0.8, label=f"|{name}| commanded")
         if bound is not None and np.any(~np.isnan(bound)):
-            ax.plot(t, bound, color="tab:red", lw=0.9, alpha=0.8, label="bound (2.15)")
+            ax.plot(t, bound, color="tab:red", lw=0.9, alpha=0.8, label=f"bound {law}")
     else:
         ax.text(0.5, 0.5, "no cmd_vel in the bag", ha="center", va="center", transform=ax.transAxes)
     ax.axhline(limit, color="k", ls="--", lw=1.0, label=f"limit {limit:g} {unit}")
@@ -553,8 +628,8 @@ def write_figures(report: Report, out_dir: PathLike, title: str = "") -> List[Pa
     _axes_error(ax, s, eps)
     save(fig, "report_error.png")
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-    _axes_vel(a1, s.t_cmd, s.v, m["v_max_mps"], s.v_bound, "v", "m/s")
-    _axes_vel(a2, s.t_cmd, s.w, m["w_max_radps"], s.w_bound, "w", "rad/s")
+    _axes_vel(a1, s.t_cmd, s.v, m["v_max_mps"], s.v_bound, "v", "m/s", s.velocity_law)
+    _axes_vel(a2, s.t_cmd, s.w, m["w_max_radps"], s.w_bound, "w", "rad/s", s.velocity_law)
     a1.set_title("commands against limits and bounds")
     save(fig, "report_velocity.png")
     fig, ax = plt.subplots(figsize=(7, 2.6))
@@ -565,8 +640,10 @@ def write_figures(report: Report, out_dir: PathLike, title: str = "") -> List[Pa
     gs = fig.add_gridspec(3, 2)
     _axes_path(fig.add_subplot(gs[0:2, 0]), s)
     _axes_error(fig.add_subplot(gs[0, 1]), s, eps)
-    _axes_vel(fig.add_subplot(gs[1, 1]), s.t_cmd, s.v, m["v_max_mps"], s.v_bound, "v", "m/s")
-    _axes_vel(fig.add_subplot(gs[2, 1]), s.t_cmd, s.w, m["w_max_radps"], s.w_bound, "w", "rad/s")
+    _axes_vel(fig.add_subplot(gs[1, 1]), s.t_cmd, s.v, m["v_max_mps"], s.v_bound, "v", "m/s", s.velocity_law)
+    _axes_vel(
+        fig.add_subplot(gs[2, 1]), s.t_cmd, s.w, m["w_max_radps"], s.w_bound, "w", "rad/s", s.velocity_law
+    )
     _axes_triggers(fig.add_subplot(gs[2, 0]), s)
     head = title or m["bag"]
     fig.suptitle(

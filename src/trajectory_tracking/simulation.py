@@ -47,6 +47,29 @@ Readings taken (the thesis is silent on them):
 - command-relative noise: the a priori command bounds are ``|v| ≤ v_r,max + k m`` and
   ``|w| ≤ (v_r,max + k m) / ℓ`` (``‖ż_r + K(e)‖ ≤ v_r + k m`` for any ``θ̂``, cf. (2.15)), which
   give the ``n̄_v, n̄_w`` passed to the guarantees.
+
+Guarantees in discrete time. The thesis' error results are continuous-time statements; the
+simulated error is that of a discrete scheme, so the simulator states how it compares them:
+
+- exact solution: for ``continuous`` without noise, (2.10) is the *exact* error of the
+  continuous-time closed loop (2.9), not an upper bound. The discrete error deviates from it
+  to first order in ``h`` (either side), so it is compared by its deviation
+  ``max |‖e‖ − (2.10)|`` (:meth:`SimResult.exact_deviation`), never counted as violations;
+- upper bounds ((3.8), ``e_upper`` (4.14)): a sample violates the bound when
+  ``‖e‖ > bound + allowance`` (:meth:`SimResult.bound_violations`), where the *discretisation
+  allowance* (:attr:`SimResult.discretisation_allowance`, :func:`discretisation_allowance`) is
+  the accumulated bound on the integrator's base-point remainder: with the forward-difference
+  reference the discrete error obeys ``e[t+1] = e[t] + h ė[t] − r[t]``, ``ė`` the right side of
+  (3.9) at the sample, ``r[t]`` the difference between the integrator's base-point step and the
+  Euler step ``h J(θ) [v, w]ᵀ`` of (2.3) (executed ``v, w``). ``‖r‖ ≤ ℓ (h w)² / 2`` for
+  ``euler``, ``0`` for ``euler_base`` and ``ℓ (h w)² / 2 + |v w| h² / 2 + |v| w⁴ h⁵ / 2880`` for
+  ``rk4`` (arc vs chord, plus Simpson's rule). The allowance sums these from ``t = 0`` (from the
+  last trigger for the intermittent controller, whose bound restarts at the measured
+  ``‖e(t_k)‖``); it credits none of the closed loop's contraction, so it is conservative. It
+  does not cover the Euler step of (3.9) itself (``O(h²)`` per step), which the guarantees
+  tests find well inside the bounds' margins;
+- velocity bounds ((2.15), (4.25)) are algebraic in the sampled ``‖e‖`` and ``p_k``: they hold
+  at every sample, with no allowance.
 """
 
 from __future__ import annotations
@@ -69,6 +92,16 @@ INTEGRATORS = ("euler", "euler_base", "rk4")
 
 BOUND_TOL = 1e-9
 """Relative tolerance [-] when counting bound violations (float rounding only)."""
+
+ALLOWANCE_FORMULA = {
+    "euler": "Σ ℓ (h w)²/2",
+    "euler_base": "0",
+    "rk4": "Σ ℓ (h w)²/2 + |v w| h²/2 + |v| w⁴ h⁵/2880",
+}
+"""Per integrator, the accumulated remainder bound of :func:`discretisation_allowance` (text)."""
+
+INTEGRATOR_NAMES = {"euler": "Euler", "euler_base": "base-point Euler", "rk4": "RK4"}
+"""Per integrator, its name in prose."""
 
 UNIFORM_TOL = 1e-6
 """Relative spread of the sample periods [-] under which a trajectory counts as uniformly sampled."""
@@ -162,10 +195,17 @@ class SimResult:
         n_v: executed noise on ``v`` [m/s], ``(T, S)``.
         n_w: executed noise on ``w`` [rad/s], ``(T, S)``.
         e_norm: ``‖z_r − z_b‖`` [m], ``(T, S)``.
-        bound: the guarantee on ``‖e‖`` [m], ``(T, S)``; rows where ``bound_valid`` is False hold 0
-            and must not be used; None when no trial has a bound.
+        bound: the guarantee on ``‖e‖`` [m], ``(T, S)``: an upper bound ((3.8), (4.14)), or for the
+            rows of ``bound_exact`` the exact continuous-time error (2.10); rows where
+            ``bound_valid`` is False hold 0 and must not be used; None when no trial has a bound.
         bound_valid: ``(T,)`` bool, which trials have a bound.
         bound_kind: ``"(2.10)"``, ``"(3.8)"``, ``"(4.14)"`` or ``""``.
+        bound_exact: ``(T,)`` bool, trials whose ``bound`` is the exact continuous-time error
+            (2.10) (``continuous``, no noise), not an upper bound: compared by deviation
+            (:meth:`exact_deviation`), never counted as violations.
+        discretisation_allowance: ``(T, S)`` [m], the accumulated bound on the integrator's
+            base-point remainder (:func:`discretisation_allowance`): a sample violates an upper
+            bound only when ``‖e‖ > bound + discretisation_allowance``.
         bound_reason: per group, why the bound does not exist (``""`` when it does).
         v_bound: bound on ``|v|`` [m/s] ((2.15) or (4.25)), ``(T, S)``, or None.
         w_bound: bound on ``|w|`` [rad/s], ``(T, S)``, or None.
@@ -211,6 +251,8 @@ class SimResult:
     group: FloatArray
     group_labels: List[str]
     limits: Optional[Tuple[float, float]]
+    bound_exact: FloatArray
+    discretisation_allowance: FloatArray
     params: Dict[str, Any] = field(default_factory=dict)
     plans: Optional[Dict[str, FloatArray]] = None
     extra: Dict[str, Any] = field(default_factory=dict)
@@ -225,13 +267,48 @@ class SimResult:
         """Number of time steps."""
         return int(self.e_norm.shape[1])
 
-    def bound_violations(self, rows: Optional[FloatArray] = None) -> int:
-        """Number of samples where ``‖e‖`` exceeds the bound (beyond float tolerance ``BOUND_TOL``)."""
+    def _upper_rows(self, rows: Optional[FloatArray]) -> FloatArray:
+        """Trials (of ``rows``) whose bound exists and is an upper bound (not the exact (2.10))."""
+        sel = self.bound_valid & ~self.bound_exact
+        return sel if rows is None else (sel & rows)
+
+    def bound_violations(self, rows: Optional[FloatArray] = None, allowance: bool = True) -> int:
+        """Samples where ``‖e‖`` exceeds its upper bound ((3.8), (4.14)).
+
+        Args:
+            rows: ``(T,)`` bool, the trials to count (default all).
+            allowance: count only excesses beyond :attr:`discretisation_allowance` (the
+                violations); ``False`` counts every crossing of the bound (float tolerance
+                ``BOUND_TOL`` only), including those within the allowance.
+
+        Returns:
+            The number of samples; the exact solution (2.10) is not an upper bound and never
+            counts (see :meth:`exact_deviation`).
+        """
         if self.bound is None:
             return 0
-        sel = self.bound_valid if rows is None else (self.bound_valid & rows)
+        sel = self._upper_rows(rows)
         b = self.bound[sel]
-        return int(np.sum(self.e_norm[sel] > b + BOUND_TOL * np.maximum(1.0, b)))
+        lim = b + BOUND_TOL * np.maximum(1.0, b)
+        if allowance:
+            lim = lim + self.discretisation_allowance[sel]
+        return int(np.sum(self.e_norm[sel] > lim))
+
+    def exact_deviation(self, rows: Optional[FloatArray] = None) -> Optional[float]:
+        """``max |‖e‖ − (2.10)|`` [m] over the trials (of ``rows``) compared with the exact solution.
+
+        Returns:
+            The largest deviation of the simulated error from the exact continuous-time error
+            (2.10), the discretisation (first order in ``h``); None when no such trial.
+        """
+        if self.bound is None:
+            return None
+        sel = self.bound_valid & self.bound_exact
+        if rows is not None:
+            sel = sel & rows
+        if not sel.any():
+            return None
+        return float(np.abs(self.e_norm[sel] - self.bound[sel]).max())
 
     def summary(self) -> List[Dict[str, Any]]:
         """Per-group metrics.
@@ -241,14 +318,25 @@ class SimResult:
             over trials) [m], ``max`` [m], ``final`` (mean final error) [m], ``final_max`` [m],
             ``max_v``/``max_w`` (largest commanded magnitude), ``v_bound``/``w_bound`` (largest
             guaranteed bound, or None), ``v_limit``/``w_limit`` (robot limits, or None),
-            ``bound`` (kind or None), ``bound_reason``, ``bound_violations`` (samples),
-            ``velocity_violations`` (samples beyond (2.15)/(4.25)), ``triggers`` (mean per trial),
-            ``triggers_total``, ``n_v_bar``, ``n_w_bar``, ``delay_steps``.
+            ``bound`` (kind or None), ``bound_exact`` (True: ``bound`` is the exact (2.10), not
+            an upper bound), ``bound_reason``, ``exact_deviation`` (``max |‖e‖ − (2.10)|`` [m])
+            and ``exact_deviation_per_h`` (the same over ``h`` [m/s]) for an exact bound, else
+            None, ``allowance`` (largest :attr:`discretisation_allowance` of the group [m]),
+            ``bound_violations`` (samples above the upper bound beyond the allowance; None for
+            the exact (2.10) or no bound), ``bound_crossings`` (samples above the upper bound
+            at all, within the allowance included; None likewise), ``velocity_violations``
+            (samples beyond (2.15)/(4.25)), ``triggers`` (mean per trial), ``triggers_total``,
+            ``n_v_bar``, ``n_w_bar``, ``delay_steps``.
         """
         out = []
+        h = float(self.params.get("h", 0.0)) or None
         for gi, label in enumerate(self.group_labels):
             rows = self.group == gi
             e = self.e_norm[rows]
+            has_bound = self.bound is not None and bool(self.bound_valid[rows].all())
+            exact = has_bound and bool(self.bound_exact[rows].all())
+            dev = self.exact_deviation(rows) if exact else None
+            upper = has_bound and not exact
             d: Dict[str, Any] = {
                 "label": label,
                 "trials": int(rows.sum()),
@@ -262,10 +350,14 @@ class SimResult:
                 "w_bound": None if self.w_bound is None else float(self.w_bound[rows].max()),
                 "v_limit": None if self.limits is None else self.limits[0],
                 "w_limit": None if self.limits is None else self.limits[1],
-                "bound": (self.bound_kind if self.bound is not None and bool(self.bound_valid[rows].all())
-                          else None),
+                "bound": self.bound_kind_of(gi) if has_bound else None,
+                "bound_exact": exact,
                 "bound_reason": self.bound_reason[gi],
-                "bound_violations": self.bound_violations(rows),
+                "exact_deviation": dev,
+                "exact_deviation_per_h": None if dev is None or h is None else dev / h,
+                "allowance": float(self.discretisation_allowance[rows].max()),
+                "bound_violations": self.bound_violations(rows) if upper else None,
+                "bound_crossings": self.bound_violations(rows, allowance=False) if upper else None,
                 "velocity_violations": self.velocity_violations(rows),
                 "triggers": float(self.trigger[rows].sum(axis=1).mean()),
                 "triggers_total": int(self.trigger[rows].sum()),
@@ -275,6 +367,17 @@ class SimResult:
             }
             out.append(d)
         return out
+
+    def bound_kind_of(self, group: int) -> str:
+        """The kind of error bound of one group (``bound_kind`` may join several with ``/``)."""
+        if not self.bound_kind:
+            return ""
+        rows = self.group == group
+        if self.controller == "intermittent":
+            return "(4.14)"
+        if self.controller in ("continuous", "robust"):
+            return "(2.10)" if bool(self.bound_exact[rows].any()) else "(3.8)"
+        return self.bound_kind
 
     def velocity_violations(self, rows: Optional[FloatArray] = None) -> int:
         """Samples where ``|v|`` or ``|w|`` exceeds its guaranteed bound ((2.15) or (4.25))."""
@@ -324,6 +427,73 @@ def _step(integrator: str, xc: FloatArray, yc: FloatArray, th: FloatArray, v: Fl
     c2, s2 = np.cos(th_m), np.sin(th_m)
     c4, s4 = np.cos(th_e), np.sin(th_e)
     return (xc + h * v * (c1 + 4.0 * c2 + c4) / 6.0, yc + h * v * (s1 + 4.0 * s2 + s4) / 6.0, th_e)
+
+
+def step_remainder_bound(integrator: str, v: FloatArray, w: FloatArray, h: float,
+                         l: float) -> FloatArray:  # noqa: E741
+    """Bound [m] on one step's base-point remainder ``‖Δz_b − h J(θ) [v, w]ᵀ‖`` (2.3).
+
+    With ``(v, w)`` held over the step the base point moves, exactly, by
+    ``R(θ) [v, ℓ w]ᵀ ∫₀ʰ e^{i w τ} dτ`` (complex notation); the Euler step of (2.3) is
+    ``h R(θ) [v, ℓ w]ᵀ``. Per integrator:
+
+    - ``euler`` (centroid (2.1)): the centroid moves by the chord ``h v e^{iθ}`` and the base
+      point by ``ℓ (e^{i(θ + h w)} − e^{iθ})``, so ``‖r‖ = ℓ |e^{i h w} − 1 − i h w| ≤ ℓ (h w)² / 2``;
+    - ``euler_base``: the Euler step of (2.3) itself, ``r = 0``;
+    - ``rk4``: the centroid term is Simpson's rule for the arc ``v ∫ e^{i(θ + w τ)} dτ``, whose
+      distance from the chord is ``≤ |v w| h² / 2`` and whose quadrature error is
+      ``≤ |v| w⁴ h⁵ / 2880``, plus the base-point term ``ℓ (h w)² / 2`` of ``euler``.
+
+    Args:
+        integrator: one of :data:`INTEGRATORS`.
+        v: executed linear velocity [m/s], any shape.
+        w: executed angular velocity [rad/s], same shape.
+        h: step [s].
+        l: base-point offset ℓ [m].
+
+    Returns:
+        The per-step bound [m], the shape of ``v``.
+    """
+    v = np.asarray(v, dtype=float)
+    w = np.asarray(w, dtype=float)
+    if integrator == "euler_base":
+        return np.zeros(np.broadcast(v, w).shape)
+    r = l * (h * w) ** 2 / 2.0
+    if integrator == "rk4":
+        av, aw = np.abs(v), np.abs(w)
+        r = r + av * aw * h * h / 2.0 + av * aw ** 4 * h ** 5 / 2880.0
+    return np.asarray(r + 0.0 * v, dtype=float)
+
+
+def discretisation_allowance(integrator: str, v: FloatArray, w: FloatArray, h: float,
+                             l: float, restart: Optional[FloatArray] = None) -> FloatArray:  # noqa: E741
+    """The accumulated remainder bound ``Σ_{j<t} ‖r_j‖`` [m] (:func:`step_remainder_bound`).
+
+    The discrete error is ``e[t+1] = e[t] + h ė[t] − r[t]`` (forward-difference reference,
+    ``ė`` the right side of (3.9) at the sample), so ``Σ ‖r‖`` is what the integrator may add
+    to an Euler recursion of the error dynamics: the allowance by which the simulated ``‖e‖``
+    may cross a continuous-time upper bound ((3.8), (4.14)) without it counting as a violation.
+
+    Args:
+        integrator: one of :data:`INTEGRATORS`.
+        v: executed linear velocity [m/s], ``(T, S)`` (the last step is not integrated).
+        w: executed angular velocity [rad/s], ``(T, S)``.
+        h: step [s].
+        l: base-point offset ℓ [m].
+        restart: ``(T, S)`` bool, samples where the bound restarts from the measured error
+            (the intermittent triggers): the sum restarts there.
+
+    Returns:
+        ``(T, S)``: 0 at ``t = 0`` (and at each restart), non-decreasing in between.
+    """
+    r = step_remainder_bound(integrator, v, w, h, l)
+    cum = np.zeros(r.shape)
+    cum[:, 1:] = np.cumsum(r[:, :-1], axis=1)
+    if restart is not None and np.any(restart):
+        S = r.shape[1]
+        last = np.maximum.accumulate(np.where(restart, np.arange(S)[None, :], 0), axis=1)
+        cum = cum - np.take_along_axis(cum, last, axis=1)
+    return cum
 
 
 def _jinv_apply(th: FloatArray, l: float, ux: FloatArray,  # noqa: E741
@@ -691,6 +861,7 @@ def simulate(
     bound: Optional[FloatArray] = None
     plans: Optional[Dict[str, FloatArray]] = None
     bound_valid = np.zeros(T, dtype=bool)
+    bound_exact = np.zeros(T, dtype=bool)
     bound_kind = ""
     reasons = [""] * G
     v_bound: Optional[FloatArray] = None
@@ -714,6 +885,7 @@ def simulate(
             if noiseless and controller == "continuous":
                 bound[rows] = np.asarray(control.exact_error_norm(tt, e0, k, m))[None, :]  # (2.10)
                 bound_valid[rows] = True
+                bound_exact[rows] = True  # the exact continuous-time error, not an upper bound
                 kind = "(2.10)"
             else:
                 b, why = _robust_bound(e0, k, m, l, v_r_max, n_v_bar[gi], n_w_bar[gi], theta_e_max, tt)
@@ -772,6 +944,9 @@ def simulate(
         if not bound_valid.any():
             bound = None
     extra["clipped_trials"] = int(clipped.sum())
+    # executed velocities (3.1); the intermittent bound (4.14) restarts at every trigger
+    allowance = discretisation_allowance(integrator, v_h + nv_h, w_h + nw_h, h, l,
+                                         restart=trig if controller == "intermittent" else None)
     return SimResult(
         controller=controller, integrator=integrator, t=tt, zr=zr, v_r=ref.v_r, zb=zb_h, zc=zc_h,
         theta=th_h, theta_hat=thh_h, v=v_h, w=w_h, n_v=nv_h, n_w=nw_h, e_norm=e_h, bound=bound,
@@ -779,6 +954,7 @@ def simulate(
         w_bound=w_bound, trigger=trig, n_v_bar=n_v_bar, n_w_bar=n_w_bar, delay_steps=delays,
         group=group, group_labels=labels,
         limits=None if limits is None else (float(limits[0]), float(limits[1])),
+        bound_exact=bound_exact, discretisation_allowance=allowance,
         params={"l": l, "k": k, "m": m, "h": h, "trials": trials, "seed": seed, "epsilon": epsilon, "p": p,
                 "start": (x0, y0, th0), "noise": [nz.describe() for nz in noises],
                 "noise_bounds": noise_bounds, "heading_source": heading_source},

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -61,12 +62,50 @@ def test_malformed_file_names_file_and_line(capsys, bad_csv):
     assert err.startswith("error: ") and "broken.csv" in err and ":3" in err
 
 
+def _table_row(out, label="all"):
+    lines = out.splitlines()
+    i = next(n for n, line in enumerate(lines) if line.lstrip().startswith("group"))
+    head = lines[i]
+    row = next(line for line in lines[i + 2:] if line.split()[0] == label)
+    # columns are right-aligned under their headers
+    ends = [m.end() for m in re.finditer(r"\S+(?: \S+)*", head)]
+    starts = [0] + [e + 2 for e in ends[:-1]]
+    names = [head[a:b].strip() for a, b in zip(starts, ends)]
+    return {nm: row[a:b].strip() for nm, a, b in zip(names, starts, ends)}
+
+
 def test_summary_table(capsys):
     rc, out, err = run(capsys, "--trajectory", "circle", "--k", "1.3", "--m", "0.3", "--start", "1.6,1,0.785")
     assert rc == 0, err
-    for word in ("RMS e", "max e", "final e", "max|v|", "v bound", "v_max", "max|w|", "violations",
-                 "triggers", "(2.10)", "(2.18)"):
+    for word in ("RMS e", "max e", "final e", "max|v|", "v bound", "v_max", "max|w|", "e violations",
+                 "v,w violations", "triggers", "(2.10)", "(2.18)"):
         assert word in out
+
+
+def test_summary_exact_solution_reports_the_deviation(capsys):
+    """Experiment 1 Case 2: (2.10) is exact, not an upper bound: a deviation, no violations."""
+    rc, out, err = run(capsys, "--trajectory", "circle", "--k", "1.3", "--m", "0.3", "--l", "0.3",
+                       "--start", "1.6,1,0.785398")
+    assert rc == 0, err
+    assert "not an upper bound" in out and "89" not in out
+    row = _table_row(out)
+    assert row["e bound"] == "(2.10) exact" and row["e violations"] == "-"
+    assert float(row["|e-(2.10)|"]) == pytest.approx(0.0041, abs=1e-4)  # measured 4.1 mm
+    assert float(row["per h"]) == pytest.approx(0.21, abs=0.01)  # 0.0041 m / 0.02 s
+    assert row["v,w violations"] == "0"
+
+
+def test_summary_upper_bound_states_the_allowance(capsys):
+    """Experiment 4 level 1: (3.8) is 0 and Euler's 1.5 mm cross it, within the allowance."""
+    rc, out, err = run(capsys, "--trajectory", "lane_change", "--controller", "robust", "--l", "2",
+                       "--k", "2", "--m", "5", "--trials", "3")
+    assert rc == 0, err
+    header = out.split("\ngroup")[0]
+    assert "violations" in header and "beyond the Euler discretisation allowance of 0.0078" in header
+    row = _table_row(out)
+    assert row["e bound"] == "(3.8)"
+    assert row["e violations"].startswith("0 (") and "within" in row["e violations"]
+    assert "|e-(2.10)|" not in out
 
 
 @pytest.mark.parametrize("controller,extra", [
@@ -84,15 +123,21 @@ def test_out_csv_columns(capsys, tmp_path, controller, extra):
     with open(out_csv, newline="", encoding="utf-8") as fh:
         rows = list(csv.reader(fh))
     assert tuple(rows[0]) == cli_simulate.CSV_COLUMNS
-    assert rows[0] == ["trial", "t", "x_b", "y_b", "theta", "v", "w", "e_norm", "bound", "trigger"]
+    assert rows[0] == ["trial", "t", "x_b", "y_b", "theta", "v", "w", "e_norm", "bound", "trigger",
+                       "allowance"]
     body = rows[1:]
     assert {r[0] for r in body} == {"0", "1"}
     assert {r[9] for r in body} <= {"0", "1"}
     bounds = [r[8] for r in body]
+    allowances = [r[10] for r in body]
     if controller == "open_loop":
         assert all(b == "" for b in bounds)  # no guarantee: empty, never NaN
     else:
         assert all(b != "" for b in bounds)
+    if controller in ("open_loop", "continuous"):  # no bound / the exact (2.10): no allowance
+        assert all(a == "" for a in allowances)
+    else:
+        assert all(a != "" and float(a) >= 0 for a in allowances)
     assert not any("nan" in c.lower() for r in body for c in r)
     if controller == "intermittent":
         assert any(r[9] == "1" for r in body)

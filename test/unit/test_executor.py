@@ -212,6 +212,30 @@ def test_age_compensation_constant_command_matches_closed_form() -> None:
     assert pred == pytest.approx((x, y, th), abs=1e-12)
 
 
+def test_override_last_command_is_what_the_age_compensation_integrates() -> None:
+    """The public hook of the bag replay: the history holds the command actually sent."""
+    traj = circle()
+    ex = make(traj=traj)
+    x0, y0, th0 = start_pose(traj)
+    ex.on_pose(10.0, 10.0, (x0 + L * math.cos(th0), y0 + L * math.sin(th0)), th0)
+    c0 = ex.command(10.0)
+    assert c0.state == "running"
+    v2, w2 = c0.v * 0.5, c0.w + 0.3  # "what went out" differs from what the executor computed
+    # refused, nothing changed: another time than the last command's, non-finite values
+    assert not ex.override_last_command(9.99, v2, w2)
+    assert not ex.override_last_command(10.0, math.nan, w2)
+    assert not ex.override_last_command(10.0, v2, math.inf)
+    assert list(ex._history)[-1] == (10.0, c0.v, c0.w)
+    assert ex.override_last_command(10.0, v2, w2)
+    assert list(ex._history)[-1] == (10.0, v2, w2) and len(ex._history) == 1
+    # the next tick predicts the pose of 10.0 forward with the overridden command (exact arc)
+    c1 = ex.command(10.3)
+    x, y, th = propagate_unicycle((x0, y0, th0), 10.0, 10.3, [(10.0, v2, w2)])
+    assert c1.estimate == pytest.approx((x + L * math.cos(th), y + L * math.sin(th)), abs=1e-12)
+    # a fresh executor (empty history) has nothing to override
+    assert not make(traj=traj).override_last_command(10.0, 0.0, 0.0)
+
+
 # ---------------------------------------------------------------------- closed loop behaviour
 
 
@@ -491,6 +515,24 @@ def test_status_and_outputs(tmp_path: object) -> None:
     assert open(paths["figure"], "rb").read(4) == b"\x89PNG"
 
 
+def test_status_carries_the_parameters_a_report_needs() -> None:
+    """STATUS_PARAMS with the gains: the report checks (2.15), (3.8), (4.14), (4.25) from a bag."""
+    traj = circle(duration=2.0)
+    given = {"epsilon_m": 0.04, "v_max_mps": 0.2, "w_max_radps": 2.5, "l_m": 0.05, "p": 0.3,
+             "noise_v_max_mps": 0.02, "noise_w_max_radps": 0.15, "delay_s": 0.1}
+    ex = make("intermittent", traj=traj, k=1.5, m=0.05, **given)
+    st = ex.status(0.0)
+    assert {key: st[key] for key in given} == given
+    assert (st["mode"], st["k"], st["m"]) == ("intermittent", 1.5, 0.05)
+    json.loads(to_json(st))
+    # the constant part is built once and is not shared with the caller's dictionaries
+    st["p"] = 0.9
+    assert ex.status(1.0)["p"] == 0.3
+    # tuned gains are the ones in force
+    st = make(traj=traj).status(0.0)
+    assert st["k"] == 1.0 and st["m"] > 0 and st["p"] == 0.25 and st["mode"] == "closed_loop"
+
+
 def test_open_loop_waits_for_the_start_pose_or_the_service() -> None:
     traj = circle(duration=2.0)
     ex = make("open_loop", traj=traj)
@@ -540,3 +582,53 @@ def test_trajectory_from_path_message() -> None:
     path.poses = path.poses[:1]
     with pytest.raises(Exception, match="at least two"):
         trajectory_from_path(path)
+
+
+# ---------------------------------------------------------------------- node: XML-RPC shutdown patch
+
+
+def test_zero_before_xmlrpc_shutdown_wraps_and_degrades_safely(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The patch of rospy internals: hook first, original after; missing internals: no patch."""
+    pytest.importorskip("rospy")
+    import types
+
+    import rospy.impl
+
+    node = pytest.importorskip("trajectory_tracking.nodes.executor")
+    calls: List[object] = []
+
+    class Handler:
+        def shutdown(self, caller_id: str, msg: str = "") -> Tuple[int, str, int]:
+            calls.append(("orig", caller_id, msg))
+            return 1, "shutdown", 0
+
+    fake = types.SimpleNamespace(ROSHandler=Handler)
+    monkeypatch.setattr(rospy.impl, "masterslave", fake, raising=False)
+    assert node.zero_before_xmlrpc_shutdown(lambda: calls.append("hook"))
+    assert node.zero_before_xmlrpc_shutdown(lambda: calls.append("hook"))  # twice: wraps the original once
+    assert Handler().shutdown("/rosnode", "bye") == (1, "shutdown", 0)
+    assert calls == ["hook", ("orig", "/rosnode", "bye")]
+    calls.clear()
+
+    def boom() -> None:
+        raise RuntimeError("publisher gone")
+
+    assert node.zero_before_xmlrpc_shutdown(boom)
+    assert Handler().shutdown("/rosnode") == (1, "shutdown", 0)  # a failing hook: shutdown still runs
+    assert calls == [("orig", "/rosnode", "")]
+    # rospy without ROSHandler.shutdown, or without ROSHandler: nothing patched, False
+    class Bare:
+        pass
+
+    monkeypatch.setattr(rospy.impl, "masterslave", types.SimpleNamespace(ROSHandler=Bare))
+    assert not node.zero_before_xmlrpc_shutdown(lambda: None)
+    assert not hasattr(Bare, "shutdown")
+    monkeypatch.setattr(rospy.impl, "masterslave", types.SimpleNamespace())
+    assert not node.zero_before_xmlrpc_shutdown(lambda: None)
+    # the real rospy class has it (restored after the test)
+    monkeypatch.undo()
+    from rospy.impl import masterslave
+
+    monkeypatch.setattr(masterslave.ROSHandler, "shutdown", masterslave.ROSHandler.shutdown)
+    assert node.zero_before_xmlrpc_shutdown(lambda: None)
+    assert masterslave.ROSHandler.shutdown._tt_original is not None

@@ -36,6 +36,9 @@ def test_experiment_1(tmp_path, capsys):
     assert c2["t_star_2_10"] > 1.0  # Case 2 starts saturated: a linear phase
     for c in (c1, c2):
         assert c["max_abs_sim_minus_2_10"] < 0.02  # Euler at h = 0.02 s vs (2.10)
+        # (2.10) is exact, not an upper bound: a deviation, no violations
+        assert c["bound_exact"] and c["exact_deviation"] == c["max_abs_sim_minus_2_10"]
+        assert c["bound_violations"] is None
         assert c["velocity_violations"] == 0
 
 
@@ -81,6 +84,10 @@ def test_experiment_4_levels(tmp_path):
     rms = [lv["rms"] for lv in levels]
     assert rms == sorted(rms)  # more noise and delay, more error
     assert levels[0]["bound_a_priori"] == "(3.8)"
+    # level 1: the bound is 0 (e(0) = 0, no noise); Euler's own error crosses it within the allowance
+    assert levels[0]["bound_crossings"] > 0 and levels[0]["bound_observed_crossings"] > 0
+    assert all(lv["bound_observed_violations"] == 0 for lv in levels)
+    assert levels[0]["bound_violations"] == 0 and levels[0]["allowance"] > levels[0]["max"]
     assert all(lv["bound_observed"] == "(3.8)" for lv in levels)
     assert (tmp_path / "exp4_lane_change.png").is_file()
 

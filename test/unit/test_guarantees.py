@@ -48,13 +48,23 @@ def euler_remainder(res) -> np.ndarray:
 
     With ``integrator="euler"`` the base point moves by ``h J(θ) u + r`` with
     ``‖r‖ = ℓ ‖e^{i h w} − 1 − i h w‖ ≤ ℓ (h w)² / 2`` (w executed), the only difference from the
-    base-point form, in which ``e[t+1] = e[t] − h K(e[t])`` holds exactly.
+    base-point form, in which ``e[t+1] = e[t] − h K(e[t])`` holds exactly. This is the allowance
+    the simulator exposes (``SimResult.discretisation_allowance``), so the tests, the summary and
+    the figures apply the same one; :func:`test_allowance_is_the_euler_remainder` checks that.
     """
+    return res.discretisation_allowance
+
+
+def test_allowance_is_the_euler_remainder(circle):
+    """The simulator's allowance is Σ ℓ (h w)²/2 with the executed w, recomputed here."""
+    noise = NoiseModel(a=0.1, b=0.3, relative_to="reference")
+    res = simulate(circle, "robust", l=L_CIRCLE, k=2.0, m=1.0, start=START_EXP1, noise=noise,
+                   delay_steps=2, trials=5, seed=SEED)
     h = res.params["h"]
-    lw = res.params["l"] * (h * (res.w + res.n_w)) ** 2 / 2.0
-    out = np.zeros_like(lw)
-    out[:, 1:] = np.cumsum(lw[:, :-1], axis=1)
-    return out
+    lw = L_CIRCLE * (h * (res.w + res.n_w)) ** 2 / 2.0
+    expected = np.zeros_like(lw)
+    expected[:, 1:] = np.cumsum(lw[:, :-1], axis=1)
+    np.testing.assert_allclose(res.discretisation_allowance, expected, rtol=1e-12, atol=1e-15)
 
 
 # ---------------------------------------------------------------------------------- (2.10)
@@ -62,9 +72,12 @@ def euler_remainder(res) -> np.ndarray:
 @pytest.mark.parametrize("dt", FINE_STEPS_S)
 def test_exact_error_2_10_within_discretisation(circle, k, m, dt):
     res = simulate(circle, "continuous", l=L_CIRCLE, k=k, m=m, dt=dt, start=START_EXP1)
-    assert res.bound_kind == "(2.10)" and res.bound is not None
+    assert res.bound_kind == "(2.10)" and res.bound is not None and res.bound_exact.all()
     dev = np.abs(res.e_norm[0] - res.bound[0]).max()
     assert dev <= DISC_C_MPS * dt, f"|sim - (2.10)| = {dev:.3g} m > {DISC_C_MPS} * {dt}"
+    d = res.summary()[0]  # the summary reports the same deviation, and no violations against it
+    assert d["exact_deviation"] == dev and d["exact_deviation_per_h"] == pytest.approx(dev / dt)
+    assert d["bound_violations"] is None and res.bound_violations() == 0
 
 
 def test_exact_error_2_10_first_order_convergence(circle):
@@ -175,6 +188,7 @@ def test_robust_bound_3_8_experiment_4(noise_bounds):
         exists.append(d["label"])
         excess = res.e_norm[rows] - res.bound[rows] - allowance[rows]
         assert excess.max() <= 1e-12, f"{d['label']}: (3.8) crossed by {excess.max():.3g} m"
+        assert d["bound_violations"] == 0  # the summary applies the same allowance
     print(f"(3.8) [{noise_bounds}] exists for: {exists}; not for: {missing}")
     assert exists, f"(3.8) exists for no level: {missing}"
     if noise_bounds == "a_priori":

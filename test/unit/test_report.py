@@ -41,6 +41,8 @@ def synthetic_bag(
     with_reference: bool = True,
     mode: str = "closed_loop",
     jitter_s: float = 0.0,
+    over_v: float = 0.3,
+    status_extra: Optional[dict] = None,
 ) -> Path:
     """A closed-loop-like run: reference at 120 Hz, robot 1 cm off it (along x), poses at 10 Hz."""
     rng = np.random.default_rng(3)
@@ -53,7 +55,7 @@ def synthetic_bag(
                 w.write_point(bagio.REFERENCE, t, float(zr[0]), float(zr[1]), stamp=t)
             v = 0.05
             if i < over_limit:
-                v = 0.3
+                v = over_v
             if nan_cmd and i == 5:
                 v = math.nan
             w.write_twist(bagio.CMD_VEL, t, v, 0.1)
@@ -76,6 +78,7 @@ def synthetic_bag(
                     "rate_hz": RATE,
                     "transmissions_used": j + 1,
                 }
+                st.update(status_extra or {})
                 w.write_string(bagio.STATUS, t + 0.001, json.dumps(st))
     return path
 
@@ -132,6 +135,68 @@ def test_intermittent_skips_2_15_and_counts_requests(tmp_path: Path) -> None:
     assert m["requests"] == 12
     assert not m["velocity_bound_violations"]["checked"]
     assert "intermittent" in m["velocity_bound_violations"]["reason"]
+
+
+# what the executor's status carries since STATUS_PARAMS (trajectory_tracking.executor)
+NOISE = {"noise_v_max_mps": 0.01, "noise_w_max_radps": 0.1, "p": 0.25}
+ETA1 = math.sqrt(0.01**2 + (0.0476 * 0.1) ** 2)  # η₁ with ℓ = 0.0476 (the default, not in these statuses)
+V_R = 0.05  # the synthetic circle's speed
+
+
+def test_intermittent_velocity_bound_4_25_from_the_status(tmp_path: Path) -> None:
+    """(4.25): |v| ≤ v_r + η₁/p̄ with p̄ = min(p, 0.99) a lower bound on p_k, checked from the status."""
+    # 7 commands at 0.3 m/s > v_r + η₁/p = 0.094 m/s: 6 break it (the first precedes any status)
+    bag = report.load_bag(synthetic_bag(tmp_path / "i1.bag", mode="intermittent", over_limit=7,
+                                        status_extra=NOISE))
+    rep = report.analyse(bag)
+    vb = rep.metrics["velocity_bound_violations"]
+    assert vb["checked"] and vb["law"] == "(4.25)", vb
+    assert vb["v"] == 6 and vb["w"] == 0
+    assert vb["p_bar"] == 0.25 and vb["eta1_mps"] == pytest.approx(ETA1)
+    assert vb["u_max_mps"] == pytest.approx(ETA1 / 0.25)
+    assert rep.violations == 7 + 6  # with the 7 limit violations (v_max 0.22)
+    ok = ~np.isnan(rep.series.v_bound)
+    assert np.allclose(rep.series.v_bound[ok], V_R + ETA1 / 0.25, atol=1e-6)
+    assert np.allclose(rep.series.w_bound[ok], (V_R + ETA1 / 0.25) / 0.0476, atol=1e-4)
+    assert rep.series.velocity_law == "(4.25)"
+    # just under the bound: no violation. A p̄ read as an *upper* bound of p_k (0.99) would give
+    # v_r + η₁/0.99 = 0.061 m/s and flag these
+    under = V_R + ETA1 / 0.25 - 0.001
+    bag = report.load_bag(synthetic_bag(tmp_path / "i2.bag", mode="intermittent", over_limit=30,
+                                        over_v=under, status_extra=NOISE))
+    vb = report.analyse(bag).metrics["velocity_bound_violations"]
+    assert vb["checked"] and vb["total"] == 0, vb
+    # 5 mm/s over it (beyond the 2 mm/s slack): broken
+    bag = report.load_bag(synthetic_bag(tmp_path / "i3.bag", mode="intermittent", over_limit=30,
+                                        over_v=under + 0.006, status_extra=NOISE))
+    assert report.analyse(bag).metrics["velocity_bound_violations"]["v"] == 29
+    # p = 0: p_k has no positive lower bound, (4.25) does not exist: not checked, said so
+    bag = report.load_bag(synthetic_bag(tmp_path / "i4.bag", mode="intermittent", over_limit=7,
+                                        status_extra={**NOISE, "p": 0.0}))
+    vb = report.analyse(bag).metrics["velocity_bound_violations"]
+    assert not vb["checked"] and "does not exist" in vb["reason"] and "p_bar" in vb["reason"]
+
+
+def test_intermittent_bound_parameters_from_the_caller_and_status_parameters_used(tmp_path: Path) -> None:
+    # an old bag (no noise bounds in the status): the caller can give them
+    bag = report.load_bag(synthetic_bag(tmp_path / "old.bag", mode="intermittent", over_limit=7))
+    vb = report.analyse(bag).metrics["velocity_bound_violations"]
+    assert not vb["checked"] and "noise_v_max_mps" in vb["reason"]
+    vb = report.analyse(bag, report.ReportParams(**NOISE)).metrics["velocity_bound_violations"]
+    assert vb["checked"] and vb["v"] == 6
+    # the status' ε, limits and ℓ are used (no default, no note)
+    extra = {**NOISE, "epsilon_m": 0.02, "v_max_mps": 0.5, "w_max_radps": 3.0, "l_m": 0.1, "delay_s": 0.1}
+    bag = report.load_bag(synthetic_bag(tmp_path / "new.bag", mode="intermittent", over_limit=7,
+                                        status_extra=extra))
+    rep = report.analyse(bag)
+    m = rep.metrics
+    assert (m["epsilon_m"], m["v_max_mps"], m["w_max_radps"], m["l_m"]) == (0.02, 0.5, 3.0, 0.1)
+    assert not any(n.startswith(("epsilon_m", "v_max_mps", "w_max_radps", "l_m")) for n in rep.notes)
+    assert m["limit_violations"]["total"] == 0  # 0.3 m/s < 0.5 m/s
+    eta = math.sqrt(0.01**2 + (0.1 * 0.1) ** 2)
+    assert m["velocity_bound_violations"]["eta1_mps"] == pytest.approx(eta)
+    # the caller's value wins over the status'
+    assert report.analyse(bag, report.ReportParams(epsilon_m=0.07)).metrics["epsilon_m"] == 0.07
 
 
 def test_no_status_uses_defaults_and_says_so(tmp_path: Path) -> None:

@@ -10,7 +10,14 @@ import pytest
 from trajectory_tracking import trajectory
 from trajectory_tracking.errors import ParameterError, TrackingError
 from trajectory_tracking.noise import NoiseModel, smooth_unit_noise
-from trajectory_tracking.simulation import make_reference, simulate
+from trajectory_tracking.simulation import (
+    INTEGRATORS,
+    _step,
+    discretisation_allowance,
+    make_reference,
+    simulate,
+    step_remainder_bound,
+)
 
 SEED = 11
 L = 0.3
@@ -170,6 +177,70 @@ def test_intermittent_noiseless_model_between_triggers(circle):
     res = simulate(circle, "intermittent", l=L, dt=0.01, start_base=(2.0, 1.0, 0.5),
                    noise=NoiseModel(a=1e-9, b=1e-9, relative_to="absolute"), epsilon=0.2, p=0.25)
     np.testing.assert_allclose(res.theta_hat[0], res.theta[0], atol=1e-6)
+
+
+# ----------------------------------------------------------------------------------- discretisation
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+@pytest.mark.parametrize("h", [0.005, 0.08, 0.3])
+def test_step_remainder_bound_holds(integrator, h):
+    """‖Δz_b − h J(θ)[v, w]ᵀ‖ ≤ step_remainder_bound for every integrator, at random states."""
+    rng = np.random.default_rng(SEED)
+    n = 5000
+    xc, yc, th = rng.uniform(-3, 3, n), rng.uniform(-3, 3, n), rng.uniform(-4, 4, n)
+    v, w = rng.uniform(-5, 5, n), rng.uniform(-8, 8, n)
+    for l in (0.05, 0.3, 2.0):  # noqa: E741
+        x2, y2, th2 = _step(integrator, xc, yc, th, v, w, h, l)
+        c, sn, c2, s2 = np.cos(th), np.sin(th), np.cos(th2), np.sin(th2)
+        dzb = np.stack((x2 + l * c2 - xc - l * c, y2 + l * s2 - yc - l * sn))
+        euler = h * np.stack((v * c - l * w * sn, v * sn + l * w * c))  # h J(θ) [v, w]ᵀ (2.3)
+        r = np.hypot(*(dzb - euler))
+        bound = step_remainder_bound(integrator, v, w, h, l)
+        assert np.all(r <= bound + 1e-12), (r - bound).max()
+        if integrator == "euler_base":
+            assert r.max() < 1e-12
+        else:
+            small = np.abs(h * w) < 0.1  # the bound is tight for small turns
+            assert np.max(r[small] / bound[small]) > 0.95
+
+
+def test_allowance_accumulates_and_restarts_at_triggers(circle):
+    res = simulate(circle, "intermittent", l=L, dt=0.01, start_base=(2.0, 1.0, 0.5),
+                   noise=NoiseModel(a=0.1, b=0.1, relative_to="reference"), epsilon=0.2, p=0.25, seed=SEED)
+    a = res.discretisation_allowance
+    assert a.shape == res.e_norm.shape and np.all(a >= 0)
+    assert np.all(a[res.trigger] == 0)  # the bound (4.14) restarts at the measured ‖e(t_k)‖
+    no_trig = ~res.trigger[:, 1:]
+    assert np.all(np.diff(a, axis=1)[no_trig] >= 0)
+    full = discretisation_allowance("euler", res.v + res.n_v, res.w + res.n_w, 0.01, L)
+    assert np.all(a <= full + 1e-15) and a[0, -1] < full[0, -1]
+
+
+def test_exact_solution_is_not_an_upper_bound(circle, lane):
+    """(2.10) (continuous, no noise) is compared by deviation, never counted as violations; an
+    upper bound that is 0 ((3.8) without noise from e(0) = 0) is crossed only within the allowance."""
+    res = simulate(circle, "continuous", l=L, k=1.3, m=0.3, start=START)
+    d = res.summary()[0]
+    assert res.bound_exact.all() and d["bound"] == "(2.10)" and d["bound_exact"]
+    assert d["bound_violations"] is None and d["bound_crossings"] is None and res.bound_violations() == 0
+    assert 1e-3 < d["exact_deviation"] < 0.02 and d["exact_deviation_per_h"] == pytest.approx(
+        d["exact_deviation"] / res.params["h"])
+    assert np.sum(res.e_norm > res.bound) > 50  # the discrete error is above (2.10) at many samples
+    rob = simulate(lane, "robust", l=2, k=2, m=5, trials=2)
+    d = rob.summary()[0]
+    assert not rob.bound_exact.any() and d["bound"] == "(3.8)" and d["exact_deviation"] is None
+    assert np.all(rob.bound == 0) and d["bound_crossings"] > 50  # Euler's own 1.5 mm error
+    assert d["bound_violations"] == 0 and d["allowance"] > rob.e_norm.max()
+    noisy = simulate(circle, "continuous", l=L, k=2, m=1, start=START, trials=3, seed=SEED,
+                     noise=NoiseModel(a=0.05, b=0.1))
+    assert noisy.summary()[0]["bound"] == "(3.8)" and not noisy.bound_exact.any()
+
+
+def test_mixed_groups_report_their_own_bound(lane):
+    res = simulate(lane, "continuous", l=2, k=2, m=5, noise=[NoiseModel(), NoiseModel(a=0.1, b=0.1)],
+                   trials=2, seed=SEED)
+    a, b = res.summary()
+    assert a["bound"] == "(2.10)" and a["bound_exact"] and a["bound_violations"] is None
+    assert b["bound"] == "(3.8)" and not b["bound_exact"] and b["bound_violations"] == 0
 
 
 # ----------------------------------------------------------------------------------- noise

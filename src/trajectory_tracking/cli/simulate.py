@@ -30,7 +30,14 @@ from trajectory_tracking import control, model
 from trajectory_tracking.errors import TrackingError, require
 from trajectory_tracking.noise import NOISE_MODELS, RELATIVE_TO, NoiseModel
 from trajectory_tracking.progress import Progress
-from trajectory_tracking.simulation import CONTROLLERS, INTEGRATORS, SimResult, simulate
+from trajectory_tracking.simulation import (
+    ALLOWANCE_FORMULA,
+    CONTROLLERS,
+    INTEGRATOR_NAMES,
+    INTEGRATORS,
+    SimResult,
+    simulate,
+)
 
 PROGRESS_MIN_TRIALS = 1000
 """Runs with at least this many trials show a progress bar on stderr (when it is a terminal)."""
@@ -44,8 +51,8 @@ THESIS_V_MAX_MPS = 1.5
 THESIS_W_MAX_RADPS = 5.0
 """Default ``w_max`` [rad/s] (thesis scale, Experiment 1)."""
 
-CSV_COLUMNS = ("trial", "t", "x_b", "y_b", "theta", "v", "w", "e_norm", "bound", "trigger")
-"""Columns of ``--out``."""
+CSV_COLUMNS = ("trial", "t", "x_b", "y_b", "theta", "v", "w", "e_norm", "bound", "trigger", "allowance")
+"""Columns of ``--out`` (``allowance``: the discretisation allowance above an upper bound)."""
 
 
 class _ArgError(Exception):
@@ -116,41 +123,95 @@ def _fmt(x: Optional[float], spec: str = ".4g") -> str:
     return "-" if x is None else format(x, spec)
 
 
+def _allowance_text(res: SimResult, summ: Sequence[Dict[str, Any]]) -> str:
+    """``"the Euler discretisation allowance of X m (Σ ℓ (h w)²/2 ...)"`` for the header."""
+    upper = [d for d in summ if d["bound"] is not None and not d["bound_exact"]]
+    x = max(d["allowance"] for d in upper)
+    name = INTEGRATOR_NAMES.get(res.integrator, res.integrator)
+    formula = ALLOWANCE_FORMULA.get(res.integrator, "")
+    since = "since the last trigger" if res.controller == "intermittent" else "since t = 0"
+    most = "up to " if len(upper) > 1 and any(d["allowance"] != x for d in upper) else ""
+    return (f"the {name} discretisation allowance of {most}{x:.3g} m ({formula} {since}, executed w: "
+            f"the integrator's base-point remainder)")
+
+
 def format_summary(res: SimResult) -> str:
-    """The summary table printed by ``simulate`` (one row per group)."""
-    head = ("group", "trials", "RMS e", "max e", "final e", "max|v|", "v bound", "v_max",
-            "max|w|", "w bound", "w_max", "bound", "violations", "triggers")
+    """The summary printed by ``simulate``: what is compared with what, then one row per group.
+
+    An upper bound ((3.8), e_upper (4.14)) is violated by samples above it beyond the
+    discretisation allowance (``SimResult.discretisation_allowance``); the exact solution (2.10)
+    of ``continuous`` without noise is not an upper bound, so its groups report the deviation
+    ``max |‖e‖ − (2.10)|`` (and per unit step ``h``) instead of violations; the velocity bounds
+    (2.15)/(4.25) hold at every sample, with no allowance.
+    """
+    summ = res.summary()
+    exact = any(d["bound_exact"] for d in summ)
+    upper = any(d["bound"] is not None and not d["bound_exact"] for d in summ)
+    head = ["group", "trials", "RMS e", "max e", "final e", "max|v|", "v bound", "v_max",
+            "max|w|", "w bound", "w_max", "e bound", "e violations"]
+    if exact:
+        head += ["|e-(2.10)|", "per h"]
+    head += ["v,w violations", "triggers"]
     rows: List[Sequence[str]] = [head]
-    for d in res.summary():
-        rows.append((d["label"], str(d["trials"]), _fmt(d["rms"]), _fmt(d["max"]), _fmt(d["final"]),
-                     _fmt(d["max_v"]), _fmt(d["v_bound"]), _fmt(d["v_limit"]), _fmt(d["max_w"]),
-                     _fmt(d["w_bound"]), _fmt(d["w_limit"]), d["bound"] or "none",
-                     f"{d['bound_violations']}+{d['velocity_violations']}",
-                     _fmt(d["triggers"], ".1f")))
+    for d in summ:
+        kind = "none" if d["bound"] is None else d["bound"] + (" exact" if d["bound_exact"] else "")
+        viol = "-" if d["bound_violations"] is None else str(d["bound_violations"])
+        if d["bound_crossings"]:
+            viol += f" ({d['bound_crossings']} within)" if not d["bound_violations"] else ""
+        row = [d["label"], str(d["trials"]), _fmt(d["rms"]), _fmt(d["max"]), _fmt(d["final"]),
+               _fmt(d["max_v"]), _fmt(d["v_bound"]), _fmt(d["v_limit"]), _fmt(d["max_w"]),
+               _fmt(d["w_bound"]), _fmt(d["w_limit"]), kind, viol]
+        if exact:
+            row += [_fmt(d["exact_deviation"], ".2g"), _fmt(d["exact_deviation_per_h"], ".2g")]
+        row += [str(d["velocity_violations"]), _fmt(d["triggers"], ".1f")]
+        rows.append(row)
     widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
     lines = ["  ".join(c.rjust(w) for c, w in zip(r, widths)) for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
-    notes = ["errors in m, velocities in m/s and rad/s; violations = samples above the error bound"
-             " + samples above the velocity bound ((2.15)/(4.25))"]
-    for d in res.summary():
-        if d["bound"] is None and d["bound_reason"]:
-            notes.append(f"{d['label']}: no error bound: {d['bound_reason']}")
-    return "\n".join(lines + notes)
+    notes = []
+    if exact:
+        notes.append("(2.10) is the exact error of the continuous-time closed loop, not an upper bound: "
+                     "|e-(2.10)| = the largest deviation of the simulated ‖e‖ from it (the time "
+                     "discretisation, first order in h), per h = |e-(2.10)| / h (m/s); no violations "
+                     "are counted against it")
+    if upper:
+        notes.append("e violations: samples with ‖e‖ above the error upper bound beyond "
+                     + _allowance_text(res, summ) + "; (N within): crossings of the bound inside it")
+    else:
+        notes.append("e violations: no error upper bound in force")
+    vkind = {"continuous": "(2.15)", "robust": "(2.15)", "intermittent": "(4.25)"}.get(res.controller)
+    if vkind is None or res.v_bound is None:
+        notes.append("v,w violations: no velocity bound in force")
+    else:
+        notes.append(f"v,w violations: samples above the velocity bounds {vkind}, which hold at every "
+                     "sample (no integration involved): no allowance")
+    notes.append("errors in m, velocities in m/s and rad/s")
+    reasons = [f"{d['label']}: no error bound: {d['bound_reason']}"
+               for d in summ if d["bound"] is None and d["bound_reason"]]
+    return "\n".join(notes + lines + reasons)
 
 
 def write_csv(res: SimResult, path: Path) -> None:
-    """Write the per-sample CSV (columns :data:`CSV_COLUMNS`; ``bound`` empty where none exists)."""
+    """Write the per-sample CSV (columns :data:`CSV_COLUMNS`).
+
+    ``bound`` is empty where no guarantee exists; for ``continuous`` without noise it holds the
+    exact (2.10), not an upper bound, and ``allowance`` is then empty; above an upper bound
+    ((3.8), (4.14)) ``allowance`` is ``SimResult.discretisation_allowance``: a sample violates the
+    bound when ``e_norm > bound + allowance``.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="", encoding="utf-8") as fh:
         wr = csv.writer(fh)
         wr.writerow(CSV_COLUMNS)
         for i in range(res.trials):
             has_bound = res.bound is not None and bool(res.bound_valid[i])
+            upper = has_bound and not bool(res.bound_exact[i])
             for s in range(res.steps):
                 b = f"{res.bound[i, s]:.9g}" if has_bound and res.bound is not None else ""
+                a = f"{res.discretisation_allowance[i, s]:.9g}" if upper else ""
                 wr.writerow((i, f"{res.t[s]:.9g}", f"{res.zb[i, s, 0]:.9g}", f"{res.zb[i, s, 1]:.9g}",
                              f"{res.theta[i, s]:.9g}", f"{res.v[i, s]:.9g}", f"{res.w[i, s]:.9g}",
-                             f"{res.e_norm[i, s]:.9g}", b, int(res.trigger[i, s])))
+                             f"{res.e_norm[i, s]:.9g}", b, int(res.trigger[i, s]), a))
 
 
 def _km_check(k: float, m: float, v_max: float, w_max: float, l: float, v_r_max: float) -> str:  # noqa: E741

@@ -520,32 +520,46 @@ def zero_before_xmlrpc_shutdown(hook: Any) -> bool:
     ``rosnode kill`` calls the node's XML-RPC ``shutdown``, which closes every connection of the
     node *before* ``signal_shutdown`` runs the ``rospy.on_shutdown`` hooks, so zeros published
     there never leave the process. This wraps ``rospy.impl.masterslave.ROSHandler.shutdown``
-    so that ``hook`` runs while the connections are still up. SIGINT and ``signal_shutdown``
-    keep using ``rospy.on_shutdown``.
+    (a class attribute: the already-registered handler instance picks it up at the next call)
+    so that ``hook`` runs while the connections are still up, then calls the original with the
+    same arguments (``*args, **kwargs``: no assumption about its signature; its own argument
+    checks and return value are kept). SIGINT and ``signal_shutdown`` keep using
+    ``rospy.on_shutdown``. Installing it twice wraps the original once.
+
+    It relies on rospy internals, so it degrades to "not installed" (a debug line, return
+    ``False``; ``rospy.on_shutdown`` still publishes zero, only too late on ``rosnode kill``, and
+    the robot's own ``cmd_vel`` timeout stops it) when ``rospy.impl.masterslave``, its
+    ``ROSHandler`` or a callable ``ROSHandler.shutdown`` is missing. A failing ``hook`` is
+    reported on stderr and the original shutdown still runs.
 
     Returns:
         Whether the wrapper is installed.
     """
     try:
         from rospy.impl import masterslave
-    except ImportError:  # pragma: no cover - another rospy
+    except ImportError as exc:
+        rospy.logdebug("executor: rospy.impl.masterslave not importable (%s): no zero before an XML-RPC"
+                       " shutdown (rospy.on_shutdown still publishes zero)", exc)
         return False
-    cls = masterslave.ROSHandler
-    orig = getattr(cls, "shutdown", None)
-    if orig is None:  # pragma: no cover
+    cls = getattr(masterslave, "ROSHandler", None)
+    orig = getattr(cls, "shutdown", None) if cls is not None else None
+    if cls is None or not callable(orig):
+        rospy.logdebug("executor: rospy.impl.masterslave.ROSHandler.shutdown not found: no zero before an"
+                       " XML-RPC shutdown (rospy.on_shutdown still publishes zero)")
         return False
     base = getattr(orig, "_tt_original", orig)
 
     @functools.wraps(base)
-    def shutdown(self: Any, caller_id: Any, msg: str = "") -> Any:
+    def shutdown(*args: Any, **kwargs: Any) -> Any:
         try:
             hook()
         except Exception as exc:
             sys.stderr.write(f"executor: zero before shutdown failed: {exc}\n")
-        return base(self, caller_id, msg)
+        return base(*args, **kwargs)
 
     shutdown._tt_original = base  # type: ignore[attr-defined]
     cls.shutdown = shutdown
+    rospy.logdebug("executor: ROSHandler.shutdown wrapped: zero velocity before an XML-RPC shutdown")
     return True
 
 
