@@ -391,7 +391,8 @@ def analyse(bag: BagData, params: Optional[ReportParams] = None) -> Report:
                 vb["p_bar"] = p_bar
                 vb["u_max_mps"] = eta / p_bar
                 vb["reason"] = (
-                    "(4.25) with the noise bounds and p (status or given; p̄ = min(p, 0.99)) and the reference speed"
+                    "(4.25) with the noise bounds and p (status or given; p̄ = min(p, 0.99))"
+                    " and the reference speed"
                 )
             vb["v"] = int(np.sum(running & (np.abs(v) > v_bound + VELOCITY_BOUND_SLACK)))
             vb["w"] = int(np.sum(running & (np.abs(w) > w_bound + VELOCITY_BOUND_SLACK / l_m)))

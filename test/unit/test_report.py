@@ -368,7 +368,7 @@ def test_thesis_hardware_run_through_the_report(tmp_path: Path) -> None:
 @pytest.mark.parametrize("launch,args,want", [
     ("record.launch", ["bag_dir:=/tmp/bags", "prefix:=lab", "sim:=false"],
      ["/cmd_vel", "/link/zb/pose", "/vrpn_client_node/zc/pose", "/link/request", "/link/transmissions",
-      "/executor/reference", "/executor/status"]),
+      "/executor/reference", "/executor/status", "/executor/tick"]),
     ("record.launch", [], ["/odom", "/tf"]),
     ("replay.launch", ["bag:=/tmp/run.bag", "loop:=true"], ["--clock", "-l", "/tmp/run.bag"]),
 ])

@@ -13,7 +13,9 @@ Topics:
     publishes ``cmd_vel`` (geometry_msgs/Twist, ``rate_hz``), ``link/request`` (std_msgs/Header,
         intermittent mode), ``executor/status`` (std_msgs/String, JSON, ``~status_rate_hz``),
         ``executor/reference`` (geometry_msgs/PointStamped, ``~reference_rate_hz``),
-        ``executor/markers`` (visualization_msgs/MarkerArray, ``~marker_rate_hz``).
+        ``executor/markers`` (visualization_msgs/MarkerArray, ``~marker_rate_hz``),
+        ``executor/tick`` (std_msgs/Header, every tick, right after its ``cmd_vel``: ``stamp`` the
+        clock reading the command was computed for, ``seq`` the tick count; ``~publish_ticks``).
     service ``executor/start`` (std_srvs/Trigger): start (``start_on: service``) or resume after a
         segment's stop.
 
@@ -32,6 +34,9 @@ Parameters (private; defaults in brackets; commented in ``config/burger.yaml`` a
     ~cmd_vel_topic (str, cmd_vel), ~request_topic (str, link/request).
     ~frame_id (str, world): frame of the reference, markers and the mocap.
     ~status_rate_hz (10), ~reference_rate_hz (30), ~marker_rate_hz (2) [Hz].
+    ~publish_ticks (bool, true): publish ``executor/tick`` (queue 100, so that a lagging recorder
+        does not lose ticks; measured cost with a recorder subscribed ~140 µs p50, 160-250 µs
+        mean per tick, 1.6-3 % of the 8.3 ms period at 120 Hz; ~30 µs without subscriber).
     ~exit_on_finish (bool, false; true in sim.launch's config): print the summary and shut down
         at the end of the trajectory (a required node then ends the launch).
     ~exit_on_error (bool, true): on a bad parameter or trajectory, publish zero and exit with
@@ -156,6 +161,10 @@ class ExecutorNode:
         self.pub_req = rospy.Publisher(_param("request_topic", "link/request", str), Header, queue_size=1,
                                        tcp_nodelay=True)
         self.pub_ref = rospy.Publisher("executor/reference", PointStamped, queue_size=2)
+        # one small stamped message per tick, for the bag replay's tick times (the reference's
+        # queue of 2 drops under load); a deep queue: the recorder may lag by tens of ms
+        self.pub_tick = (rospy.Publisher("executor/tick", Header, queue_size=100)
+                         if _param("publish_ticks", True, bool) else None)
         self.pub_markers = rospy.Publisher("executor/markers", MarkerArray, queue_size=1, latch=True)
         self.period_stats = RollingStats(8192)
         self.latency_stats = RollingStats(4096)
@@ -266,6 +275,8 @@ class ExecutorNode:
             if self.stopping:
                 return
             self.pub_cmd.publish(_twist(cmd.v, cmd.w))
+        if self.pub_tick is not None:
+            self.pub_tick.publish(Header(seq=self.n_ticks, stamp=rospy.Time.from_sec(now)))
         if cmd.new_pose and self.latest_arrival_mono is not None:
             self.latency_stats.add(time.monotonic() - self.latest_arrival_mono)
         self.last_cmd = cmd
