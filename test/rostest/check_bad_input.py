@@ -11,49 +11,31 @@
 Parameters: ~time_limit_s (30), ~error_max_m (0.03), ~bad_ns (/bad_trajectory),
 ~bad_param_ns (/bad_parameter).
 """
-import json
 import math
 import sys
-import threading
 import time
 import unittest
 
 import rospy
 import rostest
 from geometry_msgs.msg import PoseStamped, Twist
-from std_msgs.msg import String
+from graph_test_util import CMD_VEL, LINK_ZB, GraphRecorder, hold
 
 PKG = "trajectory_tracking"
 
 
 class BadInput(unittest.TestCase):
     def setUp(self):
-        self.lock = threading.Lock()
-        self.status = {}
-        self.cmds = {}
         self.bad_ns = rospy.get_param("~bad_ns", "/bad_trajectory").rstrip("/")
         self.bad_param_ns = rospy.get_param("~bad_param_ns", "/bad_parameter").rstrip("/")
-        for ns in ("", self.bad_ns, self.bad_param_ns):
-            self.cmds[ns] = []
-            rospy.Subscriber(ns + "/executor/status", String, self._on_status, ns, queue_size=10)
-            rospy.Subscriber(ns + "/cmd_vel", Twist, self._on_cmd, ns, queue_size=500)
-        self.pub = rospy.Publisher("/link/zb/pose", PoseStamped, queue_size=10)
+        self.rec = {ns: GraphRecorder(ns) for ns in ("", self.bad_ns, self.bad_param_ns)}
+        self.cmds = {ns: rec.record(CMD_VEL, Twist, queue_size=500, tcp_nodelay=False)
+                     for ns, rec in self.rec.items()}
+        self.pub = rospy.Publisher(LINK_ZB, PoseStamped, queue_size=10)
 
-    def _on_status(self, msg, ns):
-        with self.lock:
-            self.status[ns] = json.loads(msg.data)
-
-    def _on_cmd(self, msg, ns):
-        with self.lock:
-            self.cmds[ns].append((time.monotonic(), msg.linear.x, msg.angular.z))
-
-    def _wait(self, cond, deadline):
-        while time.monotonic() < deadline and not rospy.is_shutdown():
-            with self.lock:
-                if cond():
-                    return True
-            time.sleep(0.05)
-        return False
+    def _cmds(self, ns):
+        """``(receipt time, v, w)`` of every command received on ``ns``."""
+        return [(t, m.linear.x, m.angular.z) for t, m in self.cmds[ns].snapshot()]
 
     def _pose(self, stamp, x, y, qz=0.0, qw=1.0):
         msg = PoseStamped()
@@ -67,12 +49,11 @@ class BadInput(unittest.TestCase):
         limit = float(rospy.get_param("~time_limit_s", 30.0))
         emax = float(rospy.get_param("~error_max_m", 0.03))
         deadline = time.monotonic() + limit
-        self.assertTrue(self._wait(lambda: self.status.get("", {}).get("state") == "running", deadline),
-                        f"the executor never ran: {self.status.get('')}")
-        self.assertTrue(self._wait(lambda: self.pub.get_num_connections() > 0, deadline))
-        time.sleep(2.0)  # converge first
-        with self.lock:
-            before = dict(self.status[""])
+        rec = self.rec[""]
+        self.assertTrue(rec.wait_state("running", deadline), f"the executor never ran: {rec.status()}")
+        self.assertTrue(rec.wait_until(lambda: self.pub.get_num_connections() > 0, deadline))
+        hold(2.0)  # converge first
+        before = rec.status()
         nan = float("nan")
         sent_nan, sent_ooo = 0, 0
         for i in range(4):
@@ -87,10 +68,9 @@ class BadInput(unittest.TestCase):
             sent_ooo += 1
             time.sleep(0.06)
         t_sent = time.monotonic()
-        time.sleep(1.5)
-        with self.lock:
-            after = dict(self.status[""])
-            cmds = list(self.cmds[""])
+        hold(1.5, since=t_sent)
+        after = rec.status()
+        cmds = self._cmds("")
         d_nan = after["rejected_nonfinite"] - before["rejected_nonfinite"]
         d_ooo = after["rejected_out_of_order"] - before["rejected_out_of_order"]
         print(f"MEASURED sent nan={sent_nan} ooo={sent_ooo}; rejected nan+={d_nan} ooo+={d_ooo};"
@@ -108,11 +88,11 @@ class BadInput(unittest.TestCase):
 
     def _check_error_executor(self, ns, needle):
         deadline = time.monotonic() + 15.0
-        ok = self._wait(lambda: self.status.get(ns, {}).get("state") == "error" and len(self.cmds[ns]) >= 20,
-                        deadline)
-        with self.lock:
-            st = dict(self.status.get(ns, {}))
-            cmds = list(self.cmds[ns])
+        rec = self.rec[ns]
+        ok = rec.wait_until(lambda: rec.status().get("state") == "error" and self.cmds[ns].count() >= 20,
+                            deadline)
+        st = rec.status()
+        cmds = self._cmds(ns)
         print(f"MEASURED {ns}: state={st.get('state')} reason={st.get('reason')!r} zero_cmds={len(cmds)}",
               flush=True)
         self.assertTrue(ok, f"{ns}: no error status with zero commands: {st}, {len(cmds)} commands")

@@ -37,7 +37,6 @@ Parameters (private): ~bag (path), ~loops (2), ~play_s (bag seconds per loop, as
 """
 import math
 import sys
-import threading
 import time
 import unittest
 
@@ -45,6 +44,7 @@ import numpy as np
 import rospy
 import rostest
 from geometry_msgs.msg import Twist
+from graph_test_util import CMD_VEL, GraphRecorder
 from std_srvs.srv import Trigger
 
 from trajectory_tracking import bagio
@@ -58,7 +58,7 @@ GRACE_S = 0.1
 
 class BagReplay(unittest.TestCase):
     def setUp(self):
-        self.lock = threading.Lock()
+        self.graph = GraphRecorder(status=False, clock=rospy.get_time)  # receipt times in simulated time
         self.cmds = []  # (loop, sim time, v, w)
         self.loop = 0
         self.last_t = None
@@ -79,17 +79,16 @@ class BagReplay(unittest.TestCase):
         self.loops = int(rospy.get_param("~loops", 2))
         self.settle = float(rospy.get_param("~settle_s", 0.5))
         self.start_lead = float(rospy.get_param("~start_lead_s", 0.004))
-        self.sub = rospy.Subscriber("/cmd_vel", Twist, self._on_cmd, queue_size=200, tcp_nodelay=True)
+        self.graph.subscribe(CMD_VEL, Twist, self._on_cmd, queue_size=200, tcp_nodelay=True)
 
-    def _on_cmd(self, msg):
-        t = rospy.get_time()
-        with self.lock:
-            self.cmds.append((self.loop, t, msg.linear.x, msg.angular.z))
+    def _on_cmd(self, t, msg):
+        """Under ``self.graph.lock``, like the loop count it reads."""
+        self.cmds.append((self.loop, t, msg.linear.x, msg.angular.z))
 
     def _clock(self):
         """Simulated time, counting loops (the clock jumping back)."""
         t = rospy.get_time()
-        with self.lock:
+        with self.graph.lock:
             if self.last_t is not None and t < self.last_t - 1.0:
                 self.jumps.append((self.last_t, t))
                 self.loop += 1
@@ -121,7 +120,7 @@ class BagReplay(unittest.TestCase):
         )
         for loop, _t, ok, msg in messages:
             self.assertTrue(ok, f"loop {loop}: executor/start failed: {msg}")
-        with self.lock:
+        with self.graph.lock:
             cmds = list(self.cmds)
         report = []
         for loop in range(self.loops):

@@ -7,17 +7,15 @@ noise, no link delay) over ~settle_s and compares it with the trajectory's last 
 Parameters (test node, private): ~trajectory (circle_tb3), ~final_error_max_m (0.02),
 ~time_limit_s (90), ~settle_s (0.5).
 """
-import json
 import math
 import sys
-import threading
 import time
 import unittest
 
 import rospy
 import rostest
 from geometry_msgs.msg import PoseStamped, Twist
-from std_msgs.msg import String
+from graph_test_util import CMD_VEL, MOCAP_ZB, GraphRecorder, hold
 
 from trajectory_tracking.trajectory import load
 
@@ -26,33 +24,9 @@ PKG = "trajectory_tracking"
 
 class Convergence(unittest.TestCase):
     def setUp(self):
-        self.lock = threading.Lock()
-        self.status = None
-        self.mocap = []
-        self.cmds = []
-        rospy.Subscriber("/executor/status", String, self._on_status, queue_size=10)
-        rospy.Subscriber("/vrpn_client_node/zb/pose", PoseStamped, self._on_mocap, queue_size=10)
-        rospy.Subscriber("/cmd_vel", Twist, self._on_cmd, queue_size=200)
-
-    def _on_status(self, msg):
-        with self.lock:
-            self.status = json.loads(msg.data)
-
-    def _on_mocap(self, msg):
-        with self.lock:
-            self.mocap.append((time.monotonic(), msg.pose.position.x, msg.pose.position.y))
-
-    def _on_cmd(self, msg):
-        with self.lock:
-            self.cmds.append((msg.linear.x, msg.angular.z))
-
-    def _wait(self, cond, deadline):
-        while time.monotonic() < deadline and not rospy.is_shutdown():
-            with self.lock:
-                if cond():
-                    return True
-            time.sleep(0.05)
-        return False
+        self.rec = GraphRecorder()
+        self.mocap = self.rec.record(MOCAP_ZB, PoseStamped, queue_size=10, tcp_nodelay=False)
+        self.cmds = self.rec.record(CMD_VEL, Twist, queue_size=200, tcp_nodelay=False)
 
     def test_converges(self):
         traj = load(rospy.get_param("~trajectory", "circle_tb3"))
@@ -60,16 +34,16 @@ class Convergence(unittest.TestCase):
         limit = float(rospy.get_param("~time_limit_s", 90.0))
         settle = float(rospy.get_param("~settle_s", 0.5))
         deadline = time.monotonic() + limit
-        ok = self._wait(lambda: self.status is not None and self.status.get("state") == "running", deadline)
-        self.assertTrue(ok, f"the executor never started; last status {self.status}")
-        ok = self._wait(lambda: self.status.get("state") == "finished", deadline)
-        self.assertTrue(ok, f"the executor did not finish within {limit:g} s; last status {self.status}")
+        rec = self.rec
+        ok = rec.wait_state("running", deadline)
+        self.assertTrue(ok, f"the executor never started; last status {rec.status()}")
+        ok = rec.wait_state("finished", deadline)
+        self.assertTrue(ok, f"the executor did not finish within {limit:g} s; last status {rec.status()}")
         t_fin = time.monotonic()
-        self._wait(lambda: False, t_fin + settle)
-        with self.lock:
-            pts = [(x, y) for t, x, y in self.mocap if t > t_fin]
-            status = dict(self.status)
-            cmds = list(self.cmds)
+        hold(settle, since=t_fin)
+        pts = [(m.pose.position.x, m.pose.position.y) for t, m in self.mocap.snapshot() if t > t_fin]
+        status = rec.status()
+        cmds = [(m.linear.x, m.angular.z) for m in self.cmds.messages()]
         self.assertGreater(len(pts), 2, "no motion-capture samples after the end")
         mx = sum(p[0] for p in pts) / len(pts)
         my = sum(p[1] for p in pts) / len(pts)

@@ -10,52 +10,28 @@ Transmissions: the final ``link/transmissions`` count against ``10 Hz × duratio
 Parameters: ~trajectory, ~epsilon_m (0.03), ~tolerance_m (0.003: mocap noise),
 ~stream_hz (10), ~time_limit_s (60), ~max_fraction (0.5: at most this share of the stream).
 """
-import json
 import math
 import sys
-import threading
 import time
 import unittest
 
 import rospy
 import rostest
 from geometry_msgs.msg import PoseStamped
-from std_msgs.msg import String, UInt32
+from graph_test_util import MOCAP_ZB, GraphRecorder, hold
+from std_msgs.msg import UInt32
 
 from trajectory_tracking.trajectory import load
 
 PKG = "trajectory_tracking"
+TRANSMISSIONS = "/link/transmissions"
 
 
 class Intermittent(unittest.TestCase):
     def setUp(self):
-        self.lock = threading.Lock()
-        self.status = None
-        self.mocap = []
-        self.transmissions = None
-        rospy.Subscriber("/executor/status", String, self._on_status, queue_size=10)
-        rospy.Subscriber("/vrpn_client_node/zb/pose", PoseStamped, self._on_mocap, queue_size=20)
-        rospy.Subscriber("/link/transmissions", UInt32, self._on_tx, queue_size=10)
-
-    def _on_status(self, msg):
-        with self.lock:
-            self.status = json.loads(msg.data)
-
-    def _on_mocap(self, msg):
-        with self.lock:
-            self.mocap.append((msg.header.stamp.to_sec(), msg.pose.position.x, msg.pose.position.y))
-
-    def _on_tx(self, msg):
-        with self.lock:
-            self.transmissions = int(msg.data)
-
-    def _wait(self, cond, deadline):
-        while time.monotonic() < deadline and not rospy.is_shutdown():
-            with self.lock:
-                if cond():
-                    return True
-            time.sleep(0.05)
-        return False
+        self.rec = GraphRecorder()
+        self.mocap = self.rec.record(MOCAP_ZB, PoseStamped, queue_size=20, tcp_nodelay=False)
+        self.rec.keep_latest(TRANSMISSIONS, UInt32, lambda msg: int(msg.data))
 
     def test_intermittent(self):
         traj = load(rospy.get_param("~trajectory"))
@@ -65,13 +41,14 @@ class Intermittent(unittest.TestCase):
         limit = float(rospy.get_param("~time_limit_s", 60.0))
         max_fraction = float(rospy.get_param("~max_fraction", 0.5))
         deadline = time.monotonic() + limit
-        ok = self._wait(lambda: self.status is not None and self.status.get("state") == "finished", deadline)
-        self.assertTrue(ok, f"the executor did not finish within {limit:g} s; last status {self.status}")
-        time.sleep(1.2)  # the link republishes its (latched) count at 1 Hz
-        with self.lock:
-            st = dict(self.status)
-            samples = list(self.mocap)
-            tx = self.transmissions
+        rec = self.rec
+        ok = rec.wait_state("finished", deadline)
+        self.assertTrue(ok, f"the executor did not finish within {limit:g} s; last status {rec.status()}")
+        hold(1.2)  # the link republishes its (latched) count at 1 Hz
+        st = rec.status()
+        samples = [(m.header.stamp.to_sec(), m.pose.position.x, m.pose.position.y)
+                   for m in self.mocap.messages()]
+        tx = rec.latest(TRANSMISSIONS)
         self.assertEqual(st["mode"], "intermittent")
         self.assertEqual(st["stale_events"], 0, "stale poses: the reference-time reconstruction is invalid")
         t0 = st["t_start_ros"]

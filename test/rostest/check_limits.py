@@ -7,44 +7,23 @@ all finite; also that the clamp acted (status ``saturated_commands`` > 0: the ga
 more) while ``velocity_limit_violations`` stays 0.
 Parameters: ~v_max_mps (0.22), ~w_max_radps (2.84), ~time_limit_s (40), ~min_messages (500).
 """
-import json
 import math
 import sys
-import threading
 import time
 import unittest
 
 import rospy
 import rostest
 from geometry_msgs.msg import Twist
-from std_msgs.msg import String
+from graph_test_util import CMD_VEL, GraphRecorder
 
 PKG = "trajectory_tracking"
 
 
 class Limits(unittest.TestCase):
     def setUp(self):
-        self.lock = threading.Lock()
-        self.status = None
-        self.cmds = []
-        rospy.Subscriber("/executor/status", String, self._on_status, queue_size=10)
-        rospy.Subscriber("/cmd_vel", Twist, self._on_cmd, queue_size=500, tcp_nodelay=True)
-
-    def _on_status(self, msg):
-        with self.lock:
-            self.status = json.loads(msg.data)
-
-    def _on_cmd(self, msg):
-        with self.lock:
-            self.cmds.append((msg.linear.x, msg.angular.z))
-
-    def _wait(self, cond, deadline):
-        while time.monotonic() < deadline and not rospy.is_shutdown():
-            with self.lock:
-                if cond():
-                    return True
-            time.sleep(0.05)
-        return False
+        self.rec = GraphRecorder()
+        self.cmds = self.rec.record(CMD_VEL, Twist, queue_size=500, tcp_nodelay=True)
 
     def test_limits(self):
         v_max = float(rospy.get_param("~v_max_mps", 0.22))
@@ -52,10 +31,9 @@ class Limits(unittest.TestCase):
         limit = float(rospy.get_param("~time_limit_s", 40.0))
         n_min = int(rospy.get_param("~min_messages", 500))
         deadline = time.monotonic() + limit
-        ok = self._wait(lambda: self.status is not None and self.status.get("state") == "finished", deadline)
-        with self.lock:
-            cmds = list(self.cmds)
-            status = dict(self.status or {})
+        ok = self.rec.wait_state("finished", deadline)
+        cmds = [(m.linear.x, m.angular.z) for m in self.cmds.messages()]
+        status = self.rec.status()
         self.assertTrue(ok, f"the executor did not finish within {limit:g} s; last status {status}")
         self.assertGreaterEqual(len(cmds), n_min)
         bad = [(v, w) for v, w in cmds if not (math.isfinite(v) and math.isfinite(w))]

@@ -14,7 +14,7 @@ import unittest
 import rospy
 import rostest
 from geometry_msgs.msg import PoseStamped, Twist
-from graph_test_util import Recorder, is_zero_twist, percentile, wait_until
+from graph_test_util import CMD_VEL, LINK_ZB, MOCAP_ZB, GraphRecorder, hold, percentile, wait_tracking
 from nav_msgs.msg import Odometry
 
 PKG = "trajectory_tracking"
@@ -31,21 +31,20 @@ class GraphRates(unittest.TestCase):
         p = {k: float(rospy.get_param("~" + k, d)) for k, d in [
             ("cmd_hz", 120.0), ("cmd_tolerance", 0.02), ("pose_hz", 10.0), ("pose_tolerance", 0.02),
             ("odom_hz", 100.0), ("odom_tolerance", 0.05), ("duration_s", 8.0), ("wait_s", 20.0)]}
+        graph = GraphRecorder(status=False)
         recs = {
-            "cmd_vel": (Recorder("/cmd_vel", Twist), p["cmd_hz"], p["cmd_tolerance"]),
-            "/vrpn_client_node/zb/pose": (Recorder("/vrpn_client_node/zb/pose", PoseStamped), p["pose_hz"],
-                                          p["pose_tolerance"]),
-            "/vrpn_client_node/zc/pose": (Recorder("/vrpn_client_node/zc/pose", PoseStamped), p["pose_hz"],
-                                          p["pose_tolerance"]),
-            "link/zb/pose": (Recorder("/link/zb/pose", PoseStamped), p["pose_hz"], p["pose_tolerance"]),
-            "link/zc/pose": (Recorder("/link/zc/pose", PoseStamped), p["pose_hz"], p["pose_tolerance"]),
-            "odom": (Recorder("/odom", Odometry), p["odom_hz"], p["odom_tolerance"]),
+            "cmd_vel": (graph.record(CMD_VEL, Twist), p["cmd_hz"], p["cmd_tolerance"]),
+            MOCAP_ZB: (graph.record(MOCAP_ZB, PoseStamped), p["pose_hz"], p["pose_tolerance"]),
+            "/vrpn_client_node/zc/pose": (graph.record("/vrpn_client_node/zc/pose", PoseStamped),
+                                          p["pose_hz"], p["pose_tolerance"]),
+            "link/zb/pose": (graph.record(LINK_ZB, PoseStamped), p["pose_hz"], p["pose_tolerance"]),
+            "link/zc/pose": (graph.record("/link/zc/pose", PoseStamped), p["pose_hz"], p["pose_tolerance"]),
+            "odom": (graph.record("/odom", Odometry), p["odom_hz"], p["odom_tolerance"]),
         }
-        cmd = recs["cmd_vel"][0]
-        ok = wait_until(lambda: any(not is_zero_twist(m) for _, m in cmd.snapshot()), p["wait_s"], 0.05)
+        ok = wait_tracking(recs["cmd_vel"][0], p["wait_s"]) is not None
         self.assertTrue(ok, f"no non-zero cmd_vel within {p['wait_s']:g} s: executor not tracking")
         t0 = time.monotonic()
-        wait_until(lambda: time.monotonic() - t0 >= p["duration_s"], p["duration_s"] + 1.0, 0.05)
+        hold(p["duration_s"], since=t0)
         t1 = time.monotonic()
         failures = []
         for name, (rec, hz, tol) in recs.items():

@@ -14,7 +14,15 @@ import unittest
 import rospy
 import rostest
 from geometry_msgs.msg import Twist
-from graph_test_util import Recorder, is_zero_twist, kill_node, node_alive, wait_until
+from graph_test_util import (
+    CMD_VEL,
+    GraphRecorder,
+    is_zero_twist,
+    kill_node,
+    node_alive,
+    wait_tracking,
+    wait_until,
+)
 from nav_msgs.msg import Odometry
 
 PKG = "trajectory_tracking"
@@ -25,12 +33,11 @@ class Shutdown(unittest.TestCase):
         p = {k: float(rospy.get_param("~" + k, d)) for k, d in [
             ("wait_s", 20.0), ("warmup_s", 2.0), ("silence_s", 1.0), ("gone_s", 5.0), ("stop_s", 0.1)]}
         node = rospy.get_param("~node", "/executor")
-        cmd = Recorder("/cmd_vel", Twist, queue_size=2000)
-        odom = Recorder("/odom", Odometry)
-        first = wait_until(lambda: next((t for t, m in cmd.snapshot() if not is_zero_twist(m)), None),
-                           p["wait_s"], 0.05)
+        rec = GraphRecorder(status=False)
+        cmd = rec.record(CMD_VEL, Twist, queue_size=2000)
+        odom = rec.record("/odom", Odometry)
+        first = wait_tracking(cmd, p["wait_s"], p["warmup_s"])
         self.assertIsNotNone(first, f"executor not tracking within {p['wait_s']:g} s")
-        wait_until(lambda: time.monotonic() - first >= p["warmup_s"], p["warmup_s"] + 1.0, 0.05)
         self.assertFalse(is_zero_twist(cmd.last()[1]), "commands are already zero before the shutdown")
 
         t_kill = time.monotonic()
@@ -52,9 +59,8 @@ class Shutdown(unittest.TestCase):
               f"linear.x={last.linear.x!r} angular.z={last.angular.z!r}; {len(after_kill)} commands after "
               f"the request, the last {n_zero_tail} zero", flush=True)
         self.assertTrue(is_zero_twist(last), f"last cmd_vel is not zero: {last}")
-        stopped = wait_until(lambda: next((t for t, m in odom.snapshot() if t > t_last
-                                           and m.twist.twist.linear.x == 0.0
-                                           and m.twist.twist.angular.z == 0.0), None), p["stop_s"] + 0.5)
+        stopped = wait_until(lambda: odom.first(lambda t, m: t > t_last and m.twist.twist.linear.x == 0.0
+                                                and m.twist.twist.angular.z == 0.0), p["stop_s"] + 0.5)
         self.assertIsNotNone(stopped, "the simulated robot did not stop after the zero command")
         print(f"MEASURED shutdown: odometry twist zero {1e3 * (stopped - t_last):.1f} ms after the last "
               f"command (limit {1e3 * p['stop_s']:g} ms)", flush=True)

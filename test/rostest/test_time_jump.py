@@ -10,13 +10,13 @@ twist exactly zero) and nothing published is ever NaN.
 """
 import math
 import sys
-import threading
 import time
 import unittest
 
 import rospy
 import rostest
 from geometry_msgs.msg import PoseStamped, Twist
+from graph_test_util import LINK_ZB, MOCAP_ZB, GraphRecorder
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 
@@ -25,19 +25,13 @@ PKG = "trajectory_tracking"
 
 class TimeJump(unittest.TestCase):
     def setUp(self):
-        self.lock = threading.Lock()
-        self.odom, self.mocap, self.link = [], [], []
-        rospy.Subscriber("/odom", Odometry, self._cb, callback_args=self.odom, queue_size=1000)
-        rospy.Subscriber("/vrpn_client_node/zb/pose", PoseStamped, self._cb, callback_args=self.mocap,
-                         queue_size=100)
-        rospy.Subscriber("/link/zb/pose", PoseStamped, self._cb, callback_args=self.link, queue_size=100)
+        self.rec = GraphRecorder(status=False)
+        self.odom = self.rec.record("/odom", Odometry, queue_size=1000, tcp_nodelay=False)
+        self.mocap = self.rec.record(MOCAP_ZB, PoseStamped, queue_size=100, tcp_nodelay=False)
+        self.link = self.rec.record(LINK_ZB, PoseStamped, queue_size=100, tcp_nodelay=False)
         self.clock = rospy.Publisher("/clock", Clock, queue_size=10)
         self.cmd = rospy.Publisher("/cmd_vel", Twist, queue_size=10)
         self.t = 1000.0
-
-    def _cb(self, msg, store):
-        with self.lock:
-            store.append(msg)
 
     def drive(self, v, sim_s, dt=0.005):
         deadline = time.monotonic() + 4.0 * sim_s + 5.0
@@ -50,9 +44,8 @@ class TimeJump(unittest.TestCase):
             self.cmd.publish(tw)
             time.sleep(dt)
 
-    def after(self, store, t0):
-        with self.lock:
-            return [m for m in store if m.header.stamp.to_sec() >= t0]
+    def after(self, stream, t0):
+        return [m for m in stream.messages() if m.header.stamp.to_sec() >= t0]
 
     def test_time_jump_and_nan(self):
         v = float(rospy.get_param("~v_mps", 0.1))
@@ -64,7 +57,7 @@ class TimeJump(unittest.TestCase):
             self.drive(0.0, 0.05)
         self.assertTrue(self.after(self.odom, 0.0), "no odometry under sim time")
         self.drive(v, phase)
-        before = len(self.odom)
+        before = self.odom.count()
         self.t = 500.0  # ROS time moves backwards by 500 s
         self.drive(v, phase)
         odom_after = self.after(self.odom, 500.0)
@@ -84,10 +77,9 @@ class TimeJump(unittest.TestCase):
         stopped = [m for m in self.after(self.odom, t_nan + 0.05) if m.header.stamp.to_sec() < 900.0]
         self.assertTrue(stopped and all(m.twist.twist.linear.x == 0.0 and m.twist.twist.angular.z == 0.0
                                         for m in stopped), "a NaN cmd_vel did not stop the robot")
-        with self.lock:
-            values = [(m.pose.pose.position.x, m.pose.pose.position.y, m.twist.twist.linear.x)
-                      for m in self.odom] + [(m.pose.position.x, m.pose.position.y, 0.0)
-                                             for m in self.mocap + self.link]
+        values = [(m.pose.pose.position.x, m.pose.pose.position.y, m.twist.twist.linear.x)
+                  for m in self.odom.messages()] + [(m.pose.position.x, m.pose.position.y, 0.0)
+                                                    for m in self.mocap.messages() + self.link.messages()]
         self.assertTrue(all(math.isfinite(c) for row in values for c in row), "a NaN was published")
 
 

@@ -24,7 +24,7 @@ import unittest
 import rospy
 import rostest
 from geometry_msgs.msg import PoseStamped, Twist
-from graph_test_util import Recorder, is_zero_twist, wait_until
+from graph_test_util import CMD_VEL, LINK_ZB, GraphRecorder, hold, is_zero_twist, wait_tracking, wait_until
 from nav_msgs.msg import Odometry
 from std_srvs.srv import SetBool
 
@@ -37,9 +37,10 @@ class Watchdog(unittest.TestCase):
             ("pose_timeout_s", 0.5), ("cmd_period_s", 1.0 / 120.0), ("slack_s", 0.0), ("wait_s", 20.0),
             ("warmup_s", 2.0), ("paused_s", 1.5), ("resume_s", 1.0), ("min_nonzero_fraction", 0.8),
             ("stall_ms", 20.0), ("max_attempts", 3)]}
-        self.cmd = Recorder("/cmd_vel", Twist, queue_size=2000)
-        self.pose = Recorder("/link/zb/pose", PoseStamped)
-        self.odom = Recorder("/odom", Odometry)
+        self.rec = GraphRecorder(status=False)
+        self.cmd = self.rec.record(CMD_VEL, Twist, queue_size=2000)
+        self.pose = self.rec.record(LINK_ZB, PoseStamped)
+        self.odom = self.rec.record("/odom", Odometry)
         rospy.wait_for_service("/mocap_sim/pause", timeout=self.p["wait_s"])
         self.pause = rospy.ServiceProxy("/mocap_sim/pause", SetBool)
 
@@ -56,8 +57,7 @@ class Watchdog(unittest.TestCase):
         self.assertTrue(self.pause(True).success)
         t_pause = time.monotonic()
         n_poses = pose.count()
-        wait_until(lambda: time.monotonic() - t_pause >= p["pose_timeout_s"] + p["paused_s"],
-                   p["pose_timeout_s"] + p["paused_s"] + 1.0, 0.05)
+        hold(p["pose_timeout_s"] + p["paused_s"], since=t_pause)
         t_check = time.monotonic()
         self.assertLessEqual(pose.count() - n_poses, 1, "poses still delivered while the mocap is paused")
         t_last_pose = pose.last()[0]
@@ -84,12 +84,12 @@ class Watchdog(unittest.TestCase):
 
         self.assertTrue(self.pause(False).success)
         t_resume = time.monotonic()
-        t_pose_back = wait_until(lambda: next((t for t, _ in pose.snapshot() if t > t_resume), None), 2.0)
+        t_pose_back = wait_until(lambda: pose.first(lambda t, _: t > t_resume), 2.0)
         self.assertIsNotNone(t_pose_back, "no pose within 2 s of resuming the mocap")
-        t_move = wait_until(lambda: next((t for t, m in cmd.snapshot() if t > t_pose_back
-                                          and not is_zero_twist(m)), None), p["resume_s"])
+        t_move = wait_until(lambda: cmd.first(lambda t, m: t > t_pose_back and not is_zero_twist(m)),
+                            p["resume_s"])
         self.assertIsNotNone(t_move, f"no non-zero cmd_vel within {p['resume_s']:g} s of the first new pose")
-        wait_until(lambda: time.monotonic() - t_move >= 1.0, 2.0, 0.05)
+        hold(1.0, since=t_move)
         after = [m for t, m in cmd.snapshot() if t_move <= t <= t_move + 1.0]
         frac = sum(not is_zero_twist(m) for m in after) / max(1, len(after))
         print(f"MEASURED watchdog resume {k}: first pose {1e3 * (t_pose_back - t_resume):.1f} ms after "
@@ -99,11 +99,9 @@ class Watchdog(unittest.TestCase):
         return gap, limit, conclusive
 
     def test_watchdog(self):
-        p, cmd = self.p, self.cmd
-        first = wait_until(lambda: next((t for t, m in cmd.snapshot() if not is_zero_twist(m)), None),
-                           p["wait_s"], 0.05)
+        p = self.p
+        first = wait_tracking(self.cmd, p["wait_s"], p["warmup_s"])
         self.assertIsNotNone(first, f"executor not tracking (no non-zero cmd_vel) within {p['wait_s']:g} s")
-        wait_until(lambda: time.monotonic() - first >= p["warmup_s"], p["warmup_s"] + 1.0, 0.05)
         for k in range(1, int(p["max_attempts"]) + 1):
             gap, limit, conclusive = self.cycle(k)
             if conclusive:

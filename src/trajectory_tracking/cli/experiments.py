@@ -15,25 +15,16 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any, List, Optional, Sequence
+from typing import List, Optional, Sequence
 
-from trajectory_tracking.errors import TrackingError
+from trajectory_tracking.cli import common
 
 CHOICES = ("1", "2", "3", "4", "6", "7", "all")
 
 
-class _ArgError(Exception):
-    pass
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> Any:
-        raise _ArgError(message)
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``experiments``."""
-    p = _Parser(
+    p = common.Parser(
         prog="experiments", description="Reproduce the thesis' simulated experiments (figures + JSON)."
     )
     p.add_argument("which", nargs="+", choices=CHOICES, help="experiment numbers, or all")
@@ -52,23 +43,18 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Entry point of ``experiments``; returns the exit status."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except _ArgError as exc:
-        print(f"error: {exc} (see experiments --help)", file=sys.stderr)
-        return 2
+    args = common.parse_args(build_parser(), argv)
+    if args is None:
+        return common.EXIT_BAD_INPUT
     from trajectory_tracking import experiments as ex
 
     which: List[int] = list(ex.EXPERIMENTS) if "all" in args.which else sorted({int(w) for w in args.which})
     if args.trials is not None and args.trials < 1:
-        print(f"error: --trials: must be >= 1, got {args.trials}", file=sys.stderr)
-        return 2
+        return common.fail(f"--trials: must be >= 1, got {args.trials}")
     for name in ("logo", "hardware"):
         f = getattr(args, name)
         if f is not None and not f.is_file():
-            print(f"error: --{name}: {f}: no such file", file=sys.stderr)
-            return 2
+            return common.fail(f"--{name}: {f}: no such file")
 
     def log(line: str) -> None:
         if not args.quiet:
@@ -85,12 +71,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             quiet=args.quiet,
             log=log,
         )
-    except TrackingError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
+    except common.INPUT_ERRORS as exc:
+        return common.report(exc)
     return 0
 
 

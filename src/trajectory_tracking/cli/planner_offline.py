@@ -20,13 +20,13 @@ Exit status: 0, or 2 on a bad parameter (``error: ...`` on stderr).
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 import time
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from trajectory_tracking.cli import common
 from trajectory_tracking.errors import TrackingError, require
 from trajectory_tracking.model import BURGER, RobotLimits
 from trajectory_tracking.noise import NoiseModel
@@ -168,19 +168,6 @@ class SimBackend:
         """Nothing to release."""
 
 
-def _pose(text: str) -> Tuple[float, float, float]:
-    parts = text.split(",")
-    if len(parts) != 3:
-        raise argparse.ArgumentTypeError(f"expected X,Y,THETA, got {text!r}")
-    try:
-        vals = tuple(float(v) for v in parts)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected three numbers X,Y,THETA, got {text!r}") from None
-    if not all(math.isfinite(v) for v in vals):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return (vals[0], vals[1], vals[2])
-
-
 def add_window_arguments(ap: argparse.ArgumentParser) -> None:
     """Arguments shared by the ROS and offline planners (the window's settings)."""
     ap.add_argument("--arena-width", type=float, default=1.5, help="arena width [m] (default 1.5)")
@@ -233,7 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--offline", action="store_true", help="(this mode; accepted for the shared entry point)")
     add_window_arguments(ap)
-    ap.add_argument("--start", type=_pose, default=(0.0, 0.0, 0.0), metavar="X,Y,THETA",
+    ap.add_argument("--start", type=common.pose_arg, default=(0.0, 0.0, 0.0), metavar="X,Y,THETA",
                     help="initial base-point pose [m, m, rad] (default 0,0,0)")
     ap.add_argument("--noise-v", type=float, default=0.01, help="actuation noise bound on v [m/s] (3.1)")
     ap.add_argument("--noise-w", type=float, default=0.05, help="actuation noise bound on w [rad/s] (3.1)")
@@ -264,16 +251,14 @@ def main(argv: Optional[List[str]] = None) -> int:
         try:
             app = PlannerApp(backend, cfg)
         except pygame_error() as exc:
-            print(f"error: cannot open the window ({exc}); is DISPLAY set? (headless: Xvfb or "
-                  "SDL_VIDEODRIVER=dummy)", file=sys.stderr)
-            return 2
+            return common.fail(f"cannot open the window ({exc}); is DISPLAY set? (headless: Xvfb or "
+                               "SDL_VIDEODRIVER=dummy)")
         install_screenshot_signal(app)
         if a.load:
             app.load(a.load)
         return app.run(max_frames=a.max_frames)
     except TrackingError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return common.fail(str(exc))
 
 
 if __name__ == "__main__":

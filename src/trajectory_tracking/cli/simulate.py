@@ -21,12 +21,12 @@ from __future__ import annotations
 
 import argparse
 import csv
-import math
 import sys
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from trajectory_tracking import control, model
+from trajectory_tracking.cli import common
 from trajectory_tracking.errors import TrackingError, require
 from trajectory_tracking.noise import NOISE_MODELS, RELATIVE_TO, NoiseModel
 from trajectory_tracking.progress import Progress
@@ -55,32 +55,10 @@ CSV_COLUMNS = ("trial", "t", "x_b", "y_b", "theta", "v", "w", "e_norm", "bound",
 """Columns of ``--out`` (``allowance``: the discretisation allowance above an upper bound)."""
 
 
-class _ArgError(Exception):
-    pass
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> Any:
-        raise _ArgError(message)
-
-
-def _pose(text: str) -> Tuple[float, float, float]:
-    parts = text.split(",")
-    if len(parts) != 3:
-        raise argparse.ArgumentTypeError(f"expected X,Y,THETA (three comma-separated numbers), got {text!r}")
-    try:
-        vals = tuple(float(p) for p in parts)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y,THETA (three numbers), got {text!r}") from None
-    if not all(math.isfinite(v) for v in vals):
-        raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
-    return vals[0], vals[1], vals[2]
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``simulate``."""
-    p = _Parser(prog="simulate", description=__doc__.split("\n")[0],
-                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = common.Parser(prog="simulate", description=__doc__.split("\n")[0],
+                      formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--trajectory", default="circle",
                    help="shipped name (circle, lane_change, ...) or CSV file")
     p.add_argument("--controller", choices=CONTROLLERS, default="continuous")
@@ -90,7 +68,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="base-point offset l [m] (default 0.3; 0.0476 for *_tb3 trajectories)")
     p.add_argument("--dt", type=float, default=None,
                    help="step [s] (default: the trajectory's sample period)")
-    p.add_argument("--start", type=_pose, default=None, metavar="X,Y,THETA",
+    p.add_argument("--start", type=common.pose_arg, default=None, metavar="X,Y,THETA",
                    help="centroid pose z_c(0) [m], θ(0) [rad] "
                         "(default: base point on z_r(0), along the path)")
     p.add_argument("--noise-v", type=float, default=0.0, help="noise magnitude on v (m/s, or a fraction)")
@@ -261,12 +239,9 @@ def run(args: argparse.Namespace) -> Tuple[SimResult, Dict[str, Any]]:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Entry point of ``simulate``; returns the exit status."""
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
-    except _ArgError as exc:
-        print(f"error: {exc} (see simulate --help)", file=sys.stderr)
-        return 2
+    args = common.parse_args(build_parser(), argv)
+    if args is None:
+        return common.EXIT_BAD_INPUT
     try:
         res, info = run(args)
         if args.out is not None:
@@ -277,12 +252,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             title = (f"{info['trajectory']}: {args.controller} (l = {info['l']:g} m, k = {args.k:g}, "
                      f"m = {args.m:g}, h = {res.params['h']:g} s)")
             plotting.plot_run(res, args.plot, title=title, epsilon=info["epsilon"])
-    except TrackingError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"error: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
-        return 2
+    except common.INPUT_ERRORS as exc:
+        return common.report(exc)
     if not args.quiet:
         print(f"{info['trajectory']}: {args.controller} controller, {res.integrator} integrator, "
               f"h = {res.params['h']:g} s, {res.steps} steps, {res.trials} trial(s), "
