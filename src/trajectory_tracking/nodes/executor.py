@@ -49,6 +49,11 @@ Parameters (private; defaults in brackets; commented in ``config/burger.yaml`` a
         ``phase_lock_max_us`` per period so that ticks fall just after pose arrivals (cuts the
         pose-to-command latency without changing the rate).
     ~phase_lock_max_us (float, 150), ~phase_lock_target_us (float, 400).
+    ~pull_in_us (float, 2000): ``monotonic`` loop only: when a fresh pose arrives and the next
+        tick is more than this away, that tick is moved to now (the one after stays on its
+        schedule, so the rate is unchanged and only those two periods deviate); bounds the
+        pose-to-command latency by about this much when the phase lock is off its target (a
+        pose that arrives just after a tick); 0 disables it.
     ~catchup_s (float, 0.5): ``monotonic`` loop: after a stall shorter than this the missed ticks
         are published at once (the average rate stays ``rate_hz``); after a longer one the loop
         resynchronises.
@@ -147,6 +152,8 @@ class ExecutorNode:
         self.phase_max_s = _param("phase_lock_max_us", 150.0, float) * 1e-6
         self.phase_target_s = _param("phase_lock_target_us", 400.0, float) * 1e-6
         self.catchup_s = max(0.0, _param("catchup_s", 0.5, float))
+        self.pull_in_s = max(0.0, _param("pull_in_us", 2000.0, float)) * 1e-6
+        self.wake = threading.Event()  # set by a fresh pose to pull the next tick in
         self.status_period = 1.0 / max(1e-3, _param("status_rate_hz", 10.0, float))
         self.reference_period = 1.0 / max(1e-3, _param("reference_rate_hz", 30.0, float))
         self.marker_period = 1.0 / max(1e-3, _param("marker_rate_hz", 2.0, float))
@@ -213,6 +220,9 @@ class ExecutorNode:
                 d = self.next_deadline - arrival
                 err = (d - self.phase_target_s + 0.5 * period) % period - 0.5 * period
                 self.phase_err = err
+            if self.pull_in_s > 0.0 and self.next_deadline is not None \
+                    and self.next_deadline - arrival > self.pull_in_s:
+                self.wake.set()
         else:
             c = self.ex.counters
             rospy.logwarn_throttle(2.0, "executor: pose rejected (stamp %.3f): %d rejected so far"
@@ -466,8 +476,11 @@ class ExecutorNode:
             # otherwise a late deadline is served at once: after a short stall the loop catches
             # up, so the average rate stays rate_hz
             delay = self.next_deadline - now
-            if delay > 0:
-                time.sleep(delay)
+            self.wake.clear()  # a pose that arrived during the tick is used by it already
+            if delay > 0 and self.wake.wait(delay):
+                # a fresh pose with the next tick far away: run that tick now (its successor
+                # keeps the schedule, so the rate is unchanged)
+                self.wake.clear()
 
     def run_timer(self) -> None:
         """rospy.Timer (jitter comparison); jumps of ROS time are caught in the callback."""
