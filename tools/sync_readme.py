@@ -20,7 +20,7 @@ MARK = re.compile(r"^<!-- BEGIN (docs/README_[a-z_]+\.md) -->\n.*?^<!-- END \1 -
 def render(text: str) -> str:
     """Return README text with every marked section refreshed from its file."""
 
-    def repl(match: "re.Match[str]") -> str:
+    def repl(match: re.Match[str]) -> str:
         name = match.group(1)
         body = (ROOT / name).read_text(encoding="utf-8").rstrip("\n") + "\n"
         body = re.sub(r"\]\((figures/)", r"](docs/\1", body)
@@ -30,7 +30,7 @@ def render(text: str) -> str:
     return MARK.sub(repl, text)
 
 
-def main(argv: "list[str]") -> int:
+def main(argv: list[str]) -> int:
     """Entry point: rewrite README.md, or with ``--check`` only compare."""
     readme = ROOT / "README.md"
     old = readme.read_text(encoding="utf-8")
