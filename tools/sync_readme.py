@@ -12,6 +12,7 @@ from __future__ import annotations
 import re
 import sys
 from pathlib import Path
+from typing import List, Match
 
 ROOT = Path(__file__).resolve().parent.parent
 MARK = re.compile(r"^<!-- BEGIN (docs/README_[a-z_]+\.md) -->\n.*?^<!-- END \1 -->\n", re.M | re.S)
@@ -20,7 +21,7 @@ MARK = re.compile(r"^<!-- BEGIN (docs/README_[a-z_]+\.md) -->\n.*?^<!-- END \1 -
 def render(text: str) -> str:
     """Return README text with every marked section refreshed from its file."""
 
-    def repl(match: re.Match[str]) -> str:
+    def repl(match: Match[str]) -> str:
         name = match.group(1)
         body = (ROOT / name).read_text(encoding="utf-8").rstrip("\n") + "\n"
         body = re.sub(r"\]\((figures/)", r"](docs/\1", body)
@@ -30,7 +31,7 @@ def render(text: str) -> str:
     return MARK.sub(repl, text)
 
 
-def main(argv: list[str]) -> int:
+def main(argv: List[str]) -> int:
     """Entry point: rewrite README.md, or with ``--check`` only compare."""
     readme = ROOT / "README.md"
     old = readme.read_text(encoding="utf-8")
