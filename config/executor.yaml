@@ -42,6 +42,7 @@ loop: monotonic            # monotonic (absolute deadlines, best jitter) | rate 
 phase_lock: true           # nudge the loop phase (<= phase_lock_max_us per period) so ticks follow pose arrivals
 phase_lock_max_us: 150.0
 phase_lock_target_us: 400.0
+pull_in_us: 2000.0        # monotonic loop: a fresh pose with the next tick more than this away [us] runs that tick now (0: off)
 catchup_s: 0.5            # monotonic loop: ticks missed in a stall shorter than this are sent at once (keeps the rate)
 status_rate_hz: 10.0       # executor/status (JSON) [Hz]
 reference_rate_hz: 30.0    # executor/reference (PointStamped) [Hz]
