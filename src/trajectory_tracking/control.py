@@ -174,11 +174,18 @@ def velocity_bounds(v_r: ArrayLike, e_norm: ArrayLike, k: float, m: float, l: fl
 
     Returns:
         ``(v_bound, w_bound)`` [m/s, rad/s].
+
+    Raises:
+        ParameterError: bad gains or ``l``, a ``v_r`` that is NaN or negative (a NaN bound would
+            compare as "within the limits"), or a negative ``‖e‖``.
     """
     check_gains(k, m)
     check_l(l)
     vr = np.asarray(v_r, dtype=float)
-    fb = k * np.minimum(m, np.asarray(e_norm, dtype=float))
+    en = np.asarray(e_norm, dtype=float)
+    require(bool(np.all(vr >= 0.0)), "v_r", f"must be >= 0 (not NaN), got {v_r!r}")
+    require(not bool(np.any(en < 0.0)), "e_norm", f"must be >= 0, got {e_norm!r}")
+    fb = k * np.minimum(m, en)
     return (vr + fb)[()], ((vr + fb) / l)[()]
 
 

@@ -327,7 +327,12 @@ def preview_bounds(speed: float, e0: float, k: float, m: float, limits: RobotLim
 
     Returns:
         The preview, with ``reason`` naming the violated limit and the cap.
+
+    Raises:
+        ParameterError: ``speed`` or ``e0`` NaN or negative, or bad gains.
     """
+    require(speed >= 0, "speed", f"must be >= 0, got {speed!r}")
+    require(e0 >= 0, "e0", f"must be >= 0, got {e0!r}")
     vb, wb = velocity_bounds(speed, min(e0, m), k, m, limits.l)  # (2.15)
     vb = float(vb)
     wb = float(wb)
@@ -366,6 +371,17 @@ class Gains:
     k: Optional[float] = None
     m: Optional[float] = None
     margin: float = 0.9
+
+    def __post_init__(self) -> None:
+        """Validate the given gains and the margin.
+
+        Raises:
+            ParameterError: ``k`` given and not ``> 0``, ``m`` given and not ``>= 0``, or ``margin``
+                not in ``(0, 1]`` (NaN included).
+        """
+        check_gains(1.0 if self.k is None else self.k, 0.0 if self.m is None else self.m)
+        require(math.isfinite(self.margin) and 0.0 < self.margin <= 1.0, "margin",
+                f"must be in (0, 1], got {self.margin!r}")
 
     @property
     def fixed(self) -> bool:

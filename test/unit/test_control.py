@@ -165,3 +165,12 @@ def test_m_must_be_nonnegative_and_l_positive() -> None:
         continuous_control(0.0, 0.0, [0.0, 0.0], [1.0, 0.0], 1.0, 1.0)
     with pytest.raises(ParameterError, match="l"):
         velocity_bounds(1.0, 1.0, 1.0, 1.0, -1.0)
+
+
+@pytest.mark.parametrize("v_r", [math.nan, -0.1])
+def test_velocity_bounds_reject_nan_or_negative_speed(v_r: float) -> None:
+    # a NaN bound compares as "within the limits": it must be refused, naming v_r
+    with pytest.raises(ParameterError, match="v_r"):
+        velocity_bounds(v_r, 0.1, 1.0, 1.0, 0.3)
+    with pytest.raises(ParameterError, match="e_norm"):
+        velocity_bounds(0.1, -1.0, 1.0, 1.0, 0.3)

@@ -191,3 +191,22 @@ def test_segments_split_and_speed():
 def test_yaw_from_quaternion():
     for yaw in (-3.0, -1.0, 0.0, 0.5, 3.1):
         assert yaw_from_quaternion(0, 0, math.sin(yaw / 2), math.cos(yaw / 2)) == pytest.approx(yaw)
+
+
+@pytest.mark.parametrize("speed", [math.nan, -0.05])
+def test_preview_rejects_nan_or_negative_speed(speed):
+    # a NaN speed gave NaN bounds, which compared as within the limits: ok = True
+    with pytest.raises(ParameterError, match="speed"):
+        preview_bounds(speed, 0.01, 1.0, 0.05, BURGER)
+    with pytest.raises(ParameterError, match="e0"):
+        preview_bounds(0.05, math.nan, 1.0, 0.05, BURGER)
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [({"margin": math.nan}, "margin"), ({"margin": 0.0}, "margin"), ({"k": 0.0}, "k"),
+     ({"k": math.nan}, "k"), ({"m": -1.0}, "m"), ({"m": math.nan, "k": 1.0}, "m")],
+)
+def test_gains_reject_bad_values(kwargs, name):
+    with pytest.raises(ParameterError, match=f"^{name}:"):
+        Gains(**kwargs)
