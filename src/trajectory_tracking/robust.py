@@ -244,6 +244,10 @@ def heading_error_bound(delta_s: float, n_w_max: float) -> float:
     return delta_s * n_w_max
 
 
+def _check_e0(e0_norm: float) -> None:
+    require(math.isfinite(e0_norm) and e0_norm >= 0.0, "e0_norm", f"must be finite and >= 0, got {e0_norm!r}")
+
+
 @dataclass(frozen=True)
 class RobustBound:
     """Tracking-error guarantee of Lemma 6 (3.8) and its asymptote (3.20).
@@ -331,8 +335,6 @@ class RobustBound:
         alpha = default_ab if self.alpha is None else float(self.alpha)
         beta = default_ab if self.beta is None else float(self.beta)
         gamma = alpha**2 + beta**2
-        if not reason and (alpha <= 0.0 or beta <= 0.0):
-            reason = f"Young constants must be > 0, got alpha = {alpha:g}, beta = {beta:g}"
         if reason:
             c2 = math.inf
         else:
@@ -411,7 +413,9 @@ class RobustBound:
 
         Raises:
             BoundUnavailable: no such bound (see :meth:`reason_for`).
+            ParameterError: ``e0_norm`` NaN, infinite or negative.
         """
+        _check_e0(e0_norm)
         why = self.reason_for(e0_norm)
         if why is not None:
             raise BoundUnavailable(f"Lemma 6 bound unavailable: {why}")
@@ -432,7 +436,7 @@ class RobustBound:
 
         Raises:
             BoundUnavailable: the bound does not exist (see :meth:`reason_for`).
-            ParameterError: negative ``t``.
+            ParameterError: negative or NaN ``t``, or a bad ``e0_norm``.
         """
         ta = np.asarray(t, dtype=float)
         require(bool(np.all(ta >= 0.0)), "t", "must be >= 0")
@@ -456,7 +460,11 @@ class RobustBound:
 
         Returns:
             The bound or ``None``.
+
+        Raises:
+            ParameterError: ``e0_norm`` NaN, infinite or negative (bad input, not a missing bound).
         """
+        _check_e0(e0_norm)
         if self.reason_for(e0_norm) is not None:
             return None
         return self.bound(t, e0_norm)

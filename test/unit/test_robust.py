@@ -210,3 +210,13 @@ def test_bound_holds_for_worst_case_error_dynamics(e0: float) -> None:
         worst[i + 1] = np.linalg.norm(e, axis=1).max()
     t = np.arange(n + 1) * SIM_DT
     assert np.all(worst <= b.bound(t, e0) + 1e-6)
+
+
+@pytest.mark.parametrize("e0", [math.nan, -0.1, math.inf])
+def test_bad_initial_error_is_a_parameter_error_not_a_missing_bound(e0: float) -> None:
+    # a NaN / negative ‖e(0)‖ is bad input (ParameterError naming it), not "bound unavailable"
+    b = RobustBound(**PARAMS)
+    calls = (lambda: b.t_star_bound(e0), lambda: b.bound([0.0, 1.0], e0), lambda: b.bound_or_none(1.0, e0))
+    for call in calls:
+        with pytest.raises(ParameterError, match="e0_norm"):
+            call()
