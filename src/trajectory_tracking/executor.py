@@ -503,6 +503,13 @@ class Executor:
         self._status_params: Dict[str, Any] = _jsonable({n: getattr(params, n) for n in STATUS_PARAMS})
         self._seg_ends: List[float] = []  # properties of the trajectory: kept by reset()
         self._seg_starts: List[float] = []
+        # the trajectory as plain floats for the per-tick lookup (_reference), and the index of
+        # the sample in force (τ only grows between segment starts: usually the same or the next)
+        self._ref_t: List[float] = []
+        self._ref_xy: List[List[float]] = []
+        self._ref_v: List[List[float]] = []
+        self._ref_i = 0
+        self._max_ticks_kept = 4 * int(params.rate_hz * params.history_s) + 16
         self._reset_state()
         if trajectory is not None:
             self.set_trajectory(trajectory)
@@ -581,6 +588,10 @@ class Executor:
         segs = trajectory.segments()
         self._seg_starts = [s.t_start for s in segs]
         self._seg_ends = [s.t_end for s in segs]
+        self._ref_t = trajectory.t.tolist()
+        self._ref_xy = trajectory.xy.tolist()
+        self._ref_v = trajectory.velocity().tolist()
+        self._ref_i = 0
         self._policy = self._make_policy(v_r_max) if self.params.mode == "intermittent" else None
         if self.state in ("waiting", "finished", "ready"):
             self.state = "waiting"
@@ -977,8 +988,7 @@ class Executor:
                 self.log.append(self.reason)
             return self._out(0.0, 0.0, None, self.reason, now)
 
-        zr = traj.sample(self._tau)
-        zr_dot = traj.velocity_at(self._tau)
+        zr, zr_dot = self._reference(self._tau)
         trigger = False
         request = False
         new_pose = False
@@ -1013,7 +1023,7 @@ class Executor:
             if trigger:
                 self._plan_trigger(now, e, float(np.linalg.norm(zr_dot)))
             u = self._optimal_u(now)
-            v, w = continuous_control(th, p.l_m, np.asarray(zr_dot) + np.asarray(u), (0.0, 0.0), 1.0, 0.0)
+            v, w = continuous_control(th, p.l_m, (zr_dot[0] + u[0], zr_dot[1] + u[1]), (0.0, 0.0), 1.0, 0.0)
             bound = self._e_upper(now)
             request = self._request_due(now)
 
@@ -1117,8 +1127,30 @@ class Executor:
         if zero:
             self._pred = (now, x, y, th)
             return
-        x, y, th = propagate_unicycle((x, y, th), t, now, list(self._history)[-4:])
+        h = self._history  # the last few commands (indexing a deque at its end is O(1), a copy is not)
+        x, y, th = propagate_unicycle((x, y, th), t, now, [h[i] for i in range(-min(4, len(h)), 0)])
         self._pred = (now, x, y, th)
+
+    def _reference(self, tau: float) -> Tuple[Tuple[float, float], Tuple[float, float]]:
+        """``(z_r(τ), ż_r(τ))`` as floats: :meth:`Trajectory.sample` and :meth:`Trajectory.velocity_at`.
+
+        The same arithmetic on the same samples (bit-identical), without numpy's per-call cost on
+        2-vectors and without a search at every tick: the index in force is kept, and only
+        searched (``bisect``, as ``searchsorted(side="right")``) when ``τ`` left its interval.
+        """
+        if not math.isfinite(tau):
+            raise ParameterError("t: query times must be finite")
+        ts = self._ref_t
+        n = len(ts)
+        i = self._ref_i
+        if not (ts[i] <= tau and (i + 1 == n or tau < ts[i + 1])):
+            i = min(max(bisect.bisect_right(ts, tau) - 1, 0), n - 1)
+            self._ref_i = i
+        xy, vel = self._ref_xy[i], self._ref_v[i]
+        if tau < ts[0]:
+            return (xy[0], xy[1]), (0.0, 0.0)
+        dt = max(tau - ts[i], 0.0)
+        return (xy[0] + vel[0] * dt, xy[1] + vel[1] * dt), (vel[0], vel[1])
 
     def _note_tick(self, now: float) -> None:
         if self._tau is None:
@@ -1127,7 +1159,7 @@ class Executor:
             return
         self._tick_t.append(now)
         self._tick_tau.append(self._tau)
-        if len(self._tick_t) > 4 * int(self.params.rate_hz * self.params.history_s) + 16:
+        if len(self._tick_t) > self._max_ticks_kept:
             cut = len(self._tick_t) // 2
             del self._tick_t[:cut]
             del self._tick_tau[:cut]
