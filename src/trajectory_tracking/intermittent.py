@@ -70,6 +70,16 @@ def _pos(value: float, name: str) -> None:
     require(math.isfinite(value) and value > 0.0, name, f"must be > 0, got {value!r}")
 
 
+def _check_e_norm(e_norm: ArrayLike, name: str) -> None:
+    e = np.asarray(e_norm, dtype=float)
+    ok = bool(np.all(np.isfinite(e)) and np.all(e >= 0.0))
+    require(ok, name, f"must be finite and >= 0, got {e_norm!r}")
+
+
+def _check_b2(b2: ArrayLike) -> None:
+    require(bool(np.all(np.asarray(b2, dtype=float) >= 0.0)), "b2", f"must be >= 0 (4.15), got {b2!r}")
+
+
 def eta1(n_v_max: float, n_w_max: float, l: float) -> float:  # noqa: E741
     """``η₁ = sqrt(n̄_v² + l² n̄_w²)``, the bound on ``‖d‖`` (Chapter 4, before (4.16)).
 
@@ -109,8 +119,8 @@ def p_min(eta1: float, v_r: float, n_w_max: float, e_norm: ArrayLike) -> Any:
     _pos(eta1, "eta1")
     _nonneg(v_r, "v_r")
     _nonneg(n_w_max, "n_w_max")
+    _check_e_norm(e_norm, "e_norm")
     e = np.asarray(e_norm, dtype=float)
-    require(bool(np.all(e >= 0.0)), "e_norm", "must be >= 0")
     if n_w_max == 0.0:
         return np.zeros(e.shape)[()]
     a = v_r * n_w_max * e
@@ -147,8 +157,15 @@ def t_final(t_k: ArrayLike, e_k: ArrayLike, p_k: ArrayLike, eta1: float) -> Any:
 
     Returns:
         ``t_f`` [s] (broadcast shape).
+
+    Raises:
+        ParameterError: ``η₁ ≤ 0``, ``t_k`` not finite, ``‖e(t_k)‖ < 0`` or ``p_k ∉ [0, 1)`` (NaN included).
     """
     _pos(eta1, "eta1")
+    require(bool(np.all(np.isfinite(np.asarray(t_k, dtype=float)))), "t_k", f"must be finite, got {t_k!r}")
+    _check_e_norm(e_k, "e_k")
+    pk = np.asarray(p_k, dtype=float)
+    require(bool(np.all((pk >= 0.0) & (pk < 1.0))), "p_k", f"must be in [0, 1), got {p_k!r}")
     return (np.asarray(t_k, dtype=float) + np.asarray(p_k, dtype=float) * np.asarray(e_k) / eta1)[()]
 
 
@@ -237,6 +254,7 @@ def next_trigger_case1(t_k: ArrayLike, b1: ArrayLike, b2: ArrayLike, t_f: Option
     Returns:
         ``t_{k+1}`` [s].
     """
+    _check_b2(b2)
     tk = np.asarray(t_k, dtype=float)
     b1a = np.asarray(b1, dtype=float)
     b2a = np.asarray(b2, dtype=float)
@@ -278,6 +296,7 @@ def next_trigger_case2(
     """
     _pos(epsilon, "epsilon")
     _pos(eta1, "eta1")
+    _check_b2(b2)
     tk = np.asarray(t_k, dtype=float)
     ek = np.asarray(e_k, dtype=float)
     b1a = np.asarray(b1, dtype=float)
@@ -487,7 +506,8 @@ class IntermittentPolicy:
         """
         tk = np.asarray(t_k, dtype=float)
         ek = np.asarray(e_k_norm, dtype=float)
-        require(bool(np.all(np.isfinite(ek)) and np.all(ek >= 0.0)), "e_k_norm", "must be finite and >= 0")
+        require(bool(np.all(np.isfinite(tk))), "t_k", f"must be finite, got {t_k!r}")
+        _check_e_norm(ek, "e_k_norm")
         pm = p_min(self.eta1, self.v_r, self.n_w_max, ek)
         pk = np.asarray(p_k(pm, self.p), dtype=float)
         tf = np.asarray(t_final(tk, ek, pk, self.eta1), dtype=float)

@@ -30,6 +30,7 @@ from typing import Optional, Tuple
 import numpy as np
 
 from trajectory_tracking.errors import require
+from trajectory_tracking.model import check_l
 
 NOISE_MODELS = ("uniform", "smooth")
 """Shapes of the unit noise in time."""
@@ -117,12 +118,13 @@ class NoiseModel:
             xi_v: unit noise on ``v``, shape ``(trials, steps)``.
             xi_w: unit noise on ``w``, same shape.
             v_r: reference speed per step [m/s], shape ``(steps,)``.
-            l: base-point distance ℓ [m].
+            l: base-point distance ℓ [m], ``> 0`` (else ParameterError).
 
         Returns:
             ``(n_v, n_w)`` [m/s, rad/s], same shapes. For ``"command"`` this returns the
             *multipliers* ``a ξ_v`` and ``b ξ_w``; the simulator multiplies by the command.
         """
+        check_l(l)
         if self.relative_to == "reference":
             return self.a * v_r * xi_v, self.b * (v_r / l) * xi_w
         return self.a * xi_v, self.b * xi_w
@@ -133,13 +135,14 @@ class NoiseModel:
 
         Args:
             v_r_max: largest reference speed of the trajectory [m/s].
-            l: base-point distance ℓ [m] (``w_r = v_r / ℓ``).
+            l: base-point distance ℓ [m], ``> 0`` (else ParameterError) (``w_r = v_r / ℓ``).
             v_cmd_max: a priori bound of the commanded ``|v|`` (needed for ``"command"``).
             w_cmd_max: a priori bound of the commanded ``|w|`` (needed for ``"command"``).
 
         Returns:
             ``(n̄_v, n̄_w)``.
         """
+        check_l(l)
         if self.relative_to == "absolute":
             return float(self.a), float(self.b)
         if self.relative_to == "reference":
@@ -154,11 +157,12 @@ class NoiseModel:
 
         Args:
             v_r: reference speed per step [m/s], shape ``(steps,)``.
-            l: base-point distance ℓ [m].
+            l: base-point distance ℓ [m], ``> 0`` (else ParameterError).
 
         Returns:
             Two arrays shaped like ``v_r``.
         """
+        check_l(l)
         ones = np.ones_like(np.asarray(v_r, dtype=float))
         if self.relative_to == "reference":
             return self.a * v_r * ones, self.b * v_r / l * ones

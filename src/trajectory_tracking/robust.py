@@ -165,7 +165,11 @@ class HeadingEstimator:
         l: float = 0.0,  # noqa: E741
     ) -> None:
         require(math.isfinite(h) and h > 0.0, "h", f"must be > 0, got {h!r}")
-        require(int(delay_steps) == delay_steps and delay_steps >= 0, "delay_steps", "must be an int >= 0")
+        require(
+            math.isfinite(delay_steps) and int(delay_steps) == delay_steps and delay_steps >= 0,
+            "delay_steps",
+            f"must be an int >= 0, got {delay_steps!r}",
+        )
         require(math.isfinite(l) and l >= 0.0, "l", f"must be >= 0 (0: centroid samples), got {l!r}")
         self.h = float(h)
         self.delay_steps = int(delay_steps)

@@ -453,7 +453,14 @@ def step_remainder_bound(integrator: str, v: FloatArray, w: FloatArray, h: float
 
     Returns:
         The per-step bound [m], the shape of ``v``.
+
+    Raises:
+        ParameterError: an unknown ``integrator``, ``h`` not finite and ``> 0``, or a bad ``l``.
     """
+    require(integrator in INTEGRATORS, "integrator",
+            f"must be one of {', '.join(INTEGRATORS)}, got {integrator!r}")
+    require(math.isfinite(h) and h > 0.0, "h", f"must be > 0, got {h!r}")
+    model.check_l(l)
     v = np.asarray(v, dtype=float)
     w = np.asarray(w, dtype=float)
     if integrator == "euler_base":
@@ -506,6 +513,14 @@ def _jinv_apply(th: FloatArray, l: float, ux: FloatArray,  # noqa: E741
 # ----------------------------------------------------------------------------------------------
 # parameter handling
 # ----------------------------------------------------------------------------------------------
+def _is_count(x: Any) -> bool:
+    """Whether ``x`` is a whole number (``3`` or ``3.0``; not NaN, ±inf or ``2.5``)."""
+    try:
+        return bool(int(x) == x)
+    except (TypeError, ValueError, OverflowError):
+        return False
+
+
 def _as_groups(x: Any, name: str) -> Optional[List[Any]]:
     if x is None:
         return None
@@ -626,7 +641,7 @@ def simulate(
             f"must be one of {', '.join(INTEGRATORS)}, got {integrator!r}")
     model.check_l(l)
     control.check_gains(k, m)
-    require(int(trials) == trials and trials >= 1, "--trials", f"must be an integer >= 1, got {trials!r}")
+    require(_is_count(trials) and trials >= 1, "--trials", f"must be an integer >= 1, got {trials!r}")
     trials = int(trials)
     ref = traj if isinstance(traj, Reference) else make_reference(traj, dt)
     h = ref.h
@@ -644,7 +659,7 @@ def simulate(
     else:
         dl = _as_groups(delay_steps, "--delay-steps") or [0]
         for d in dl:
-            require(int(d) == d and d >= 0, "--delay-steps", f"must be an integer >= 0, got {d!r}")
+            require(_is_count(d) and d >= 0, "--delay-steps", f"must be an integer >= 0, got {d!r}")
         delays = [int(d) for d in dl]
     G = max(len(noises), len(delays))
     require(len(noises) in (1, G) and len(delays) in (1, G), "noise/delay",

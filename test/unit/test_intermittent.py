@@ -216,3 +216,25 @@ def test_function_validation() -> None:
         b_coefficients(ETA1, 0.0, V_R, N_W)
     with pytest.raises(ParameterError, match="t_f"):
         next_trigger_case1(0.0, 0.1, 0.0)
+
+
+def test_function_validation_nan_and_ranges() -> None:
+    # t_final (4.16) took any p_k and a NaN ‖e(t_k)‖; plan a NaN t_k; case 1/2 a negative b₂
+    with pytest.raises(ParameterError, match="p_k"):
+        t_final(0.0, 1.0, 1.5, ETA1)
+    with pytest.raises(ParameterError, match="p_k"):
+        t_final(0.0, 1.0, math.nan, ETA1)
+    with pytest.raises(ParameterError, match="e_k"):
+        t_final(0.0, math.nan, 0.5, ETA1)
+    with pytest.raises(ParameterError, match="t_k"):
+        t_final(math.nan, 1.0, 0.5, ETA1)
+    with pytest.raises(ParameterError, match="t_k"):
+        policy().plan(math.nan, 1.0)
+    with pytest.raises(ParameterError, match="e_norm"):
+        p_min(ETA1, V_R, N_W, math.nan)
+    with pytest.raises(ParameterError, match="b2"):
+        next_trigger_case1(0.0, 0.1, -0.1, 1.0)
+    with pytest.raises(ParameterError, match="b2"):
+        next_trigger_case2(0.0, 0.1, 0.2, ETA1, 0.1, -0.1, 1.0)
+    with pytest.raises(ParameterError, match="p"):
+        policy(p=math.nan)

@@ -220,3 +220,10 @@ def test_bad_initial_error_is_a_parameter_error_not_a_missing_bound(e0: float) -
     for call in calls:
         with pytest.raises(ParameterError, match="e0_norm"):
             call()
+
+
+@pytest.mark.parametrize("delay", [math.nan, math.inf, 1.5, -1])
+def test_heading_estimator_rejects_bad_delay(delay: float) -> None:
+    # NaN / inf gave a bare ValueError / OverflowError from int()
+    with pytest.raises(ParameterError, match="delay_steps"):
+        HeadingEstimator(0.02, delay)  # type: ignore[arg-type]

@@ -313,3 +313,32 @@ def test_bound_unavailable_is_reported_not_nan(lane):
     assert res.bound is None and not res.bound_valid.any()
     assert "π/2" in res.bound_reason[0]
     assert res.summary()[0]["bound"] is None
+
+
+def test_bad_numbers_are_parameter_errors(circle) -> None:
+    # NaN trials / delay steps raised a bare ValueError from int(); the remainder bound took any l, h
+    with pytest.raises(ParameterError, match="--trials"):
+        simulate(circle, l=L, trials=math.nan)
+    with pytest.raises(ParameterError, match="--delay-steps"):
+        simulate(circle, "robust", l=L, delay_steps=math.nan)
+    with pytest.raises(ParameterError, match="--delay-steps"):
+        simulate(circle, "robust", l=L, delay_steps=[0, math.inf])
+    with pytest.raises(ParameterError, match=r"^l:"):
+        step_remainder_bound("euler", np.ones(3), np.ones(3), 0.02, 0.0)
+    with pytest.raises(ParameterError, match=r"^h:"):
+        step_remainder_bound("euler", np.ones(3), np.ones(3), 0.0, L)
+    with pytest.raises(ParameterError, match="integrator"):
+        step_remainder_bound("midpoint", np.ones(3), np.ones(3), 0.02, L)
+    with pytest.raises(ParameterError, match=r"^l:"):
+        discretisation_allowance("euler", np.ones((1, 3)), np.ones((1, 3)), 0.02, math.nan)
+
+
+@pytest.mark.parametrize("relative_to", ["absolute", "reference"])
+def test_noise_rejects_bad_l(relative_to: str) -> None:
+    # reference-relative noise divided by l: l = 0 gave inf/NaN noise or ZeroDivisionError
+    nz = NoiseModel(a=0.1, b=0.1, relative_to=relative_to)
+    xi = np.zeros((1, 2))
+    for call in (lambda: nz.bounds(1.0, 0.0), lambda: nz.bounds_per_step(np.ones(2), 0.0),
+                 lambda: nz.scale(xi, xi, np.ones(2), 0.0)):
+        with pytest.raises(ParameterError, match=r"^l:"):
+            call()
