@@ -190,6 +190,7 @@ def clean_polyline(points_xy: ArrayLike, min_step_m: float = 1e-3) -> FloatArray
     Returns:
         The kept points, shape ``(M, 2)``, ``M <= N`` (the first point is always kept).
     """
+    require(math.isfinite(min_step_m) and min_step_m >= 0, "min_step_m", f"must be >= 0, got {min_step_m!r}")
     p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
     if len(p) == 0:
         return p

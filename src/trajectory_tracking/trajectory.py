@@ -301,7 +301,9 @@ class Trajectory:
         return out
 
     def shifted_to(self, t0: float = 0.0) -> Trajectory:
-        """Copy whose first sample is at time ``t0`` [s]."""
+        """Copy whose first sample is at time ``t0`` [s] (finite, else :class:`ParameterError`)."""
+        if not math.isfinite(t0):
+            raise ParameterError(f"t0: must be a finite number, got {t0!r}")
         return Trajectory(self.t - self.t[0] + t0, self.xy, self.segment, self.source, self.comments)
 
     def time_scaled(self, factor: float) -> Trajectory:

@@ -11,6 +11,7 @@ import pytest
 
 from trajectory_tracking import generate
 from trajectory_tracking.cli.trajectories import main_generate
+from trajectory_tracking.errors import ParameterError
 from trajectory_tracking.trajectory import load, load_csv, shipped_names
 
 REPO = Path(__file__).resolve().parents[2]
@@ -174,3 +175,14 @@ def test_shipped_files_load_cleanly():
     for n in GENERATED:
         tr = load_csv(SHIPPED / f"{n}.csv")
         assert tr.source.endswith(f"{n}.csv")
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [({"radius": math.nan}, "radius"), ({"radius": 0.0}, "radius"), ({"speed": math.nan}, "speed"),
+     ({"speed": 0.0}, "speed"), ({"dt": -0.02}, "dt"), ({"centre": (math.nan, 0.0)}, "centre")],
+)
+def test_circle_rejects_bad_parameters(kwargs, name):
+    # NaN gave "cannot convert float NaN to integer", speed 0 a ZeroDivisionError, radius 0 a NaN path
+    with pytest.raises(ParameterError, match=f"^{name}:"):
+        generate.circle(**kwargs)

@@ -210,3 +210,10 @@ def test_preview_rejects_nan_or_negative_speed(speed):
 def test_gains_reject_bad_values(kwargs, name):
     with pytest.raises(ParameterError, match=f"^{name}:"):
         Gains(**kwargs)
+
+
+@pytest.mark.parametrize("step", [math.nan, -1e-3])
+def test_clean_polyline_rejects_bad_step(step):
+    # a NaN spacing compared False everywhere and silently dropped every point but the first
+    with pytest.raises(ParameterError, match="min_step_m"):
+        clean_polyline([[0.0, 0.0], [1.0, 0.0]], step)

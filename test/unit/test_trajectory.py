@@ -436,3 +436,9 @@ def test_import_cli_synthetic_and_errors(tmp_path, capsys):
     with pytest.raises(SystemExit) as info:
         main_import([str(src), str(out), "--h", "0.5", "--offset", "abc"])
     assert info.value.code == 2
+
+
+def test_shifted_to_rejects_non_finite_start() -> None:
+    traj = Trajectory.from_arrays([0.0, 1.0], [[0.0, 0.0], [1.0, 0.0]])
+    with pytest.raises(ParameterError, match="t0"):
+        traj.shifted_to(math.nan)
