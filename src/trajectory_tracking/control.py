@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trajectory_tracking.errors import TrajectoryTooFastError, require
-from trajectory_tracking.model import RobotLimits, check_l
+from trajectory_tracking.model import RobotLimits, check_l, jacobian_inv_apply
 
 __all__ = [
     "DEFAULT_K",
@@ -83,7 +83,8 @@ def continuous_control(
 ) -> Tuple[Any, Any]:
     """Continuous state feedback ``[v, w]ᵀ = J(θ)⁻¹ (ż_r + K(e))`` (2.7).
 
-    Uses the closed-form inverse ``J⁻¹ = [[cos θ, sin θ], [−sin θ / l, cos θ / l]]``.
+    Uses the closed-form inverse ``J⁻¹ = [[cos θ, sin θ], [−sin θ / l, cos θ / l]]``
+    (:func:`trajectory_tracking.model.jacobian_inv_apply`).
 
     Args:
         theta: heading [rad], shape ``(...)``.
@@ -97,13 +98,8 @@ def continuous_control(
         ``(v, w)`` [m/s, rad/s], each of the broadcast shape ``(...)`` (numpy scalars for
         scalar input).
     """
-    check_l(l)
     u = np.asarray(zr_dot, dtype=float) + saturated_gain(e, k, m)
-    th = np.asarray(theta, dtype=float)
-    c = np.cos(th)
-    s = np.sin(th)
-    v = c * u[..., 0] + s * u[..., 1]
-    w = (c * u[..., 1] - s * u[..., 0]) / l
+    v, w = jacobian_inv_apply(theta, l, u[..., 0], u[..., 1])
     return np.asarray(v)[()], np.asarray(w)[()]
 
 
@@ -154,7 +150,7 @@ def exact_error_norm(t: ArrayLike, e0_norm: float, k: float, m: float) -> Any:
         return np.full(ta.shape, float(e0_norm))[()]
     if e0_norm <= m:
         return (e0_norm * np.exp(-k * ta))[()]
-    t_star = (e0_norm - m) / (m * k)
+    t_star = exact_t_star(e0_norm, k, m)
     lin = e0_norm - k * m * ta
     expo = m * np.exp(-k * np.maximum(ta - t_star, 0.0))
     return np.where(ta <= t_star, lin, expo)[()]

@@ -28,6 +28,7 @@ __all__ = [
     "clamp_command",
     "jacobian",
     "jacobian_inv",
+    "jacobian_inv_apply",
     "unicycle_rhs",
     "wrap_angle",
 ]
@@ -90,6 +91,14 @@ def unicycle_rhs(state: ArrayLike, v: ArrayLike, w: ArrayLike) -> FloatArray:
     return out
 
 
+def _offset_point(x: ArrayLike, y: ArrayLike, theta: ArrayLike, d: float) -> FloatArray:
+    """``[x + d cos θ, y + d sin θ]``, shape ``(..., 2)``: (2.2) with ``d = l``, its inverse ``d = −l``."""
+    th = np.asarray(theta, dtype=float)
+    px = np.asarray(x, dtype=float) + d * np.cos(th)
+    py = np.asarray(y, dtype=float) + d * np.sin(th)
+    return np.stack(np.broadcast_arrays(px, py), axis=-1)
+
+
 def base_point(xc: ArrayLike, yc: ArrayLike, theta: ArrayLike, l: float) -> FloatArray:  # noqa: E741
     """Base point ``z_b = [x + l cos θ, y + l sin θ]`` (2.2).
 
@@ -103,10 +112,7 @@ def base_point(xc: ArrayLike, yc: ArrayLike, theta: ArrayLike, l: float) -> Floa
         ``z_b``, shape ``(..., 2)``.
     """
     check_l(l)
-    th = np.asarray(theta, dtype=float)
-    x = np.asarray(xc, dtype=float) + l * np.cos(th)
-    y = np.asarray(yc, dtype=float) + l * np.sin(th)
-    return np.stack(np.broadcast_arrays(x, y), axis=-1)
+    return _offset_point(xc, yc, theta, l)
 
 
 def centroid_from_base(xb: ArrayLike, yb: ArrayLike, theta: ArrayLike, l: float) -> FloatArray:  # noqa: E741
@@ -122,10 +128,18 @@ def centroid_from_base(xb: ArrayLike, yb: ArrayLike, theta: ArrayLike, l: float)
         The centroid ``[x, y]``, shape ``(..., 2)``.
     """
     check_l(l)
-    th = np.asarray(theta, dtype=float)
-    x = np.asarray(xb, dtype=float) - l * np.cos(th)
-    y = np.asarray(yb, dtype=float) - l * np.sin(th)
-    return np.stack(np.broadcast_arrays(x, y), axis=-1)
+    return _offset_point(xb, yb, theta, -l)
+
+
+def _matrix_2x2(a: FloatArray, b: FloatArray, c: FloatArray, d: FloatArray) -> FloatArray:
+    """``[[a, b], [c, d]]`` per element, shape ``(..., 2, 2)``."""
+    a, b, c, d = np.broadcast_arrays(a, b, c, d)
+    out = np.empty((*a.shape, 2, 2))
+    out[..., 0, 0] = a
+    out[..., 0, 1] = b
+    out[..., 1, 0] = c
+    out[..., 1, 1] = d
+    return out
 
 
 def jacobian(theta: ArrayLike, l: float) -> FloatArray:  # noqa: E741
@@ -140,14 +154,8 @@ def jacobian(theta: ArrayLike, l: float) -> FloatArray:  # noqa: E741
     """
     check_l(l)
     th = np.asarray(theta, dtype=float)
-    c = np.cos(th)
-    s = np.sin(th)
-    out = np.empty((*th.shape, 2, 2))
-    out[..., 0, 0] = c
-    out[..., 0, 1] = -l * s
-    out[..., 1, 0] = s
-    out[..., 1, 1] = l * c
-    return out
+    c, s = np.cos(th), np.sin(th)
+    return _matrix_2x2(c, -l * s, s, l * c)
 
 
 def jacobian_inv(theta: ArrayLike, l: float) -> FloatArray:  # noqa: E741
@@ -162,14 +170,31 @@ def jacobian_inv(theta: ArrayLike, l: float) -> FloatArray:  # noqa: E741
     """
     check_l(l)
     th = np.asarray(theta, dtype=float)
-    c = np.cos(th)
-    s = np.sin(th)
-    out = np.empty((*th.shape, 2, 2))
-    out[..., 0, 0] = c
-    out[..., 0, 1] = s
-    out[..., 1, 0] = -s / l
-    out[..., 1, 1] = c / l
-    return out
+    c, s = np.cos(th), np.sin(th)
+    return _matrix_2x2(c, s, -s / l, c / l)
+
+
+def jacobian_inv_apply(theta: ArrayLike, l: float, ux: ArrayLike, uy: ArrayLike) -> Tuple[Any, Any]:  # noqa: E741
+    """``[v, w]ᵀ = J(θ)⁻¹ [u_x, u_y]ᵀ`` with the closed-form inverse of (2.6), no matrix formed.
+
+    The input map of (2.7), (3.2) and (4.6)/(4.8): ``v = cos θ u_x + sin θ u_y``,
+    ``w = (cos θ u_y − sin θ u_x) / l``.
+
+    Args:
+        theta: heading (or its estimate) [rad], shape ``(...)``.
+        l: base-point offset [m], ``> 0``.
+        ux: desired base-point velocity, x [m/s], shape ``(...)`` (broadcast).
+        uy: desired base-point velocity, y [m/s], shape ``(...)``.
+
+    Returns:
+        ``(v, w)`` [m/s, rad/s], the broadcast shape.
+    """
+    check_l(l)
+    th = np.asarray(theta, dtype=float)
+    c, s = np.cos(th), np.sin(th)
+    x = np.asarray(ux, dtype=float)
+    y = np.asarray(uy, dtype=float)
+    return c * x + s * y, (c * y - s * x) / l
 
 
 def base_point_velocity(theta: ArrayLike, v: ArrayLike, w: ArrayLike, l: float) -> FloatArray:  # noqa: E741

@@ -503,13 +503,6 @@ def discretisation_allowance(integrator: str, v: FloatArray, w: FloatArray, h: f
     return cum
 
 
-def _jinv_apply(th: FloatArray, l: float, ux: FloatArray,  # noqa: E741
-                uy: FloatArray) -> Tuple[FloatArray, FloatArray]:
-    """``[v, w] = J(θ)⁻¹ [ux, uy]`` with the closed-form inverse of (2.6) (model.jacobian_inv)."""
-    c, s = np.cos(th), np.sin(th)
-    return c * ux + s * uy, (c * uy - s * ux) / l
-
-
 # ----------------------------------------------------------------------------------------------
 # parameter handling
 # ----------------------------------------------------------------------------------------------
@@ -799,7 +792,7 @@ def simulate(
             v, w = robust.robust_control(thh, l, zrd[s], np.stack((ex, ey), axis=-1), k, m)
         elif controller == "open_loop":  # J(θ̂)⁻¹ ż_r, θ̂ from the noiseless model
             thh_h[s] = mth  # type: ignore[index]
-            v, w = _jinv_apply(mth, l, zrd[s, 0], zrd[s, 1])
+            v, w = model.jacobian_inv_apply(mth, l, zrd[s, 0], zrd[s, 1])
         else:  # intermittent (4.6)/(4.7)
             fire = next_idx == s
             if fire.any():
@@ -828,7 +821,8 @@ def simulate(
             thh_h[s] = mth  # type: ignore[index]
             # u on [t_k, t_f] and 0 after (4.7); the step straddling t_f is weighted by its share
             frac = np.clip((t_f - ref.t[s]) / h, 0.0, 1.0)
-            v, w = _jinv_apply(mth, l, zrd[s, 0] + frac * ux, zrd[s, 1] + frac * uy)  # (4.6), (4.8)
+            # (4.6), (4.8), corrected: u inside J(θ̂)⁻¹
+            v, w = model.jacobian_inv_apply(mth, l, zrd[s, 0] + frac * ux, zrd[s, 1] + frac * uy)
 
         v = np.asarray(v, dtype=float)
         w = np.asarray(w, dtype=float)

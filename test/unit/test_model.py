@@ -16,6 +16,7 @@ from trajectory_tracking.model import (
     clamp_command,
     jacobian,
     jacobian_inv,
+    jacobian_inv_apply,
     unicycle_rhs,
     wrap_angle,
 )
@@ -121,3 +122,14 @@ def test_clamp_command_never_outputs_nan_or_above_limits() -> None:
     assert sv == 0.0 and sw == BURGER.w_max
     sv, sw = clamp_command(-1.0, -0.1, BURGER)
     assert sv == -BURGER.v_max and sw == -0.1
+
+
+def test_jacobian_inv_apply_matches_the_matrix() -> None:
+    rng = np.random.default_rng(SEED)
+    theta = rng.uniform(-math.pi, math.pi, 50)
+    u = rng.normal(size=(50, 2))
+    v, w = jacobian_inv_apply(theta, 0.3, u[:, 0], u[:, 1])
+    ref = np.einsum("...ij,...j->...i", jacobian_inv(theta, 0.3), u)
+    np.testing.assert_allclose(np.stack((v, w), axis=-1), ref, rtol=0, atol=TOL)
+    with pytest.raises(ParameterError, match="l"):
+        jacobian_inv_apply(0.0, 0.0, 1.0, 0.0)
