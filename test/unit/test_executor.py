@@ -632,3 +632,62 @@ def test_zero_before_xmlrpc_shutdown_wraps_and_degrades_safely(monkeypatch: pyte
     monkeypatch.setattr(masterslave.ROSHandler, "shutdown", masterslave.ROSHandler.shutdown)
     assert node.zero_before_xmlrpc_shutdown(lambda: None)
     assert masterslave.ROSHandler.shutdown._tt_original is not None
+
+
+# ---------------------------------------------------------------------- node: final clamp, parameters
+
+
+def test_node_every_cmd_vel_goes_through_the_clamp(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The node builds every cmd_vel with ``_twist`` (model.clamp_command): tick, zeros, shutdown, error."""
+    pytest.importorskip("rospy")
+    pytest.importorskip("geometry_msgs.msg")
+    import inspect
+    import re
+    import threading
+    import types
+
+    from trajectory_tracking.model import RobotLimits
+
+    node = pytest.importorskip("trajectory_tracking.nodes.executor")
+    lim = RobotLimits(v_max=0.22, w_max=2.84, l=0.0476)
+    for (v, w), (ve, we) in {(1.0, -5.0): (0.22, -2.84), (float("nan"), float("inf")): (0.0, 0.0),
+                             (-0.1, 0.5): (-0.1, 0.5), (0.0, 0.0): (0.0, 0.0)}.items():
+        msg = node._twist(v, w, lim)
+        assert (msg.linear.x, msg.angular.z) == (ve, we)
+    # statically: a Twist is built only in _twist, and every cmd_vel publication is a _twist
+    src = inspect.getsource(node)
+    assert src.count("Twist()") == 1
+    cmd_pubs = re.findall(r"(?:pub_cmd|\bpub)\.publish\(([^\n]*)", src)
+    assert len(cmd_pubs) == 4 and all(a.startswith("_twist(") for a in cmd_pubs), cmd_pubs
+    # the shutdown path: zeros through the clamp, once (the second hook publishes nothing)
+    sent: List[Tuple[float, float]] = []
+    fake = types.SimpleNamespace(
+        pub_lock=threading.Lock(), stopping=False, done=threading.Event(), limits=lim,
+        pub_cmd=types.SimpleNamespace(publish=lambda m: sent.append((m.linear.x, m.angular.z))))
+    fake.publish_zero = lambda times=3, spacing_s=0.02: node.ExecutorNode.publish_zero(fake, times, 0.0)
+    node.ExecutorNode.on_shutdown(fake)
+    node.ExecutorNode.on_shutdown(fake)
+    assert sent == [(0.0, 0.0)] * 5 and fake.stopping and fake.done.is_set()
+
+
+def test_node_loop_parameters_out_of_range_are_errors(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Out-of-range loop parameters name the parameter (no silent clamp); throttles after a clock jump."""
+    pytest.importorskip("rospy")
+    import rospy
+
+    from trajectory_tracking.errors import TrackingError
+
+    node = pytest.importorskip("trajectory_tracking.nodes.executor")
+    values = {"~catchup_s": -0.1, "~phase_lock_max_us": -150.0, "~status_rate_hz": 0.0, "~pull_in_us": 0.0}
+    monkeypatch.setattr(rospy, "get_param", lambda name, default=None: values.get(name, default))
+    with pytest.raises(TrackingError, match=r"~catchup_s: must be >= 0"):
+        node._param_at_least("catchup_s", 0.5, 0.0)
+    with pytest.raises(TrackingError, match=r"~phase_lock_max_us: must be >= 0"):
+        node._param_at_least("phase_lock_max_us", 150.0, 0.0)
+    with pytest.raises(TrackingError, match=r"~status_rate_hz: must be > 0"):
+        node._param_at_least("status_rate_hz", 10.0, 0.0, strict=True)
+    assert node._param_at_least("pull_in_us", 2000.0, 0.0) == 0.0  # 0 disables the pull-in
+    assert node._param_at_least("marker_rate_hz", 2.0, 0.0, strict=True) == 2.0
+    # status/reference/marker throttles: due after the period, and at once after a backwards jump
+    assert node._due(10.1, 10.0, 0.1 - 1e-12) and not node._due(10.05, 10.0, 0.1)
+    assert node._due(9.5, 10.0, 0.1)

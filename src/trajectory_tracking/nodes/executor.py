@@ -84,6 +84,7 @@ from trajectory_tracking.executor import (
     to_json,
     write_run_outputs,
 )
+from trajectory_tracking.model import RobotLimits, clamp_command
 from trajectory_tracking.trajectory import Trajectory, load
 
 EXIT_ERROR = 2
@@ -91,12 +92,39 @@ EXIT_ERROR = 2
 
 CONTROL_PARAMS = [f for f in ExecutorParams.__dataclass_fields__]
 
+DEFAULT_LIMITS = ExecutorParams().limits
+"""The default limits: what the zeros published before the parameters are validated (a bad
+parameter) are clamped to (zero stays zero under any limits)."""
 
-def _twist(v: float, w: float) -> Twist:
+
+def _twist(v: float, w: float, limits: RobotLimits) -> Twist:
+    """The ``cmd_vel`` message of ``(v, w)`` after the final clamp (``model.clamp_command``).
+
+    Every ``cmd_vel`` the node publishes is built here, the zeros included: ``|v| ≤ v_max``,
+    ``|w| ≤ w_max``, NaN/Inf → 0 whatever the caller passes.
+    """
+    vc, wc = clamp_command(v, w, limits)
     msg = Twist()
-    msg.linear.x = float(v) if math.isfinite(v) else 0.0
-    msg.angular.z = float(w) if math.isfinite(w) else 0.0
+    msg.linear.x = float(vc)
+    msg.angular.z = float(wc)
     return msg
+
+
+def _due(now: float, last: float, period: float) -> bool:
+    """Whether a throttled publication (status, reference, markers) is due at ``now``.
+
+    Also when the clock is before the last one (ROS time moved backwards): the status then
+    shows the reset at once instead of after the clock has caught up.
+    """
+    return now < last or now - last >= period
+
+
+def _param_at_least(name: str, default: float, low: float, strict: bool = False) -> float:
+    """A numeric parameter ``>= low`` (``> low`` when ``strict``); else ``TrackingError`` naming it."""
+    val = _param(name, default, float)
+    if not (val > low if strict else val >= low):
+        raise TrackingError(f"~{name}: must be {'>' if strict else '>='} {low:g}, got {val!r}")
+    return float(val)
 
 
 def _param(name: str, default: Any, kind: type) -> Any:
@@ -149,20 +177,23 @@ class ExecutorNode:
         if self.loop_kind not in ("monotonic", "rate", "timer"):
             raise TrackingError(f"~loop: must be monotonic, rate or timer, got {self.loop_kind!r}")
         self.phase_lock = _param("phase_lock", True, bool)
-        self.phase_max_s = _param("phase_lock_max_us", 150.0, float) * 1e-6
-        self.phase_target_s = _param("phase_lock_target_us", 400.0, float) * 1e-6
-        self.catchup_s = max(0.0, _param("catchup_s", 0.5, float))
-        self.pull_in_s = max(0.0, _param("pull_in_us", 2000.0, float)) * 1e-6
+        # out of range is an error naming the parameter (a negative phase_lock_max_us would
+        # shift every period, i.e. change the rate), never a silent clamp
+        self.phase_max_s = _param_at_least("phase_lock_max_us", 150.0, 0.0) * 1e-6
+        self.phase_target_s = _param_at_least("phase_lock_target_us", 400.0, 0.0) * 1e-6
+        self.catchup_s = _param_at_least("catchup_s", 0.5, 0.0)
+        self.pull_in_s = _param_at_least("pull_in_us", 2000.0, 0.0) * 1e-6
         self.wake = threading.Event()  # set by a fresh pose to pull the next tick in
-        self.status_period = 1.0 / max(1e-3, _param("status_rate_hz", 10.0, float))
-        self.reference_period = 1.0 / max(1e-3, _param("reference_rate_hz", 30.0, float))
-        self.marker_period = 1.0 / max(1e-3, _param("marker_rate_hz", 2.0, float))
+        self.status_period = 1.0 / _param_at_least("status_rate_hz", 10.0, 0.0, strict=True)
+        self.reference_period = 1.0 / _param_at_least("reference_rate_hz", 30.0, 0.0, strict=True)
+        self.marker_period = 1.0 / _param_at_least("marker_rate_hz", 2.0, 0.0, strict=True)
         values = {}
         for name in CONTROL_PARAMS:
             if rospy.has_param("~" + name):
                 values[name] = rospy.get_param("~" + name)
         self.params = ExecutorParams.from_mapping(values)  # raises ParameterError naming the parameter
         self.ex = Executor(self.params)
+        self.limits = self.params.limits  # the final clamp of every cmd_vel (_twist)
         self.traj_name = _param("trajectory", "", str)
         # -- the rest of the graph
         self.pub_req = rospy.Publisher(_param("request_topic", "link/request", str), Header, queue_size=1,
@@ -284,7 +315,7 @@ class ExecutorNode:
         with self.pub_lock:
             if self.stopping:
                 return
-            self.pub_cmd.publish(_twist(cmd.v, cmd.w))
+            self.pub_cmd.publish(_twist(cmd.v, cmd.w, self.limits))
         if self.pub_tick is not None:
             self.pub_tick.publish(Header(seq=self.n_ticks, stamp=rospy.Time.from_sec(now)))
         if cmd.new_pose and self.latest_arrival_mono is not None:
@@ -294,17 +325,17 @@ class ExecutorNode:
             self.req_seq += 1
             h = Header(seq=self.req_seq, stamp=rospy.Time.from_sec(now), frame_id=self.frame_id)
             self.pub_req.publish(h)
-        if now - self.last_ref >= self.reference_period and cmd.reference is not None:
+        if cmd.reference is not None and _due(now, self.last_ref, self.reference_period):
             self.last_ref = now
             ps = PointStamped()
             ps.header.stamp = rospy.Time.from_sec(now)
             ps.header.frame_id = self.frame_id
             ps.point.x, ps.point.y = cmd.reference
             self.pub_ref.publish(ps)
-        if now - self.last_status >= self.status_period or abs(now - self.last_status) > 10:
+        if _due(now, self.last_status, self.status_period):
             self.last_status = now
             self.publish_status(now)
-        if now - self.last_markers >= self.marker_period or abs(now - self.last_markers) > 10:
+        if _due(now, self.last_markers, self.marker_period):
             self.last_markers = now
             self.publish_markers(now, cmd)
         self._drain_log()
@@ -400,7 +431,7 @@ class ExecutorNode:
         """Publish zero velocity a few times (end, error, shutdown)."""
         for i in range(times):
             try:
-                self.pub_cmd.publish(_twist(0.0, 0.0))
+                self.pub_cmd.publish(_twist(0.0, 0.0, self.limits))
             except Exception:
                 return
             if i + 1 < times:
@@ -625,7 +656,7 @@ def _fail_and_exit(pub: Optional[Any], message: str) -> int:
         while pub.get_num_connections() == 0 and time.monotonic() < deadline and not rospy.is_shutdown():
             time.sleep(0.02)
         for _ in range(5):
-            pub.publish(_twist(0.0, 0.0))
+            pub.publish(_twist(0.0, 0.0, DEFAULT_LIMITS))
             time.sleep(0.02)
     sys.stderr.flush()
     return EXIT_ERROR
@@ -639,7 +670,7 @@ def _stay_in_error(pub_cmd: Any, pub_status: Any, message: str, rate_hz: float) 
     k = 0
     next_t = time.monotonic()
     while not rospy.is_shutdown():
-        pub_cmd.publish(_twist(0.0, 0.0))
+        pub_cmd.publish(_twist(0.0, 0.0, DEFAULT_LIMITS))
         if k % max(1, int(0.1 / period)) == 0:
             pub_status.publish(String(data=status))
         k += 1
