@@ -272,10 +272,10 @@ def test_cli_errors_exit_2_without_traceback(
         want = "no such file"
     else:
         p = synthetic_bag(tmp_path / "e.bag")
-        with pytest.raises(SystemExit) as info:
-            report_cli.main([str(p), "--epsilon", "-1"])
-        assert info.value.code == 2
-        assert "--epsilon" in capsys.readouterr().err
+        assert report_cli.main([str(p), "--epsilon", "-1"]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("error: ") and "--epsilon" in err and "must be a finite number > 0" in err
+        assert err.count("\n") == 1  # one line: no usage text
         return
     assert report_cli.main([str(p), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
@@ -315,6 +315,10 @@ def test_hardware_csv_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert hardware_to_bag.main([str(bad), str(tmp_path / "o.bag")]) == 2
     assert "row 2" in capsys.readouterr().err
     assert hardware_to_bag.main([str(tmp_path / "absent.csv"), str(tmp_path / "o.bag")]) == 2
+    capsys.readouterr()
+    assert hardware_to_bag.main([str(bad), str(tmp_path / "o.bag"), "--rate-hz", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and "--rate-hz" in err and err.count("\n") == 1
 
 
 def test_hardware_csv_synthetic_round_trip(tmp_path: Path) -> None:

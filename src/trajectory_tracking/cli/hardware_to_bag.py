@@ -34,6 +34,8 @@ from typing import Any, Dict, List, Optional
 import numpy as np
 
 from trajectory_tracking import bagio
+from trajectory_tracking.cli import common
+from trajectory_tracking.cli.report import finite, positive
 from trajectory_tracking.errors import TrackingError
 
 #: Base-point offset of the thesis' hardware run (Experiment 2) [m].
@@ -132,29 +134,9 @@ def convert(
     return {"path": out, "samples": n, "duration_s": float(t[-1] - t[0]), "reference_samples": n_ref}
 
 
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return v
-
-
-def _finite(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-    if not math.isfinite(v):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return v
-
-
 def main(argv: Optional[List[str]] = None) -> int:
     """Run the command; see the module docstring."""
-    ap = argparse.ArgumentParser(
+    ap = common.Parser(
         prog="hardware_to_bag",
         description=__doc__.split("\n\n")[0],
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -165,31 +147,33 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("out", help="the bag to write")
     ap.add_argument(
         "--rate-hz",
-        type=_positive,
+        type=positive,
         default=10.0,
         help="sample rate of the CSV [Hz] (not recorded in the thesis; default 10, the OptiTrack stream)",
     )
     ap.add_argument(
-        "--start-s", type=_positive, default=1.0, help="bag time of the first sample [s] (default 1)"
+        "--start-s", type=positive, default=1.0, help="bag time of the first sample [s] (default 1)"
     )
     ap.add_argument("--trajectory", help="reference: a shipped trajectory name or a trajectory CSV (t,x,y)")
     ap.add_argument(
         "--trajectory-delay-s",
-        type=_finite,
+        type=finite,
         default=0.0,
         help="the reference starts this long after the first sample [s] (default 0)",
     )
     ap.add_argument(
         "--l",
-        type=_positive,
+        type=positive,
         default=HARDWARE_L_M,
         help=f"base-point offset ℓ [m] (default {HARDWARE_L_M}, the thesis' hardware run)",
     )
-    ap.add_argument("--k", type=_positive, help="gain k used on the robot (stored in the status)")
-    ap.add_argument("--m", type=_positive, help="saturation m used on the robot (stored in the status)")
-    ap.add_argument("--epsilon", type=_positive, help="ε [m] for the report (stored in the status)")
+    ap.add_argument("--k", type=positive, help="gain k used on the robot (stored in the status)")
+    ap.add_argument("--m", type=positive, help="saturation m used on the robot (stored in the status)")
+    ap.add_argument("--epsilon", type=positive, help="ε [m] for the report (stored in the status)")
     ap.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
-    args = ap.parse_args(argv)
+    args = common.parse_args(ap, argv)
+    if args is None:
+        return common.EXIT_BAD_INPUT
     try:
         info = convert(
             args.csv,
@@ -204,9 +188,8 @@ def main(argv: Optional[List[str]] = None) -> int:
             epsilon_m=args.epsilon,
             overwrite=args.overwrite,
         )
-    except (TrackingError, OSError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    except common.INPUT_ERRORS as exc:
+        return common.report(exc)
     print(
         f"hardware_to_bag: {info['samples']} samples at {args.rate_hz:g} Hz (assumed: the thesis does not "
         f"record the period) = {info['duration_s']:.1f} s, reference samples {info['reference_samples']} "

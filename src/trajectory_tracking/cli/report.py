@@ -18,45 +18,48 @@ import argparse
 import math
 import sys
 from pathlib import Path
-from typing import List, Optional
+from typing import Callable, List, Optional
 
 from trajectory_tracking import bagio
-from trajectory_tracking.errors import TrackingError
+from trajectory_tracking.cli import common
 
 EXIT_VIOLATION = 1
-EXIT_ERROR = 2
+EXIT_ERROR = common.EXIT_BAD_INPUT
 
 
-def _positive(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text!r}")
-    return v
+def number_arg(ok: Callable[[float], bool], requirement: str) -> Callable[[str], float]:
+    """Argument type: a finite number with ``ok(value)``, else ``must be <requirement>, got ...``."""
+
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
+        if not (math.isfinite(v) and ok(v)):
+            raise argparse.ArgumentTypeError(f"must be {requirement}, got {text!r}")
+        return v
+
+    return parse
 
 
-def _nonneg(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number, got {text!r}") from None
-    if not (math.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}")
-    return v
+positive = number_arg(lambda v: v > 0, "a finite number > 0")
+"""Argument type: a finite number ``> 0``."""
+nonneg = number_arg(lambda v: v >= 0, "a finite number >= 0")
+"""Argument type: a finite number ``>= 0``."""
+finite = number_arg(lambda v: True, "finite")
+"""Argument type: a finite number."""
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser."""
-    ap = argparse.ArgumentParser(
+    """The argument parser (a :class:`common.Parser`: a bad argument is one ``error:`` line, exit 2)."""
+    ap = common.Parser(
         prog="report",
         description=__doc__.split("\n\n")[0],
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     ap.add_argument("bag", help="a ROS 1 bag recorded by record.launch (or made by hardware_to_bag)")
     ap.add_argument("--out", help="output directory (default: next to the bag, named after it)")
-    ap.add_argument("--epsilon", type=_positive, help="tolerance ε [m] (default: the executor's, else 0.05)")
+    ap.add_argument("--epsilon", type=positive, help="tolerance ε [m] (default: the executor's, else 0.05)")
     ap.add_argument(
         "--fail-on-violation",
         action="store_true",
@@ -64,18 +67,18 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ap.add_argument(
         "--bound-tolerance",
-        type=_nonneg,
+        type=nonneg,
         default=0.005,
         help="the error breaks the bound only by more than this [m] (default 0.005)",
     )
     ap.add_argument(
-        "--v-max", type=_positive, help="linear velocity limit [m/s] (default: status, else 0.22)"
+        "--v-max", type=positive, help="linear velocity limit [m/s] (default: status, else 0.22)"
     )
     ap.add_argument(
-        "--w-max", type=_positive, help="angular velocity limit [rad/s] (default: status, else 2.84)"
+        "--w-max", type=positive, help="angular velocity limit [rad/s] (default: status, else 2.84)"
     )
-    ap.add_argument("--l", type=_positive, help="base-point offset ℓ [m] (default: status, else 0.0476)")
-    ap.add_argument("--rate-hz", type=_positive, help="nominal command rate [Hz] (default: status, else 120)")
+    ap.add_argument("--l", type=positive, help="base-point offset ℓ [m] (default: status, else 0.0476)")
+    ap.add_argument("--rate-hz", type=positive, help="nominal command rate [Hz] (default: status, else 120)")
     ap.add_argument(
         "--pose-topic", default=bagio.RAW_ZB, help=f"measured base point (default {bagio.RAW_ZB})"
     )
@@ -86,7 +89,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Optional[List[str]] = None) -> int:
     """Run the command; see the module docstring."""
-    args = build_parser().parse_args(argv)
+    args = common.parse_args(build_parser(), argv)
+    if args is None:
+        return EXIT_ERROR
     from trajectory_tracking import report as rp
 
     params = rp.ReportParams(
@@ -105,12 +110,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         rep = rp.analyse(bag, params)
         metrics_path = rp.write_metrics(rep, out / "metrics.json")
         figures = [] if args.no_figures else rp.write_figures(rep, out, title=bag_path.name)
-    except TrackingError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_ERROR
-    except OSError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return EXIT_ERROR
+    except common.INPUT_ERRORS as exc:
+        return common.report(exc)
     m = rep.metrics
     if not args.quiet:
         rate = m["command_rate"]
