@@ -76,6 +76,16 @@ def _check_e_norm(e_norm: ArrayLike, name: str) -> None:
     require(ok, name, f"must be finite and >= 0, got {e_norm!r}")
 
 
+def _check_p_k_open(p_k: ArrayLike) -> FloatArray:
+    pk = np.asarray(p_k, dtype=float)
+    require(bool(np.all((pk > 0.0) & (pk < 1.0))), "p_k", f"must be in (0, 1), got {p_k!r}")
+    return pk
+
+
+def _check_p(p: float) -> None:
+    require(math.isfinite(p) and 0.0 <= p < 1.0, "p", f"must be in [0, 1), got {p!r}")
+
+
 def _check_b2(b2: ArrayLike) -> None:
     require(bool(np.all(np.asarray(b2, dtype=float) >= 0.0)), "b2", f"must be >= 0 (4.15), got {b2!r}")
 
@@ -142,7 +152,7 @@ def p_k(p_min: ArrayLike, p: float) -> Any:
     Raises:
         ParameterError: ``p`` not in ``[0, 1)``.
     """
-    require(math.isfinite(p) and 0.0 <= p < 1.0, "p", f"must be in [0, 1), got {p!r}")
+    _check_p(p)
     return np.minimum(np.asarray(p_min, dtype=float) + p, P_CAP)[()]
 
 
@@ -212,8 +222,7 @@ def b_coefficients(eta1: float, p_k: ArrayLike, v_r: float, n_w_max: float) -> T
     _pos(eta1, "eta1")
     _nonneg(v_r, "v_r")
     _nonneg(n_w_max, "n_w_max")
-    pk = np.asarray(p_k, dtype=float)
-    require(bool(np.all((pk > 0.0) & (pk < 1.0))), "p_k", f"must be in (0, 1), got {p_k!r}")
+    pk = _check_p_k_open(p_k)
     b1 = eta1 * (1.0 - pk) / pk
     b2 = (v_r + eta1 / pk) * n_w_max / 2.0
     return b1[()], np.asarray(b2)[()]
@@ -327,8 +336,7 @@ def guaranteed_decrease(eta1: float, p_k: ArrayLike, v_r: float, n_w_max: float)
     _pos(eta1, "eta1")
     _nonneg(v_r, "v_r")
     _nonneg(n_w_max, "n_w_max")
-    pk = np.asarray(p_k, dtype=float)
-    require(bool(np.all((pk > 0.0) & (pk < 1.0))), "p_k", f"must be in (0, 1), got {p_k!r}")
+    pk = _check_p_k_open(p_k)
     if n_w_max == 0.0:
         return np.full(pk.shape, np.inf)[()]
     return (eta1**2 * (1.0 - pk) ** 2 / (2.0 * n_w_max * (v_r * pk * pk + eta1 * pk)))[()]
@@ -394,10 +402,8 @@ def _piecewise_bound(
 ) -> Any:
     """(4.14) for ``0 ≤ τ ≤ t_f − t_k``, ``η₁ τ + b₂ τ²`` after (ê = 0 then: ‖e‖ = ‖Δ‖, cf. (4.24))."""
     ta = np.asarray(tau, dtype=float)
-    b1a = np.asarray(b1, dtype=float)
-    b2a = np.asarray(b2, dtype=float)
-    before = np.asarray(e_k, dtype=float) - b1a * ta + b2a * ta * ta  # (4.14)
-    after = eta1 * ta + b2a * ta * ta
+    before = e_upper(ta, 0.0, e_k, b1, b2)  # (4.14)
+    after = eta1 * ta + np.asarray(b2, dtype=float) * ta * ta
     return np.where(ta <= np.asarray(span, dtype=float), before, after)[()]
 
 
@@ -481,7 +487,7 @@ class IntermittentPolicy:
             "n_v_max and n_w_max cannot both be 0 (η1 = 0 makes t_f infinite in (4.16))",
         )
         _pos(epsilon, "epsilon")
-        require(math.isfinite(p) and 0.0 <= p < 1.0, "p", f"must be in [0, 1), got {p!r}")
+        _check_p(p)
         require(
             n_w_max > 0.0 or p > 0.0, "p", "must be > 0 when n_w_max = 0 (p_min = 0 would give t_f = t_k)"
         )

@@ -804,10 +804,9 @@ def simulate(
                     plan = policies[gi].plan(np.full(len(ii), ref.t[s]), e_h[s, ii])
                     t_f[ii] = plan.t_f
                     # (4.7): u = ê(t_k) / (t_f − t_k), ê(t_k) = e(t_k)
-                    span = np.asarray(plan.t_f) - ref.t[s]
-                    inv = np.where(span > 0, 1.0 / np.where(span > 0, span, 1.0), 0.0)
-                    ux[ii] = ex[ii] * inv
-                    uy[ii] = ey[ii] * inv
+                    u_k = intermittent.optimal_u(np.stack((ex[ii], ey[ii]), axis=-1), ref.t[s], ref.t[s],
+                                                 plan.t_f)
+                    ux[ii], uy[ii] = u_k[:, 0], u_k[:, 1]
                     # t_{k+1} rounded down to a sample, at least one step ahead
                     nxt = np.floor((np.asarray(plan.t_next) - ref.t[0]) / h + 1e-9)
                     next_idx[ii] = np.maximum(np.minimum(nxt, S), s + 1).astype(int)
