@@ -70,8 +70,9 @@ def plot_error(ax: Any, res: SimResult, group: Optional[int] = None, color: str 
     alpha = 1.0 if len(rows) == 1 else 0.35
     for n, i in enumerate(rows):
         ax.plot(res.t, res.e_norm[i], color=color, lw=1.0, alpha=alpha, label=label if n == 0 else None)
-    if res.bound is not None and len(rows):
-        valid = rows[res.bound_valid[rows]]
+    if len(rows):
+        valid = rows[res.bound_valid[rows]] if res.bound is not None else rows[:0]
+        why = sorted({res.bound_reason[int(g)] for g in np.unique(res.group[rows])} - {""})
         if len(valid) and bool(res.bound_exact[valid].all()):
             plot_exact(ax, res, valid, label=bound_label)
         elif len(valid):
@@ -84,7 +85,7 @@ def plot_error(ax: Any, res: SimResult, group: Optional[int] = None, color: str 
                 env = res.bound[valid].max(axis=0)
             ax.plot(res.t, env, label=lab, **BOUND_STYLE)
             plot_allowance(ax, res, drawn, env, group)
-        elif group is not None and res.bound_reason[group]:
+        elif why:  # the bound does not exist (e.g. Lemma 6's constants): say so, draw nothing
             ax.plot([], [], " ", label=f"no {res.bound_kind or 'bound'}: see JSON")
     if epsilon is not None:
         ax.axhline(epsilon, color="tab:green", ls=":", lw=1.2, label=f"ε = {epsilon:g} m")

@@ -342,3 +342,28 @@ def test_noise_rejects_bad_l(relative_to: str) -> None:
                  lambda: nz.scale(xi, xi, np.ones(2), 0.0)):
         with pytest.raises(ParameterError, match=r"^l:"):
             call()
+
+
+def test_missing_bound_is_reported_on_the_plot(circle) -> None:
+    # heading noise so large that θ_e may exceed π/2: Lemma 6 has no bound for any trial, so
+    # res.bound is None; the error plot said nothing then (the notice needed some valid bound)
+    mpl = pytest.importorskip("matplotlib")
+    mpl.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from trajectory_tracking.plotting import plot_error
+
+    res = simulate(circle, "robust", l=L, k=1.0, m=1.0, noise=NoiseModel(a=0.0, b=200.0),
+                   delay_steps=3, seed=SEED)
+    assert res.bound is None and res.bound_reason[0]
+    fig, ax = plt.subplots()
+    try:
+        for group in (None, 0):
+            ax.clear()
+            plot_error(ax, res, group)
+            labels = ax.get_legend_handles_labels()[1]
+            assert any(lab.startswith("no (3.8)") for lab in labels), labels
+            ys = [np.asarray(line.get_ydata(), dtype=float) for line in ax.get_lines()]
+            assert all(np.isfinite(y).all() for y in ys)
+    finally:
+        plt.close(fig)
