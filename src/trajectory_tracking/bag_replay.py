@@ -45,23 +45,9 @@ TOLERANCES: Dict[str, Dict[str, float]] = {
     # already moves the median by ~5e-5 m/s); p99: the ticks next to an ambiguous pose order
     # or an unrecorded tick time (measured 2e-10 m/s, 3e-7 rad/s; 3e-4 rad/s in a loaded run);
     # max: a tick whose time is not in the bag at all (a recorder or executor stall on the
-    # 2-core machine; measured 2e-3 m/s, 1.8e-2 rad/s)
-    "closed_loop": {
-        "dv_p50": 1e-6,
-        "dw_p50": 1e-6,
-        "dv_p99": 1e-5,
-        "dw_p99": 1e-3,
-        "dv_max": 5e-3,
-        "dw_max": 5e-2,
-    },
-    "intermittent": {
-        "dv_p50": 1e-6,
-        "dw_p50": 1e-6,
-        "dv_p99": 1e-5,
-        "dw_p99": 1e-3,
-        "dv_max": 5e-3,
-        "dw_max": 5e-2,
-    },
+    # 2-core machine; measured 2e-3 m/s, 1.8e-2 rad/s); the same for both modes
+    mode: {"dv_p50": 1e-6, "dw_p50": 1e-6, "dv_p99": 1e-5, "dw_p99": 1e-3, "dv_max": 5e-3, "dw_max": 5e-2}
+    for mode in ("closed_loop", "intermittent")
 }
 
 #: A ``cmd_vel`` message and the request of the same tick are at most this far apart [s].
