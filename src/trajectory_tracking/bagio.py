@@ -26,13 +26,14 @@ when both exist (the tests use it).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import struct
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -328,6 +329,25 @@ def _open_reader(path: str) -> Any:
     return reader
 
 
+@contextlib.contextmanager
+def _bag_errors(path: PathLike, action: str, *closing: Any) -> Iterator[None]:
+    """Errors of a block that reads (or copies) a bag, and its clean-up.
+
+    A :class:`BagError` passes, anything else (rosbags' own errors, a truncated message) becomes
+    :class:`BagUnreadableError` naming the bag and ``action``; ``closing`` (the reader, the
+    writer) are closed at the end in any case.
+    """
+    try:
+        yield
+    except BagError:
+        raise
+    except Exception as exc:
+        raise BagUnreadableError(f"{path}: cannot {action} the bag ({type(exc).__name__}: {exc})") from None
+    finally:
+        for c in closing:
+            c.close()
+
+
 def bag_topics(path: PathLike) -> Dict[str, Tuple[str, int]]:
     """Topics of a bag without reading the messages: topic -> (type, message count).
 
@@ -373,7 +393,7 @@ def read_bag(
     spath = os.fspath(path)
     serde = _serde()
     reader = _open_reader(spath)
-    try:
+    with _bag_errors(spath, "read", reader):
         types: Dict[str, str] = {}
         counts: Dict[str, int] = {}
         for conn in reader.connections:
@@ -435,12 +455,6 @@ def read_bag(
                     a["fields"].setdefault(k, []).append(v)
                 if conn.msgtype == "std_msgs/msg/String":
                     a["text"].append(str(msg.data))
-    except BagError:
-        raise
-    except Exception as exc:
-        raise BagUnreadableError(f"{spath}: cannot read the bag ({type(exc).__name__}: {exc})") from None
-    finally:
-        reader.close()
     data: Dict[str, TopicData] = {}
     for name, a in acc.items():
         has_header = _EXTRACT.get(types[name], (False, None))[0]
@@ -761,7 +775,7 @@ def rewrite_bag(
         writer.set_compression(getattr(writer.CompressionFormat, formats[compression]))
     counts: Dict[str, int] = {}
     last: Dict[str, float] = {}
-    try:
+    with _bag_errors(src, "copy", reader, writer):
         writer.open()
         conns = [c for c in reader.connections if wanted is None or normalize_topic(c.topic) in wanted]
         out_conn: Dict[int, Any] = {}
@@ -784,11 +798,4 @@ def rewrite_bag(
                 last[name] = t
                 writer.write(out_conn[c.id], ts, raw)
                 counts[name] = counts.get(name, 0) + 1
-    except BagError:
-        raise
-    except Exception as exc:
-        raise BagUnreadableError(f"{src}: cannot copy the bag ({type(exc).__name__}: {exc})") from None
-    finally:
-        reader.close()
-        writer.close()
     return counts
