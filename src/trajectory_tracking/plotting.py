@@ -75,7 +75,7 @@ def plot_error(ax: Any, res: SimResult, group: Optional[int] = None, color: str 
         why = sorted({res.bound_reason[int(g)] for g in np.unique(res.group[rows])} - {""})
         if len(valid) and bool(res.bound_exact[valid].all()):
             plot_exact(ax, res, valid, label=bound_label)
-        elif len(valid):
+        elif len(valid) and res.bound is not None:
             lab = bound_label or f"bound {res.bound_kind}"
             if res.controller == "intermittent":  # the bound restarts at each trial's triggers
                 drawn = valid[:1]
