@@ -501,7 +501,7 @@ class IntermittentPolicy:
         self.eta1 = eta1(n_v_max, n_w_max, l)
 
     def plan(self, t_k: ArrayLike, e_k_norm: ArrayLike) -> TriggerPlan:
-        """Decide ``p_k``, ``t_f`` and the next trigger from the measurement at ``t_k``.
+        """Decide ``p_k``, ``t_f`` (4.16), ``b₁``, ``b₂`` (4.15), the next trigger (4.18) or (4.22)-(4.24).
 
         Args:
             t_k: trigger time [s] (scalar or per trial).

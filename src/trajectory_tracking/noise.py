@@ -153,7 +153,7 @@ class NoiseModel:
         return float(self.a * v_cmd_max), float(self.b * w_cmd_max)
 
     def bounds_per_step(self, v_r: np.ndarray, l: float) -> Tuple[np.ndarray, np.ndarray]:  # noqa: E741
-        """Per-step bounds ``n̄_v(t)``, ``n̄_w(t)`` for the ``absolute``/``reference`` modes.
+        """Per-step bounds ``n̄_v(t)``, ``n̄_w(t)`` of (3.1) for the ``absolute``/``reference`` modes.
 
         Args:
             v_r: reference speed per step [m/s], shape ``(steps,)``.

@@ -188,7 +188,7 @@ class HeadingEstimator:
         return (self.delay_steps + 1) * self.h
 
     def estimate(self, newest_sample: ArrayLike) -> Any:
-        """Return ``θ̂[t]`` given the newest delivered sample ``p[t − d]``.
+        """Return ``θ̂[t]`` (3.6) given the newest delivered sample ``p[t − d]``.
 
         Args:
             newest_sample: position sample [m], shape ``(*shape, 2)``.
