@@ -207,6 +207,20 @@ class RollingStats:
             return None
         return float(np.percentile(np.fromiter(self._buf, dtype=float), q))
 
+    def percentiles(self, qs: Sequence[float], center: Optional[float] = None) -> Optional[List[float]]:
+        """Several percentiles (0..100) at once (one copy of the samples), ``None`` when empty.
+
+        Args:
+            qs: the percentiles wanted.
+            center: when given, the percentiles of ``|sample − center|`` (e.g. the period jitter).
+        """
+        if not self._buf:
+            return None
+        a = np.fromiter(self._buf, dtype=float, count=len(self._buf))
+        if center is not None:
+            a = np.abs(a - center)
+        return [float(x) for x in np.percentile(a, qs)]
+
     def max(self) -> Optional[float]:
         """Largest kept sample, ``None`` when empty."""
         return max(self._buf) if self._buf else None

@@ -14,6 +14,7 @@ from trajectory_tracking.executor import (
     Command,
     Executor,
     ExecutorParams,
+    RollingStats,
     propagate_unicycle,
     to_json,
     write_run_outputs,
@@ -691,3 +692,18 @@ def test_node_loop_parameters_out_of_range_are_errors(monkeypatch: pytest.Monkey
     # status/reference/marker throttles: due after the period, and at once after a backwards jump
     assert node._due(10.1, 10.0, 0.1 - 1e-12) and not node._due(10.05, 10.0, 0.1)
     assert node._due(9.5, 10.0, 0.1)
+
+
+def test_rolling_stats_percentiles_at_once() -> None:
+    """``percentiles`` (the node's 10 Hz status) equals the single-percentile calls, also centred."""
+    rng = np.random.default_rng(3)
+    st = RollingStats(500)
+    assert st.percentiles((50, 99)) is None
+    for x in rng.normal(1 / 120, 1e-4, 800):
+        st.add(float(x))
+    st.add(float("nan"))  # ignored
+    kept = np.array(list(st._buf))
+    assert kept.size == 500
+    assert st.percentiles((50, 99, 100)) == [st.percentile(50), st.percentile(99), st.percentile(100)]
+    jit = st.percentiles((50, 99, 100), center=1 / 120)
+    assert jit == [float(np.percentile(np.abs(kept - 1 / 120), q)) for q in (50, 99, 100)]

@@ -68,7 +68,6 @@ import threading
 import time
 from typing import Any, Dict, List, Optional
 
-import numpy as np
 import rospy
 from geometry_msgs.msg import Point, PointStamped, PoseStamped, Twist
 from nav_msgs.msg import Path
@@ -349,30 +348,25 @@ class ExecutorNode:
         """The executor's status plus the node's timing statistics."""
         with self.lock:
             st = self.ex.status(now)
-        ms = 1e3
-        period = 1.0 / self.params.rate_hz
+        # one copy of each sample buffer (8192 periods, 4096 latencies) at 10 Hz, not six
         p50 = self.period_stats.percentile(50)
+        jit = self.period_stats.percentiles((50, 99, 100), center=1.0 / self.params.rate_hz) or [None] * 3
+        lat = self.latency_stats.percentiles((50, 99)) or [None] * 2
         st.update({
             "rate_hz_achieved": (self.n_ticks - 1) / (self.last_tick_mono - self.t_first_mono)
             if self.n_ticks > 1 and self.last_tick_mono and self.t_first_mono
             and self.last_tick_mono > self.t_first_mono else None,
-            "period_ms_p50": p50 * ms if p50 is not None else None,
-            "period_jitter_ms_p50": self._jitter_pct(50, period),
-            "period_jitter_ms_p99": self._jitter_pct(99, period),
-            "period_jitter_ms_max": self._jitter_pct(100, period),
-            "latency_ms_p50": _ms(self.latency_stats.percentile(50)),
-            "latency_ms_p99": _ms(self.latency_stats.percentile(99)),
+            "period_ms_p50": _ms(p50),
+            "period_jitter_ms_p50": _ms(jit[0]),
+            "period_jitter_ms_p99": _ms(jit[1]),
+            "period_jitter_ms_max": _ms(jit[2]),
+            "latency_ms_p50": _ms(lat[0]),
+            "latency_ms_p99": _ms(lat[1]),
             "latency_samples": self.latency_stats.count,
             "loop": self.loop_kind,
             "ros_time": now,
         })
         return st
-
-    def _jitter_pct(self, q: float, period: float) -> Optional[float]:
-        buf = list(self.period_stats._buf)
-        if not buf:
-            return None
-        return float(np.percentile(np.abs(np.asarray(buf) - period), q)) * 1e3
 
     def publish_status(self, now: float) -> None:
         """Publish ``executor/status`` (strict JSON)."""
