@@ -740,8 +740,9 @@ def simulate(
     # robust: direction history and cumulative commanded rotation h Σ w
     if controller == "robust":
         wcum = np.zeros((S + 1, T))  # h Σ_{i<s} w[i]
-    # open loop / intermittent: internal noiseless model (centroid form) and its heading
-    mx, my, mth = xc.copy(), yc.copy(), th.copy()
+    # open loop / intermittent: the heading θ̂ of the internal noiseless model (4.1). Its position
+    # ẑ_b is not needed: the input (4.6) uses θ̂ only, u of (4.7) is fixed at the trigger.
+    mth = th.copy()
     # intermittent state: the plan in force per trial, and a log of every plan
     if controller == "intermittent":
         assert epsilon is not None and p is not None
@@ -797,7 +798,7 @@ def simulate(
             fire = next_idx == s
             if fire.any():
                 idx = np.nonzero(fire)[0]
-                mx[idx], my[idx], mth[idx] = xc[idx], yc[idx], th[idx]  # exact state at t_k: Δ(t_k) = 0
+                mth[idx] = th[idx]  # exact state at t_k: Δ(t_k) = 0
                 trig[s, idx] = True
                 for gi in np.unique(group[idx]):
                     ii = idx[group[idx] == gi]
@@ -847,8 +848,8 @@ def simulate(
         xc_n, yc_n, th_n = _step(integrator, xc, yc, th, v + nv, w + nw, h, l)
         if controller == "robust":
             wcum[s + 1] = wcum[s] + h * w
-        elif controller in ("open_loop", "intermittent"):  # the noiseless model (4.1)
-            mx, my, mth = _step(integrator, mx, my, mth, v, w, h, l)
+        elif controller in ("open_loop", "intermittent"):  # the noiseless model (4.1): θ̂' = w
+            mth = mth + h * w  # the heading of every integrator's step (w held over the step)
         xc, yc, th = xc_n, yc_n, th_n
 
     # back to (T, S, ...) (views of the time-major buffers)
