@@ -221,10 +221,6 @@ class RollingStats:
             a = np.abs(a - center)
         return [float(x) for x in np.percentile(a, qs)]
 
-    def max(self) -> Optional[float]:
-        """Largest kept sample, ``None`` when empty."""
-        return max(self._buf) if self._buf else None
-
     def clear(self) -> None:
         """Forget every sample."""
         self._buf.clear()
@@ -473,8 +469,6 @@ class _Plan:
     t_f: float
     e_hat_k: Tuple[float, float]
     plan: Any = None  # the policy's TriggerPlan
-    e_k: float = 0.0
-    case: int = 1
 
 
 # ---------------------------------------------------------------------- the executor
@@ -505,7 +499,6 @@ class Executor:
         self.trajectory: Optional[Trajectory] = None
         self.k: Optional[float] = None
         self.m: Optional[float] = None
-        self.gains_note = ""
         self.error: Optional[str] = None
         self.counters = _Counters()
         self.log: List[str] = []  # messages for the node to log (drained by pop_log)
@@ -559,7 +552,6 @@ class Executor:
         self._triggers_to_eps: Optional[int] = None
         self._lemma9_n: Optional[int] = None
         self._start_requested = False
-        self._last_cmd = (0.0, 0.0)
 
     def set_trajectory(self, trajectory: Trajectory, fatal: bool = True) -> None:
         """Install a trajectory and choose the gains (2.18); only when not running.
@@ -597,7 +589,6 @@ class Executor:
             raise
         self.trajectory = trajectory
         self.k, self.m = k, m
-        self.gains_note = note
         self.log.append(note)
         segs = trajectory.segments()
         self._seg_starts = [s.t_start for s in segs]
@@ -675,7 +666,6 @@ class Executor:
         if not h or h[-1][0] != t:
             return False
         h[-1] = (t, float(v), float(w))
-        self._last_cmd = (float(v), float(w))
         return True
 
     # ------------------------------------------------------------------ inputs
@@ -1035,7 +1025,7 @@ class Executor:
             zb_hat = (x + p.l_m * math.cos(th), y + p.l_m * math.sin(th))
             e = (float(zr[0] - zb_hat[0]), float(zr[1] - zb_hat[1]))
             if trigger:
-                self._plan_trigger(now, e, float(np.linalg.norm(zr_dot)))
+                self._plan_trigger(now, e)
             u = self._optimal_u(now)
             v, w = continuous_control(th, p.l_m, (zr_dot[0] + u[0], zr_dot[1] + u[1]), (0.0, 0.0), 1.0, 0.0)
             bound = self._e_upper(now)
@@ -1092,8 +1082,7 @@ class Executor:
         if p.mode == "intermittent":
             assert self._pose is not None
             # the first pose is the measurement at t_0
-            self._plan_trigger(now, (float(traj.xy[0][0] - zb[0]), float(traj.xy[0][1] - zb[1])),
-                               float(np.linalg.norm(traj.velocity()[0])))
+            self._plan_trigger(now, (float(traj.xy[0][0] - zb[0]), float(traj.xy[0][1] - zb[1])))
             self._awaiting = False
 
     def _rebase_after_stop(self, now: float) -> None:
@@ -1197,7 +1186,6 @@ class Executor:
                 h[-1] = (now, vc, wc)
             while h and h[0][0] < now - self.params.history_s:
                 h.popleft()
-        self._last_cmd = (vc, wc)
         en = e_norm if e_norm is not None and math.isfinite(e_norm) else None
         return Command(v=vc, w=wc, state=self.state, e_norm=en, reason=reason,
                        t=self._tau, saturated=saturated)
@@ -1267,7 +1255,7 @@ class Executor:
             self.counters.requests += 1
         return due
 
-    def _plan_trigger(self, now: float, e_hat: Tuple[float, float], v_r: float) -> None:
+    def _plan_trigger(self, now: float, e_hat: Tuple[float, float]) -> None:
         """A measurement came in: plan the next trigger with the policy (4.16)-(4.24)."""
         e_k = math.hypot(*e_hat)
         self.counters.triggers += 1
@@ -1279,16 +1267,15 @@ class Executor:
             t_next = now + self.params.request_retry_s  # never a request storm
         if not (math.isfinite(t_f) and t_f >= now):
             t_f = now
-        case = 2 if e_k <= self.params.epsilon_m else 1
         if self._lemma9_n is None and pol is not None:
             try:
                 self._lemma9_n = int(pol.triggers_needed(e_k))  # Lemma 9 from the first measurement
             except TrackingError:
                 self._lemma9_n = None
-        if case == 2 and self._eps_reached_t is None:
+        if e_k <= self.params.epsilon_m and self._eps_reached_t is None:  # case 2 of the policy
             self._eps_reached_t = now
             self._triggers_to_eps = self.counters.triggers
-        self._plan = _Plan(t_k=now, t_next=t_next, t_f=t_f, e_hat_k=e_hat, plan=plan, e_k=e_k, case=case)
+        self._plan = _Plan(t_k=now, t_next=t_next, t_f=t_f, e_hat_k=e_hat, plan=plan)
 
     def _optimal_u(self, now: float) -> Tuple[float, float]:
         """(4.7): ``u = ê(t_k) / (t_f − t_k)`` on ``[t_k, t_f]``, 0 after."""

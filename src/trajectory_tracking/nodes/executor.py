@@ -164,7 +164,6 @@ class ExecutorNode:
         self.lock = threading.RLock()
         self.pub_lock = threading.Lock()  # orders the loop's cmd_vel against the shutdown zeros
         self.stopping = False
-        self.exit_code = 0
         self.done = threading.Event()
         self.pub_cmd = pub_cmd
         self.pub_status = pub_status
@@ -211,7 +210,6 @@ class ExecutorNode:
         self.last_tick_mono: Optional[float] = None
         self.phase_err = 0.0
         self.next_deadline: Optional[float] = None
-        self.last_cmd: Any = None
         self.finished_handled = False
         self.req_seq = 0
         self.last_status = self.last_ref = self.last_markers = -1e9
@@ -319,7 +317,6 @@ class ExecutorNode:
             self.pub_tick.publish(Header(seq=self.n_ticks, stamp=rospy.Time.from_sec(now)))
         if cmd.new_pose and self.latest_arrival_mono is not None:
             self.latency_stats.add(time.monotonic() - self.latest_arrival_mono)
-        self.last_cmd = cmd
         if cmd.request:
             self.req_seq += 1
             h = Header(seq=self.req_seq, stamp=rospy.Time.from_sec(now), frame_id=self.frame_id)
@@ -692,7 +689,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     rospy.on_shutdown(node.on_shutdown)
     zero_before_xmlrpc_shutdown(node.on_shutdown)
     node.spin()
-    return node.exit_code
+    return 0
 
 
 if __name__ == "__main__":  # pragma: no cover
