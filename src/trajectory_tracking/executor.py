@@ -263,7 +263,8 @@ class ExecutorParams:
         estimate_gain: ``estimate`` heading: weight of a new direction-of-travel reading, in ``(0, 1]``.
         estimate_min_step_m: ``estimate`` heading: smallest base-point displacement between two
             samples that gives a direction reading [m], ``> 0``.
-        history_s: length of the command history kept for age compensation [s], ``> 0``.
+        history_s: length of the command history kept for age compensation [s], ``> pose_timeout_s``
+            plus one period (a pose of any usable age must find the command in force at its stamp).
     """
 
     mode: str = "closed_loop"
@@ -379,6 +380,10 @@ class ExecutorParams:
                 f"must be > 0, got {self.estimate_min_step_m!r}")
         require(_finite(self.history_s) and self.history_s > 0, "history_s",
                 f"must be > 0, got {self.history_s!r}")
+        # age compensation needs the command in force at the stamp of the oldest usable pose
+        require(self.history_s > self.pose_timeout_s + 1.0 / self.rate_hz, "history_s",
+                f"must be > pose_timeout_s + one period ({self.pose_timeout_s:g} + {1.0 / self.rate_hz:.4g}"
+                f" s: older commands are needed to predict a pose of that age), got {self.history_s!r}")
 
     @property
     def limits(self) -> RobotLimits:

@@ -139,6 +139,7 @@ def test_yaw_from_quaternion() -> None:
     ("l_m", 0.0), ("l_m", -0.1), ("k", 0.0), ("k", -1.0), ("p", 1.0), ("p", -0.1), ("epsilon_m", 0.0),
     ("rate_hz", 0.0), ("rate_hz", -5.0), ("pose_timeout_s", 0.0), ("m", -1.0), ("v_max_mps", float("nan")),
     ("mode", "fast"), ("heading_source", "compass"), ("start_on", "never"), ("k", "abc"),
+    ("history_s", 0.5),  # not beyond pose_timeout_s (0.5 s) + a period: a usable pose could not be predicted
 ])
 def test_bad_parameters_name_the_parameter(name: str, value: object) -> None:
     with pytest.raises(ParameterError) as info:
