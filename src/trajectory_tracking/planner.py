@@ -463,8 +463,14 @@ def step_speed(
 
     Returns:
         ``(new_speed, reason)``: ``reason`` says why the press was refused or limited (else ``None``).
+
+    Raises:
+        ParameterError: ``step`` or ``v_min`` not finite and ``> 0``, ``speed`` NaN or negative, ``cap`` NaN.
     """
-    require(step > 0, "speed_step", f"must be > 0, got {step!r}")
+    require(math.isfinite(step) and step > 0, "speed_step", f"must be > 0, got {step!r}")
+    require(math.isfinite(speed) and speed >= 0, "speed", f"must be >= 0, got {speed!r}")
+    require(math.isfinite(v_min) and v_min > 0, "speed_min", f"must be > 0, got {v_min!r}")
+    require(not math.isnan(cap), "cap", "must not be NaN")
     # Next point of the step grid in the pressed direction, so presses give round numbers; a speed
     # within 0.1 % of a step of a grid point (e.g. a loaded segment's 0.0699999 m/s) counts as on it.
     if direction > 0:

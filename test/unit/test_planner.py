@@ -217,3 +217,14 @@ def test_clean_polyline_rejects_bad_step(step):
     # a NaN spacing compared False everywhere and silently dropped every point but the first
     with pytest.raises(ParameterError, match="min_step_m"):
         clean_polyline([[0.0, 0.0], [1.0, 0.0]], step)
+
+
+@pytest.mark.parametrize(
+    "args, name",
+    [((math.nan, 1, 0.005, 0.005, 0.2), "speed"), ((0.05, 1, math.nan, 0.005, 0.2), "speed_step"),
+     ((0.05, 1, 0.005, 0.0, 0.2), "speed_min"), ((0.05, 1, 0.005, 0.005, math.nan), "cap")],
+)
+def test_step_speed_rejects_bad_numbers(args, name):
+    # a NaN speed raised "cannot convert float NaN to integer" from math.floor
+    with pytest.raises(ParameterError, match=f"^{name}:"):
+        step_speed(*args)
