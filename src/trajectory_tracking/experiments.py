@@ -501,7 +501,7 @@ def experiment_4_run(
         l=EXP4_L_M,
         k=EXP4_K,
         m=EXP4_M,
-        dt=None,
+        dt=EXP4_H_S,  # the delays are in steps: δ = d h needs the thesis' h whatever traj's period
         noise=exp4_noise_levels(),
         delay_steps=list(EXP4_DELAY_STEPS),
         trials=trials,
@@ -527,8 +527,8 @@ def experiment_4(
         pl.plot_error(ax[1, gi], obs, gi, color=LEVEL_COLORS[gi], bound_label="(3.8), observed n̄")
         ax[1, gi].legend(fontsize=7)
     fig.suptitle(
-        f"Experiment 4 (thesis Fig 3.3): lane change, ℓ = 2, k = 2, m = 5, h = 0.08 s, "
-        f"{trials} trials per level"
+        f"Experiment 4 (thesis Fig 3.3): lane change, ℓ = {EXP4_L_M:g}, k = {EXP4_K:g}, m = {EXP4_M:g},"
+        f" h = {res.params['h']:g} s, {trials} trials per level"
     )
     pl.save(fig, out_dir / "exp4_lane_change.png")
     levels = []
