@@ -186,3 +186,11 @@ def test_circle_rejects_bad_parameters(kwargs, name):
     # NaN gave "cannot convert float NaN to integer", speed 0 a ZeroDivisionError, radius 0 a NaN path
     with pytest.raises(ParameterError, match=f"^{name}:"):
         generate.circle(**kwargs)
+
+
+def test_unknown_names_are_parameter_errors(tmp_path):
+    # write_all / check_all raised a bare KeyError
+    with pytest.raises(ParameterError, match="names: unknown trajectory 'nope'"):
+        generate.write_all(tmp_path, ["nope"])
+    with pytest.raises(ParameterError, match="names"):
+        generate.check_all(tmp_path, ["nope"])
