@@ -49,7 +49,7 @@ def check_l(l: ArrayLike) -> None:  # noqa: E741  (thesis name)
     require(
         bool(np.all(np.isfinite(la)) and np.all(la > 0.0)),
         "l",
-        f"l must be > 0 (J(θ) is singular at l = 0), got {l!r}",
+        f"must be > 0 (J(θ) is singular at l = 0), got {l!r}",
     )
 
 

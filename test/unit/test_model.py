@@ -84,7 +84,7 @@ def test_wrap_angle() -> None:
 def test_l_must_be_positive(l: float) -> None:
     with pytest.raises(ParameterError, match="l"):
         jacobian(0.0, l)
-    with pytest.raises(ParameterError, match="l must be > 0"):
+    with pytest.raises(ParameterError, match=r"^l: must be > 0"):
         jacobian_inv(0.0, l)
     with pytest.raises(ParameterError, match="l"):
         RobotLimits(v_max=1.0, w_max=1.0, l=l)
