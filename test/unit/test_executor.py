@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from typing import List, Optional, Tuple
 
 import numpy as np
@@ -680,16 +681,15 @@ def test_node_loop_parameters_out_of_range_are_errors(monkeypatch: pytest.Monkey
     from trajectory_tracking.errors import TrackingError
 
     node = pytest.importorskip("trajectory_tracking.nodes.executor")
-    values = {"~catchup_s": -0.1, "~phase_lock_max_us": -150.0, "~status_rate_hz": 0.0, "~pull_in_us": 0.0}
-    monkeypatch.setattr(rospy, "get_param", lambda name, default=None: values.get(name, default))
-    with pytest.raises(TrackingError, match=r"~catchup_s: must be >= 0"):
-        node._param_at_least("catchup_s", 0.5, 0.0)
-    with pytest.raises(TrackingError, match=r"~phase_lock_max_us: must be >= 0"):
-        node._param_at_least("phase_lock_max_us", 150.0, 0.0)
-    with pytest.raises(TrackingError, match=r"~status_rate_hz: must be > 0"):
-        node._param_at_least("status_rate_hz", 10.0, 0.0, strict=True)
-    assert node._param_at_least("pull_in_us", 2000.0, 0.0) == 0.0  # 0 disables the pull-in
-    assert node._param_at_least("marker_rate_hz", 2.0, 0.0, strict=True) == 2.0
+    for name, value, want in [("catchup_s", -0.1, ">= 0"), ("phase_lock_max_us", -150.0, ">= 0"),
+                              ("pull_in_us", -1.0, ">= 0"), ("phase_lock_target_us", float("nan"), "finite"),
+                              ("status_rate_hz", 0.0, "> 0"), ("marker_rate_hz", -2.0, "> 0"),
+                              ("loop", "fast", "one of monotonic, rate, timer")]:
+        values = {"~" + name: value}
+        monkeypatch.setattr(rospy, "get_param", lambda n, default=None, v=values: v.get(n, default))
+        # the node's own parameters are read before any publisher or subscriber is made
+        with pytest.raises(TrackingError, match=rf"^~{name}: must be {re.escape(want)}"):
+            node.ExecutorNode(None, None)
     # status/reference/marker throttles: due after the period, and at once after a backwards jump
     assert node._due(10.1, 10.0, 0.1 - 1e-12) and not node._due(10.05, 10.0, 0.1)
     assert node._due(9.5, 10.0, 0.1)

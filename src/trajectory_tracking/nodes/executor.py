@@ -84,6 +84,7 @@ from trajectory_tracking.executor import (
     write_run_outputs,
 )
 from trajectory_tracking.model import RobotLimits, clamp_command
+from trajectory_tracking.nodes.common import get_param
 from trajectory_tracking.trajectory import Trajectory, load
 
 EXIT_ERROR = 2
@@ -118,29 +119,6 @@ def _due(now: float, last: float, period: float) -> bool:
     return now < last or now - last >= period
 
 
-def _param_at_least(name: str, default: float, low: float, strict: bool = False) -> float:
-    """A numeric parameter ``>= low`` (``> low`` when ``strict``); else ``TrackingError`` naming it."""
-    val = _param(name, default, float)
-    if not (val > low if strict else val >= low):
-        raise TrackingError(f"~{name}: must be {'>' if strict else '>='} {low:g}, got {val!r}")
-    return float(val)
-
-
-def _param(name: str, default: Any, kind: type) -> Any:
-    raw = rospy.get_param("~" + name, default)
-    if kind is bool:
-        if not isinstance(raw, bool):
-            raise TrackingError(f"~{name}: must be true or false, got {raw!r}")
-        return raw
-    if kind is str:
-        if not isinstance(raw, str):
-            raise TrackingError(f"~{name}: must be a string, got {raw!r}")
-        return raw
-    if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(float(raw)):
-        raise TrackingError(f"~{name}: must be a finite number, got {raw!r}")
-    return float(raw)
-
-
 def trajectory_from_path(msg: Path) -> Trajectory:
     """nav_msgs/Path -> Trajectory: times are the poses' stamps relative to the first.
 
@@ -167,24 +145,23 @@ class ExecutorNode:
         self.done = threading.Event()
         self.pub_cmd = pub_cmd
         self.pub_status = pub_status
-        self.exit_on_error = _param("exit_on_error", True, bool)
-        self.exit_on_finish = _param("exit_on_finish", False, bool)
-        self.output_dir = _param("output_dir", "", str)
-        self.frame_id = _param("frame_id", "world", str)
-        self.loop_kind = _param("loop", "monotonic", str)
-        if self.loop_kind not in ("monotonic", "rate", "timer"):
-            raise TrackingError(f"~loop: must be monotonic, rate or timer, got {self.loop_kind!r}")
-        self.phase_lock = _param("phase_lock", True, bool)
+        self.exit_on_error = get_param("~exit_on_error", True, bool)
+        self.exit_on_finish = get_param("~exit_on_finish", False, bool)
+        self.output_dir = get_param("~output_dir", "", str)
+        self.frame_id = get_param("~frame_id", "world", str)
+        self.loop_kind = get_param("~loop", "monotonic", str, choices=("monotonic", "rate", "timer"))
+        self.phase_lock = get_param("~phase_lock", True, bool)
         # out of range is an error naming the parameter (a negative phase_lock_max_us would
         # shift every period, i.e. change the rate), never a silent clamp
-        self.phase_max_s = _param_at_least("phase_lock_max_us", 150.0, 0.0) * 1e-6
-        self.phase_target_s = _param_at_least("phase_lock_target_us", 400.0, 0.0) * 1e-6
-        self.catchup_s = _param_at_least("catchup_s", 0.5, 0.0)
-        self.pull_in_s = _param_at_least("pull_in_us", 2000.0, 0.0) * 1e-6
+        self.phase_max_s = get_param("~phase_lock_max_us", 150.0, minimum=0.0) * 1e-6
+        self.phase_target_s = get_param("~phase_lock_target_us", 400.0, minimum=0.0) * 1e-6
+        self.catchup_s = get_param("~catchup_s", 0.5, minimum=0.0)
+        self.pull_in_s = get_param("~pull_in_us", 2000.0, minimum=0.0) * 1e-6
         self.wake = threading.Event()  # set by a fresh pose to pull the next tick in
-        self.status_period = 1.0 / _param_at_least("status_rate_hz", 10.0, 0.0, strict=True)
-        self.reference_period = 1.0 / _param_at_least("reference_rate_hz", 30.0, 0.0, strict=True)
-        self.marker_period = 1.0 / _param_at_least("marker_rate_hz", 2.0, 0.0, strict=True)
+        rate = functools.partial(get_param, minimum=0.0, exclusive_minimum=True)
+        self.status_period = 1.0 / rate("~status_rate_hz", 10.0)
+        self.reference_period = 1.0 / rate("~reference_rate_hz", 30.0)
+        self.marker_period = 1.0 / rate("~marker_rate_hz", 2.0)
         values = {}
         for name in CONTROL_PARAMS:
             if rospy.has_param("~" + name):
@@ -192,15 +169,15 @@ class ExecutorNode:
         self.params = ExecutorParams.from_mapping(values)  # raises ParameterError naming the parameter
         self.ex = Executor(self.params)
         self.limits = self.params.limits  # the final clamp of every cmd_vel (_twist)
-        self.traj_name = _param("trajectory", "", str)
+        self.traj_name = get_param("~trajectory", "", str)
         # -- the rest of the graph
-        self.pub_req = rospy.Publisher(_param("request_topic", "link/request", str), Header, queue_size=1,
+        self.pub_req = rospy.Publisher(get_param("~request_topic", "link/request", str), Header, queue_size=1,
                                        tcp_nodelay=True)
         self.pub_ref = rospy.Publisher("executor/reference", PointStamped, queue_size=2)
         # one small stamped message per tick, for the bag replay's tick times (the reference's
         # queue of 2 drops under load); a deep queue: the recorder may lag by tens of ms
         self.pub_tick = (rospy.Publisher("executor/tick", Header, queue_size=100)
-                         if _param("publish_ticks", True, bool) else None)
+                         if get_param("~publish_ticks", True, bool) else None)
         self.pub_markers = rospy.Publisher("executor/markers", MarkerArray, queue_size=1, latch=True)
         self.period_stats = RollingStats(8192)
         self.latency_stats = RollingStats(4096)
@@ -219,11 +196,11 @@ class ExecutorNode:
             traj = load(self.traj_name)  # raises TrajectoryError (file:line: what)
             self.ex.set_trajectory(traj)  # raises TrajectoryTooFastError (2.18)
         self._drain_log()
-        self.sub_zb = rospy.Subscriber(_param("zb_topic", "link/zb/pose", str), PoseStamped, self._on_zb,
+        self.sub_zb = rospy.Subscriber(get_param("~zb_topic", "link/zb/pose", str), PoseStamped, self._on_zb,
                                        queue_size=1, tcp_nodelay=True)
-        self.sub_zc = rospy.Subscriber(_param("zc_topic", "link/zc/pose", str), PoseStamped, self._on_zc,
+        self.sub_zc = rospy.Subscriber(get_param("~zc_topic", "link/zc/pose", str), PoseStamped, self._on_zc,
                                        queue_size=1, tcp_nodelay=True)
-        self.sub_traj = rospy.Subscriber(_param("trajectory_topic", "trajectory", str), Path,
+        self.sub_traj = rospy.Subscriber(get_param("~trajectory_topic", "trajectory", str), Path,
                                          self._on_path, queue_size=1)
         self.srv = rospy.Service("executor/start", Trigger, self._on_start)
         rospy.loginfo("executor: mode %s, heading %s, %g Hz, loop %s%s; %s", self.params.mode,
