@@ -24,10 +24,8 @@ source of difference; the tolerances of the tests are stated for it.
 from __future__ import annotations
 
 import copy
-import json
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
 
 import numpy as np
@@ -363,7 +361,9 @@ def replay(
         v[i], w[i], states[i] = c.v, c.w, c.state
         last_t = t
         if forced:
-            _force_last_command(ex, t, float(v_rec[i]), float(w_rec[i]))
+            # the recorded command becomes the one the executor remembers having sent at t: the
+            # age compensation (2.1) of the later ticks integrates it, not the replayed one
+            ex.override_last_command(t, float(v_rec[i]), float(w_rec[i]))
     while p < len(poses) and (t_max is None or poses[p][0] <= t_max):
         feed(ex, poses[p], max(poses[p][0], last_t))
         p += 1
@@ -380,23 +380,3 @@ def replay(
         ambiguous=ambiguous,
         reordered=flipped,
     )
-
-
-def _force_last_command(ex: Executor, t: float, v: float, w: float) -> None:
-    """Make the recorded command the one the executor remembers having sent at ``t``.
-
-    :meth:`Executor.override_last_command`: the age compensation (2.1) of the later ticks then
-    integrates the recorded command, not the replayed one.
-    """
-    ex.override_last_command(t, v, w)
-
-
-def load_sidecar(bag_path: Union[str, Path]) -> Dict[str, Any]:
-    """The run's configuration written next to a regression bag (``NAME.json`` for ``NAME.bag``)."""
-    p = Path(bag_path).with_suffix(".json")
-    return dict(json.loads(p.read_text(encoding="utf-8")))
-
-
-def finite_or_zero(x: float) -> float:
-    """``x`` if finite, else 0."""
-    return x if math.isfinite(x) else 0.0
