@@ -75,7 +75,7 @@ from std_msgs.msg import ColorRGBA, Header, String
 from std_srvs.srv import Trigger, TriggerResponse
 from visualization_msgs.msg import Marker, MarkerArray
 
-from trajectory_tracking.errors import TrackingError
+from trajectory_tracking.errors import TrackingError, TrajectoryError
 from trajectory_tracking.executor import (
     Executor,
     ExecutorParams,
@@ -126,8 +126,6 @@ def trajectory_from_path(msg: Path) -> Trajectory:
         TrajectoryError: fewer than two poses, non-increasing times, non-finite values.
     """
     if len(msg.poses) < 2:
-        from trajectory_tracking.errors import TrajectoryError
-
         raise TrajectoryError(f"trajectory topic: need at least two poses, got {len(msg.poses)}")
     t0 = msg.poses[0].header.stamp.to_sec()
     t = [p.header.stamp.to_sec() - t0 for p in msg.poses]
