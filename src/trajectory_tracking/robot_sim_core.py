@@ -244,7 +244,7 @@ class RobotSimCore:
 
     def active_command(self, t: float) -> Tuple[float, float]:
         """The (clamped) command in force at ``t``: zero once silent for ``cmd_timeout_s``."""
-        if t - self.t_cmd >= self.cmd_timeout_s:
+        if self.timed_out(t):
             return 0.0, 0.0
         return self.v_cmd, self.w_cmd
 
