@@ -708,3 +708,43 @@ def test_rolling_stats_percentiles_at_once() -> None:
     assert st.percentiles((50, 99, 100)) == [st.percentile(50), st.percentile(99), st.percentile(100)]
     jit = st.percentiles((50, 99, 100), center=1 / 120)
     assert jit == [float(np.percentile(np.abs(kept - 1 / 120), q)) for q in (50, 99, 100)]
+
+
+@pytest.mark.parametrize("params,want", [
+    ({"~cmd_vel_topic": 5}, "~cmd_vel_topic: must be a non-empty string"),
+    ({"~k": -1.0}, "k: must be > 0"),
+    ({"~catchup_s": -1.0}, "~catchup_s: must be >= 0"),
+])
+def test_node_bad_parameter_exits_2_publishing_only_clamped_zeros(
+    monkeypatch: pytest.MonkeyPatch, params: dict, want: str
+) -> None:
+    """``main`` with a bad parameter: exit status 2, the error names it, only zeros on ``cmd_vel``."""
+    pytest.importorskip("rospy")
+    import rospy
+
+    node = pytest.importorskip("trajectory_tracking.nodes.executor")
+    sent: List[Tuple[str, float, float]] = []
+    fatal: List[str] = []
+
+    class Pub:
+        def __init__(self, name: str, *_a: object, **_k: object) -> None:
+            self.name = name
+
+        def get_num_connections(self) -> int:
+            return 1
+
+        def publish(self, msg: object) -> None:
+            if hasattr(msg, "linear"):
+                sent.append((self.name, msg.linear.x, msg.angular.z))  # type: ignore[attr-defined]
+
+    monkeypatch.setattr(rospy, "init_node", lambda *a, **k: None)
+    monkeypatch.setattr(rospy, "Publisher", Pub)
+    monkeypatch.setattr(rospy, "get_param", lambda n, default=None: params.get(n, default))
+    monkeypatch.setattr(rospy, "has_param", lambda n: n in params)
+    monkeypatch.setattr(rospy, "get_name", lambda: "/executor")
+    monkeypatch.setattr(rospy, "logfatal", lambda fmt, *a: fatal.append(fmt % a))
+    monkeypatch.setattr(rospy, "is_shutdown", lambda: False)
+    monkeypatch.setattr(node.time, "sleep", lambda s: None)
+    assert node.main([]) == node.EXIT_ERROR
+    assert len(fatal) == 1 and want in fatal[0] and "robot kept stopped" in fatal[0]
+    assert sent and all(s == ("cmd_vel", 0.0, 0.0) for s in sent)

@@ -649,10 +649,13 @@ def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of ``scripts/executor``."""
     rospy.init_node("executor", argv=argv)
     topic = rospy.get_param("~cmd_vel_topic", "cmd_vel")
-    pub = rospy.Publisher(topic if isinstance(topic, str) and topic else "cmd_vel", Twist, queue_size=1,
-                          tcp_nodelay=True)
+    bad_topic = not (isinstance(topic, str) and topic)
+    # a bad topic name is an error like any other parameter: zero on the default topic, stopped
+    pub = rospy.Publisher("cmd_vel" if bad_topic else topic, Twist, queue_size=1, tcp_nodelay=True)
     status_pub = rospy.Publisher("executor/status", String, queue_size=2, latch=True)
     try:
+        if bad_topic:
+            raise TrackingError(f"~cmd_vel_topic: must be a non-empty string, got {topic!r}")
         node = ExecutorNode(pub, status_pub)
     except (TrackingError, ValueError) as exc:
         if rospy.get_param("~exit_on_error", True) is False:
