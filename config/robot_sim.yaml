@@ -36,3 +36,4 @@ base_point_offset_m: 0.0476   # l [m], to place the centroid behind the base poi
 odom_frame: odom
 base_frame: base_footprint
 publish_tf: true
+world_frame: world         # static identity TF world -> odom (sim: odom is the mocap frame; '' disables)

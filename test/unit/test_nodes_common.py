@@ -9,7 +9,7 @@ import pytest
 rospy = pytest.importorskip("rospy")
 pytestmark = pytest.mark.ros
 
-from geometry_msgs.msg import Quaternion  # noqa: E402
+from geometry_msgs.msg import Quaternion, Twist  # noqa: E402
 
 from trajectory_tracking.errors import ParameterError  # noqa: E402
 from trajectory_tracking.nodes import common  # noqa: E402
@@ -62,10 +62,10 @@ def test_yaw_quaternion_round_trip_and_non_finite():
     assert math.isnan(common.yaw_from_quaternion(Quaternion(0.0, 0.0, math.nan, 1.0)))
 
 
-def test_make_twist_never_non_finite():
-    t = common.make_twist(math.nan, math.inf)
-    assert (t.linear.x, t.angular.z) == (0.0, 0.0)
-    assert common.twist_to_vw(common.make_twist(0.1, -0.2)) == (0.1, -0.2)
+def test_twist_to_vw_and_all_finite():
+    t = Twist()
+    t.linear.x, t.angular.z = 0.1, -0.2
+    assert common.twist_to_vw(t) == (0.1, -0.2)
     assert common.all_finite([1.0, 2])
     assert not common.all_finite([1.0, math.nan]) and not common.all_finite(["a"])
 

@@ -165,14 +165,6 @@ def twist_to_vw(msg: Twist) -> Tuple[float, float]:
     return float(msg.linear.x), float(msg.angular.z)
 
 
-def make_twist(v: float, w: float) -> Twist:
-    """A Twist with ``linear.x = v`` [m/s] and ``angular.z = w`` [rad/s]; non-finite values become 0."""
-    msg = Twist()
-    msg.linear.x = float(v) if math.isfinite(v) else 0.0
-    msg.angular.z = float(w) if math.isfinite(w) else 0.0
-    return msg
-
-
 class LogOnce:
     """Log a warning the first time a condition is seen (and count the occurrences).
 

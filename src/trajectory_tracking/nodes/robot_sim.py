@@ -33,6 +33,10 @@ Parameters (private, SI units; defaults in brackets; all in ``config/robot_sim.y
     ~base_point_offset_m (float, 0.0476): ℓ [m], used only with ~initial_pose_from_trajectory.
     ~odom_frame (str, odom), ~base_frame (str, base_footprint): frame ids.
     ~publish_tf (bool, true): broadcast the TF.
+    ~world_frame (str, world): with ``~publish_tf``, a static identity TF ``world_frame ->
+        odom_frame`` is broadcast too: in simulation the odometry frame is the motion-capture
+        frame, so RViz (fixed frame ``world``) sees robot, markers and poses in one tree;
+        empty disables it (on hardware nothing publishes it: the real robot's odom drifts).
 """
 
 from __future__ import annotations
@@ -101,6 +105,15 @@ class RobotSimNode:
         self.warn_back = LogOnce("robot_sim: ROS time moved backwards; robot stopped, clock reset")
         self.odom_pub = rospy.Publisher("odom", Odometry, queue_size=10)
         self.tf = tf2_ros.TransformBroadcaster() if publish_tf else None
+        world_frame = get_param("~world_frame", "world", str)
+        if publish_tf and world_frame:
+            self.static_tf = tf2_ros.StaticTransformBroadcaster()
+            ident = TransformStamped()
+            ident.header.stamp = rospy.Time.now()
+            ident.header.frame_id = world_frame
+            ident.child_frame_id = self.odom_frame
+            ident.transform.rotation.w = 1.0
+            self.static_tf.sendTransform(ident)
         self.odom_period = 1.0 / odom_rate
         self.next_odom = 0.0
         self.was_timed_out = True
