@@ -12,9 +12,13 @@ port), waits until the executor tracks, then measures for ``--duration`` seconds
   ``period_jitter_ms_p50/p99/max``, ``latency_ms_p50/p99``: pose arrival in the executor to
   the first command computed with it), the last values of the window;
 - the CPU use of each node (``/proc/PID/stat``, percent of one core);
-- host stalls: this 2-core VM at times freezes every process for 20 to 200 ms (a SCHED_FIFO
-  sleeper sees them too); the gaps over 20 ms of robot_sim's 100 Hz odometry mark them, and
-  the jitter and latency p99 are also given outside those windows.
+- host freezes: this 2-core VM at times freezes every process for 2 to 150 ms.
+  ``bench/host_freeze_probe.py`` runs beside the graph at SCHED_FIFO (when allowed) and records
+  every gap over 2 ms of its 1 ms sleep; a period or a pose-to-command interval that overlaps
+  such a gap was stretched by the host, not by the graph. The table gives the p99 of the
+  intervals that overlap none next to the raw ones, and the *floor*: a freeze longer than
+  ``1/120 s + 2 ms`` stretches the period that spans it past 2 ms of jitter, so when more than
+  1 % of the periods span one, no scheduler on this host can have a jitter p99 under 2 ms.
 
 Targets (issue 3): rate 120 Hz within 0.5 %, jitter p99 < 2 ms, latency p99 < 5 ms.
 
@@ -102,7 +106,7 @@ def run(args: argparse.Namespace, launch: subprocess.Popen) -> int:
     import rospy
     from geometry_msgs.msg import PoseStamped, Twist
     from nav_msgs.msg import Odometry
-    from std_msgs.msg import String
+    from std_msgs.msg import Header, String
 
     deadline = time.monotonic() + 30.0
     while not rosgraph.is_master_online():
@@ -113,6 +117,8 @@ def run(args: argparse.Namespace, launch: subprocess.Popen) -> int:
     rospy.init_node("bench_graph", disable_signals=True)
     lock = threading.Lock()
     cmd_t: List[float] = []
+    tick_t: List[float] = []  # the executor's own tick times (executor/tick stamps, monotonic)
+    wall_minus_mono = time.time() - time.monotonic()
     pose_t: List[float] = []
     odom_t: List[float] = []
     cmd_nonzero = threading.Event()
@@ -144,7 +150,12 @@ def run(args: argparse.Namespace, launch: subprocess.Popen) -> int:
             status.clear()
             status.update(d)
 
+    def on_tick(msg: Header) -> None:
+        with lock:
+            tick_t.append(msg.stamp.to_sec() - wall_minus_mono)
+
     rospy.Subscriber("/cmd_vel", Twist, on_cmd, queue_size=1000, tcp_nodelay=True)
+    rospy.Subscriber("/executor/tick", Header, on_tick, queue_size=1000, tcp_nodelay=True)
     rospy.Subscriber("/link/zb/pose", PoseStamped, on_pose, queue_size=100, tcp_nodelay=True)
     rospy.Subscriber("/executor/status", String, on_status, queue_size=10)
     rospy.Subscriber("/odom", Odometry, on_odom, queue_size=1000, tcp_nodelay=True)
@@ -160,8 +171,11 @@ def run(args: argparse.Namespace, launch: subprocess.Popen) -> int:
         except Exception:  # a node may be missing (e.g. executor:=false)
             pass
     cpu0 = {n: cpu_seconds(p) for n, p in pids.items()}
+    probe_json = Path(f"/tmp/bench_graph_probe_{os.getpid()}.json")
+    probe = subprocess.Popen([sys.executable, str(ROOT / "bench/host_freeze_probe.py"),
+                              "--duration", f"{args.duration + 1.0:g}", "--json", str(probe_json)])
     t0 = time.monotonic()
-    print(f"bench_graph: measuring {args.duration:g} s ...", flush=True)
+    print(f"bench_graph: measuring {args.duration:g} s (and host_freeze_probe.py beside) ...", flush=True)
     while time.monotonic() - t0 < args.duration:
         if launch.poll() is not None:
             print("bench_graph: the launch ended early", file=sys.stderr)
@@ -169,8 +183,17 @@ def run(args: argparse.Namespace, launch: subprocess.Popen) -> int:
         time.sleep(0.5)
     t1 = time.monotonic()
     cpu1 = {n: cpu_seconds(p) for n, p in pids.items()}
+    try:
+        probe.wait(30)
+        probe_data = json.loads(probe_json.read_text())
+        probe_json.unlink()
+    except (subprocess.TimeoutExpired, OSError, ValueError) as exc:
+        print(f"bench_graph: host_freeze_probe.py gave nothing ({exc}); no freeze analysis", file=sys.stderr)
+        probe.kill()
+        probe_data = {"summary": {}, "gaps": []}
     with lock:
         cmds = np.array([t for t in cmd_t if t0 <= t <= t1])
+        ticks = np.array(sorted(t for t in tick_t if t0 <= t <= t1))
         poses = np.array([t for t in pose_t if t0 <= t <= t1])
         odoms = np.array([t for t in odom_t if t0 <= t <= t1])
         st = dict(status)
@@ -179,16 +202,24 @@ def run(args: argparse.Namespace, launch: subprocess.Popen) -> int:
     jit = np.abs(np.diff(cmds) - period) * 1e3
     idx = np.searchsorted(cmds, poses, side="right")
     lat = [(cmds[i] - tp) * 1e3 for tp, i in zip(poses, idx) if i < len(cmds)]
-    # Host stalls (every process frozen; see the module docstring): gaps over 20 ms of robot_sim's
-    # 100 Hz odometry. Excluding the command periods and poses within [gap start, gap end + 50 ms]
-    # shows the graph's own timing next to the raw figures.
-    stalls = [(a, b + 0.05) for a, b in zip(odoms, odoms[1:]) if b - a > 0.02] if len(odoms) > 1 else []
+    # Host freezes (every process frozen; see the module docstring): the probe's gaps, widened
+    # by 1 ms on each side for the wake-up of the processes that were frozen with it
+    freezes = sorted((a - 1e-3, b + 1e-3) for a, b in probe_data["gaps"] if b > t0 and a < t1)
+    f_start = np.array([f[0] for f in freezes])
+    f_end = np.array([f[1] for f in freezes])
 
-    def in_stall(t: float) -> bool:
-        return any(a <= t <= b for a, b in stalls)
+    def overlaps(a: float, b: float) -> bool:
+        """True when the interval [a, b] meets a freeze."""
+        i = int(np.searchsorted(f_end, a))
+        return i < len(freezes) and f_start[i] <= b
 
-    jit_clean = [j for j, a, b in zip(jit, cmds, cmds[1:]) if not (in_stall(a) or in_stall(b))]
-    lat_clean = [x for x, tp in zip(lat, poses) if not in_stall(tp) and not in_stall(tp + x * 1e-3)]
+    jit_clean = [j for j, a, b in zip(jit, cmds, cmds[1:]) if not overlaps(a, b)]
+    tick_jit = np.abs(np.diff(ticks) - period) * 1e3 if len(ticks) > 1 else np.array([])
+    tick_jit_clean = [j for j, a, b in zip(tick_jit, ticks, ticks[1:]) if not overlaps(a, b)]
+    lat_clean = [x for x, tp in zip(lat, poses) if not overlaps(tp, tp + x * 1e-3)]
+    long_freezes = [(a, b) for a, b in probe_data["gaps"] if b - a > period + 2e-3 and b > t0 and a < t1]
+    floor_periods = len(long_freezes)
+    floor_share = floor_periods / max(1, len(jit))
     cpu = {n: 100.0 * (cpu1[n] - cpu0[n]) / (t1 - t0) for n in pids
            if cpu0.get(n) is not None and cpu1.get(n) is not None}
 
@@ -205,8 +236,10 @@ def run(args: argparse.Namespace, launch: subprocess.Popen) -> int:
         ("period jitter max [ms]", f"{float(np.max(jit)):.3f}", s("period_jitter_ms_max"), "", None),
         ("pose -> command p50 [ms]", f"{pct(lat, 50):.3f}", s("latency_ms_p50"), "", None),
         ("pose -> command p99 [ms]", f"{pct(lat, 99):.3f}", s("latency_ms_p99"), "< 5", None),
-        ("jitter p99, no stall [ms]", f"{pct(jit_clean, 99):.3f}", "", "(outside host stalls)", None),
-        ("pose -> cmd p99, no stall", f"{pct(lat_clean, 99):.3f}", "", "(outside host stalls)", None),
+        ("jitter p99, no freeze [ms]", f"{pct(jit_clean, 99):.3f}", f"{pct(tick_jit_clean, 99):.3f}",
+         "< 2 (periods meeting no freeze)", pct(tick_jit_clean, 99) < 2.0),
+        ("pose -> cmd p99, no freeze", f"{pct(lat_clean, 99):.3f}", "", "< 5 (poses meeting no freeze)",
+         pct(lat_clean, 99) < 5.0),
     ]
     ex_lat99 = st.get("latency_ms_p99")
     if isinstance(ex_lat99, (int, float)):
@@ -219,20 +252,32 @@ def run(args: argparse.Namespace, launch: subprocess.Popen) -> int:
         mark = "" if ok is None else ("yes" if ok else "NO")
         print(f"| {name:26} | {a:>15} | {b:>14} | {target:28} | {mark:2} |")
     gaps = np.diff(odoms) * 1e3 if len(odoms) > 1 else np.array([float("nan")])
-    late = int(np.sum(np.diff(cmds) > 2.0 * period))
-    print(f"cmd_vel periods > 2/120 s: {late}; robot_sim odom (100 Hz, another process) max gap "
-          f"{float(np.max(gaps)):.1f} ms, gaps > 20 ms: {int(np.sum(gaps > 20.0))} (machine-wide stalls)")
+    ps = probe_data["summary"]
+    prio = "SCHED_FIFO" if ps.get("sched_fifo") else "normal priority"
+    print(f"host freezes (host_freeze_probe.py, {prio}): "
+          f"{ps.get('gaps', 'n/a')} over 2 ms, {ps.get('gaps_over_10ms', 'n/a')} over 10 ms, "
+          f"{ps.get('gaps_over_20ms', 'n/a')} over 20 ms, max {ps.get('max_ms', float('nan')):.1f} ms, "
+          f"{ps.get('frozen_s', float('nan')):.2f} s frozen in all; robot_sim's 100 Hz odometry max gap "
+          f"{float(np.max(gaps)):.1f} ms")
+    verdict = ("so a jitter p99 under 2 ms is impossible on this host in this run" if floor_share > 0.01
+               else "under 1 %: the host allows a jitter p99 under 2 ms")
+    print(f"floor: {floor_periods} freezes longer than 1/120 s + 2 ms = {100 * floor_share:.2f} % of the "
+          f"{len(jit)} periods, {verdict}")
+    print(f"periods meeting no freeze: {len(jit_clean)} of {len(jit)}; poses meeting no freeze: "
+          f"{len(lat_clean)} of {len(lat)}, of which > 5 ms: {sum(x > 5.0 for x in lat_clean)}")
     late_poses = sum(x > 5.0 for x in lat)
-    print(f"poses whose next command came > 5 ms later: {late_poses} of {len(lat)} "
-          f"({sum(x > 5.0 for x in lat_clean)} outside host stalls)")
+    print(f"poses whose next command came > 5 ms later: {late_poses} of {len(lat)}")
+    loop = {k: st.get(k) for k in ("pull_ins", "loop_resyncs", "loop_dropped_ticks")}
+    print("executor loop: " + ", ".join(f"{k} {v}" for k, v in loop.items()))
     print("CPU [% of one core]: " + ", ".join(f"{n.lstrip('/')} {c:.1f}" for n, c in cpu.items()))
     result = {"duration_s": args.duration, "trajectory": args.trajectory, "commands": len(cmds),
               "rate_hz": rate, "jitter_ms_p50": pct(jit, 50), "jitter_ms_p99": pct(jit, 99),
               "jitter_ms_max": float(np.max(jit)), "pose_to_cmd_ms_p50": pct(lat, 50),
               "pose_to_cmd_ms_p99": pct(lat, 99), "executor_status": st, "cpu_percent": cpu,
-              "cmd_periods_over_2x": late, "stalls": len(stalls), "poses_over_5ms": late_poses,
-              "jitter_ms_p99_outside_stalls": pct(jit_clean, 99),
-              "pose_to_cmd_ms_p99_outside_stalls": pct(lat_clean, 99), "odom_max_gap_ms": float(np.max(gaps)),
+              "poses_over_5ms": late_poses, "host_freezes": ps, "floor_periods": floor_periods,
+              "floor_share": floor_share, "jitter_ms_p99_no_freeze": pct(jit_clean, 99),
+              "executor_jitter_ms_p99_no_freeze": pct(tick_jit_clean, 99),
+              "pose_to_cmd_ms_p99_no_freeze": pct(lat_clean, 99), "odom_max_gap_ms": float(np.max(gaps)),
               "load_avg_1min": os.getloadavg()[0]}
     if args.json:
         args.json.write_text(json.dumps(result, indent=2, default=str))

@@ -40,10 +40,12 @@ estimate_min_step_m: 0.004 # smallest base-point displacement between two sample
 # --- node
 loop: monotonic            # monotonic (absolute deadlines, best jitter) | rate (rospy.Rate thread) | timer (rospy.Timer)
 phase_lock: true           # nudge the loop phase (<= phase_lock_max_us per period) so ticks follow pose arrivals
-phase_lock_max_us: 150.0
-phase_lock_target_us: 400.0
-pull_in_us: 2000.0        # monotonic loop: a fresh pose with the next tick more than this away [us] runs that tick now (0: off)
-catchup_s: 0.5            # monotonic loop: ticks missed in a stall shorter than this are sent at once (keeps the rate)
+phase_lock_max_us: 150.0   # largest phase shift per period [us]
+phase_lock_target_us: 1000.0  # where a tick should fall after a pose arrival [us] (covers the arrivals' jitter)
+phase_lock_gain: 0.3       # share of each arrival's phase error corrected, in (0, 1] (follows the mean phase, not each arrival)
+pull_in_us: 2500.0        # monotonic loop: a fresh pose with the next tick more than this away [us] runs that tick now (0: off)
+catchup_s: 1.0            # monotonic loop: ticks missed in a stall are still sent while the loop is less than this behind [s]; further behind it resynchronises
+catchup_margin_us: 1500.0  # monotonic loop: while catching up no period is shorter than 1/rate_hz minus this [us] (no bursts); 1e6/rate_hz = all at once
 status_rate_hz: 10.0       # executor/status (JSON) [Hz]
 reference_rate_hz: 30.0    # executor/reference (PointStamped) [Hz]
 marker_rate_hz: 2.0        # executor/markers [Hz]

@@ -684,9 +684,13 @@ def test_node_loop_parameters_out_of_range_are_errors(monkeypatch: pytest.Monkey
     for name, value, want in [("catchup_s", -0.1, ">= 0"), ("phase_lock_max_us", -150.0, ">= 0"),
                               ("pull_in_us", -1.0, ">= 0"), ("phase_lock_target_us", float("nan"), "finite"),
                               ("status_rate_hz", 0.0, "> 0"), ("marker_rate_hz", -2.0, "> 0"),
-                              ("loop", "fast", "one of monotonic, rate, timer")]:
+                              ("loop", "fast", "one of monotonic, rate, timer"),
+                              ("catchup_margin_us", 0.0, "> 0"),
+                              ("catchup_margin_us", 9000.0, "<= the period"),
+                              ("phase_lock_gain", 1.5, "<= 1"), ("phase_lock_gain", 0.0, "> 0")]:
         values = {"~" + name: value}
         monkeypatch.setattr(rospy, "get_param", lambda n, default=None, v=values: v.get(n, default))
+        monkeypatch.setattr(rospy, "has_param", lambda n, v=values: n in v)
         # the node's own parameters are read before any publisher or subscriber is made
         with pytest.raises(TrackingError, match=rf"^~{name}: must be {re.escape(want)}"):
             node.ExecutorNode(None, None)

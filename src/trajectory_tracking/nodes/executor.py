@@ -46,17 +46,24 @@ Parameters (private; defaults in brackets; commented in ``config/burger.yaml`` a
         time only, falls back to ``rate`` under /use_sim_time), ``rate`` (thread + rospy.Rate),
         ``timer`` (rospy.Timer; jumps of ROS time are caught in the callback).
     ~phase_lock (bool, true): ``monotonic`` loop only: nudge the loop's phase by at most
-        ``phase_lock_max_us`` per period so that ticks fall just after pose arrivals (cuts the
-        pose-to-command latency without changing the rate).
-    ~phase_lock_max_us (float, 150), ~phase_lock_target_us (float, 400).
-    ~pull_in_us (float, 2000): ``monotonic`` loop only: when a fresh pose arrives and the next
-        tick is more than this away, that tick is moved to now (the one after stays on its
-        schedule, so the rate is unchanged and only those two periods deviate); bounds the
-        pose-to-command latency by about this much when the phase lock is off its target (a
-        pose that arrives just after a tick); 0 disables it.
-    ~catchup_s (float, 0.5): ``monotonic`` loop: after a stall shorter than this the missed ticks
-        are published at once (the average rate stays ``rate_hz``); after a longer one the loop
+        ``phase_lock_max_us`` per period so that ticks fall ``phase_lock_target_us`` after pose
+        arrivals (cuts the pose-to-command latency without changing the rate).
+    ~phase_lock_max_us (float, 150), ~phase_lock_target_us (float, 1000) [us];
+    ~phase_lock_gain (float, 0.3, in (0, 1]): share of each arrival's phase error corrected (the
+        loop follows the mean phase of the arrivals, not each one's jitter).
+    ~pull_in_us (float, 2500): ``monotonic`` loop only: when a fresh pose arrives and the next
+        tick is more than this away, that tick runs now (one short period; the ticks after it
+        come ``1/rate_hz + catchup_margin_us`` apart until back on the schedule, so the rate is
+        unchanged); bounds the pose-to-command latency when a pose misses its phase-locked tick;
+        0 disables it.
+    ~catchup_s (float, 1.0): ``monotonic`` loop: the ticks missed in a stall (the process or the
+        machine frozen) are still sent while the loop is less than this behind its grid (the
+        average rate stays ``rate_hz``); further behind, they are dropped and the loop
         resynchronises.
+    ~catchup_margin_us (float, 1500, in (0, 1e6/rate_hz]): ``monotonic`` loop: while catching up,
+        no period is shorter than ``1/rate_hz`` minus this, so the missed ticks follow at a
+        slightly higher rate instead of in a burst (every period but the stalled one stays within
+        this of the nominal one); ``1e6/rate_hz`` sends them at once. See ``tick_schedule``.
 """
 
 from __future__ import annotations
@@ -75,7 +82,7 @@ from std_msgs.msg import ColorRGBA, Header, String
 from std_srvs.srv import Trigger, TriggerResponse
 from visualization_msgs.msg import Marker, MarkerArray
 
-from trajectory_tracking.errors import TrackingError, TrajectoryError
+from trajectory_tracking.errors import TrackingError, TrajectoryError, require
 from trajectory_tracking.executor import (
     Executor,
     ExecutorParams,
@@ -85,6 +92,7 @@ from trajectory_tracking.executor import (
 )
 from trajectory_tracking.model import RobotLimits, clamp_command
 from trajectory_tracking.nodes.common import get_param
+from trajectory_tracking.tick_schedule import TickSchedule, TickScheduleParams
 from trajectory_tracking.trajectory import Trajectory, load
 
 EXIT_ERROR = 2
@@ -152,9 +160,13 @@ class ExecutorNode:
         # out of range is an error naming the parameter (a negative phase_lock_max_us would
         # shift every period, i.e. change the rate), never a silent clamp
         self.phase_max_s = get_param("~phase_lock_max_us", 150.0, minimum=0.0) * 1e-6
-        self.phase_target_s = get_param("~phase_lock_target_us", 400.0, minimum=0.0) * 1e-6
-        self.catchup_s = get_param("~catchup_s", 0.5, minimum=0.0)
-        self.pull_in_s = get_param("~pull_in_us", 2000.0, minimum=0.0) * 1e-6
+        self.phase_target_s = get_param("~phase_lock_target_us", 1000.0, minimum=0.0) * 1e-6
+        self.phase_gain = get_param("~phase_lock_gain", 0.3, minimum=0.0, exclusive_minimum=True)
+        require(self.phase_gain <= 1.0, "~phase_lock_gain", f"must be <= 1, got {self.phase_gain:g}")
+        self.catchup_s = get_param("~catchup_s", 1.0, minimum=0.0)
+        self.catchup_margin_s = get_param("~catchup_margin_us", 1500.0, minimum=0.0,
+                                          exclusive_minimum=True) * 1e-6
+        self.pull_in_s = get_param("~pull_in_us", 2500.0, minimum=0.0) * 1e-6
         self.wake = threading.Event()  # set by a fresh pose to pull the next tick in
         rate = functools.partial(get_param, minimum=0.0, exclusive_minimum=True)
         self.status_period = 1.0 / rate("~status_rate_hz", 10.0)
@@ -166,6 +178,14 @@ class ExecutorNode:
                 values[name] = rospy.get_param("~" + name)
         self.params = ExecutorParams.from_mapping(values)  # raises ParameterError naming the parameter
         self.ex = Executor(self.params)
+        period = 1.0 / self.params.rate_hz
+        require(self.catchup_margin_s <= period, "~catchup_margin_us",
+                f"must be <= the period 1/rate_hz = {period * 1e6:.0f} us, "
+                f"got {self.catchup_margin_s * 1e6:g}")
+        self.schedule = TickSchedule(TickScheduleParams(
+            period_s=period, catchup_s=self.catchup_s, catchup_margin_s=self.catchup_margin_s,
+            phase_max_s=self.phase_max_s if self.phase_lock else 0.0,
+            phase_target_s=self.phase_target_s, phase_gain=self.phase_gain, pull_in_s=self.pull_in_s))
         self.limits = self.params.limits  # the final clamp of every cmd_vel (_twist)
         self.traj_name = get_param("~trajectory", "", str)
         # -- the rest of the graph
@@ -183,8 +203,9 @@ class ExecutorNode:
         self.n_ticks = 0
         self.t_first_mono: Optional[float] = None
         self.last_tick_mono: Optional[float] = None
-        self.phase_err = 0.0
-        self.next_deadline: Optional[float] = None
+        self.pose_seq = 0  # fresh poses accepted so far
+        self.used_seq = 0  # pose_seq when the last command was computed
+        self.pull_ins = 0  # ticks run early for a fresh pose (pull_in_us)
         self.finished_handled = False
         self.req_seq = 0
         self.last_status = self.last_ref = self.last_markers = -1e9
@@ -215,18 +236,12 @@ class ExecutorNode:
             now = rospy.get_time()
             ok = self.ex.on_pose(msg.header.stamp.to_sec(), now, (msg.pose.position.x, msg.pose.position.y),
                                  (q.x, q.y, q.z, q.w))
-        if ok:
-            self.latest_arrival_mono = arrival
-            if self.phase_lock and self.next_deadline is not None:
-                # the next tick should come phase_target after this arrival
-                period = 1.0 / self.params.rate_hz
-                d = self.next_deadline - arrival
-                err = (d - self.phase_target_s + 0.5 * period) % period - 0.5 * period
-                self.phase_err = err
-            if self.pull_in_s > 0.0 and self.next_deadline is not None \
-                    and self.next_deadline - arrival > self.pull_in_s:
-                self.wake.set()
-        else:
+            if ok:
+                self.pose_seq += 1
+                self.latest_arrival_mono = arrival
+                if self.loop_kind == "monotonic" and self.schedule.on_pose(arrival):
+                    self.wake.set()  # the next tick is far away: run it now
+        if not ok:
             c = self.ex.counters
             rospy.logwarn_throttle(2.0, "executor: pose rejected (stamp %.3f): %d rejected so far"
                                    " (non-finite %d, out of order %d, future %d, other %d)",
@@ -284,6 +299,7 @@ class ExecutorNode:
         with self.lock:
             now = rospy.get_time()
             cmd = self.ex.command(now)
+            self.used_seq = self.pose_seq
         with self.pub_lock:
             if self.stopping:
                 return
@@ -335,6 +351,11 @@ class ExecutorNode:
             "latency_ms_p50": _ms(lat[0]),
             "latency_ms_p99": _ms(lat[1]),
             "latency_samples": self.latency_stats.count,
+            "pull_ins": self.pull_ins,
+            "loop_behind_ms": (_ms(self.schedule.behind_s(time.monotonic()))
+                               if self.loop_kind == "monotonic" else None),
+            "loop_resyncs": self.schedule.resyncs,
+            "loop_dropped_ticks": self.schedule.dropped_ticks,
             "loop": self.loop_kind,
             "ros_time": now,
         })
@@ -451,33 +472,29 @@ class ExecutorNode:
                 self._loop_error(exc)
 
     def run_monotonic(self) -> None:
-        """Thread sleeping to absolute monotonic deadlines (wall time), with optional phase lock."""
-        period = 1.0 / self.params.rate_hz
-        self.next_deadline = time.monotonic() + period
+        """Thread sleeping to absolute monotonic deadlines (wall time), as TickSchedule says.
+
+        That is: phase lock, pull-in, bounded catch-up after a stall, resync after a long one.
+        """
+        with self.lock:
+            wake_at = self.schedule.start(time.monotonic())
         while not rospy.is_shutdown() and not self.done.is_set():
+            delay = wake_at - time.monotonic()
+            if delay > 0 and self.wake.wait(delay):
+                self.pull_ins += 1  # a fresh pose with the next tick far away: run it now
+            t = time.monotonic()
             try:
                 self.tick()
             except Exception as exc:
                 self._loop_error(exc)
-            adj = 0.0
-            if self.phase_lock and self.phase_err != 0.0:
-                # tick too late after the arrival (err > 0): shorten this period, and vice versa
-                step = max(-self.phase_max_s, min(self.phase_max_s, self.phase_err))
-                self.phase_err -= step
-                adj = -step
-            self.next_deadline += period + adj
-            now = time.monotonic()
-            if self.next_deadline < now - self.catchup_s:
-                # stalled for longer than catchup_s (e.g. CPU starvation): resync, ticks are lost
-                self.next_deadline = now + period
-            # otherwise a late deadline is served at once: after a short stall the loop catches
-            # up, so the average rate stays rate_hz
-            delay = self.next_deadline - now
-            self.wake.clear()  # a pose that arrived during the tick is used by it already
-            if delay > 0 and self.wake.wait(delay):
-                # a fresh pose with the next tick far away: run that tick now (its successor
-                # keeps the schedule, so the rate is unchanged)
+            with self.lock:
                 self.wake.clear()
+                wake_at = self.schedule.after_tick(t, time.monotonic())
+                if self.pose_seq != self.used_seq and self.latest_arrival_mono is not None \
+                        and self.schedule.wants_pull_in(self.latest_arrival_mono):
+                    # a pose arrived while the tick ran, after its command was computed
+                    self.pull_ins += 1
+                    wake_at = t
 
     def run_timer(self) -> None:
         """rospy.Timer (jitter comparison); jumps of ROS time are caught in the callback."""
