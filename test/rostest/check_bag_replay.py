@@ -79,6 +79,7 @@ class BagReplay(unittest.TestCase):
         self.loops = int(rospy.get_param("~loops", 2))
         self.settle = float(rospy.get_param("~settle_s", 0.5))
         self.start_lead = float(rospy.get_param("~start_lead_s", 0.004))
+        self.stalls = {}  # loop -> (longest poll gap [s, wall], simulated time after it)
         self.graph.subscribe(CMD_VEL, Twist, self._on_cmd, queue_size=200, tcp_nodelay=True)
 
     def _on_cmd(self, t, msg):
@@ -105,9 +106,16 @@ class BagReplay(unittest.TestCase):
         deadline = time.monotonic() + limit
         started = set()
         messages = []
+        last_wall = None
         while time.monotonic() < deadline and not rospy.is_shutdown():
             t = self._clock()
             loop = self.loop
+            # the longest this 0.5 ms poll was held up, per loop: a host freeze, after which
+            # rosbag play sends the clock in a burst and a trigger can land late
+            wall = time.monotonic()
+            if last_wall is not None and wall - last_wall > self.stalls.get(loop, (0.0, 0.0))[0]:
+                self.stalls[loop] = (wall - last_wall, t)
+            last_wall = wall
             if loop >= self.loops:
                 break
             if loop not in started and self.t_start - self.start_lead <= t < self.t_end:
@@ -161,6 +169,10 @@ class BagReplay(unittest.TestCase):
                       + f"; worst at {t[worst] - self.t_start:.3f} s after the start: v {got[worst][1]:.4f} "
                       f"(recorded {self.rec_v[idx[worst]]:.4f}), w {got[worst][2]:.4f} "
                       f"(recorded {self.rec_w[idx[worst]]:.4f})")
+        if loop in self.stalls:
+            gap, t_gap = self.stalls[loop]
+            report[-1] += (f"; longest stall of this node {1e3 * gap:.0f} ms, "
+                           f"at {t_gap - self.t_start:.3f} s after the start")
         print("bag_replay: " + report[-1], flush=True)
         for key, val in stats.items():
             tol = float(rospy.get_param("~" + key))
