@@ -193,8 +193,7 @@ class TickSchedule:
         """
         p = self.params
         if self.deadline is None:
-            self.start(tick_time)
-            assert self.deadline is not None
+            raise RuntimeError("TickSchedule.after_tick before start")
         self.last_tick = tick_time
         adj = 0.0
         if p.phase_max_s > 0.0 and self.phase_err != 0.0:

@@ -214,6 +214,8 @@ def test_wants_pull_in_before_start_is_false() -> None:
     assert sched.behind_s(1.0) == 0.0
     with pytest.raises(RuntimeError):
         sched.wake_time()
+    with pytest.raises(RuntimeError):
+        sched.after_tick(1.0, 1.0)
 
 
 @pytest.mark.parametrize("field,value,want", [

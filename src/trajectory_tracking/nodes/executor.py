@@ -161,8 +161,7 @@ class ExecutorNode:
         # shift every period, i.e. change the rate), never a silent clamp
         self.phase_max_s = get_param("~phase_lock_max_us", 150.0, minimum=0.0) * 1e-6
         self.phase_target_s = get_param("~phase_lock_target_us", 1000.0, minimum=0.0) * 1e-6
-        self.phase_gain = get_param("~phase_lock_gain", 0.3, minimum=0.0, exclusive_minimum=True)
-        require(self.phase_gain <= 1.0, "~phase_lock_gain", f"must be <= 1, got {self.phase_gain:g}")
+        self.phase_gain = get_param("~phase_lock_gain", 0.3, minimum=0.0, exclusive_minimum=True, maximum=1.0)
         self.catchup_s = get_param("~catchup_s", 1.0, minimum=0.0)
         self.catchup_margin_s = get_param("~catchup_margin_us", 1500.0, minimum=0.0,
                                           exclusive_minimum=True) * 1e-6
