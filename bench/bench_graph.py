@@ -217,9 +217,17 @@ def run(args: argparse.Namespace, launch: subprocess.Popen) -> int:
     tick_jit = np.abs(np.diff(ticks) - period) * 1e3 if len(ticks) > 1 else np.array([])
     tick_jit_clean = [j for j, a, b in zip(tick_jit, ticks, ticks[1:]) if not overlaps(a, b)]
     lat_clean = [x for x, tp in zip(lat, poses) if not overlaps(tp, tp + x * 1e-3)]
-    long_freezes = [(a, b) for a, b in probe_data["gaps"] if b - a > period + 2e-3 and b > t0 and a < t1]
+    # a gap of the probe is the freeze plus up to one of its sleeps: count a freeze as surely
+    # longer than a period + 2 ms only when the gap minus that sleep is
+    sleep_s = float(probe_data["summary"].get("sleep_s", 1e-3))
+    long_freezes = [(a, b) for a, b in probe_data["gaps"]
+                    if b - a - sleep_s > period + 2e-3 and b > t0 and a < t1]
     floor_periods = len(long_freezes)
     floor_share = floor_periods / max(1, len(jit))
+    # a shorter freeze F delays a tick due in it: by more than 2 ms when the tick falls in its
+    # first F - 2 ms, which for ticks at fixed times happens with probability min(1, (F - 2 ms)/T)
+    expected_floor = sum(min(1.0, max(0.0, b - a - sleep_s - 2e-3) / period)
+                         for a, b in probe_data["gaps"] if b > t0 and a < t1)
     cpu = {n: 100.0 * (cpu1[n] - cpu0[n]) / (t1 - t0) for n in pids
            if cpu0.get(n) is not None and cpu1.get(n) is not None}
 
@@ -262,7 +270,9 @@ def run(args: argparse.Namespace, launch: subprocess.Popen) -> int:
     verdict = ("so a jitter p99 under 2 ms is impossible on this host in this run" if floor_share > 0.01
                else "under 1 %: the host allows a jitter p99 under 2 ms")
     print(f"floor: {floor_periods} freezes longer than 1/120 s + 2 ms = {100 * floor_share:.2f} % of the "
-          f"{len(jit)} periods, {verdict}")
+          f"{len(jit)} periods, {verdict}; counting the shorter freezes that delay a tick due in them "
+          f"by over 2 ms, expected {expected_floor:.0f} periods "
+          f"= {100 * expected_floor / max(1, len(jit)):.2f} %")
     print(f"periods meeting no freeze: {len(jit_clean)} of {len(jit)}; poses meeting no freeze: "
           f"{len(lat_clean)} of {len(lat)}, of which > 5 ms: {sum(x > 5.0 for x in lat_clean)}")
     late_poses = sum(x > 5.0 for x in lat)
@@ -275,7 +285,8 @@ def run(args: argparse.Namespace, launch: subprocess.Popen) -> int:
               "jitter_ms_max": float(np.max(jit)), "pose_to_cmd_ms_p50": pct(lat, 50),
               "pose_to_cmd_ms_p99": pct(lat, 99), "executor_status": st, "cpu_percent": cpu,
               "poses_over_5ms": late_poses, "host_freezes": ps, "floor_periods": floor_periods,
-              "floor_share": floor_share, "jitter_ms_p99_no_freeze": pct(jit_clean, 99),
+              "floor_share": floor_share, "expected_floor_periods": expected_floor,
+              "jitter_ms_p99_no_freeze": pct(jit_clean, 99),
               "executor_jitter_ms_p99_no_freeze": pct(tick_jit_clean, 99),
               "pose_to_cmd_ms_p99_no_freeze": pct(lat_clean, 99), "odom_max_gap_ms": float(np.max(gaps)),
               "load_avg_1min": os.getloadavg()[0]}

@@ -71,6 +71,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     gaps = probe(args.duration)
     s = summary(gaps, args.duration)
     s["sched_fifo"] = fifo
+    s["sleep_s"] = SLEEP_S  # a gap is a freeze plus at most this sleep
     if args.json:
         args.json.write_text(json.dumps({"summary": s, "gaps": gaps}))
     else:
