@@ -153,7 +153,10 @@ class RobotSimNode:
         if not all_finite((x, y, theta, v, w)):  # cannot happen with finite inputs; never publish NaN
             rospy.logerr_throttle(5.0, "robot_sim: non-finite state, odometry not published")
             return
-        self.publish(rospy.Time.from_sec(now), x, y, theta, v, w)
+        try:
+            self.publish(rospy.Time.from_sec(now), x, y, theta, v, w)
+        except rospy.ROSException:  # publisher closed at shutdown (a last timer tick), as in mocap_sim
+            return
 
     def publish(self, stamp: rospy.Time, x: float, y: float, theta: float, v: float, w: float) -> None:
         """Publish ``odom`` and the TF for the pose ``(x, y, θ)`` and executed ``(v, w)``."""
