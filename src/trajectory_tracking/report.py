@@ -370,13 +370,15 @@ def analyse(bag: BagData, params: Optional[ReportParams] = None) -> Report:
             # the reference's stamps are the executor's clock, a command's bag time is a little
             # after its tick's: the speed in force at a command is the one at the latest stamp
             v_r = _held(rt, sp, t_cmd)
-            v_r = np.where(np.isnan(v_r), 0.0, v_r)
             e_cmd = (
                 _held(t_status, _neighbour_max(enorm_s), t_cmd)
                 if statuses
                 else np.full(t_cmd.shape, math.nan)
             )
-            running = ~np.isnan(e_cmd)
+            # a command is checked once both its e_norm and its reference are known: before the
+            # first /executor/reference v_r is unknown (taking 0 would flag the run's first ticks)
+            running = ~np.isnan(e_cmd) & ~np.isnan(v_r)
+            v_r = np.where(running, v_r, 0.0)
             if law == "(2.15)":
                 gain = k_f * np.minimum(m_f, np.where(running, e_cmd, 0.0))
                 v_bound = np.where(running, v_r + gain, math.nan)

@@ -43,6 +43,7 @@ def synthetic_bag(
     jitter_s: float = 0.0,
     over_v: float = 0.3,
     status_extra: Optional[dict] = None,
+    reference_from_s: float = 0.0,
 ) -> Path:
     """A closed-loop-like run: reference at 120 Hz, robot 1 cm off it (along x), poses at 10 Hz."""
     rng = np.random.default_rng(3)
@@ -51,7 +52,7 @@ def synthetic_bag(
         for i in range(n_cmd):
             t = T0 + i / RATE + (rng.uniform(-jitter_s, jitter_s) if 0 < i < n_cmd - 1 else 0.0)
             zr = circle(np.array(t))
-            if with_reference:
+            if with_reference and t >= T0 + reference_from_s:
                 w.write_point(bagio.REFERENCE, t, float(zr[0]), float(zr[1]), stamp=t)
             v = 0.05
             if i < over_limit:
@@ -120,6 +121,19 @@ def test_limit_bound_and_velocity_bound_violations(tmp_path: Path) -> None:
     assert rep.violations == 7 + 6 + m["bound_violations"]
     loose = report.analyse(bag, report.ReportParams(bound_tolerance_m=0.01)).metrics
     assert loose["bound_violations"] == 0
+
+
+def test_commands_before_the_first_reference_are_not_checked(tmp_path: Path) -> None:
+    # the executor's first ticks come before its first /executor/reference: v_r is unknown there,
+    # not 0 (0 would make v = v_r = 0.05 m/s exceed k min(m, e) = 0.01 m/s: 24 false violations)
+    late = 0.2  # [s] the reference starts this long after the first command
+    bag = report.load_bag(synthetic_bag(tmp_path / "late_ref.bag", reference_from_s=late))
+    vb = report.analyse(bag).metrics["velocity_bound_violations"]
+    assert vb["checked"] and vb["total"] == 0
+    # a real violation after the first reference is still caught
+    bad = report.load_bag(synthetic_bag(tmp_path / "late_bad.bag", reference_from_s=late, over_limit=40))
+    vb_bad = report.analyse(bad).metrics["velocity_bound_violations"]
+    assert vb_bad["v"] == 40 - round(late * RATE)
 
 
 def test_jitter_is_measured(tmp_path: Path) -> None:
