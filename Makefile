@@ -15,9 +15,11 @@ APT_PACKAGES := python3-rospy python3-roslaunch python3-rosbag python3-rostest l
   catkin catkin-lint rospack-tools rosbash python3-rostopic python3-geometry-msgs python3-nav-msgs \
   python3-std-msgs python3-std-srvs python3-visualization-msgs python3-tf2-ros ros-geometry-msgs \
   ros-nav-msgs ros-std-msgs ros-std-srvs ros-visualization-msgs python3-dynamic-reconfigure \
+  python3-rosservice python3-rosnode python3-roswtf python3-rosmsg python3-rosparam \
   python3-venv python3-pip xvfb xdotool
 
-.PHONY: setup apt venv links workspace run test lint typecheck compat unit rostest bench experiments clean
+.PHONY: setup apt venv links workspace run test lint typecheck compat unit rostest bench experiments clean \
+  check-installs fresh-check install-space print-apt-packages
 
 setup: apt venv workspace
 
@@ -84,6 +86,24 @@ test: setup
 
 bench: setup
 	@$(ROSENV) bash -c 'for b in $(ROOT)/bench/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done'
+
+# Every program and Python package that a test, tool, bench or documented command calls comes
+# from APT_PACKAGES' dependency closure, the venv or the workspace (also a step of `make test`).
+check-installs: setup
+	@$(ROSENV) $(PY) $(ROOT)/tools/check_installs.py
+
+# The catkin install space (catkin_make install) in a scratch workspace; its scripts, launch and
+# config files must resolve (also a step of `make test`).
+install-space: setup
+	@$(ROSENV) bash $(ROOT)/tools/check_install_space.sh
+
+# The strong proof, on demand (root, ~20-40 min): a fresh Debian 12 root (mmdebstrap), a fresh
+# git clone of this repository's HEAD inside, `make test` there. Not part of `make test`.
+fresh-check:
+	@bash $(ROOT)/tools/fresh_root_check.sh
+
+print-apt-packages:
+	@echo $(APT_PACKAGES)
 
 clean:
 	rm -rf $(WS) $(OUT)

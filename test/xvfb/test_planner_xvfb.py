@@ -3,13 +3,15 @@
 ``roslaunch -p PORT trajectory_tracking hand_drawn.launch`` (its own master) on a private X
 display; xdotool drags a path with the mouse, presses space, Up, space; the simulated robot
 follows it; the test reads ``executor/status`` and the planner's printed summary, asserts the
-final error is under 2 cm, writes screenshots (``import -window root``, ImageMagick) and quits
-with Escape, which must end the launch (the planner is required) with the robot stopped.
+final error is under 2 cm, takes screenshots with the planner's own ``p`` key (pygame saves its
+window surface: no X screenshot tool is needed; each must be the window's size) and quits with
+Escape, which must end the launch (the planner is required) with the robot stopped.
 
 Run: ``./rosenv .venv/bin/python -m pytest -q test/xvfb/test_planner_xvfb.py``. Screenshots go to
 ``$PLANNER_SCREENSHOT_DIR`` when set (else the test's tmp dir); ``PLANNER_XVFB_MODE=intermittent``
 runs the event-triggered executor instead (final error under ε = 5 cm, fewer transmissions).
-Skips (with the reason) without Xvfb, xdotool, roslaunch, rospy or the built workspace.
+Skips (with the reason) without Xvfb, xdotool, roslaunch, rospy or the built workspace (`make setup`
+installs them all; tools/check_installs.py checks that it does).
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def _need(tool: str) -> None:
     if shutil.which(tool) is None:
-        pytest.skip(f"{tool} is not installed (Debian: apt-get install xvfb xdotool imagemagick)")
+        pytest.skip(f"{tool} is not installed (Debian: apt-get install xvfb xdotool)")
 
 
 def _free_display() -> int:
@@ -56,14 +58,22 @@ def _xdo(env, *args: str) -> str:
                           timeout=10).stdout
 
 
-def _shot(env, path: Path, window: str = "root") -> None:
-    if shutil.which("import"):
-        subprocess.run(["import", "-window", window, str(path)], env=env, check=True, timeout=30)
-    else:  # xwd + convert
-        xwd = path.with_suffix(".xwd")
-        where = ["-root"] if window == "root" else ["-id", window]
-        subprocess.run(["xwd", *where, "-silent", "-out", str(xwd)], env=env, check=True, timeout=30)
-        subprocess.run(["convert", str(xwd), str(path)], env=env, check=True, timeout=30)
+def _shot(env, logtext, app_png: Path, path: Path, timeout_s: float = 10.0) -> None:
+    """Press ``p`` in the planner's window: it saves its own surface to ``app_png``; move it to ``path``."""
+    seen = logtext().count(f"planner: screenshot {app_png}")
+    _xdo(env, "key", "p")
+    deadline = time.monotonic() + timeout_s
+    while logtext().count(f"planner: screenshot {app_png}") <= seen:
+        assert time.monotonic() < deadline, "the planner wrote no screenshot after p:\n" + logtext()[-2000:]
+        time.sleep(0.1)
+    shutil.move(str(app_png), str(path))
+
+
+def _png_size(path: Path):
+    """(width, height) from a PNG's IHDR chunk."""
+    head = path.read_bytes()[:24]
+    assert head[:8] == b"\x89PNG\r\n\x1a\n", f"{path} is not a PNG"
+    return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
 
 
 @pytest.fixture
@@ -101,6 +111,7 @@ def test_drawn_path_is_followed(xdisplay, tmp_path):
     out_dir = Path(os.environ.get("PLANNER_SCREENSHOT_DIR", str(tmp_path)))
     mode = os.environ.get("PLANNER_XVFB_MODE", "closed_loop")
     out_dir.mkdir(parents=True, exist_ok=True)
+    app_png = tmp_path / "planner_app.png"  # where the planner's p key writes
     port = _free_port()
     env = dict(os.environ, DISPLAY=xdisplay, ROS_MASTER_URI=f"http://localhost:{port}",
                ROS_HOME=str(tmp_path / "ros"), PYGAME_HIDE_SUPPORT_PROMPT="1")
@@ -108,7 +119,7 @@ def test_drawn_path_is_followed(xdisplay, tmp_path):
     launch = subprocess.Popen(
         [str(ROOT / "rosenv"), "roslaunch", "-p", str(port), "trajectory_tracking", "hand_drawn.launch",
          f"mode:={mode}", f"output_dir:={tmp_path / 'run'}",
-         f"planner_args:=--screenshot {out_dir / 'planner_app.png'}"],
+         f"planner_args:=--screenshot {app_png}"],
         env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 
     def logtext() -> str:
@@ -166,7 +177,8 @@ def test_drawn_path_is_followed(xdisplay, tmp_path):
         time.sleep(0.3)
         _xdo(env, "key", "Up")  # +0.005 m/s
         time.sleep(0.3)
-        _shot(env, out_dir / "planner_preview.png", win)
+        _shot(env, logtext, app_png, out_dir / "planner_preview.png")
+        assert _png_size(out_dir / "planner_preview.png") == (ww, wh)
         _xdo(env, "key", "space")  # send
         t_sent = time.monotonic()
 
@@ -177,7 +189,7 @@ def test_drawn_path_is_followed(xdisplay, tmp_path):
             with lock:
                 st = statuses[-1] if statuses else {}
             if st.get("state") == "running" and not mid_done and (st.get("t") or 0) > 6.0:
-                _shot(env, out_dir / "planner_running.png", win)
+                _shot(env, logtext, app_png, out_dir / "planner_running.png")
                 mid_done = True
             if "planner: run finished" in logtext():
                 finished = True
@@ -189,8 +201,8 @@ def test_drawn_path_is_followed(xdisplay, tmp_path):
             seen = [x.get("state") for x in statuses]
         assert "running" in seen and seen[-1] == "finished"
         time.sleep(0.5)
-        _shot(env, out_dir / "planner_done.png", win)
-        _shot(env, out_dir / "planner_screen.png")  # the whole X screen
+        _shot(env, logtext, app_png, out_dir / "planner_done.png")
+        assert _png_size(out_dir / "planner_done.png") == (ww, wh)
         m = re.search(r"planner: run finished: RMS error\s+([\d.]+) cm; max error\s+([\d.]+) cm; "
                       r"final error\s+([\d.]+) cm; transmissions\s+(\d+)", text)
         assert m, text[-3000:]
