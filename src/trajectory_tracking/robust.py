@@ -147,6 +147,11 @@ class HeadingEstimator:
     direction is undefined (robot at rest), the estimate is dead reckoning
     ``θ̂[t] = θ̂[t−1] + h w[t−1]`` from ``theta0``.
 
+    No delay: (3.6) with ``δ = 0`` is the true heading, and that is what the thesis' code
+    uses then (``θ_e = 0``). This estimator sees positions only, so with ``delay_steps = 0`` it
+    still needs a one-step chord (window ``h``); where the true heading is measured, use it
+    instead (the simulator does, :func:`trajectory_tracking.simulation.simulate`).
+
     Args:
         h: step [s], ``> 0``.
         delay_steps: delay ``d = δ / h`` in steps, ``>= 0``.
@@ -234,7 +239,7 @@ class HeadingEstimator:
 
 
 def heading_error_bound(delta_s: float, n_w_max: float) -> float:
-    """``|θ_e| ≤ δ · n̄_w`` (Lemma 5, (3.3)).
+    """``|θ_e| ≤ δ · n̄_w`` (Lemma 5, (3.3)); ``δ = 0`` (the true heading) gives 0.
 
     Args:
         delta_s: delay ``δ`` [s] (for :class:`HeadingEstimator` use its ``window_s``), ``>= 0``.

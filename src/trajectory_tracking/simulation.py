@@ -11,12 +11,24 @@ sample period, or ``dt`` after resampling), the reference velocity is the forwar
 at step ``t`` uses reference sample ``t``. Integrators of the robot (2.1) with the command (and
 the noise) held over the step:
 
-- ``"euler"``: ``x[t+1] = x[t] + h f(x[t], u[t])`` on the centroid state ``[x, y, θ]`` of (2.1),
-  the thesis' scheme;
-- ``"euler_base"``: the same Euler step on the base-point form ``ż_b = J(θ) [v, w]ᵀ`` (2.3),
-  ``θ̇ = w``. Then the discrete error obeys ``e[t+1] = e[t] − h K(e[t])`` exactly under (2.7), so
-  the linear phase of (2.10) is reproduced to float rounding (used by the tests);
-- ``"rk4"``: classical Runge-Kutta 4 on (2.1).
+- ``"euler_base"``: the thesis' own update (its MATLAB code): ``x[t+1] = x[t] + h f(x[t], u[t])``
+  on the base-point state ``[z_b, θ]``, ``z_b[t+1] = z_b[t] + h J(θ[t]) u[t]`` (2.3),
+  ``θ[t+1] = θ[t] + h w[t]``, the centroid following as ``z_b − ℓ (cos θ, sin θ)`` (2.2). The
+  discrete error then obeys ``e[t+1] = e[t] − h K(e[t])`` exactly under (2.7), so the linear
+  phase of (2.10) is reproduced to float rounding. Run against the thesis' code with its noise
+  sequences, Experiment 4 agrees to 1e-12 m and Experiment 6 has the same trigger instants;
+- ``"euler"``: the same Euler step on the centroid state ``[x, y, θ]`` of the written model
+  (2.1): the centroid moves along its chord ``h v (cos θ, sin θ)``, so the base point gets an
+  extra ``ℓ (e^{i h w} − 1 − i h w)`` per step (``≤ ℓ (h w)²/2``) against the thesis' update.
+  It is not the thesis' code: Experiment 4 differs from it by up to 0.8 m (level 4, where
+  ``h w`` is large) and Experiment 6's trigger instants shift in some seeds. Kept because under
+  it the centroid chord has exactly the direction ``θ[j]``, so (3.3) holds as stated;
+- ``"rk4"``: classical Runge-Kutta 4 on (2.1) with the command held over the step (the closest
+  of the three to the continuous-time robot with a zero-order-hold command).
+
+``simulate``'s default stays ``"euler"`` (it is the package's general simulator, whose callers,
+tests and allowance are stated for it); :mod:`trajectory_tracking.experiments` reproduces the
+thesis and passes ``"euler_base"`` explicitly.
 
 Controllers:
 
@@ -29,14 +41,16 @@ Controllers:
 
 Readings taken (the thesis is silent on them):
 
-- robust (3.2): the error ``e = z_r − z_b`` uses the current base point (as in the proof of (3.8));
-  the delay ``d = δ / h`` [steps] acts on the heading, with the reading of
+- robust (3.2): the error ``e = z_r − z_b`` uses the current base point (as in the proof of (3.8)).
+  With no delay (``d = 0``) the controller uses the true heading ``θ[t]``, as the thesis' code
+  does (``θ_e = 0``, and the (3.8) bound gets ``max |θ_e| = 0``). A delay ``d = δ / h ≥ 1``
+  [steps] acts on the heading, with the reading of
   :class:`trajectory_tracking.robust.HeadingEstimator`: at step ``t`` the newest position sample is
   ``p[t − d]``, the pair ``(p[t−d−1], p[t−d])`` of *centroid* samples gives
   ``θ[t−d−1] = atan2(Δy / v, Δx / v)`` with the commanded ``v`` (the thesis' MATLAB;
   :func:`~trajectory_tracking.robust.estimate_heading` with ``l = 0``), and the commanded turn
   ``h Σ_{i=t−d−1}^{t−1} w[i]`` is added (3.6). The window is ``(d + 1) h``, so (3.3) reads
-  ``|θ_e| ≤ (d + 1) h n̄_w``, which is what the (3.8) bound is given. Before a pair exists (the first
+  ``|θ_e| ≤ (d + 1) h n̄_w``, which is what the (3.8) bound is given (for ``d ≥ 1``). Before a pair exists (the first
   ``d + 1`` steps: "before δ has elapsed") and where the direction is undefined (``v = 0``), the
   estimate is the initial measurement ``θ(0)`` dead-reckoned with the commanded ``w``. With the
   ``euler`` integrator the centroid chord has exactly the direction ``θ[j]``, so ``θ_e`` is exactly
@@ -88,7 +102,10 @@ CONTROLLERS = ("open_loop", "continuous", "robust", "intermittent")
 """Controller names accepted by :func:`simulate`."""
 
 INTEGRATORS = ("euler", "euler_base", "rk4")
-"""Integrator names accepted by :func:`simulate`."""
+"""Integrator names accepted by :func:`simulate` (``euler_base`` is the thesis' own update)."""
+
+HEADING_SOURCES = ("centroid", "centroid_euler", "base")
+"""Positions the robust heading estimate (3.6) differences (``heading_source`` of :func:`simulate`)."""
 
 BOUND_TOL = 1e-9
 """Relative tolerance [-] when counting bound violations (float rounding only)."""
@@ -578,6 +595,8 @@ def simulate(
     clamp: bool = False,
     progress: Optional[Callable[[int], None]] = None,
     heading_source: str = "centroid",
+    start_offsets: Optional[FloatArray] = None,
+    noise_sequences: Optional[Tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = None,
 ) -> SimResult:
     """Simulate ``trials`` runs of a controller on a trajectory (vectorized over trials).
 
@@ -620,7 +639,18 @@ def simulate(
             (the thesis' MATLAB, a rigid body on the centroid) or ``"base"`` (base-point samples,
             direction corrected by the commanded ``atan2(ℓ w, v)``, see
             :func:`~trajectory_tracking.robust.estimate_heading`; exact without noise under
-            ``euler_base``, but the noise then also tilts the chord, beyond (3.3)).
+            ``euler_base``, but the noise then also tilts the chord, beyond (3.3)), or
+            ``"centroid_euler"`` (the thesis' Experiment 3 code: a centroid integrated on its own
+            with the Euler step of (2.1) from the same θ and executed velocities, whose chord has
+            the direction ``θ[j]`` exactly). Without delay the controller uses the true θ.
+        start_offsets: ``(G × trials, 2)`` [m], a displacement of each trial's base point from
+            the start (heading unchanged), e.g. a random initial error; each trial's (3.8)
+            bound starts from its own ``‖e(0)‖``.
+        noise_sequences: explicit noise instead of drawing it from ``noise``:
+            ``(n_v_add, n_w_add, n_v_mul, n_w_mul)``, each ``(G × trials, steps)``; the robot
+            executes ``v + n_v_add + n_v_mul v`` and ``w + n_w_add + n_w_mul w`` (e.g. another
+            program's noise, or a biased noise). The guarantees then get the largest executed
+            ``|n_v|``, ``|n_w|`` of each group as ``n̄_v``, ``n̄_w`` (known only after the run).
 
     Returns:
         The :class:`SimResult`.
@@ -674,8 +704,10 @@ def simulate(
                     "the intermittent controller needs a priori noise bounds: use absolute or reference")
             require(nz.a > 0 or nz.b > 0, "--noise-v/--noise-w",
                     "the intermittent policy needs n̄_v > 0 or n̄_w > 0 (η₁ > 0 in (4.16))")
-    require(heading_source in ("centroid", "base"), "heading_source",
-            f"must be 'centroid' or 'base', got {heading_source!r}")
+    require(noise_sequences is None or controller != "intermittent", "noise_sequences",
+            "the intermittent policy needs a priori noise bounds: give a NoiseModel")
+    require(heading_source in HEADING_SOURCES, "heading_source",
+            f"must be one of {', '.join(HEADING_SOURCES)}, got {heading_source!r}")
     require(noise_bounds in ("a_priori", "observed"), "noise_bounds",
             f"must be 'a_priori' or 'observed', got {noise_bounds!r}")
     if limits is not None:
@@ -704,6 +736,10 @@ def simulate(
     any_mul = False
     for gi, nz in enumerate(noises):
         rows = slice(gi * trials, (gi + 1) * trials)
+        if noise_sequences is not None:  # given noise: the bounds are the executed ones, below
+            n_v_bar.append(0.0)
+            n_w_bar.append(0.0)
+            continue
         xi_v, xi_w = nz.unit(rng, trials, S, h)
         a_v, a_w = nz.scale(xi_v, xi_w, ref.v_r, l)
         if nz.relative_to == "command":
@@ -714,12 +750,26 @@ def simulate(
         nb = nz.bounds(v_r_max, l, v_cmd_max=cmd_v_max, w_cmd_max=cmd_v_max / l)
         n_v_bar.append(nb[0])
         n_w_bar.append(nb[1])
+    if noise_sequences is not None:
+        require(len(noise_sequences) == 4, "noise_sequences", "needs (n_v_add, n_w_add, n_v_mul, n_w_mul)")
+        seqs = [np.asarray(a, dtype=float) for a in noise_sequences]
+        for a in seqs:
+            require(a.shape == (T, S) and bool(np.all(np.isfinite(a))), "noise_sequences",
+                    f"each must be finite and shaped (trials, steps) = {(T, S)}, got {a.shape}")
+        nv_add, nw_add, nv_mul, nw_mul = (np.ascontiguousarray(a.T) for a in seqs)
+        any_mul = bool(np.any(nv_mul != 0) or np.any(nw_mul != 0))
 
     # --- start ---------------------------------------------------------------------------------
     x0, y0, th0 = _start_pose(ref, l, start, start_base)
     xc = np.full(T, x0)
     yc = np.full(T, y0)
     th = np.full(T, th0)
+    if start_offsets is not None:
+        off = np.asarray(start_offsets, dtype=float)
+        require(off.shape == (T, 2) and bool(np.all(np.isfinite(off))), "start_offsets",
+                f"must be finite and shaped (trials, 2) = {(T, 2)}, got {off.shape}")
+        xc = xc + off[:, 0]
+        yc = yc + off[:, 1]
 
     # time-major buffers (S, T), transposed to (T, S) views after the loop
     zb_h = np.empty((S, T, 2))
@@ -772,14 +822,22 @@ def simulate(
 
         if controller == "continuous":  # (2.7), exact state
             v, w = control.continuous_control(th, l, zrd[s], np.stack((ex, ey), axis=-1), k, m)
-        elif controller == "robust":  # (3.2) with θ̂ of (3.6)
+        elif controller == "robust":  # (3.2) with θ̂ of (3.6); δ = 0: the true θ (the thesis' code)
             dead = np.full(T, th0) if s == 0 else thh_h[s - 1] + h * w_h[s - 1]  # type: ignore[index]
             j = s - 1 - dly  # the newest pair (p[j], p[j+1] = p[t - d]) gives θ[j]
             ok = j >= 0
             if ok.any():
                 jj = np.where(ok, j, 0)
                 turn = wcum[s] - wcum[jj, rows_all]
-                if heading_source == "centroid":  # the thesis' atan2(Δy_c / v, Δx_c / v)
+                if heading_source == "centroid_euler":
+                    # a centroid Euler-integrated on its own from the same θ and executed (v, w),
+                    # (2.1): its chord is h (v + n_v)(cos θ[j], sin θ[j]); atan2(Δy / v, Δx / v)
+                    # gives θ[j], turned by π where the noise reversed the commanded v
+                    vj = v_h[jj, rows_all]
+                    flip = (vj + nv_h[jj, rows_all]) * vj < 0.0
+                    est = np.where(np.abs(vj) > _TINY, th_h[jj, rows_all] + np.where(flip, math.pi, 0.0) + turn,
+                                   dead)
+                elif heading_source == "centroid":  # the thesis' atan2(Δy_c / v, Δx_c / v)
                     est = robust.estimate_heading(zc_h[jj, rows_all], zc_h[jj + 1, rows_all],
                                                   v_h[jj, rows_all], turn, l=0.0, fallback=dead)
                 else:  # base-point chord, corrected by atan2(ℓ w, v)
@@ -789,6 +847,7 @@ def simulate(
                 thh = np.where(ok, est, dead)
             else:
                 thh = dead
+            thh = np.where(dly == 0, th, thh)  # no delay: the true heading, θ_e = 0
             thh_h[s] = thh  # type: ignore[index]
             v, w = robust.robust_control(thh, l, zrd[s], np.stack((ex, ey), axis=-1), k, m)
         elif controller == "open_loop":  # J(θ̂)⁻¹ ż_r, θ̂ from the noiseless model
@@ -861,7 +920,12 @@ def simulate(
         plan_id = plan_id.T
 
     # --- guarantees ------------------------------------------------------------------------
-    if noise_bounds == "observed":
+    if noise_sequences is not None:
+        for gi in range(G):
+            rows = group == gi
+            n_v_bar[gi] = float(np.abs(nv_h[rows]).max())
+            n_w_bar[gi] = float(np.abs(nw_h[rows]).max())
+    elif noise_bounds == "observed":
         for gi, nz in enumerate(noises):
             if nz.relative_to == "command":
                 rows = group == gi
@@ -886,24 +950,32 @@ def simulate(
         theta_e_bounds = []
         for gi in range(G):
             rows = group == gi
-            noiseless = noises[gi].is_zero
-            # (3.3) over the estimator's window (d + 1) h (HeadingEstimator.window_s reading)
-            window_s = (delays[gi] + 1) * h if controller == "robust" else 0.0
+            noiseless = noises[gi].is_zero if noise_sequences is None else (
+                n_v_bar[gi] == 0.0 and n_w_bar[gi] == 0.0)
+            # (3.3) over the estimator's window (d + 1) h (HeadingEstimator.window_s reading);
+            # no delay: the true heading, window 0
+            window_s = (delays[gi] + 1) * h if controller == "robust" and delays[gi] > 0 else 0.0
             theta_e_max = robust.heading_error_bound(window_s, n_w_bar[gi])
             theta_e_bounds.append(theta_e_max)
+            # each trial's own ‖e(0)‖ (they differ with start_offsets)
+            e0s = e_h[0] if start_offsets is not None else np.full(T, e0)
             if noiseless and controller == "continuous":
-                bound[rows] = np.asarray(control.exact_error_norm(tt, e0, k, m))[None, :]  # (2.10)
+                for i in np.nonzero(rows)[0]:
+                    bound[i] = np.asarray(control.exact_error_norm(tt, float(e0s[i]), k, m))  # (2.10)
                 bound_valid[rows] = True
                 bound_exact[rows] = True  # the exact continuous-time error, not an upper bound
                 kind = "(2.10)"
             else:
-                b, why = _robust_bound(e0, k, m, l, v_r_max, n_v_bar[gi], n_w_bar[gi], theta_e_max, tt)
                 kind = "(3.8)"
-                if b is None:
-                    reasons[gi] = why
-                else:
-                    bound[rows] = b[None, :]
-                    bound_valid[rows] = True
+                for e0_i in np.unique(e0s[rows]):
+                    b, why = _robust_bound(float(e0_i), k, m, l, v_r_max, n_v_bar[gi], n_w_bar[gi],
+                                           theta_e_max, tt)
+                    sel = rows & (e0s == e0_i)
+                    if b is None:
+                        reasons[gi] = reasons[gi] or why
+                    else:
+                        bound[sel] = b[None, :]
+                        bound_valid[sel] = True
             bound_kind = kind if not bound_kind or bound_kind == kind else bound_kind + "/" + kind
         extra["theta_e_bound"] = theta_e_bounds
         if not bound_valid.any():
