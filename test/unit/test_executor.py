@@ -53,8 +53,9 @@ class Sim:
 
     def __init__(self, ex: Executor, state: Tuple[float, float, float], delay: float = 0.0,
                  mocap_hz: float = 10.0, noise: Tuple[float, float] = (0.0, 0.0), seed: int = 0,
-                 on_request: bool = False) -> None:
+                 on_request: bool = False, rate: float = RATE, t0: float = 1000.0) -> None:
         self.ex = ex
+        self.rate = rate
         self.x, self.y, self.th = state
         self.delay = delay
         self.mocap_period = 1.0 / mocap_hz
@@ -62,7 +63,7 @@ class Sim:
         self.rng = np.random.default_rng(seed)
         self.on_request = on_request
         self.requested = False
-        self.t = 1000.0  # arbitrary clock origin
+        self.t = t0  # arbitrary clock origin
         self.next_mocap = self.t
         self.queue: List[Tuple[float, float, Tuple[float, float], float, Tuple[float, float]]] = []
         self.cmds: List[Tuple[float, Command]] = []
@@ -74,7 +75,7 @@ class Sim:
 
     def run(self, duration: float, until_state: Optional[str] = None) -> None:
         end = self.t + duration
-        h = 1.0 / RATE
+        h = 1.0 / self.rate
         while self.t < end - 1e-12:
             while self.t >= self.next_mocap - 1e-9:
                 if self.deliver and (not self.on_request or self.requested):
@@ -481,22 +482,117 @@ def test_intermittent_error_stays_under_eps_after_t_n() -> None:
     assert sim.transmissions < 10 * 40 / 2
 
 
-def test_intermittent_without_answer_goes_stale_and_keeps_requesting() -> None:
-    traj = circle()
-    ex = make("intermittent", traj=traj)
-    sim = Sim(ex, start_pose(traj), on_request=True)
-    sim.run(1.0)
+#: Intermittent watchdog tests: the executor's pose_timeout_s (a request unanswered this long
+#: stops the robot) and a dyadic tick (1/128 s) and clock origin, so that tick times, their
+#: differences and the timeout are exact in floating point and the boundary tick is decidable.
+WATCHDOG_TIMEOUT_S = 0.5
+DYADIC_RATE_HZ = 128.0
+DYADIC_T0_S = 1024.0
+
+
+def _silence_mid_interval(ex: Executor, sim: Sim, n_triggers: int = 3) -> Tuple[float, float]:
+    """Run until ``n_triggers`` measurements were used, then silence the link halfway to the next
+    request; returns ``(t_silenced, t_next)`` (``t_next``: the plan's next trigger time)."""
+    while ex.counters.triggers < n_triggers:
+        sim.run(1.0 / sim.rate)
+        assert sim.t < 1100.0, "too few triggers"
+    plan = ex._plan
+    assert plan is not None and ex.state == "running"
+    t_req = plan.t_next - ex.params.request_lead_s
+    assert t_req - sim.t > 4.0 / sim.rate, "interval too short to silence the link inside it"
+    sim.run(0.5 * (t_req - sim.t))  # mid-interval
     sim.deliver = False
-    sim.run(8.0)
-    assert ex.state in ("stale_pose", "running")
-    n_req = ex.counters.requests
-    sim.run(1.0)
-    if ex.state == "stale_pose":
-        assert ex.counters.requests > n_req
-        assert sim.cmds[-1][1].v == 0.0
+    return sim.t, float(plan.t_next)
+
+
+def _first_stale(sim: Sim, after: float) -> float:
+    return next(t for t, c in sim.cmds if t > after and c.state == "stale_pose")
+
+
+@pytest.mark.parametrize("rate", [RATE, DYADIC_RATE_HZ])
+def test_intermittent_watchdog_fires_within_its_timeout_not_before(rate: float) -> None:
+    """The link goes silent mid-interval: the next request is unanswered; the first zero command
+    comes at the first tick more than pose_timeout_s after that request (within one period), every
+    command before it tracks, every one after it is zero, requests go on every request_retry_s,
+    and tracking resumes when the link answers again."""
+    traj = circle(duration=40.0)
+    ex = make("intermittent", traj=traj, pose_timeout_s=WATCHDOG_TIMEOUT_S, rate_hz=rate)
+    sim = Sim(ex, start_pose(traj, dx=0.05), on_request=True, rate=rate, t0=DYADIC_T0_S)
+    t_silent, t_next = _silence_mid_interval(ex, sim)
+    sim.run(WATCHDOG_TIMEOUT_S + (t_next - sim.t) + 1.0)
+    period = 1.0 / rate
+    t_req = next(t for t, c in sim.cmds if t > t_silent and c.request)
+    assert t_req == pytest.approx(t_next, abs=period + 1e-9)  # the policy's request, unanswered
+    t_stale = _first_stale(sim, t_silent)
+    waited = t_stale - t_req
+    assert WATCHDOG_TIMEOUT_S < waited <= WATCHDOG_TIMEOUT_S + period + 1e-9, waited
+    before = [c for t, c in sim.cmds if t_silent < t < t_stale]
+    assert before and all(c.state == "running" and (c.v, c.w) != (0.0, 0.0) for c in before)
+    after = [(t, c) for t, c in sim.cmds if t >= t_stale]
+    assert all(c.state == "stale_pose" and (c.v, c.w) == (0.0, 0.0) for _, c in after)
+    retries = [t for t, c in after if c.request]
+    assert len(retries) >= 2
+    assert all(b - a == pytest.approx(ex.params.request_retry_s, abs=period + 1e-9)
+               for a, b in zip(retries, retries[1:]))
+    assert ex.counters.stale_events == 1
     sim.deliver = True
     sim.run(1.0)
-    assert ex.state == "running"
+    assert ex.state == "running" and sim.cmds[-1][1].v != 0.0
+
+
+def test_intermittent_watchdog_boundary_is_strict() -> None:
+    """Exact tick arithmetic: at ``t_req + pose_timeout_s`` the robot still tracks; the first tick
+    strictly past it is the zero (``>``, not ``>=``: one tick later, never earlier)."""
+    traj = circle(duration=40.0)
+    ex = make("intermittent", traj=traj, pose_timeout_s=WATCHDOG_TIMEOUT_S, rate_hz=DYADIC_RATE_HZ)
+    sim = Sim(ex, start_pose(traj, dx=0.05), on_request=True, rate=DYADIC_RATE_HZ, t0=DYADIC_T0_S)
+    t_silent, t_next = _silence_mid_interval(ex, sim)
+    while not any(c.request for t, c in sim.cmds if t > t_silent):
+        sim.run(1.0 / DYADIC_RATE_HZ)
+    t_req = sim.cmds[-1][0]
+    assert sim.cmds[-1][1].request and ex._awaiting_since == t_req
+    sim.run(WATCHDOG_TIMEOUT_S - 1.0 / DYADIC_RATE_HZ)  # the ticks after t_req up to t_req + timeout, exclusive
+    assert sim.t - t_req == WATCHDOG_TIMEOUT_S  # exact: dyadic ticks
+    c = ex.command(sim.t)  # age exactly pose_timeout_s: not yet
+    assert c.state == "running" and (c.v, c.w) != (0.0, 0.0)
+    c = ex.command(sim.t + 1.0 / DYADIC_RATE_HZ)  # the first tick strictly past it
+    assert c.state == "stale_pose" and (c.v, c.w) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("lead", [0.1, 0.25])
+def test_intermittent_request_lead_makes_the_sample_arrive_at_the_trigger(lead: float) -> None:
+    """``request_lead_s``: each request goes out ``lead`` before the plan's ``t_next``; with a link
+    delay equal to the lead the measurement is used at ``t_next`` (within two ticks), so the
+    decrease (4.19) the plan guarantees is the one in force at the actual trigger:
+    ``e_upper_k(t_{k+1}) ≤ ‖e(t_k)‖ − b₁² / (4 b₂) + b₂ (2 h)²`` in case 1, and the measured
+    ``‖e(t_{k+1})‖`` is under ``e_upper_k(t_{k+1})`` (4.14)."""
+    traj = circle(duration=30.0)
+    noise = dict(noise_v_max_mps=0.005, noise_w_max_radps=0.05)
+    ex = make("intermittent", traj=traj, epsilon_m=0.01, p=0.25, request_lead_s=lead, **noise)
+    # motion capture at the command rate: the sample is taken at the request's tick
+    sim = Sim(ex, start_pose(traj, dx=0.05), delay=lead, mocap_hz=RATE, on_request=True, noise=(0.004, 0.04))
+    sim.run(31.0, until_state="finished")
+    pol = IntermittentPolicy(l=L, n_v_max=0.005, n_w_max=0.05, epsilon=0.01, p=0.25, v_r=traj.speed_max)
+    h = 1.0 / RATE
+    triggers = [(t, c) for t, c in sim.cmds if c.trigger]
+    requests = [t for t, c in sim.cmds if c.request and c.state == "running"]
+    assert len(triggers) >= 5
+    case1 = 0
+    for (t_k, c_k), (t_k1, c_k1) in zip(triggers, triggers[1:]):
+        plan = pol.plan(t_k, c_k.e_norm)
+        t_next = float(plan.t_next)
+        first_req = min(r for r in requests if r > t_k)
+        if t_next - lead > t_k + h:
+            assert first_req == pytest.approx(t_next - lead, abs=h + 1e-9)  # lead before t_next
+        assert t_next - h - 1e-9 <= t_k1 <= t_next + 2 * h + 1e-9  # used at t_next, not 2 lead late
+        e_up = float(plan.e_upper(t_k1))
+        assert c_k1.e_norm <= e_up + 1e-9  # (4.14) at the trigger
+        if plan.case == 1:
+            case1 += 1
+            guaranteed = c_k.e_norm - float(plan.b1) ** 2 / (4.0 * float(plan.b2))  # (4.19)
+            assert e_up <= guaranteed + float(plan.b2) * (2 * h) ** 2 + 1e-12
+    assert case1 >= 2
+    assert ex.counters.stale_events == 0 and ex.counters.limit_violations == 0
 
 
 # ---------------------------------------------------------------------- outputs
@@ -564,18 +660,22 @@ def test_a_too_fast_topic_trajectory_is_only_refused() -> None:
     assert ex.state == "waiting" and ex.trajectory is not None
 
 
+# The node tests need ROS (rospy and the message packages, Debian python3-rospy etc.): they are
+# marked `ros` (the Python 3.8 core run deselects them) and import it outright. Never an
+# importorskip here: a broken import of the package's own node module must fail these tests.
+
+
 @pytest.mark.ros
 def test_trajectory_from_path_message() -> None:
-    pytest.importorskip("rospy")
-    nav_msgs = pytest.importorskip("nav_msgs.msg")
-    geometry_msgs = pytest.importorskip("geometry_msgs.msg")
     import rospy
+    from geometry_msgs.msg import PoseStamped
+    from nav_msgs.msg import Path
 
     from trajectory_tracking.nodes.executor import trajectory_from_path
 
-    path = nav_msgs.Path()
+    path = Path()
     for i in range(5):
-        ps = geometry_msgs.PoseStamped()
+        ps = PoseStamped()
         ps.header.stamp = rospy.Time.from_sec(100.0 + 0.5 * i)
         ps.pose.position.x, ps.pose.position.y = 0.1 * i, 0.0
         path.poses.append(ps)
@@ -590,14 +690,14 @@ def test_trajectory_from_path_message() -> None:
 # ---------------------------------------------------------------------- node: XML-RPC shutdown patch
 
 
+@pytest.mark.ros
 def test_zero_before_xmlrpc_shutdown_wraps_and_degrades_safely(monkeypatch: pytest.MonkeyPatch) -> None:
     """The patch of rospy internals: hook first, original after; missing internals: no patch."""
-    pytest.importorskip("rospy")
     import types
 
     import rospy.impl
 
-    node = pytest.importorskip("trajectory_tracking.nodes.executor")
+    from trajectory_tracking.nodes import executor as node
     calls: List[object] = []
 
     class Handler:
@@ -640,18 +740,16 @@ def test_zero_before_xmlrpc_shutdown_wraps_and_degrades_safely(monkeypatch: pyte
 # ---------------------------------------------------------------------- node: final clamp, parameters
 
 
+@pytest.mark.ros
 def test_node_every_cmd_vel_goes_through_the_clamp(monkeypatch: pytest.MonkeyPatch) -> None:
     """The node builds every cmd_vel with ``_twist`` (model.clamp_command): tick, zeros, shutdown, error."""
-    pytest.importorskip("rospy")
-    pytest.importorskip("geometry_msgs.msg")
     import inspect
     import re
     import threading
     import types
 
     from trajectory_tracking.model import RobotLimits
-
-    node = pytest.importorskip("trajectory_tracking.nodes.executor")
+    from trajectory_tracking.nodes import executor as node
     lim = RobotLimits(v_max=0.22, w_max=2.84, l=0.0476)
     for (v, w), (ve, we) in {(1.0, -5.0): (0.22, -2.84), (float("nan"), float("inf")): (0.0, 0.0),
                              (-0.1, 0.5): (-0.1, 0.5), (0.0, 0.0): (0.0, 0.0)}.items():
@@ -673,14 +771,13 @@ def test_node_every_cmd_vel_goes_through_the_clamp(monkeypatch: pytest.MonkeyPat
     assert sent == [(0.0, 0.0)] * 5 and fake.stopping and fake.done.is_set()
 
 
+@pytest.mark.ros
 def test_node_loop_parameters_out_of_range_are_errors(monkeypatch: pytest.MonkeyPatch) -> None:
     """Out-of-range loop parameters name the parameter (no silent clamp); throttles after a clock jump."""
-    pytest.importorskip("rospy")
     import rospy
 
     from trajectory_tracking.errors import TrackingError
-
-    node = pytest.importorskip("trajectory_tracking.nodes.executor")
+    from trajectory_tracking.nodes import executor as node
     for name, value, want in [("catchup_s", -0.1, ">= 0"), ("phase_lock_max_us", -150.0, ">= 0"),
                               ("pull_in_us", -1.0, ">= 0"), ("phase_lock_target_us", float("nan"), "finite"),
                               ("status_rate_hz", 0.0, "> 0"), ("marker_rate_hz", -2.0, "> 0"),
@@ -714,6 +811,7 @@ def test_rolling_stats_percentiles_at_once() -> None:
     assert jit == [float(np.percentile(np.abs(kept - 1 / 120), q)) for q in (50, 99, 100)]
 
 
+@pytest.mark.ros
 @pytest.mark.parametrize("params,want", [
     ({"~cmd_vel_topic": 5}, "~cmd_vel_topic: must be a non-empty string"),
     ({"~k": -1.0}, "k: must be > 0"),
@@ -723,10 +821,9 @@ def test_node_bad_parameter_exits_2_publishing_only_clamped_zeros(
     monkeypatch: pytest.MonkeyPatch, params: dict, want: str
 ) -> None:
     """``main`` with a bad parameter: exit status 2, the error names it, only zeros on ``cmd_vel``."""
-    pytest.importorskip("rospy")
     import rospy
 
-    node = pytest.importorskip("trajectory_tracking.nodes.executor")
+    from trajectory_tracking.nodes import executor as node
     sent: List[Tuple[str, float, float]] = []
     fatal: List[str] = []
 
