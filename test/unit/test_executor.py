@@ -546,12 +546,12 @@ def test_intermittent_watchdog_boundary_is_strict() -> None:
     traj = circle(duration=40.0)
     ex = make("intermittent", traj=traj, pose_timeout_s=WATCHDOG_TIMEOUT_S, rate_hz=DYADIC_RATE_HZ)
     sim = Sim(ex, start_pose(traj, dx=0.05), on_request=True, rate=DYADIC_RATE_HZ, t0=DYADIC_T0_S)
-    t_silent, t_next = _silence_mid_interval(ex, sim)
+    t_silent, _ = _silence_mid_interval(ex, sim)
     while not any(c.request for t, c in sim.cmds if t > t_silent):
         sim.run(1.0 / DYADIC_RATE_HZ)
     t_req = sim.cmds[-1][0]
     assert sim.cmds[-1][1].request and ex._awaiting_since == t_req
-    sim.run(WATCHDOG_TIMEOUT_S - 1.0 / DYADIC_RATE_HZ)  # the ticks after t_req up to t_req + timeout, exclusive
+    sim.run(WATCHDOG_TIMEOUT_S - 1.0 / DYADIC_RATE_HZ)  # the ticks after t_req, before t_req + timeout
     assert sim.t - t_req == WATCHDOG_TIMEOUT_S  # exact: dyadic ticks
     c = ex.command(sim.t)  # age exactly pose_timeout_s: not yet
     assert c.state == "running" and (c.v, c.w) != (0.0, 0.0)
