@@ -140,6 +140,10 @@ class RobotSimNode:
             if not self.core.advance(now):
                 self.warn_back()
                 self.next_odom = now
+            elif self.next_odom > now + self.odom_period:
+                # ROS time moved backwards but on_cmd saw it first (it resets the core's clock,
+                # so advance() succeeds here): without this the odometry waits for the old time
+                self.next_odom = now
             timed_out = self.core.timed_out(now)
             if timed_out and not self.was_timed_out:
                 rospy.loginfo_throttle(5.0, "robot_sim: cmd_vel silent for %.2f s: stopped",
