@@ -28,7 +28,7 @@ apt:
 	elif command -v apt-get >/dev/null && [ "$$(id -u)" = 0 ]; then \
 	  echo "setup: installing Debian packages"; apt-get update -qq && \
 	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $(APT_PACKAGES) >/dev/null; \
-	else echo "setup: missing Debian packages and not root on Debian; see README (Ubuntu + Noetic route)"; \
+	else echo "setup: missing Debian packages and not root on Debian; see docs/INSTALL.md (Ubuntu + Noetic route)"; \
 	  dpkg -s $(APT_PACKAGES) 2>&1 | grep -i 'not installed' || true; exit 1; fi
 
 $(VENV)/.stamp: requirements.txt requirements-dev.txt

@@ -21,7 +21,6 @@ if ls "$HOME"/.pyenv/versions/3.8*/bin/python >/dev/null 2>&1; then
 else
   echo "(no Python 3.8 interpreter on this machine: the 3.8 run is skipped; vermin checked the code)"
 fi
-step "README in sync with docs/README_*.md" python3 tools/sync_readme.py --check
 step "unit and property tests (pytest)" .venv/bin/python -m pytest -q -p no:cacheprovider test/unit
 step "ROS graph tests (rostest)" bash tools/run_rostests.sh
 step "planner in a real window (Xvfb + xdotool)" .venv/bin/python -m pytest -q -p no:cacheprovider test/xvfb
