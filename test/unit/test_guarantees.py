@@ -243,20 +243,76 @@ def test_decrease_4_19_at_every_trigger(exp6):
     assert checked >= exp6.trials  # several case-1 triggers per trial
 
 
+def _exp6_policy(res) -> intermittent.IntermittentPolicy:
+    """The policy the simulator ran (its a priori n̄ from the reference-relative noise)."""
+    return intermittent.IntermittentPolicy(
+        l=res.params["l"], n_v_max=res.n_v_bar[0], n_w_max=res.n_w_bar[0], epsilon=res.params["epsilon"],
+        p=res.params["p"], v_r=float(res.v_r.max()))
+
+
 def test_lemma_9_error_stays_within_epsilon(exp6):
-    """Lemma 9: at most N case-1 triggers; from the first case-2 trigger on, ‖e‖ ≤ ε for good
-    (measured max 0.191 m vs ε = 0.2 m; N = 88 vs at most 8 case-1 triggers)."""
+    """Lemma 9 on Experiment 6, each ingredient checked where it can fail.
+
+    - N is exactly the count (4.20) at p̄ implies: ``(N − 1) D(p̄) < ‖e(t₀)‖ − ε ≤ N D(p̄)``
+      with ``D`` the guaranteed decrease (4.20) (an N off by one either way fails);
+    - the premise ``p_k ≤ p̄`` at every case-1 trigger;
+    - per case-1 trigger the decrease is at least ``D(p̄) − b₂ h²`` ((4.19) at ``p_k``, ``D``
+      decreasing in ``p_k``, the trigger rounded down to a sample): measured at least 0.048 m
+      against D(p̄) = 0.0092 m (p_k ≤ 0.606 against p̄ = 0.620); so at most N case-1 triggers
+      (8 against N = 88 here);
+    - from the first case-2 trigger on, ‖e‖ ≤ ε for good (measured max 0.191 m vs ε = 0.2 m).
+    ``t_N`` itself is not reached in this run (14 triggers): see
+    :func:`test_lemma_9_error_within_epsilon_after_t_n`.
+    """
     P = exp6.plans
     eps = exp6.params["epsilon"]
+    h = exp6.params["h"]
     n_needed = exp6.extra["triggers_needed"][0]
     assert n_needed is not None
+    pol = _exp6_policy(exp6)
+    assert pol.triggers_needed(exp6.e_norm[0, 0]) == n_needed
+    p_bar = pol.p_bar()
+    d_bar = float(intermittent.guaranteed_decrease(pol.eta1, p_bar, pol.v_r, pol.n_w_max))  # (4.20)
+    e0 = exp6.e_norm[0, 0]
+    assert (n_needed - 1) * d_bar < e0 - eps <= n_needed * d_bar * (1 + 1e-12)
+    case1_total = 0
     for i in range(exp6.trials):
-        mine = P["trial"] == i
-        n_case1 = int(np.sum(P["case"][mine] == 1))
-        assert n_case1 <= n_needed
-        first2 = int(P["step"][mine & (P["case"] == 2)].min())
+        mine = np.nonzero(P["trial"] == i)[0]
+        c1 = mine[P["case"][mine] == 1]
+        assert np.all(P["p_k"][c1] <= p_bar + 1e-12)  # Lemma 9's premise
+        for a, b in zip(mine[:-1], mine[1:]):
+            if P["case"][a] == 1:
+                drop = P["e_k"][a] - exp6.e_norm[i, int(P["step"][b])]
+                assert drop >= d_bar - P["b2"][a] * h * h - 1e-12, (i, drop, d_bar)
+        case1_total += len(c1)
+        assert len(c1) <= n_needed
+        first2 = int(P["step"][mine[P["case"][mine] == 2]].min())
         assert exp6.e_norm[i, first2:].max() <= eps
-        # t_N (the N-th trigger) if it happens within the run
-        steps = P["step"][mine]
-        if len(steps) > n_needed:
-            assert exp6.e_norm[i, steps[n_needed]:].max() <= eps
+    assert case1_total >= exp6.trials
+
+
+#: A setting where Lemma 9's t_N comes within the run: the circle with Experiment 6's noise and
+#: ε, a 0.4 m initial offset and p = 0.05 give N = 5 against 9 or 10 triggers per trial.
+LEMMA9_OFFSET_M = 0.4
+LEMMA9_P = 0.05
+LEMMA9_TRIALS = 50
+
+
+def test_lemma_9_error_within_epsilon_after_t_n(circle):
+    """Lemma 9's claim itself: ‖e(t)‖ ≤ ε for every t ≥ t_N (the N-th trigger after t₀), in a
+    setting whose every trial reaches t_N (asserted, not assumed). Measured max 0.024 m vs ε = 0.2 m."""
+    z0 = circle.xy[0]
+    res = simulate(circle, "intermittent", l=ex.EXP6_L_M, dt=ex.EXP6_H_S,
+                   start_base=(z0[0] + LEMMA9_OFFSET_M, z0[1], ex.EXP6_THETA0_RAD),
+                   noise=NoiseModel(a=ex.EXP6_NOISE[0], b=ex.EXP6_NOISE[1], relative_to="reference"),
+                   epsilon=ex.EXP6_EPSILON_M, p=LEMMA9_P, trials=LEMMA9_TRIALS, seed=SEED)
+    P = res.plans
+    eps = res.params["epsilon"]
+    n_needed = res.extra["triggers_needed"][0]
+    assert n_needed is not None and n_needed >= 2
+    assert res.e_norm[0, 0] > eps  # case 1 at t₀: Lemma 9 has something to say
+    for i in range(res.trials):
+        steps = P["step"][P["trial"] == i]  # steps[0] is t₀
+        assert len(steps) > n_needed, f"trial {i}: t_N not reached ({len(steps)} triggers, N = {n_needed})"
+        t_n = int(steps[n_needed])
+        assert res.e_norm[i, t_n:].max() <= eps
