@@ -13,24 +13,28 @@ per-type fields (``x``, ``y``, ``yaw`` for poses, ``v``, ``w`` for twists, ...).
   ``nan`` of :func:`read_bag`).
 
 Writing (:class:`BagWriter`) uses ``rosbags.rosbag1.Writer``; it is what the hardware-CSV
-converter and the tests' synthetic bags use. Message definitions and MD5 sums are ROS 1
-Noetic's, so ``rosbag play`` and ``rostopic echo`` accept the files.
+converter and the tests' synthetic bags use.
 
-Compatibility: ``rosbags`` >= 0.9.20 (and every 0.10+) has a type store
-(``get_typestore(Stores.ROS1_NOETIC)``, ``typestore.deserialize_ros1``); older 0.9 releases
-(the Python 3.8 line starts at 0.9.11) have only the module-level
-``rosbags.serde.deserialize_cdr(ros1_to_cdr(...))`` and the ``rosbags.typesys.types``
-classes. :class:`_Serde` hides the difference; ``TT_ROSBAGS_LEGACY=1`` forces the old path
-when both exist (the tests use it).
+Everything ROS 1 specific comes from ``rosbags``' ROS 1 Noetic type store
+(``get_typestore(Stores.ROS1_NOETIC)``): messages are its classes, serialized with
+``serialize_ros1`` and read with ``deserialize_ros1``; a connection's definition and MD5 sum
+are its ``generate_msgdef`` (what ``rosbag record`` writes, so ``rosbag play``, ``rostopic
+echo`` and ROS's ``rosbag`` Python API accept the files).
+
+Compatibility: every ``rosbags`` >= 0.10 (Python >= 3.10) has that type store, and so does the
+0.9 line (the last for Python 3.8/3.9) from 0.9.20 on. What 0.9 lacks, the only difference
+handled here: a reader's ``Connection.msgdef`` is the definition text itself, not a
+``MessageDefinition`` with ``.data`` (:func:`rewrite_bag` takes either). Releases before
+0.9.20 have no type store (ROS 2 types only, no ``Header.seq``, no ROS 1 serializer before
+0.9.16); they are refused with a :class:`BagError` saying to upgrade.
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 import os
-import struct
-import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Sequence, Tuple, Union
@@ -94,59 +98,46 @@ def normalize_topic(topic: str) -> str:
     return topic if topic.startswith("/") else "/" + topic
 
 
-# ---------------------------------------------------------------------------- rosbags shim
-class _Serde:
-    """The ``rosbags`` API in use: type store (>= 0.9.20) or legacy module functions (< 0.9.20)."""
+# ---------------------------------------------------------------------------- rosbags
+#: Oldest 0.9 release with the ROS 1 type store (Python 3.8/3.9 get 0.9.x, Python >= 3.10 0.10+).
+MIN_ROSBAGS_09 = "0.9.20"
 
-    def __init__(self, legacy: Optional[bool] = None) -> None:
+
+class _Rosbags:
+    """``rosbags``' bag reader and writer and its ROS 1 Noetic type store."""
+
+    def __init__(self) -> None:
         try:
             from rosbags.rosbag1 import Reader, Writer
         except ImportError as exc:  # pragma: no cover - depends on the installation
             raise BagError(
                 f"the 'rosbags' library is not installed (pip install -r requirements.txt): {exc}"
             ) from None
+        try:
+            from rosbags.typesys import Stores, get_typestore
+        except ImportError:
+            raise BagError(
+                f"rosbags {_rosbags_version()} has no ROS 1 type store: it needs rosbags >= "
+                f"{MIN_ROSBAGS_09} (pip install -U -r requirements.txt)"
+            ) from None
         self.Reader = Reader
         self.Writer = Writer
-        if legacy is None:
-            legacy = os.environ.get("TT_ROSBAGS_LEGACY", "") not in ("", "0")
-        self.typestore: Any = None
-        if not legacy:
-            try:
-                from rosbags.typesys import Stores, get_typestore
-
-                self.typestore = get_typestore(Stores.ROS1_NOETIC)
-            except ImportError:
-                self.typestore = None
-        self.legacy = self.typestore is None
-        if self.legacy:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                from rosbags.serde import deserialize_cdr, ros1_to_cdr  # type: ignore[attr-defined]
-            self._deserialize_cdr = deserialize_cdr
-            self._ros1_to_cdr = ros1_to_cdr
-
-    def deserialize(self, raw: bytes, msgtype: str) -> Any:
-        """ROS 1 bytes -> message object."""
-        if self.typestore is not None:
-            return self.typestore.deserialize_ros1(raw, msgtype)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            return self._deserialize_cdr(self._ros1_to_cdr(raw, msgtype), msgtype)
+        self.typestore: Any = get_typestore(Stores.ROS1_NOETIC)
+        self.types: Dict[str, Any] = self.typestore.types
 
 
-_SERDE: Dict[bool, _Serde] = {}
+def _rosbags_version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("rosbags")
+    except Exception:  # pragma: no cover - metadata missing
+        return "(unknown version)"
 
 
-def _serde() -> _Serde:
-    legacy = os.environ.get("TT_ROSBAGS_LEGACY", "") not in ("", "0")
-    if legacy not in _SERDE:
-        _SERDE[legacy] = _Serde(legacy)
-    return _SERDE[legacy]
-
-
-def rosbags_api() -> str:
-    """``"typestore"`` or ``"legacy"``: the ``rosbags`` API this installation gets."""
-    return "legacy" if _serde().legacy else "typestore"
+@functools.lru_cache(maxsize=None)
+def _serde() -> _Rosbags:
+    return _Rosbags()
 
 
 # ---------------------------------------------------------------------------- topic data
@@ -305,7 +296,7 @@ _EXTRACT: Dict[str, Tuple[bool, Callable[[Any], Dict[str, float]]]] = {
     "nav_msgs/msg/Odometry": (True, lambda m: {**_pose_fields(m.pose.pose), **_twist_fields(m.twist.twist)}),
     "std_msgs/msg/UInt32": (False, lambda m: {"data": float(m.data)}),
     "std_msgs/msg/Float64": (False, lambda m: {"data": float(m.data)}),
-    "std_msgs/msg/Header": (True, lambda m: {"seq": float(getattr(m, "seq", 0))}),  # legacy: no seq
+    "std_msgs/msg/Header": (True, lambda m: {"seq": float(m.seq)}),
     "std_msgs/msg/String": (False, lambda m: {}),
 }
 
@@ -425,7 +416,7 @@ def read_bag(
                     a["t"].append(ts * 1e-9)
                     continue
                 try:
-                    msg = serde.deserialize(raw, conn.msgtype)
+                    msg = serde.typestore.deserialize_ros1(raw, conn.msgtype)
                 except Exception as exc:
                     raise BagUnreadableError(
                         f"{spath}: topic {name}: message {index} (t={ts * 1e-9:.3f} s) does not deserialize "
@@ -485,51 +476,8 @@ def read_bag(
 
 
 # ---------------------------------------------------------------------------- writing
-#: ROS 1 Noetic definitions (comments stripped) of the types :class:`BagWriter` writes and their parts.
-_ROS1_DEFS: Dict[str, str] = {
-    "std_msgs/Header": "uint32 seq\ntime stamp\nstring frame_id",
-    "std_msgs/String": "string data",
-    "std_msgs/UInt32": "uint32 data",
-    "geometry_msgs/Point": "float64 x\nfloat64 y\nfloat64 z",
-    "geometry_msgs/Quaternion": "float64 x\nfloat64 y\nfloat64 z\nfloat64 w",
-    "geometry_msgs/Vector3": "float64 x\nfloat64 y\nfloat64 z",
-    "geometry_msgs/Pose": "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation",
-    "geometry_msgs/PoseStamped": "std_msgs/Header header\ngeometry_msgs/Pose pose",
-    "geometry_msgs/PointStamped": "std_msgs/Header header\ngeometry_msgs/Point point",
-    "geometry_msgs/Twist": "geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular",
-    "geometry_msgs/PoseWithCovariance": "geometry_msgs/Pose pose\nfloat64[36] covariance",
-    "geometry_msgs/TwistWithCovariance": "geometry_msgs/Twist twist\nfloat64[36] covariance",
-    "nav_msgs/Odometry": (
-        "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/PoseWithCovariance pose\n"
-        "geometry_msgs/TwistWithCovariance twist"
-    ),
-}
-
-
-def _ros1_deps(name: str, out: List[str]) -> None:
-    for line in _ROS1_DEFS[name].splitlines():
-        typ = line.split()[0].split("[")[0]
-        if typ in _ROS1_DEFS and typ not in out:
-            out.append(typ)
-            _ros1_deps(typ, out)
-
-
-def _ros1_md5(name: str) -> str:
-    import hashlib
-
-    lines = []
-    for line in _ROS1_DEFS[name].splitlines():
-        typ, field_name = line.split()
-        base = typ.split("[")[0]
-        if base in _ROS1_DEFS:
-            typ = _ros1_md5(base) + typ[len(base) :]
-            typ = typ.split("[")[0]  # ROS 1 hashes nested types without the array suffix
-        lines.append(f"{typ} {field_name}")
-    return hashlib.md5("\n".join(lines).encode()).hexdigest()
-
-
 def ros1_msgdef(msgtype: str) -> Tuple[str, str]:
-    """ROS 1 connection definition and MD5 of a type :class:`BagWriter` writes.
+    """ROS 1 connection definition and MD5 of a type, from ``rosbags``' Noetic type store.
 
     Args:
         msgtype: ``pkg/msg/Name`` or ``pkg/Name``.
@@ -537,51 +485,11 @@ def ros1_msgdef(msgtype: str) -> Tuple[str, str]:
     Returns:
         ``(definition text with its MSG: dependencies, md5sum)``, as ``rosbag record`` writes them.
     """
-    name = msgtype.replace("/msg/", "/")
-    if name not in _ROS1_DEFS:
-        raise BagError(f"no ROS 1 definition for {msgtype}")
-    deps: List[str] = []
-    _ros1_deps(name, deps)
-    sep = "=" * 80
-    text = _ROS1_DEFS[name] + "\n" + "".join(f"{sep}\nMSG: {d}\n{_ROS1_DEFS[d]}\n" for d in deps)
-    return text, _ros1_md5(name)
-
-
-class _Ros1Buf:
-    """Little-endian ROS 1 serialization of the few types the writer needs."""
-
-    def __init__(self) -> None:
-        self.parts: List[bytes] = []
-
-    def u32(self, v: int) -> _Ros1Buf:
-        self.parts.append(struct.pack("<I", v & 0xFFFFFFFF))
-        return self
-
-    def f64(self, *vs: float) -> _Ros1Buf:
-        self.parts.append(struct.pack(f"<{len(vs)}d", *(float(v) for v in vs)))
-        return self
-
-    def string(self, s: str) -> _Ros1Buf:
-        b = s.encode("utf-8")
-        self.parts.append(struct.pack("<I", len(b)) + b)
-        return self
-
-    def time(self, t: float) -> _Ros1Buf:
-        sec = math.floor(t)
-        nsec = round((t - sec) * 1e9)
-        if nsec >= 1_000_000_000:
-            sec, nsec = sec + 1, nsec - 1_000_000_000
-        self.parts.append(struct.pack("<II", sec, nsec))
-        return self
-
-    def header(self, seq: int, stamp: float, frame_id: str) -> _Ros1Buf:
-        return self.u32(seq).time(stamp).string(frame_id)
-
-    def pose(self, x: float, y: float, z: float, yaw: float) -> _Ros1Buf:
-        return self.f64(x, y, z, 0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
-
-    def bytes(self) -> bytes:
-        return b"".join(self.parts)
+    name = msgtype if "/msg/" in msgtype else msgtype.replace("/", "/msg/", 1)
+    try:
+        return _serde().typestore.generate_msgdef(name)
+    except Exception as exc:  # rosbags' TypesysError: not a Noetic type
+        raise BagError(f"no ROS 1 definition for {msgtype} ({exc})") from None
 
 
 def _ns(t: float) -> int:
@@ -589,12 +497,12 @@ def _ns(t: float) -> int:
 
 
 class BagWriter:
-    """Write a ROS 1 bag with ``rosbags.rosbag1.Writer`` (ROS 1 Noetic definitions and MD5 sums).
+    """Write a ROS 1 bag with ``rosbags.rosbag1.Writer`` and its ROS 1 Noetic type store.
 
-    Messages are serialized here (ROS 1 wire format, a few fixed types), so the files are the
-    same with every ``rosbags`` version; the unit tests check them against ``rosbags``' own
-    type store and ``rosbag`` reads them. Use as a context manager; every ``write_*`` takes the
-    bag time ``t`` [s] (>= 0) and, for stamped types, ``stamp`` [s] (default ``t``)::
+    Messages are the type store's classes, serialized with its ``serialize_ros1``; connections
+    get its definitions and MD5 sums. Use as a context manager; every ``write_*`` takes the
+    bag time ``t`` [s] (>= 0) and, for stamped types, ``stamp`` [s] (default ``t``, finite and
+    >= 0)::
 
         with BagWriter("run.bag") as w:
             w.write_pose("/vrpn_client_node/zb/pose", 0.1, x=0.0, y=0.0, yaw=0.0)
@@ -610,7 +518,8 @@ class BagWriter:
             if not overwrite:
                 raise BagError(f"{self.path}: exists (pass overwrite=True to replace it)")
             self.path.unlink()
-        self._writer: Any = _serde().Writer(self.path)
+        self._rb = _serde()
+        self._writer: Any = self._rb.Writer(self.path)
         self._conns: Dict[str, Tuple[str, Any]] = {}
         self._seq: Dict[str, int] = {}
 
@@ -638,23 +547,52 @@ class BagWriter:
             if have != msgtype:
                 raise BagError(f"{self.path}: topic {topic} already has type {have}, not {msgtype}")
             return conn
-        text, md5 = ros1_msgdef(msgtype)
         kwargs: Dict[str, Any] = {"latching": 1} if latching else {}
-        conn = self._writer.add_connection(topic, msgtype, msgdef=text, md5sum=md5, **kwargs)
+        conn = self._writer.add_connection(topic, msgtype, typestore=self._rb.typestore, **kwargs)
         self._conns[topic] = (msgtype, conn)
         return conn
 
-    def _seqno(self, topic: str, seq: Optional[int]) -> int:
+    def _msg(self, msgtype: str, **fields: Any) -> Any:
+        return self._rb.types[msgtype](**fields)
+
+    def _header(
+        self, topic: str, t: float, stamp: Optional[float], frame_id: str, seq: Optional[int] = None
+    ) -> Any:
+        self._check_t(topic, t)
         if seq is None:
             seq = self._seq.get(topic, 0)
         self._seq[topic] = seq + 1
-        return seq
+        s = t if stamp is None else float(stamp)
+        if not (math.isfinite(s) and s >= 0):
+            raise BagError(f"{self.path}: topic {topic}: header stamp must be finite and >= 0, got {s}")
+        sec = math.floor(s)
+        nsec = round((s - sec) * 1e9)
+        if nsec >= 1_000_000_000:
+            sec, nsec = sec + 1, nsec - 1_000_000_000
+        stamp_msg = self._msg("builtin_interfaces/msg/Time", sec=sec, nanosec=nsec)
+        return self._msg("std_msgs/msg/Header", seq=seq & 0xFFFFFFFF, stamp=stamp_msg, frame_id=frame_id)
 
-    def _write(self, topic: str, msgtype: str, t: float, data: bytes, latching: bool = False) -> None:
-        topic = normalize_topic(topic)
+    def _pose(self, x: float, y: float, z: float, yaw: float) -> Any:
+        half = yaw / 2.0
+        q = self._msg("geometry_msgs/msg/Quaternion", x=0.0, y=0.0, z=math.sin(half), w=math.cos(half))
+        return self._msg("geometry_msgs/msg/Pose", position=self._point(x, y, z), orientation=q)
+
+    def _point(self, x: float, y: float, z: float) -> Any:
+        return self._msg("geometry_msgs/msg/Point", x=float(x), y=float(y), z=float(z))
+
+    def _twist(self, v: float, w: float) -> Any:
+        linear = self._msg("geometry_msgs/msg/Vector3", x=float(v), y=0.0, z=0.0)
+        angular = self._msg("geometry_msgs/msg/Vector3", x=0.0, y=0.0, z=float(w))
+        return self._msg("geometry_msgs/msg/Twist", linear=linear, angular=angular)
+
+    def _check_t(self, topic: str, t: float) -> None:
         if not (math.isfinite(t) and t >= 0):
             raise BagError(f"{self.path}: topic {topic}: bag time must be finite and >= 0, got {t}")
-        self._writer.write(self._conn(topic, msgtype, latching), _ns(t), data)
+
+    def _write(self, topic: str, msgtype: str, t: float, msg: Any, latching: bool = False) -> None:
+        self._check_t(topic, t)
+        data = self._rb.typestore.serialize_ros1(msg, msgtype)
+        self._writer.write(self._conn(topic, msgtype, latching), _ns(t), bytes(data))
 
     # -- message types
     def write_pose(
@@ -669,12 +607,14 @@ class BagWriter:
         z: float = 0.0,
     ) -> None:
         """``geometry_msgs/PoseStamped`` with the heading ``yaw`` [rad] as a rotation about z."""
-        b = _Ros1Buf().header(self._seqno(topic, None), t if stamp is None else stamp, frame_id)
-        self._write(topic, "geometry_msgs/msg/PoseStamped", t, b.pose(x, y, z, yaw).bytes())
+        topic = normalize_topic(topic)
+        header = self._header(topic, t, stamp, frame_id)
+        msgtype = "geometry_msgs/msg/PoseStamped"
+        self._write(topic, msgtype, t, self._msg(msgtype, header=header, pose=self._pose(x, y, z, yaw)))
 
     def write_twist(self, topic: str, t: float, v: float, w: float) -> None:
         """``geometry_msgs/Twist`` with ``linear.x = v`` [m/s], ``angular.z = w`` [rad/s]."""
-        self._write(topic, "geometry_msgs/msg/Twist", t, _Ros1Buf().f64(v, 0, 0, 0, 0, w).bytes())
+        self._write(normalize_topic(topic), "geometry_msgs/msg/Twist", t, self._twist(v, w))
 
     def write_point(
         self,
@@ -687,16 +627,20 @@ class BagWriter:
         z: float = 0.0,
     ) -> None:
         """``geometry_msgs/PointStamped``."""
-        b = _Ros1Buf().header(self._seqno(topic, None), t if stamp is None else stamp, frame_id)
-        self._write(topic, "geometry_msgs/msg/PointStamped", t, b.f64(x, y, z).bytes())
+        topic = normalize_topic(topic)
+        header = self._header(topic, t, stamp, frame_id)
+        msgtype = "geometry_msgs/msg/PointStamped"
+        self._write(topic, msgtype, t, self._msg(msgtype, header=header, point=self._point(x, y, z)))
 
     def write_string(self, topic: str, t: float, text: str, latching: bool = False) -> None:
         """``std_msgs/String``."""
-        self._write(topic, "std_msgs/msg/String", t, _Ros1Buf().string(text).bytes(), latching)
+        msgtype = "std_msgs/msg/String"
+        self._write(normalize_topic(topic), msgtype, t, self._msg(msgtype, data=str(text)), latching)
 
     def write_uint32(self, topic: str, t: float, value: int) -> None:
-        """``std_msgs/UInt32``."""
-        self._write(topic, "std_msgs/msg/UInt32", t, _Ros1Buf().u32(int(value)).bytes())
+        """``std_msgs/UInt32`` (``value`` modulo 2**32)."""
+        msgtype = "std_msgs/msg/UInt32"
+        self._write(normalize_topic(topic), msgtype, t, self._msg(msgtype, data=int(value) & 0xFFFFFFFF))
 
     def write_header(
         self,
@@ -707,8 +651,8 @@ class BagWriter:
         seq: Optional[int] = None,
     ) -> None:
         """``std_msgs/Header`` (the executor's ``link/request``)."""
-        b = _Ros1Buf().header(self._seqno(topic, seq), t if stamp is None else stamp, frame_id)
-        self._write(topic, "std_msgs/msg/Header", t, b.bytes())
+        topic = normalize_topic(topic)
+        self._write(topic, "std_msgs/msg/Header", t, self._header(topic, t, stamp, frame_id, seq))
 
     def write_odometry(
         self,
@@ -724,10 +668,14 @@ class BagWriter:
         child_frame_id: str = "base_footprint",
     ) -> None:
         """``nav_msgs/Odometry`` (pose and twist, zero covariances)."""
-        b = _Ros1Buf().header(self._seqno(topic, None), t if stamp is None else stamp, frame_id)
-        b.string(child_frame_id).pose(x, y, 0.0, yaw).f64(*([0.0] * 36))
-        b.f64(v, 0, 0, 0, 0, w).f64(*([0.0] * 36))
-        self._write(topic, "nav_msgs/msg/Odometry", t, b.bytes())
+        topic = normalize_topic(topic)
+        header = self._header(topic, t, stamp, frame_id)
+        gm = "geometry_msgs/msg/"
+        pose = self._msg(gm + "PoseWithCovariance", pose=self._pose(x, y, 0.0, yaw), covariance=np.zeros(36))
+        twist = self._msg(gm + "TwistWithCovariance", twist=self._twist(v, w), covariance=np.zeros(36))
+        msgtype = "nav_msgs/msg/Odometry"
+        msg = self._msg(msgtype, header=header, child_frame_id=child_frame_id, pose=pose, twist=twist)
+        self._write(topic, msgtype, t, msg)
 
 
 def rewrite_bag(

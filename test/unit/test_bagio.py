@@ -1,18 +1,26 @@
-"""bagio: reading and writing ROS 1 bags with rosbags only (no ROS graph, no rospy)."""
+"""bagio: reading and writing ROS 1 bags with rosbags only (no ROS graph, no rospy).
+
+Only :func:`test_rosbag_python_api_reads_written_bag` needs ROS (Debian's ``rosbag`` module) and
+is marked ``ros``; the others need ``rosbags`` alone, so they run under Python 3.8 too
+(``tools/run_py38.sh``: rosbags 0.9), where the 0.9 differences of bagio are exercised.
+"""
 
 from __future__ import annotations
 
+import hashlib
 import math
+import struct
+import sys
+import types
 from pathlib import Path
+from typing import Dict, List
 
 import numpy as np
 import pytest
+from rosbags.rosbag1 import Reader
 
-pytest.importorskip("rosbags")
-pytestmark = pytest.mark.ros
-
-from trajectory_tracking import bagio  # noqa: E402
-from trajectory_tracking.bagio import (  # noqa: E402
+from trajectory_tracking import bagio
+from trajectory_tracking.bagio import (
     BagDataError,
     BagError,
     BagTopicMissingError,
@@ -20,7 +28,9 @@ from trajectory_tracking.bagio import (  # noqa: E402
     BagWriter,
     read_bag,
 )
-from trajectory_tracking.errors import TrackingError  # noqa: E402
+from trajectory_tracking.errors import TrackingError
+
+SHIPPED_BAGS = sorted((Path(__file__).resolve().parents[1] / "bags").glob("*.bag"))
 
 WRITTEN_TYPES = [
     "geometry_msgs/msg/PoseStamped",
@@ -96,18 +106,143 @@ def test_round_trip_every_type(tmp_path: Path) -> None:
     assert bag.types[bagio.ODOM] == "nav_msgs/msg/Odometry"
 
 
+def _md5_of_definition(text: str) -> str:
+    """ROS 1's MD5 of a connection definition, computed from its text alone (genmsg's rule).
+
+    Nested types hash as the MD5 of their own definition (array suffix dropped); ``time``,
+    ``duration`` and the other primitives hash as written.
+    """
+    blocks = text.split("=" * 80 + "\n")
+    defs: Dict[str, List[str]] = {"": blocks[0].splitlines()}
+    for block in blocks[1:]:
+        head, _, body = block.partition("\n")
+        assert head.startswith("MSG: ")
+        defs[head[5:]] = body.splitlines()
+
+    def md5(name: str) -> str:
+        lines = []
+        for line in defs[name]:
+            line = line.split("#")[0].strip()
+            if not line:
+                continue
+            typ, field_name = line.split()
+            base = typ.split("[")[0]
+            if "/" in base or base == "Header":
+                typ = md5("std_msgs/Header" if base == "Header" else base)
+            lines.append(f"{typ} {field_name}")
+        return hashlib.md5("\n".join(lines).encode()).hexdigest()
+
+    return md5("")
+
+
 @pytest.mark.parametrize("msgtype", WRITTEN_TYPES)
 def test_definitions_are_noetic(msgtype: str) -> None:
     text, md5 = bagio.ros1_msgdef(msgtype)
     assert md5 == NOETIC_MD5[msgtype]
-    try:
-        from rosbags.typesys import Stores, get_typestore
-    except ImportError:
-        pytest.skip("rosbags < 0.9.20: no ROS 1 type store to compare the definition text with")
-    ts = get_typestore(Stores.ROS1_NOETIC)
-    ref_text, ref_md5 = ts.generate_msgdef(msgtype)
-    assert md5 == ref_md5
-    assert text.strip() == ref_text.strip()
+    assert _md5_of_definition(text) == md5  # the text says what the sum says
+    assert bagio.ros1_msgdef(msgtype.replace("/msg/", "/")) == (text, md5)
+
+
+def test_unknown_type_has_no_definition() -> None:
+    with pytest.raises(BagError, match="no ROS 1 definition for foo_msgs/Bar"):
+        bagio.ros1_msgdef("foo_msgs/Bar")
+
+
+def _raw_messages(path: Path) -> Dict[str, List[bytes]]:
+    out: Dict[str, List[bytes]] = {}
+    with Reader(path) as r:
+        for c, _, raw in r.messages():
+            out.setdefault(c.topic, []).append(bytes(raw))
+    return out
+
+
+def _string(s: str) -> bytes:
+    b = s.encode()
+    return struct.pack("<I", len(b)) + b
+
+
+def test_wire_format_is_ros1(tmp_path: Path) -> None:
+    """The bytes written are ROS 1's little-endian layout, field by field (packed here by hand)."""
+    p = tmp_path / "wire.bag"
+    with BagWriter(p) as w:
+        w.write_pose("/pose", 1.0, x=1.5, y=-2.0, yaw=0.5, stamp=12.25, frame_id="world", z=0.1)
+        w.write_twist("/tw", 1.0, 0.2, -0.3)
+        w.write_point("/pt", 1.0, 3.0, 4.0, stamp=7.5, frame_id="map")
+        w.write_string("/s", 1.0, "hé")
+        w.write_uint32("/u", 1.0, 2**32 + 5)
+        w.write_header("/h", 1.0, stamp=2.000000001, frame_id="f", seq=41)
+        w.write_header("/h", 1.1, stamp=3.0)
+        w.write_odometry("/o", 1.0, 1.0, 2.0, -2.5, 0.1, 0.2, stamp=5.0)
+    raw = _raw_messages(p)
+    half = 0.25
+    assert raw["/pose"] == [
+        struct.pack("<III", 0, 12, 250_000_000)
+        + _string("world")
+        + struct.pack("<7d", 1.5, -2.0, 0.1, 0.0, 0.0, math.sin(half), math.cos(half))
+    ]
+    assert raw["/tw"] == [struct.pack("<6d", 0.2, 0, 0, 0, 0, -0.3)]
+    assert raw["/pt"] == [
+        struct.pack("<III", 0, 7, 500_000_000) + _string("map") + struct.pack("<3d", 3, 4, 0)
+    ]
+    assert raw["/s"] == [_string("hé")]
+    assert raw["/u"] == [struct.pack("<I", 5)]
+    assert raw["/h"] == [
+        struct.pack("<III", 41, 2, 1) + _string("f"),
+        struct.pack("<III", 42, 3, 0) + _string(""),
+    ]
+    q = (0.0, 0.0, math.sin(-1.25), math.cos(-1.25))
+    zeros = struct.pack("<36d", *([0.0] * 36))
+    assert raw["/o"] == [
+        struct.pack("<III", 0, 5, 0)
+        + _string("odom")
+        + _string("base_footprint")
+        + struct.pack("<7d", 1.0, 2.0, 0.0, *q)
+        + zeros
+        + struct.pack("<6d", 0.1, 0, 0, 0, 0, 0.2)
+        + zeros
+    ]
+
+
+def test_shipped_bags_read_and_match_noetic_definitions() -> None:
+    """The regression bags (``rosbag record``'s definitions) read; their MD5s are the writer's."""
+    assert SHIPPED_BAGS, "test/bags has no .bag"
+    for path in SHIPPED_BAGS:
+        bag = read_bag(path)
+        assert bag.duration > 1.0 and len(bag[bagio.CMD_VEL]) > 10
+        with Reader(path) as r:
+            for c in r.connections:
+                assert c.digest == bagio.ros1_msgdef(c.msgtype)[1], (path.name, c.topic)
+
+
+def _connections(path: Path) -> Dict[str, tuple]:
+    with Reader(path) as r:  # rosbags 0.9: msgdef is the text; 0.10+: a MessageDefinition
+        return {
+            c.topic: (c.msgtype, getattr(c.msgdef, "data", c.msgdef), c.digest, c.ext.latching)
+            for c in r.connections
+        }
+
+
+def test_rewrite_bag_keeps_connections_and_thins(tmp_path: Path) -> None:
+    src = tmp_path / "src.bag"
+    with BagWriter(src) as w:
+        w.write_string(bagio.STATUS, 1.0, "{}", latching=True)
+        for i in range(10):
+            w.write_twist(bagio.CMD_VEL, 2.0 + 0.1 * i, 0.1 * i, 0.0)
+            w.write_pose(bagio.RAW_ZB, 2.0 + 0.1 * i, 0.0, 0.0)
+    dst = tmp_path / "thin.bag"
+    counts = bagio.rewrite_bag(src, dst, topics=["cmd_vel", bagio.STATUS], max_rate_hz={"cmd_vel": 4.0})
+    assert counts == {bagio.CMD_VEL: 4, bagio.STATUS: 1}  # 4 Hz of 10 Hz: t = 2.0, 2.3, 2.6, 2.9
+    want, got = _connections(src), _connections(dst)
+    assert got == {k: want[k] for k in (bagio.CMD_VEL, bagio.STATUS)}
+    assert got[bagio.STATUS][3] == 1  # latching kept
+    assert _raw_messages(dst)[bagio.STATUS] == _raw_messages(src)[bagio.STATUS]
+    np.testing.assert_allclose(read_bag(dst)[bagio.CMD_VEL]["v"], [0.0, 0.3, 0.6, 0.9])
+    with pytest.raises(BagError, match="exists"):
+        bagio.rewrite_bag(src, dst)
+    with pytest.raises(BagError, match="compression"):
+        bagio.rewrite_bag(src, dst, overwrite=True, compression="zip")
+    assert bagio.rewrite_bag(src, dst, overwrite=True, compression=None)[bagio.RAW_ZB] == 10
+    assert _connections(dst) == want
 
 
 def test_written_md5_in_connections(tmp_path: Path) -> None:
@@ -120,6 +255,7 @@ def test_written_md5_in_connections(tmp_path: Path) -> None:
     assert got == NOETIC_MD5
 
 
+@pytest.mark.ros
 def test_rosbag_python_api_reads_written_bag(tmp_path: Path) -> None:
     rosbag = pytest.importorskip("rosbag", reason="Debian's rosbag Python module is not installed")
     p = tmp_path / "all.bag"
@@ -221,23 +357,13 @@ def test_stamp_nanoseconds_round_trip(tmp_path: Path) -> None:
     np.testing.assert_allclose(got, stamps, atol=2e-9, rtol=0)
 
 
-def test_legacy_api_path(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """rosbags < 0.9.20 has no type store: the module functions of rosbags.serde (tested where they exist)."""
+def test_rosbags_without_type_store_is_refused(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """rosbags < 0.9.20 (no ROS 1 type store): a clear error saying which version is needed."""
+    old = types.ModuleType("rosbags.typesys")  # what those releases lack: Stores, get_typestore
+    monkeypatch.setitem(sys.modules, "rosbags.typesys", old)
+    bagio._serde.cache_clear()
     try:
-        from rosbags.serde import deserialize_cdr, ros1_to_cdr  # noqa: F401
-        from rosbags.typesys import types  # noqa: F401
-    except ImportError:
-        pytest.skip(
-            "this rosbags has no legacy module API (>= 0.10); the legacy path runs under Python 3.8's 0.9"
-        )
-    monkeypatch.setenv("TT_ROSBAGS_LEGACY", "1")
-    assert bagio.rosbags_api() == "legacy"
-    p = tmp_path / "legacy.bag"
-    write_all_types(p)
-    bag = read_bag(p)
-    np.testing.assert_allclose(bag[bagio.RAW_ZB]["x"], 0.01 * np.arange(5))
-    np.testing.assert_allclose(bag[bagio.ODOM]["yaw"], -2.5)
-    assert bag[bagio.STATUS].text[0] == '{"i": 0}'
-    with pytest.raises(BagDataError):
-        write_all_types(p, nan_at=1)
-        read_bag(p)
+        with pytest.raises(BagError, match=r"no ROS 1 type store: it needs rosbags >= 0\.9\.20"):
+            BagWriter(tmp_path / "x.bag")
+    finally:
+        bagio._serde.cache_clear()
