@@ -5,28 +5,45 @@ constants below, SI units), writes its figures ``expN_*.png`` and returns a JSON
 metrics, which :func:`run` also writes to ``expN.json``. Experiment 5 is hardware-only (the
 city street run on the TurtleBot3) and has no simulation here.
 
+Reproducing the thesis means reproducing its code. By default every experiment integrates
+with the thesis' own update, :data:`INTEGRATOR` = ``"euler_base"`` (Euler on the base point,
+``z_b[t+1] = z_b[t] + h J(θ[t]) u[t]`` (2.3), ``θ[t+1] = θ[t] + h w[t]``; see
+:mod:`trajectory_tracking.simulation` for it and the other integrators), and the robust
+controller uses the true heading when there is no delay. Where the thesis' text and its code
+disagree, the code's parameters are the default (they made the figures) and the text's are
+run beside them. ``thesis_data`` (a folder in the thesis' layout: one row per coordinate, one
+column per sample) runs the experiments on the thesis' own trajectories
+(:func:`thesis_trajectories`); without it the shipped ones are used.
+
 Readings taken where the thesis leaves a choice:
 
-- Experiment 2 (logo): the robot starts at the hardware run's first pose (base point and
-  heading) so the paths are comparable; the logo at h = 0.08 s needs up to 0.38 m/s, beyond
-  the Burger (and (2.18) has no room), so two simulations are shown: (2.7) as the thesis
-  simulates it (commands unclipped, compared with the limits) and the same with the commands
-  clipped to the Burger limits (what the robot would execute at that timing; no (2.10) claim
-  then). The comparison is by distance to the reference path (the hardware file has no time
-  stamps; the hardware run evidently followed the logo more slowly).
-- Experiment 3 (traffic circle): the robust controller (3.2) with no extra delay (the
-  heading estimator's one-step window) and the base point starting ``EXP3_START_OFFSET_M`` to
-  the right of the road ("on the sidewalk"), which is larger than ``m`` (so the saturated
-  phase shows) and small enough for (3.8) to exist (it needs ``‖e(0)‖² < c₃/γ``).
-- Experiment 4: the (3.8) bound is evaluated with the a priori command bound (the guarantee)
-  and with the observed one (see ``simulate(noise_bounds=...)``); both are reported. At level 1
-  (no noise, e(0) = 0) the bound is 0 and the Euler scheme's own error (1.5 mm) crosses it,
-  within the discretisation allowance (``SimResult.discretisation_allowance``), which the
-  figure draws as a band and the metrics report (``allowance``, ``bound_crossings``).
+- Experiment 2 (logo): the thesis simulates the logo at h = 0.08 s (k = 1, m = 0.1, text),
+  which needs up to 0.38 m/s, beyond the Burger (and (2.18) has no room), so the figure shows
+  it unclipped (compared with the limits) and clipped to the Burger limits. The real run
+  (the hardware file) is the thesis' ``charlotte_logo.py``: a loop at h = 0.03 s along the logo
+  at 0.05 m/s, k = 2, m = 0.1, the heading from the two rigid bodies (the true heading). Its
+  5059 samples are its 5059 steps, so the hardware is compared *in time* with the logo
+  resampled by arc length into as many samples (0.0501 m/s; the script's own resampling is
+  not recorded), beside a simulation of that run (exact heading, Burger limits).
+- Experiment 3 (traffic circle): the thesis' code (default) runs ℓ = 1.2, k = 10, m = 5, a
+  2-step delay, the base point starting at ``(x0 − 6, y0 + 2.4)`` with θ = 3π/2, the noise as
+  written, ``n_v = 0.5 − U v`` and ``n_w = 0.1 − 0.2 U w`` with ``U`` uniform in [0, 1] each
+  step (biased), added to the commands, and the heading (3.6) from a separately Euler-integrated
+  centroid (``heading_source="centroid_euler"``); the (3.8) tube gets the largest executed
+  noise as n̄. The text's (ℓ = 1.5, k = 1, m = 3, n̄ = 0.5 (v_r, w_r) uniform, no delay) runs
+  beside it, the base point starting ``EXP3_TEXT_START_OFFSET_M`` to the right of the road
+  ("on the sidewalk"; > m, and small enough for (3.8) to exist).
+- Experiment 4: a random initial lateral offset of the base point, ``e(0) = 2 U(±n/5)``
+  perpendicular to the lane at the start, per trial (``e0_zero=True``: e(0) = 0). The (3.8)
+  bound is evaluated with the a priori command bound (the guarantee) and with the observed
+  one (see ``simulate(noise_bounds=...)``); both are reported. At level 1 (no noise, no
+  delay, e(0) = 0) the bound is 0 and the discrete error is 0 too with the thesis' update.
+- Experiment 6: on the thesis' circle (h = 0.02 s) resampled at h = 0.005 s.
 
 Error bounds and the time discretisation (see :mod:`trajectory_tracking.simulation`): (2.10)
 is the exact continuous-time error, so Experiment 1 reports the deviation from it; the upper
-bounds (3.8) and (4.14) count violations only beyond the discretisation allowance.
+bounds (3.8) and (4.14) count violations only beyond the discretisation allowance (0 for the
+thesis' update).
 - Experiment 7: the thesis gives no numbers; the levels are ``EXP7_LEVELS``
   (reference-relative noise fraction, ε).
 """
@@ -55,6 +72,27 @@ EXPERIMENTS = (1, 2, 3, 4, 6, 7)
 
 SEED = 2024
 """Default seed of the Monte Carlo experiments."""
+
+INTEGRATOR = "euler_base"
+"""The thesis' own update (its MATLAB code): Euler on the base point (2.3) and θ; see ``simulation``."""
+
+INTEGRATOR_PROSE = {
+    "euler_base": "the thesis' update (Euler on the base point (2.3))",
+    "euler": "Euler on the centroid (2.1), not the thesis' code",
+    "rk4": "RK4 on (2.1), not the thesis' code",
+}
+"""Per integrator, how the experiments' output names it."""
+
+THESIS_FILES = {
+    "circle": ("circle.csv", 0.02),
+    "lane_change": ("lane_change.csv", 0.08),
+    "traffic_circle": ("traffic_circle.csv", 0.08),
+    "logo": ("logo.csv", 0.08),
+}
+"""Per trajectory, the thesis' file and its step h [s] (thesis-data layout)."""
+
+HARDWARE_FILE = "hardware_results.csv"
+"""The thesis' hardware recording of Experiment 2 in a thesis-data folder."""
 
 # --- Experiment 1: circle, effect of m (Figs 2.3, 2.4) -----------------------------------------
 EXP1_L_M = 0.3
@@ -85,18 +123,40 @@ EXP2_LOGO_SCALE = 1.5 / 1000
 """Pixels to metres (thesis-data README)."""
 EXP2_LOGO_OFFSET_M = (-1.5 / 2 * 1.1, -1.5 / 2 * 0.96)
 """Offset added after scaling [m] (thesis-data README)."""
+EXP2_HW_H_S = 0.03
+"""Step h [s] of the real run's loop (33.3 Hz): one hardware sample per step."""
+EXP2_HW_SPEED_MPS = 0.05
+"""Nominal speed [m/s] of the real run along the logo."""
+EXP2_HW_K = 2.0
+"""Gain k [1/s] of the real run."""
+EXP2_HW_M = 0.1
+"""Saturation radius m [m] of the real run."""
 
 # --- Experiment 3: traffic circle with the (3.8) tube (Fig 3.2) ---------------------------------
-EXP3_L_M = 1.5
-"""Base-point offset ℓ [m]."""
-EXP3_K = 1.0
-"""Gain k [1/s]."""
-EXP3_M = 3.0
-"""Saturation radius m [m]."""
+EXP3_L_M = 1.2
+"""Base-point offset ℓ [m] (the thesis' code)."""
+EXP3_K = 10.0
+"""Gain k [1/s] (code)."""
+EXP3_M = 5.0
+"""Saturation radius m [m] (code)."""
+EXP3_DELAY_STEPS = 2
+"""Heading delay [steps] (code)."""
+EXP3_START_BASE = (-6.0, 2.4, 3 * math.pi / 2)
+"""Base-point start relative to z_r(0) [m, m] and θ(0) [rad] (code)."""
+EXP3_NOISE_V = (0.5, 1.0)
+"""Code's noise on v as written: ``n_v = c − a U v``, (c [m/s], a [-]), U uniform in [0, 1]."""
+EXP3_NOISE_W = (0.1, 0.2)
+"""Code's noise on w as written: ``n_w = c − a U w``, (c [rad/s], a [-])."""
+EXP3_TEXT_L_M = 1.5
+"""ℓ [m] of the thesis' text."""
+EXP3_TEXT_K = 1.0
+"""k [1/s] of the text."""
+EXP3_TEXT_M = 3.0
+"""m [m] of the text."""
 EXP3_NOISE = (0.5, 0.5)
-"""n̄_v = 0.5 v_r, n̄_w = 0.5 w_r."""
-EXP3_START_OFFSET_M = 3.5
-"""Initial base-point offset to the right of the road [m] (> m, and (3.8) exists)."""
+"""Text: n̄_v = 0.5 v_r, n̄_w = 0.5 w_r (uniform)."""
+EXP3_TEXT_START_OFFSET_M = 3.5
+"""Text: initial base-point offset to the right of the road [m] (> m, and (3.8) exists)."""
 EXP3_TRIALS = 20
 """Monte Carlo trials."""
 
@@ -115,6 +175,12 @@ EXP4_N = (0.0, 0.5, 1.0, 1.5)
 """Noise level n per level: n_w uniform in ±n, n_v in ±n/5, multiplying the command [-]."""
 EXP4_TRIALS = 20
 """Trials per level."""
+EXP4_E0_FACTOR = 2.0
+"""Initial lateral offset e(0) = EXP4_E0_FACTOR · U(±n · EXP4_E0_FRACTION) per trial [m]."""
+EXP4_E0_FRACTION = 0.2
+"""See ``EXP4_E0_FACTOR`` (n/5)."""
+EXP4_THESIS_CODE_MEAN_MAX_M = {"random_e0": (0.17, 0.42, 0.69), "e0_zero": (0.16, 0.39, 0.64)}
+"""The thesis' code's mean over trials of the per-trial max ‖e‖ [m], levels 2–4 (for comparison)."""
 
 # --- Experiment 6: intermittent feedback on the circle (Figs 4.2, 4.3) -------------------------
 EXP6_EPSILON_M = 0.2
@@ -133,6 +199,8 @@ EXP6_START_OFFSET_M = (1.0, 0.0)
 """Base-point start relative to z_r(0) [m]."""
 EXP6_TRIALS = 20
 """Monte Carlo trials (the figures show the first)."""
+EXP6_THESIS_CODE_TRIGGERS = 14
+"""Communications in the lap of the thesis' code (for comparison)."""
 
 # --- Experiment 7: intermittent lane change, 4 noise levels (Fig 4.4) -------------------------
 EXP7_L_M = 2.0
@@ -167,19 +235,57 @@ def _summary(res: SimResult) -> List[Dict[str, Any]]:
     return [dict(d) for d in res.summary()]
 
 
+def thesis_trajectory(name: str, thesis_data: PathLike) -> Any:
+    """One of the thesis' own trajectories, read from a folder in the thesis-data layout.
+
+    One row per coordinate, one column per sample, no time column: sample ``i`` is at
+    ``t = i h`` with the thesis' ``h`` (:data:`THESIS_FILES`), the reference velocity the
+    forward difference; the logo converted from pixels as the thesis does (``p / 1000 · 1.5``,
+    then the offsets :data:`EXP2_LOGO_OFFSET_M`).
+
+    Args:
+        name: ``circle``, ``lane_change``, ``traffic_circle`` or ``logo``.
+        thesis_data: the folder.
+
+    Returns:
+        The :class:`~trajectory_tracking.trajectory.Trajectory`.
+
+    Raises:
+        ParameterError: unknown name, or the file is missing.
+    """
+    require(name in THESIS_FILES, "name", f"must be one of {', '.join(THESIS_FILES)}, got {name!r}")
+    fname, h = THESIS_FILES[name]
+    path = Path(thesis_data) / fname
+    require(path.is_file(), "--thesis-data", f"{path}: no such file")
+    if name == "logo":
+        return trajmod.import_thesis_csv(path, h=h, scale=EXP2_LOGO_SCALE, offset=EXP2_LOGO_OFFSET_M)
+    return trajmod.import_thesis_csv(path, h=h)
+
+
+def _trajectory(name: str, thesis_data: Optional[PathLike]) -> Any:
+    """The thesis' trajectory ``name`` from ``thesis_data``, or the shipped one of that name."""
+    return trajmod.load(name) if thesis_data is None else thesis_trajectory(name, thesis_data)
+
+
+def _source(thesis_data: Optional[PathLike]) -> str:
+    return "shipped (trajectories/)" if thesis_data is None else "the thesis' own (thesis data)"
+
+
 def _offset_start(traj: Any, offset: Sequence[float], theta: float) -> Tuple[float, float, float]:
     z0 = np.asarray(traj.xy[0], dtype=float)
     return float(z0[0] + offset[0]), float(z0[1] + offset[1]), float(theta)
 
 
 # ------------------------------------------------------------------------------------------------
-def experiment_1(out_dir: Path, quiet: bool = False) -> Dict[str, Any]:
-    """Experiment 1, circle, effect of ``m``: Fig 2.3 (paths) and Fig 2.4 (‖e‖ vs (2.10)).
+def experiment_1(
+    out_dir: Path, quiet: bool = False, thesis_data: Optional[PathLike] = None, integrator: str = INTEGRATOR
+) -> Dict[str, Any]:
+    """Experiment 1, circle, effect of ``m``: Fig 2.3 (paths) and Fig 2.4 (‖e‖ vs (2.10)), with (2.7), (2.18).
 
     Writes ``exp1_paths.png`` (thesis Fig 2.3), ``exp1_error.png`` (thesis Fig 2.4) and
     ``exp1_velocities.png`` (commands against the limits and (2.15)).
     """
-    traj = trajmod.load("circle")
+    traj = _trajectory("circle", thesis_data)
     start = _offset_start(traj, EXP1_START_OFFSET_M, EXP1_THETA0_RAD)  # centroid pose
     v_r_max = float(traj.speed_max)
     km_max = control.admissible_km(EXP1_V_MAX_MPS, EXP1_W_MAX_RADPS, EXP1_L_M, v_r_max)  # (2.18)
@@ -195,7 +301,7 @@ def experiment_1(out_dir: Path, quiet: bool = False) -> Dict[str, Any]:
             dt=EXP1_H_S,
             start=start,
             limits=(EXP1_V_MAX_MPS, EXP1_W_MAX_RADPS),
-            integrator="euler",
+            integrator=integrator,
         )
         results.append(res)
         assert res.bound is not None
@@ -247,7 +353,9 @@ def experiment_1(out_dir: Path, quiet: bool = False) -> Dict[str, Any]:
     ax[0, 0].grid(True, alpha=0.3)
     ax[0, 0].legend(fontsize=8)
     ax[0, 0].set_title(
-        f"Experiment 1 (thesis Fig 2.4): tracking error vs (2.10); Euler, h = {EXP1_H_S:g} s", fontsize=10
+        f"Experiment 1 (thesis Fig 2.4): tracking error vs (2.10); {INTEGRATOR_PROSE[integrator]},"
+        f" h = {EXP1_H_S:g} s",
+        fontsize=9,
     )
     pl.save(fig, out_dir / "exp1_error.png")
     fig, ax = pl.figure(2, 2, (11, 7))
@@ -267,7 +375,8 @@ def experiment_1(out_dir: Path, quiet: bool = False) -> Dict[str, Any]:
             "h": EXP1_H_S,
             "v_max": EXP1_V_MAX_MPS,
             "w_max": EXP1_W_MAX_RADPS,
-            "integrator": "euler",
+            "integrator": integrator,
+            "trajectory": _source(thesis_data),
         },
         "cases": cases,
     }
@@ -304,18 +413,50 @@ def load_hardware(path: PathLike) -> np.ndarray:
     return np.asarray(data[:3].T, dtype=float)
 
 
-def experiment_2(
-    out_dir: Path, logo: Optional[PathLike] = None, hardware: Optional[PathLike] = None, quiet: bool = False
-) -> Dict[str, Any]:
-    """Experiment 2, logo: simulation vs hardware, thesis Fig 3.1 (``exp2_logo.png``).
+def hardware_reference(logo: Any, samples: int, h: float = EXP2_HW_H_S) -> Any:
+    """The logo as the real run followed it: ``samples`` steps of ``h`` along its arc length.
 
-    Skipped (with a message in the metrics) unless both ``logo`` and ``hardware`` are given.
+    Reading: the thesis' ``charlotte_logo.py`` ran its loop at ``h`` = 0.03 s along the logo at
+    0.05 m/s, one recorded pose per step; its own resampling is not recorded, so the logo is
+    resampled at constant speed into exactly as many samples as the recording has (the speed
+    is then ``L / ((samples − 1) h)``, 0.0501 m/s for the 7.61 m logo and 5059 samples).
+
+    Args:
+        logo: the logo trajectory (metres).
+        samples: number of steps of the run, ``>= 2``.
+        h: the loop's step [s].
+
+    Returns:
+        The trajectory, sampled every ``h``.
     """
-    if logo is None or hardware is None:
+    require(samples >= 2, "samples", f"must be >= 2, got {samples}")
+    xy = np.asarray(logo.xy, dtype=float)
+    length = float(np.sum(np.hypot(*np.diff(xy, axis=0).T)))
+    ds = length / (samples - 1)
+    return trajmod.arc_length_resample(xy, ds / h, ds, source="logo")
+
+
+def experiment_2(
+    out_dir: Path,
+    logo: Optional[PathLike] = None,
+    hardware: Optional[PathLike] = None,
+    quiet: bool = False,
+    thesis_data: Optional[PathLike] = None,
+    integrator: str = INTEGRATOR,
+) -> Dict[str, Any]:
+    """Experiment 2, logo: simulation (2.7) vs hardware, thesis Fig 3.1 (``exp2_logo.png``).
+
+    Skipped (with a message in the metrics) unless the logo and the hardware file are given
+    (``logo`` and ``hardware``, or a ``thesis_data`` folder holding both).
+    """
+    if thesis_data is not None:
+        logo = Path(thesis_data) / THESIS_FILES["logo"][0] if logo is None else logo
+        hardware = Path(thesis_data) / HARDWARE_FILE if hardware is None else hardware
+    if logo is None or hardware is None or not (Path(logo).is_file() and Path(hardware).is_file()):
         return {
             "experiment": 2,
-            "skipped": "needs --logo FILE and --hardware FILE (the thesis' logo.csv and "
-            "hardware_results.csv)",
+            "skipped": "needs --thesis-data DIR (or --logo FILE and --hardware FILE: the thesis' "
+            "logo.csv and hardware_results.csv)",
             "figures": [],
         }
     traj = trajmod.import_thesis_csv(logo, h=EXP2_H_S, scale=EXP2_LOGO_SCALE, offset=EXP2_LOGO_OFFSET_M)
@@ -327,6 +468,7 @@ def experiment_2(
         "m": EXP2_M,
         "start_base": tuple(hw[0]),
         "limits": limits,
+        "integrator": integrator,
     }
     res = simulate(traj, "continuous", **common)  # the thesis' simulation: commands not clipped
     res_clip = simulate(traj, "continuous", clamp=True, **common)  # what the Burger executes at that timing
@@ -334,17 +476,28 @@ def experiment_2(
     dev_sim = _path_deviation(res.zb[0], ref)
     dev_clip = _path_deviation(res_clip.zb[0], ref)
     dev_hw = _path_deviation(hw[:, :2], ref)
-    fig, ax = pl.figure(1, 2, (12, 5.5))
+    # the real run: h = 0.03 s, 0.05 m/s, k = 2, m = 0.1, true heading; compared in time
+    n_hw = len(hw)
+    traj_hw = hardware_reference(traj, n_hw)
+    res_hw = simulate(
+        traj_hw, "continuous", l=EXP2_L_M, k=EXP2_HW_K, m=EXP2_HW_M, dt=EXP2_HW_H_S,
+        start_base=tuple(hw[0]), limits=limits, clamp=True, integrator=integrator,
+    )
+    zr_hw = np.asarray(res_hw.zr[:n_hw], dtype=float)
+    e_hw = np.hypot(*(zr_hw - hw[: len(zr_hw), :2]).T)
+    e_sim_hw = res_hw.e_norm[0, : len(zr_hw)]
+    t_hw = np.arange(len(e_hw)) * EXP2_HW_H_S
+    fig, ax = pl.figure(1, 3, (17, 5.5))
     a = ax[0, 0]
     a.plot(ref[:, 0], ref[:, 1], **pl.REF_STYLE)
-    a.plot(res.zb[0, :, 0], res.zb[0, :, 1], color="tab:blue", lw=1.2, label="simulation (2.7)")
+    a.plot(res.zb[0, :, 0], res.zb[0, :, 1], color="tab:blue", lw=1.2, label="simulation (2.7), h = 0.08 s")
     a.plot(
         res_clip.zb[0, :, 0],
         res_clip.zb[0, :, 1],
         color="tab:green",
         lw=0.9,
         alpha=0.8,
-        label="simulation, commands clipped to the Burger limits",
+        label="the same, commands clipped to the Burger limits",
     )
     a.plot(hw[:, 0], hw[:, 1], color="tab:red", lw=1.0, alpha=0.8, label="hardware (OptiTrack)")
     a.set_aspect("equal", adjustable="datalim")
@@ -355,8 +508,8 @@ def experiment_2(
     a.set_title("paths")
     b = ax[0, 1]
     for dev, c, lab in (
-        (dev_sim, "tab:blue", "simulation"),
-        (dev_clip, "tab:green", "simulation, clipped"),
+        (dev_sim, "tab:blue", "simulation, h = 0.08 s"),
+        (dev_clip, "tab:green", "simulation, h = 0.08 s, clipped"),
         (dev_hw, "tab:red", "hardware"),
     ):
         b.plot(np.linspace(0, 1, len(dev)), dev, color=c, alpha=0.85, label=lab)
@@ -364,8 +517,22 @@ def experiment_2(
     b.set_ylabel("distance to the reference path [m]")
     b.grid(True, alpha=0.3)
     b.legend(fontsize=8)
-    b.set_title("path deviation (the hardware file has no time stamps)")
-    fig.suptitle("Experiment 2 (thesis Fig 3.1): logo, ℓ = 0.0469 m, k = 1, m = 0.1, h = 0.08 s")
+    b.set_title("path deviation")
+    c = ax[0, 2]
+    c.plot(t_hw, e_hw, color="tab:red", lw=0.9, label="hardware ‖z_r(t) − z_b(t)‖")
+    c.plot(t_hw, e_sim_hw, color="tab:blue", lw=0.9, label="simulation of that run")
+    c.set_xlabel("t [s]")
+    c.set_ylabel("$\\|e\\|$ [m]")
+    c.grid(True, alpha=0.3)
+    c.legend(fontsize=8)
+    c.set_title(
+        f"the real run in time: h = {EXP2_HW_H_S:g} s, {n_hw} steps, k = {EXP2_HW_K:g}, m = {EXP2_HW_M:g}",
+        fontsize=9,
+    )
+    fig.suptitle(
+        f"Experiment 2 (thesis Fig 3.1): logo, ℓ = {EXP2_L_M:g} m; simulation k = {EXP2_K:g}, m = {EXP2_M:g},"
+        f" h = {EXP2_H_S:g} s; {INTEGRATOR_PROSE[integrator]}"
+    )
     pl.save(fig, out_dir / "exp2_logo.png")
     try:
         km = control.admissible_km(limits[0], limits[1], EXP2_L_M, float(traj.speed_max))
@@ -375,6 +542,9 @@ def experiment_2(
 
     def dev_stats(d: np.ndarray) -> Dict[str, float]:
         return {"mean": float(d.mean()), "max": float(d.max())}
+
+    def err_stats(e: np.ndarray) -> Dict[str, float]:
+        return {"rms": float(np.sqrt(np.mean(e**2))), "max": float(e.max()), "final": float(e[-1])}
 
     return {
         "experiment": 2,
@@ -387,6 +557,7 @@ def experiment_2(
             "limits": limits,
             "start_base": hw[0].tolist(),
             "v_r_max": float(traj.speed_max),
+            "integrator": integrator,
         },
         "summary": _summary(res),
         "summary_clipped": _summary(res_clip),
@@ -395,6 +566,18 @@ def experiment_2(
             "simulation": dev_stats(dev_sim),
             "simulation_clipped": dev_stats(dev_clip),
             "hardware": dev_stats(dev_hw),
+        },
+        "hardware_run": {
+            "h": EXP2_HW_H_S,
+            "rate_hz": 1.0 / EXP2_HW_H_S,
+            "samples": n_hw,
+            "duration_s": (n_hw - 1) * EXP2_HW_H_S,
+            "speed": float(traj_hw.speed_max),
+            "k": EXP2_HW_K,
+            "m": EXP2_HW_M,
+            "hardware_error": err_stats(e_hw),
+            "simulation_error": err_stats(e_sim_hw),
+            "simulation_summary": _summary(res_hw),
         },
     }
 
@@ -411,54 +594,143 @@ def _tube(ax: Any, zr: np.ndarray, radius: np.ndarray, color: str = "tab:red", l
     ax.plot([], [], color=color, alpha=0.3, lw=6, label=label)
 
 
+def exp3_code_noise(trials: int, steps: int, seed: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Experiment 3's noise as the thesis' code writes it, for ``simulate(noise_sequences=...)`` (3.1).
+
+    ``n_v = 0.5 − 1.0 U v`` and ``n_w = 0.1 − 0.2 U w`` with ``U`` uniform in [0, 1], drawn per
+    step (independently for v and w), added to the commands: reading taken, the expressions as
+    written (MATLAB precedence), so the noise is biased (it slows the robot by ``U v`` on
+    average ``v / 2`` and adds 0.5 m/s).
+
+    Returns:
+        ``(n_v_add, n_w_add, n_v_mul, n_w_mul)``, each ``(trials, steps)``.
+    """
+    rng = np.random.default_rng(seed)
+    u = rng.uniform(0.0, 1.0, size=(2, trials, steps))
+    return (
+        np.full((trials, steps), EXP3_NOISE_V[0]),
+        np.full((trials, steps), EXP3_NOISE_W[0]),
+        -EXP3_NOISE_V[1] * u[0],
+        -EXP3_NOISE_W[1] * u[1],
+    )
+
+
 def experiment_3_run(
-    trials: int = EXP3_TRIALS, seed: int = SEED, progress: Optional[Callable[[int], None]] = None
+    trials: int = EXP3_TRIALS,
+    seed: int = SEED,
+    progress: Optional[Callable[[int], None]] = None,
+    variant: str = "code",
+    traj: Any = None,
+    integrator: str = INTEGRATOR,
 ) -> SimResult:
-    """The Experiment 3 run: robust controller on the traffic circle from the sidewalk."""
-    traj = trajmod.load("traffic_circle")
+    """The Experiment 3 run, robust controller (3.2)/(3.6) on the traffic circle.
+
+    Args:
+        trials: Monte Carlo trials.
+        seed: seed.
+        progress: progress callback.
+        variant: ``"code"`` (the thesis' code: ℓ = 1.2, k = 10, m = 5, 2-step delay, biased
+            noise as written, start ``(x0 − 6, y0 + 2.4, 3π/2)``) or ``"text"`` (ℓ = 1.5,
+            k = 1, m = 3, n̄ = 0.5 (v_r, w_r), no delay, 3.5 m right of the road).
+        traj: the traffic circle (default the shipped one).
+        integrator: see :data:`INTEGRATOR`.
+    """
+    require(variant in ("code", "text"), "variant", f"must be 'code' or 'text', got {variant!r}")
+    traj = trajmod.load("traffic_circle") if traj is None else traj
+    if variant == "code":
+        zb0 = _offset_start(traj, EXP3_START_BASE[:2], EXP3_START_BASE[2])
+        steps = len(simulation_reference(traj))
+        return simulate(
+            traj,
+            "robust",
+            l=EXP3_L_M,
+            k=EXP3_K,
+            m=EXP3_M,
+            start_base=zb0,
+            noise_sequences=exp3_code_noise(trials, steps, seed),
+            delay_steps=EXP3_DELAY_STEPS,
+            heading_source="centroid_euler",
+            trials=trials,
+            seed=seed,
+            integrator=integrator,
+            progress=progress,
+        )
     v0 = np.asarray(traj.velocity()[0], dtype=float)
     th0 = math.atan2(v0[1], v0[0])
     right = np.array([math.sin(th0), -math.cos(th0)])
-    zb0 = np.asarray(traj.xy[0], dtype=float) + EXP3_START_OFFSET_M * right
+    zb = np.asarray(traj.xy[0], dtype=float) + EXP3_TEXT_START_OFFSET_M * right
     noise = NoiseModel(a=EXP3_NOISE[0], b=EXP3_NOISE[1], relative_to="reference")
     return simulate(
         traj,
         "robust",
-        l=EXP3_L_M,
-        k=EXP3_K,
-        m=EXP3_M,
-        start_base=(zb0[0], zb0[1], th0),
+        l=EXP3_TEXT_L_M,
+        k=EXP3_TEXT_K,
+        m=EXP3_TEXT_M,
+        start_base=(zb[0], zb[1], th0),
         noise=noise,
         delay_steps=0,
         trials=trials,
         seed=seed,
+        integrator=integrator,
         progress=progress,
     )
 
 
+def simulation_reference(traj: Any) -> np.ndarray:
+    """The sample times [s] the simulator uses for ``traj`` at its own period."""
+    from trajectory_tracking.simulation import make_reference
+
+    return np.asarray(make_reference(traj).t)
+
+
 def experiment_3(
-    out_dir: Path, trials: int = EXP3_TRIALS, seed: int = SEED, quiet: bool = False
+    out_dir: Path,
+    trials: int = EXP3_TRIALS,
+    seed: int = SEED,
+    quiet: bool = False,
+    thesis_data: Optional[PathLike] = None,
+    integrator: str = INTEGRATOR,
 ) -> Dict[str, Any]:
-    """Experiment 3, traffic circle with the (3.8) tube: thesis Fig 3.2 (``exp3_traffic_circle.png``)."""
-    with Progress(len(trajmod.load("traffic_circle")), "experiment 3", quiet=quiet) as bar:
-        res = experiment_3_run(trials, seed, progress=lambda _s: bar.update())
-    fig, ax = pl.figure(1, 2, (13, 5.5))
-    a = ax[0, 0]
-    if res.bound is not None:
-        _tube(a, res.zr, res.bound[0], label="(3.8) tube around $z_r(t)$")
-    pl.plot_paths(a, res)
-    a.legend(fontsize=8, loc="best")
-    a.set_title(f"paths, {trials} trials")
-    pl.plot_error(ax[0, 1], res)
-    ax[0, 1].legend(fontsize=8)
-    ax[0, 1].set_title("tracking error and (3.8)")
-    fig.suptitle(
-        "Experiment 3 (thesis Fig 3.2): traffic circle, n̄_v = 0.5 v_r, n̄_w = 0.5 w_r, ℓ = 1.5, k = 1, m = 3"
-    )
+    """Experiment 3, traffic circle with the (3.8) tube: thesis Fig 3.2 (``exp3_traffic_circle.png``).
+
+    Runs the thesis' code's parameters (the default, ``summary``) and its text's (``text``).
+    """
+    traj = _trajectory("traffic_circle", thesis_data)
+    runs: Dict[str, SimResult] = {}
+    with Progress(2 * len(traj.t), "experiment 3", quiet=quiet) as bar:
+        for variant in ("code", "text"):
+            runs[variant] = experiment_3_run(
+                trials, seed, progress=lambda _s: bar.update(), variant=variant, traj=traj, integrator=integrator
+            )
+    fig, ax = pl.figure(2, 2, (13, 10.5))
+    titles = {
+        "code": f"thesis' code: ℓ = {EXP3_L_M:g}, k = {EXP3_K:g}, m = {EXP3_M:g}, δ = {EXP3_DELAY_STEPS} steps,"
+        " n_v = 0.5 − U v, n_w = 0.1 − 0.2 U w",
+        "text": f"thesis' text: ℓ = {EXP3_TEXT_L_M:g}, k = {EXP3_TEXT_K:g}, m = {EXP3_TEXT_M:g},"
+        " n̄ = 0.5 (v_r, w_r), no delay",
+    }
+    out: Dict[str, Any] = {}
+    for r, variant in enumerate(("code", "text")):
+        res = runs[variant]
+        a = ax[r, 0]
+        if res.bound is not None:
+            _tube(a, res.zr, res.bound[res.bound_valid].max(axis=0), label="(3.8) tube around $z_r(t)$")
+        pl.plot_paths(a, res)
+        a.legend(fontsize=8, loc="best")
+        a.set_title(f"{titles[variant]}\npaths, {trials} trials", fontsize=8)
+        pl.plot_error(ax[r, 1], res)
+        ax[r, 1].legend(fontsize=8)
+        ax[r, 1].set_title("tracking error and (3.8)", fontsize=9)
+        d = _summary(res)[0]
+        if res.bound is not None:
+            valid = res.bound_valid
+            d["min_margin_to_3_8_after_t0"] = float(np.min((res.bound - res.e_norm)[valid, 1:]))
+        d["mean_max"] = float(np.mean(res.e_norm.max(axis=1)))
+        d["theta_e_bound"] = res.extra.get("theta_e_bound")
+        out[variant] = d
+    fig.suptitle(f"Experiment 3 (thesis Fig 3.2): traffic circle ({_source(thesis_data)}); "
+                 f"{INTEGRATOR_PROSE[integrator]}")
     pl.save(fig, out_dir / "exp3_traffic_circle.png")
-    d = _summary(res)[0]
-    if res.bound is not None:
-        d["min_margin_to_3_8_after_t0"] = float(np.min((res.bound - res.e_norm)[:, 1:]))
     return {
         "experiment": 3,
         "figures": ["exp3_traffic_circle.png"],
@@ -466,14 +738,27 @@ def experiment_3(
             "l": EXP3_L_M,
             "k": EXP3_K,
             "m": EXP3_M,
-            "noise": "n_v = 0.5 v_r, n_w = 0.5 w_r (uniform)",
-            "start_offset_right": EXP3_START_OFFSET_M,
-            "delay_steps": 0,
+            "delay_steps": EXP3_DELAY_STEPS,
+            "start_base_relative": EXP3_START_BASE,
+            "noise": "n_v = 0.5 - U v, n_w = 0.1 - 0.2 U w, U uniform in [0, 1] (the code, as written)",
+            "heading_source": "centroid_euler",
             "trials": trials,
             "seed": seed,
-            "theta_e_bound": res.extra.get("theta_e_bound"),
+            "integrator": integrator,
+            "trajectory": _source(thesis_data),
         },
-        "summary": d,
+        "summary": out["code"],
+        "text": {
+            "params": {
+                "l": EXP3_TEXT_L_M,
+                "k": EXP3_TEXT_K,
+                "m": EXP3_TEXT_M,
+                "noise": "n_v = 0.5 v_r, n_w = 0.5 w_r (uniform)",
+                "start_offset_right": EXP3_TEXT_START_OFFSET_M,
+                "delay_steps": 0,
+            },
+            "summary": out["text"],
+        },
     }
 
 
@@ -483,14 +768,49 @@ def exp4_noise_levels() -> List[NoiseModel]:
     return [NoiseModel(a=n / 5.0, b=n, relative_to="command") for n in EXP4_N]
 
 
+def exp4_initial_offsets(traj: Any, trials: int, seed: int, e0_zero: bool = False) -> np.ndarray:
+    """Experiment 4's random initial lateral offset per trial, ``e(0) = 2 U(±n/5)`` [m].
+
+    Reading: the offset is perpendicular to the lane (the reference direction at the start),
+    drawn per trial for each level's ``n`` (so 0 at level 1), from its own generator seeded
+    with ``seed`` (the noise has another).
+
+    Returns:
+        ``(levels × trials, 2)`` base-point displacements [m].
+    """
+    v0 = np.asarray(traj.velocity()[0], dtype=float)
+    th0 = math.atan2(v0[1], v0[0])
+    normal = np.array([-math.sin(th0), math.cos(th0)])
+    rng = np.random.default_rng([seed, 4])
+    mag = np.concatenate(
+        [EXP4_E0_FACTOR * rng.uniform(-1.0, 1.0, trials) * n * EXP4_E0_FRACTION for n in EXP4_N]
+    )
+    if e0_zero:
+        mag = np.zeros_like(mag)
+    return mag[:, None] * normal[None, :]
+
+
 def experiment_4_run(
     trials: int = EXP4_TRIALS,
     seed: int = SEED,
     noise_bounds: str = "a_priori",
     traj: Any = None,
     progress: Optional[Callable[[int], None]] = None,
+    integrator: str = INTEGRATOR,
+    e0_zero: bool = False,
 ) -> SimResult:
-    """The Experiment 4 Monte Carlo run (all 4 levels in one vectorized call)."""
+    """The Experiment 4 Monte Carlo run (all 4 levels in one vectorized call), (3.2)/(3.6).
+
+    Args:
+        trials: trials per level.
+        seed: seed.
+        noise_bounds: see :func:`~trajectory_tracking.simulation.simulate`.
+        traj: the lane change (default the shipped one).
+        progress: progress callback.
+        integrator: see :data:`INTEGRATOR`.
+        e0_zero: start every trial on the reference (e(0) = 0) instead of the thesis' random
+            lateral offset (:func:`exp4_initial_offsets`).
+    """
     traj = trajmod.load("lane_change") if traj is None else traj
     labels = [
         f"level {i + 1}: δ = {d} steps, n = {n:g}" for i, (d, n) in enumerate(zip(EXP4_DELAY_STEPS, EXP4_N))
@@ -509,16 +829,31 @@ def experiment_4_run(
         group_labels=labels,
         noise_bounds=noise_bounds,
         progress=progress,
+        integrator=integrator,
+        start_offsets=exp4_initial_offsets(traj, trials, seed, e0_zero),
     )
 
 
+def mean_max_error(res: SimResult) -> List[float]:
+    """Per group, the mean over its trials of each trial's largest ‖e‖ [m] (the thesis' Fig 3.3 figure)."""
+    return [float(np.mean(res.e_norm[res.group == g].max(axis=1))) for g in range(len(res.group_labels))]
+
+
 def experiment_4(
-    out_dir: Path, trials: int = EXP4_TRIALS, seed: int = SEED, quiet: bool = False
+    out_dir: Path,
+    trials: int = EXP4_TRIALS,
+    seed: int = SEED,
+    quiet: bool = False,
+    thesis_data: Optional[PathLike] = None,
+    integrator: str = INTEGRATOR,
+    e0_zero: bool = False,
 ) -> Dict[str, Any]:
     """Experiment 4, lane change, 4 levels of noise and delay: thesis Fig 3.3 (``exp4_lane_change.png``)."""
-    with Progress(2 * len(trajmod.load("lane_change")), "experiment 4", quiet=quiet) as bar:
-        res = experiment_4_run(trials, seed, progress=lambda _s: bar.update())
-        obs = experiment_4_run(trials, seed, noise_bounds="observed", progress=lambda _s: bar.update())
+    traj = _trajectory("lane_change", thesis_data)
+    kw: Dict[str, Any] = {"traj": traj, "integrator": integrator, "e0_zero": e0_zero}
+    with Progress(2 * len(traj.t), "experiment 4", quiet=quiet) as bar:
+        res = experiment_4_run(trials, seed, progress=lambda _s: bar.update(), **kw)
+        obs = experiment_4_run(trials, seed, noise_bounds="observed", progress=lambda _s: bar.update(), **kw)
     G = len(res.group_labels)
     fig, ax = pl.figure(2, G, (4.2 * G, 7.5))
     for gi in range(G):
@@ -526,16 +861,24 @@ def experiment_4(
         ax[0, gi].set_title(res.group_labels[gi], fontsize=9)
         pl.plot_error(ax[1, gi], obs, gi, color=LEVEL_COLORS[gi], bound_label="(3.8), observed n̄")
         ax[1, gi].legend(fontsize=7)
+    e0_txt = "e(0) = 0" if e0_zero else "e(0) = 2 U(±n/5) lateral"
     fig.suptitle(
-        f"Experiment 4 (thesis Fig 3.3): lane change, ℓ = {EXP4_L_M:g}, k = {EXP4_K:g}, m = {EXP4_M:g},"
-        f" h = {res.params['h']:g} s, {trials} trials per level"
+        f"Experiment 4 (thesis Fig 3.3): lane change ({_source(thesis_data)}), ℓ = {EXP4_L_M:g}, k = {EXP4_K:g},"
+        f" m = {EXP4_M:g}, h = {res.params['h']:g} s, {trials} trials per level, {e0_txt};"
+        f" {INTEGRATOR_PROSE[integrator]}",
+        fontsize=10,
     )
     pl.save(fig, out_dir / "exp4_lane_change.png")
+    mean_max = mean_max_error(res)
+    code = EXP4_THESIS_CODE_MEAN_MAX_M["e0_zero" if e0_zero else "random_e0"]
     levels = []
     for gi, (d_a, d_o) in enumerate(zip(res.summary(), obs.summary())):
         d = dict(d_a)
         d["delay_steps"] = EXP4_DELAY_STEPS[gi]
         d["n"] = EXP4_N[gi]
+        d["mean_max"] = mean_max[gi]
+        d["thesis_code_mean_max"] = code[gi - 1] if gi >= 1 else None
+        d["e0_max"] = float(res.e_norm[res.group == gi, 0].max())
         d["bound_a_priori"] = d_a["bound"]
         d["bound_a_priori_reason"] = d_a["bound_reason"]
         d["bound_observed"] = d_o["bound"]
@@ -557,17 +900,27 @@ def experiment_4(
             "trials_per_level": trials,
             "seed": seed,
             "noise": "n_w uniform in ±n, n_v in ±n/5, multiplying the commanded w and v",
+            "e0": e0_txt,
+            "integrator": integrator,
+            "trajectory": _source(thesis_data),
+            "samples": res.steps,
         },
         "levels": levels,
+        "mean_max": mean_max,
+        "thesis_code_mean_max_levels_2_4": list(code),
     }
 
 
 # ------------------------------------------------------------------------------------------------
 def experiment_6_run(
-    trials: int = EXP6_TRIALS, seed: int = SEED, progress: Optional[Callable[[int], None]] = None
+    trials: int = EXP6_TRIALS,
+    seed: int = SEED,
+    progress: Optional[Callable[[int], None]] = None,
+    traj: Any = None,
+    integrator: str = INTEGRATOR,
 ) -> SimResult:
-    """The Experiment 6 run: intermittent feedback on the circle resampled at h = 0.005 s."""
-    traj = trajmod.load("circle")
+    """The Experiment 6 run: intermittent feedback (4.6)/(4.7) on the circle resampled at h = 0.005 s."""
+    traj = trajmod.load("circle") if traj is None else traj
     zb0 = _offset_start(traj, EXP6_START_OFFSET_M, EXP6_THETA0_RAD)  # base-point pose
     noise = NoiseModel(a=EXP6_NOISE[0], b=EXP6_NOISE[1], relative_to="reference")
     return simulate(
@@ -582,20 +935,27 @@ def experiment_6_run(
         trials=trials,
         seed=seed,
         progress=progress,
+        integrator=integrator,
     )
 
 
 def experiment_6(
-    out_dir: Path, trials: int = EXP6_TRIALS, seed: int = SEED, quiet: bool = False
+    out_dir: Path,
+    trials: int = EXP6_TRIALS,
+    seed: int = SEED,
+    quiet: bool = False,
+    thesis_data: Optional[PathLike] = None,
+    integrator: str = INTEGRATOR,
 ) -> Dict[str, Any]:
     """Experiment 6, intermittent feedback on the circle.
 
     Writes ``exp6_error.png`` (thesis Fig 4.2: ‖e‖ with e_upper (4.14) and ε) and
     ``exp6_triggers.png`` (thesis Fig 4.3: the trigger instants and inter-trigger times).
     """
-    steps = int(trajmod.load("circle").duration / EXP6_H_S + 1e-9) + 1
+    traj = _trajectory("circle", thesis_data)
+    steps = int(traj.duration / EXP6_H_S + 1e-9) + 1
     with Progress(steps, "experiment 6", quiet=quiet) as bar:
-        res = experiment_6_run(trials, seed, progress=lambda _s: bar.update())
+        res = experiment_6_run(trials, seed, progress=lambda _s: bar.update(), traj=traj, integrator=integrator)
     assert res.plans is not None and res.bound is not None
     fig, ax = pl.figure(1, 2, (12, 5))
     pl.plot_paths(ax[0, 0], res, 0)
@@ -614,7 +974,9 @@ def experiment_6(
     a.legend(fontsize=8)
     a.set_title("tracking error")
     fig.suptitle(
-        "Experiment 6 (thesis Fig 4.2): intermittent feedback, ε = 0.2, n̄ = 0.1 (v_r, w_r), p = 0.25"
+        "Experiment 6 (thesis Fig 4.2): intermittent feedback, ε = 0.2, n̄ = 0.1 (v_r, w_r), p = 0.25;"
+        f" {INTEGRATOR_PROSE[integrator]}",
+        fontsize=10,
     )
     pl.save(fig, out_dir / "exp6_error.png")
     fig, ax = pl.figure(1, 2, (12, 4))
@@ -628,7 +990,7 @@ def experiment_6(
     ax[0, 1].set_ylabel("$t_{k+1} - t_k$ [s]")
     ax[0, 1].grid(True, alpha=0.3)
     ax[0, 1].set_title("inter-trigger time")
-    fig.suptitle("Experiment 6 (thesis Fig 4.3): communication instants")
+    fig.suptitle(f"Experiment 6 (thesis Fig 4.3): communication instants ({_source(thesis_data)} circle)")
     pl.save(fig, out_dir / "exp6_triggers.png")
     d = _summary(res)[0]
     P = res.plans
@@ -647,8 +1009,12 @@ def experiment_6(
             "start_base_offset": EXP6_START_OFFSET_M,
             "trials": trials,
             "seed": seed,
+            "integrator": integrator,
+            "trajectory": _source(thesis_data),
         },
         "summary": d,
+        "triggers_per_lap": [int(n) for n in res.trigger.sum(axis=1)],
+        "thesis_code_triggers": EXP6_THESIS_CODE_TRIGGERS,
         "triggers_trial_1": tks.tolist(),
         "triggers_needed_lemma_9": res.extra["triggers_needed"][0],
         "p_bar": res.extra["p_bar"][0],
@@ -684,10 +1050,15 @@ def _next_trigger_margins(res: SimResult) -> Optional[float]:
 
 # ------------------------------------------------------------------------------------------------
 def experiment_7(
-    out_dir: Path, trials: int = EXP7_TRIALS, seed: int = SEED, quiet: bool = False
+    out_dir: Path,
+    trials: int = EXP7_TRIALS,
+    seed: int = SEED,
+    quiet: bool = False,
+    thesis_data: Optional[PathLike] = None,
+    integrator: str = INTEGRATOR,
 ) -> Dict[str, Any]:
-    """Experiment 7, intermittent lane change, 4 noise levels: thesis Fig 4.4 (``exp7_lane_change.png``)."""
-    traj = trajmod.load("lane_change")
+    """Experiment 7, intermittent lane change (4.6)/(4.7), 4 noise levels: thesis Fig 4.4 (``exp7_lane_change.png``)."""
+    traj = _trajectory("lane_change", thesis_data)
     runs = []
     with Progress(len(EXP7_LEVELS), "experiment 7", quiet=quiet) as bar:
         for i, (a, eps) in enumerate(EXP7_LEVELS):
@@ -703,6 +1074,7 @@ def experiment_7(
                     trials=trials,
                     seed=seed + i,
                     group_labels=[f"level {i + 1}: n = {a:g} (v_r, w_r), ε = {eps:g} m"],
+                    integrator=integrator,
                 )
             )
             bar.update()
@@ -725,7 +1097,11 @@ def experiment_7(
             }
         )
         levels.append(d)
-    fig.suptitle(f"Experiment 7 (thesis Fig 4.4): intermittent lane change, {trials} trials per level")
+    fig.suptitle(
+        f"Experiment 7 (thesis Fig 4.4): intermittent lane change ({_source(thesis_data)}), {trials} trials"
+        f" per level; {INTEGRATOR_PROSE[integrator]}",
+        fontsize=10,
+    )
     pl.save(fig, out_dir / "exp7_lane_change.png")
     comm = [d["communications_mean"] for d in levels]
     return {
@@ -738,6 +1114,8 @@ def experiment_7(
             "trials_per_level": trials,
             "seed": seed,
             "h": runs[0].params["h"],
+            "integrator": integrator,
+            "trajectory": _source(thesis_data),
         },
         "levels": levels,
         "communications_per_level": comm,
@@ -746,6 +1124,49 @@ def experiment_7(
 
 
 # ------------------------------------------------------------------------------------------------
+def headline(n: int, metrics: Dict[str, Any]) -> str:
+    """One line with the experiment's main figures, beside the thesis code's where known."""
+    if "skipped" in metrics:
+        return ""
+    if n == 1:
+        return "; ".join(
+            f"case {i + 1}: max |e - (2.10)| = {c['max_abs_sim_minus_2_10']:.2g} m" for i, c in enumerate(metrics["cases"])
+        )
+    if n == 2:
+        hw = metrics["hardware_run"]
+        e, es = hw["hardware_error"], hw["simulation_error"]
+        return (
+            f"real run, {hw['samples']} steps of {hw['h']:g} s: hardware error RMS {100 * e['rms']:.2f} cm,"
+            f" max {100 * e['max']:.2f} cm, final {100 * e['final']:.2f} cm (simulated run: RMS"
+            f" {100 * es['rms']:.2f} cm, max {100 * es['max']:.2f} cm)"
+        )
+    if n == 3:
+        c, t = metrics["summary"], metrics["text"]["summary"]
+        return (
+            f"code's parameters: RMS {c['rms']:.3g} m, max {c['max']:.3g} m, final {c['final']:.3g} m; "
+            f"text's: RMS {t['rms']:.3g} m, max {t['max']:.3g} m, final {t['final']:.3g} m"
+        )
+    if n == 4:
+        mm = metrics["mean_max"]
+        code = metrics["thesis_code_mean_max_levels_2_4"]
+        return (
+            f"{metrics['params']['e0']}: mean per-trial max ‖e‖ levels 1-4 = "
+            + " / ".join(f"{v:.3f}" for v in mm)
+            + " m (thesis code, levels 2-4: "
+            + " / ".join(f"{v:.2f}" for v in code)
+            + " m)"
+        )
+    if n == 6:
+        tr = metrics["triggers_per_lap"]
+        return (
+            f"triggers per lap: trial 1 {tr[0]}, min {min(tr)}, max {max(tr)} over {len(tr)} trials"
+            f" (thesis code: {metrics['thesis_code_triggers']})"
+        )
+    if n == 7:
+        return "communications per level: " + " / ".join(f"{c:.1f}" for c in metrics["communications_per_level"])
+    return ""
+
+
 def run(
     which: Sequence[int],
     out_dir: PathLike,
@@ -755,36 +1176,50 @@ def run(
     seed: int = SEED,
     quiet: bool = False,
     log: Optional[Callable[[str], None]] = None,
+    thesis_data: Optional[PathLike] = None,
+    integrator: str = INTEGRATOR,
+    e0_zero: bool = False,
 ) -> Dict[int, Dict[str, Any]]:
     """Run experiments, write their PNGs and ``expN.json`` under ``out_dir``.
 
     Args:
         which: experiment numbers (subset of :data:`EXPERIMENTS`).
         out_dir: output directory (created).
-        logo: the thesis' ``logo.csv`` (Experiment 2).
-        hardware: the thesis' ``hardware_results.csv`` (Experiment 2).
+        logo: the thesis' ``logo.csv`` (Experiment 2; default from ``thesis_data``).
+        hardware: the thesis' ``hardware_results.csv`` (Experiment 2; default from ``thesis_data``).
         trials: Monte Carlo trials per level (default: each experiment's constant).
         seed: seed.
         quiet: no progress bar.
-        log: called with one line per experiment.
+        log: called with one line per experiment (and one naming the integrator and trajectories).
+        thesis_data: a folder in the thesis-data layout: run on the thesis' own trajectories.
+        integrator: default :data:`INTEGRATOR`, the thesis' own update.
+        e0_zero: Experiment 4 with e(0) = 0 instead of the random initial offset.
 
     Returns:
         The metrics per experiment.
     """
+    require(integrator in INTEGRATOR_PROSE, "--integrator",
+            f"must be one of {', '.join(INTEGRATOR_PROSE)}, got {integrator!r}")
+    if thesis_data is not None:
+        require(Path(thesis_data).is_dir(), "--thesis-data", f"{thesis_data}: no such directory")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    if log is not None:
+        log(f"integrator: {integrator}, {INTEGRATOR_PROSE[integrator]}; trajectories: {_source(thesis_data)}")
     results: Dict[int, Dict[str, Any]] = {}
     for n in which:
         require(n in EXPERIMENTS, "experiment", f"must be one of {EXPERIMENTS}, got {n}")
-        kw: Dict[str, Any] = {"quiet": quiet}
+        kw: Dict[str, Any] = {"quiet": quiet, "thesis_data": thesis_data, "integrator": integrator}
         if n in (3, 4, 6, 7):
             kw["seed"] = seed
             if trials is not None:
                 kw["trials"] = trials
+        if n == 4:
+            kw["e0_zero"] = e0_zero
         if n == 1:
-            metrics = experiment_1(out, quiet=quiet)
+            metrics = experiment_1(out, **kw)
         elif n == 2:
-            metrics = experiment_2(out, logo=logo, hardware=hardware, quiet=quiet)
+            metrics = experiment_2(out, logo=logo, hardware=hardware, **kw)
         else:
             metrics = {3: experiment_3, 4: experiment_4, 6: experiment_6, 7: experiment_7}[n](out, **kw)
         metrics = _jsonable(metrics)
@@ -797,4 +1232,7 @@ def run(
                 log(f"experiment {n}: skipped: {metrics['skipped']}")
             else:
                 log(f"experiment {n}: wrote {', '.join(metrics['figures'])} and exp{n}.json in {out}")
+                line = headline(n, metrics)
+                if line:
+                    log(f"experiment {n}: {line}")
     return results

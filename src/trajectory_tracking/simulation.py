@@ -958,7 +958,7 @@ def simulate(
             theta_e_max = robust.heading_error_bound(window_s, n_w_bar[gi])
             theta_e_bounds.append(theta_e_max)
             # each trial's own ‖e(0)‖ (they differ with start_offsets)
-            e0s = e_h[0] if start_offsets is not None else np.full(T, e0)
+            e0s = e_h[:, 0] if start_offsets is not None else np.full(T, e0)
             if noiseless and controller == "continuous":
                 for i in np.nonzero(rows)[0]:
                     bound[i] = np.asarray(control.exact_error_norm(tt, float(e0s[i]), k, m))  # (2.10)
