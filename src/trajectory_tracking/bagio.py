@@ -513,12 +513,12 @@ class BagWriter:
     """
 
     def __init__(self, path: PathLike, overwrite: bool = False) -> None:
+        self._rb = _serde()  # first: an unusable rosbags leaves the file alone
         self.path = Path(os.fspath(path))
         if self.path.exists():
             if not overwrite:
                 raise BagError(f"{self.path}: exists (pass overwrite=True to replace it)")
             self.path.unlink()
-        self._rb = _serde()
         self._writer: Any = self._rb.Writer(self.path)
         self._conns: Dict[str, Tuple[str, Any]] = {}
         self._seq: Dict[str, int] = {}
