@@ -1,12 +1,15 @@
-# link: the imperfect channel mocap -> executor (trajectory_tracking.nodes.link).
+# link: the imperfect channel mocap -> executor (trajectory_tracking.nodes.link). Every private
+# parameter of the node; loaded by sim.launch and hardware.launch, whose args override some. The
+# code declares the same names, defaults and ranges (trajectory_tracking.params; checked by
+# test/unit/test_config_reference.py).
 # Publishes link/zb/pose, link/zc/pose (original header stamps) and link/transmissions.
+# Line format: name: default   # [unit] range; meaning   ([-]: dimensionless)
 
-mode: stream              # stream (every sample, delayed, maybe dropped) | on_request (latest
-                          # sample only when a std_msgs/Header arrives on link/request)
-delay_s: 0.0              # fixed delay [s]
-jitter_s: 0.0             # extra delay, uniform in [0, jitter_s] [s] (order is preserved)
-drop_probability: 0.0     # loss probability per message (stream) or per reply (on_request)
-seed: 2                   # seed of jitter and drops; -1 = from the OS
-zb_topic: /vrpn_client_node/zb/pose
-zc_topic: /vrpn_client_node/zc/pose
-transmissions_rate_hz: 1.0  # periodic republication of the count [Hz] (also on every delivery)
+mode: stream              # stream | on_request; stream: every sample, delayed, maybe dropped; on_request: the latest sample only when a std_msgs/Header arrives on link/request
+delay_s: 0.0              # [s] >= 0; fixed delay δ
+jitter_s: 0.0             # [s] >= 0; extra delay, uniform in [0, jitter_s] (order is preserved)
+drop_probability: 0.0     # [-] in [0, 1]; loss probability per message (stream) or per reply (on_request)
+seed: 2                   # [-] >= -1; seed of jitter and drops; -1: from the OS
+zb_topic: /vrpn_client_node/zb/pose  # non-empty; raw base-point poses
+zc_topic: /vrpn_client_node/zc/pose  # non-empty; raw centroid poses
+transmissions_rate_hz: 1.0  # [Hz] > 0; periodic republication of the count (also on every delivery)

@@ -24,7 +24,7 @@
   <arg name="trajectory" default="circle_tb3" doc="shipped trajectory name or CSV path"/>
   <arg name="mode" default="closed_loop" doc="closed_loop | intermittent (open_loop is refused)"/>
   <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
-  <arg name="pose_timeout" default="0.5" doc="no fresh pose for this long -> zero velocity [s]"/>
+  <arg name="pose_timeout" default="" doc="no fresh pose for this long -> zero velocity [s]; empty: config/executor.yaml's pose_timeout_s"/>
   <arg name="assumed_delay" default="0.15" doc="executor's worst pose age for its guarantees [s] (network + 10 Hz)"/>
   <arg name="delay" default="0.0" doc="extra delay added by the link, on top of the real network [s]"/>
   <arg name="jitter" default="0.0" doc="extra link jitter [s]"/>
@@ -39,6 +39,7 @@
   <arg name="_assumed_delay" value="$(eval float(arg('assumed_delay')) + float(arg('delay')) + float(arg('jitter')))"/>
 
   <node pkg="trajectory_tracking" type="check_hardware" name="check_hardware" required="true" output="screen">
+    <rosparam command="load" file="$(find trajectory_tracking)/config/check_hardware.yaml"/>
     <param name="vrpn" value="$(arg vrpn)"/>
     <param name="server" value="$(arg server)"/>
     <param name="mode" value="$(arg mode)"/>
@@ -74,10 +75,10 @@
       trajectory: "$(arg trajectory)"
       mode: "$(arg mode)"
       heading_source: "$(arg heading_source)"
-      pose_timeout_s: $(arg pose_timeout)
       output_dir: "$(arg output_dir)"
       delay_s: $(arg _assumed_delay)
     </rosparam>
+    <rosparam if="$(eval arg('pose_timeout') != '')" subst_value="true">pose_timeout_s: $(arg pose_timeout)</rosparam>
     <rosparam subst_value="true">$(arg executor_extra)</rosparam>
     <remap from="cmd_vel" to="$(arg cmd_vel_topic)"/>
   </node>

@@ -14,7 +14,7 @@
   <arg name="trajectory" default="circle_tb3" doc="shipped trajectory name or CSV path"/>
   <arg name="mode" default="closed_loop" doc="open_loop | closed_loop | intermittent"/>
   <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
-  <arg name="pose_timeout" default="0.5" doc="executor watchdog: no fresh pose for this long -> zero velocity [s]"/>
+  <arg name="pose_timeout" default="" doc="executor watchdog: no fresh pose for this long -> zero velocity [s]; empty: config/executor.yaml's pose_timeout_s"/>
   <arg name="output_dir" default="$(env HOME)/.ros/trajectory_tracking" doc="executor's run summary / figure directory"/>
   <!-- robot start: base point at the trajectory's start plus these offsets -->
   <arg name="start_dx" default="0.05" doc="base-point start offset along x [m]"/>
@@ -100,12 +100,12 @@
       trajectory: "$(arg trajectory)"
       mode: "$(arg mode)"
       heading_source: "$(arg heading_source)"
-      pose_timeout_s: $(arg pose_timeout)
       output_dir: "$(arg output_dir)"
       delay_s: $(arg _assumed_delay)
       noise_v_max_mps: $(arg _assumed_noise_v)
       noise_w_max_radps: $(arg _assumed_noise_w)
     </rosparam>
+    <rosparam if="$(eval arg('pose_timeout') != '')" subst_value="true">pose_timeout_s: $(arg pose_timeout)</rosparam>
     <rosparam subst_value="true">$(arg executor_extra)</rosparam>
   </node>
 

@@ -16,7 +16,7 @@
   <arg name="trajectory" default="circle_tb3"/>
   <arg name="mode" default="closed_loop"/>
   <arg name="heading_source" default="orientation"/>
-  <arg name="pose_timeout" default="0.5"/>
+  <arg name="pose_timeout" default=""/>
   <arg name="output_dir" default=""/>
   <arg name="start_dx" default="0.05"/>
   <arg name="start_dy" default="0.0"/>

@@ -55,6 +55,38 @@ def test_get_param_defaults_types_and_ranges(params):
         common.get_param("~v", 0.0)
 
 
+def test_get_param_from_a_declaration(params):
+    """A declaration gives the name (private), default, type and range; default None is optional."""
+    from trajectory_tracking.params import Param
+
+    rate = Param("rate_hz", 10.0, float, "Hz", minimum=0.0, exclusive_minimum=True)
+    assert common.get_param(rate) == 10.0
+    params["~rate_hz"] = 0.0
+    with pytest.raises(ParameterError, match=r"^~rate_hz: must be > 0, got 0.0"):
+        common.get_param(rate)
+    p = Param("p", 0.25, float, "-", minimum=0.0, maximum=1.0, exclusive_maximum=True)
+    params["~p"] = 1.0
+    with pytest.raises(ParameterError, match=r"^~p: must be < 1, got 1.0"):
+        common.get_param(p)
+    k = Param("k", None, float, "1/s", minimum=0.0, exclusive_minimum=True)
+    assert common.get_param(k) is None  # unset: optional
+    params["~k"] = ""
+    assert common.get_param(k) is None  # "" for a number: unset
+    params["~k"] = -1.0
+    with pytest.raises(ParameterError, match=r"^~k: must be > 0"):
+        common.get_param(k)
+    params["~k"] = 2
+    assert common.get_param(k) == 2.0
+    mode = Param("mode", "stream", str, choices=("stream", "on_request"))
+    params["~mode"] = "udp"
+    with pytest.raises(ParameterError, match="one of stream, on_request"):
+        common.get_param(mode)
+    topic = Param("zb_topic", "zb", str, allow_empty=False)
+    params["~zb_topic"] = ""
+    with pytest.raises(ParameterError, match="empty"):
+        common.get_param(topic)
+
+
 def test_yaw_quaternion_round_trip_and_non_finite():
     for yaw in (-3.0, -0.5, 0.0, 1.0, 3.1):
         assert common.yaw_from_quaternion(common.quaternion_from_yaw(yaw)) == pytest.approx(yaw)

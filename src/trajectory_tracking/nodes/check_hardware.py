@@ -11,10 +11,8 @@ Checks:
     - ``~mode`` is ``closed_loop`` or ``intermittent`` (open loop on a real robot has no
       feedback and no watchdog: refused);
 
-Parameters (private):
-    ~vrpn (bool, true): whether this launch starts vrpn_client_ros.
-    ~server (str, ""): VRPN server host (Motive's machine).
-    ~mode (str, closed_loop): the executor's mode.
+Parameters: private, declared in :mod:`trajectory_tracking.params` (``CHECK_HARDWARE``) and
+documented in ``config/check_hardware.yaml``; ``hardware.launch`` sets all three from its args.
 """
 
 from __future__ import annotations
@@ -25,6 +23,10 @@ from typing import List
 import rospy
 
 from trajectory_tracking.nodes.common import get_param
+from trajectory_tracking.params import declared
+
+PARAMS = declared("check_hardware")
+"""The node's parameters (names, defaults; meanings in ``config/check_hardware.yaml``)."""
 
 HARDWARE_MODES = ("closed_loop", "intermittent")
 """Executor modes allowed on the real robot."""
@@ -54,9 +56,9 @@ def problems(vrpn: bool, server: str, mode: str) -> List[str]:
 def main() -> int:
     """Entry point of ``scripts/check_hardware``."""
     rospy.init_node("check_hardware")
-    vrpn = get_param("~vrpn", True, bool)
-    server = get_param("~server", "", str)
-    mode = get_param("~mode", "closed_loop", str)
+    vrpn = get_param(PARAMS["vrpn"])
+    server = get_param(PARAMS["server"])
+    mode = get_param(PARAMS["mode"])
     bad = problems(vrpn, server, mode)
     if bad:
         for msg in bad:

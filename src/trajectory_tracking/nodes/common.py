@@ -1,6 +1,7 @@
 """Shared rospy helpers of the nodes: validated parameters, Pose <-> array, finite checks.
 
-Every node reads its parameters through :func:`get_param`, which validates type and range and
+Every node reads its parameters through :func:`get_param`, given their declarations in
+:mod:`trajectory_tracking.params` (documented in ``config/<node>.yaml``); it validates type and range and
 raises :class:`~trajectory_tracking.errors.ParameterError` naming the parameter as the user
 writes it (``~rate_hz: must be > 0, got -1``); :func:`run_node` turns that into one
 ``rospy.logfatal`` line and exit status 2 instead of a traceback.
@@ -10,12 +11,13 @@ from __future__ import annotations
 
 import math
 import sys
-from typing import Any, Callable, Iterable, Optional, Sequence, Tuple
+from typing import Any, Callable, Iterable, Optional, Sequence, Tuple, Union
 
 import rospy
 from geometry_msgs.msg import Pose, PoseStamped, Quaternion, Twist
 
 from trajectory_tracking.errors import ParameterError, TrackingError
+from trajectory_tracking.params import Param
 
 _MISSING = object()
 
@@ -23,29 +25,49 @@ EXIT_BAD_PARAMETER = 2
 """Exit status of a node stopped by a bad parameter."""
 
 
-def get_param(name: str, default: Any = _MISSING, kind: type = float, *,
+def get_param(name: Union[str, Param], default: Any = _MISSING, kind: type = float, *,
               minimum: Optional[float] = None, maximum: Optional[float] = None,
-              exclusive_minimum: bool = False, choices: Optional[Sequence[Any]] = None,
-              allow_empty: bool = True) -> Any:
+              exclusive_minimum: bool = False, exclusive_maximum: bool = False,
+              choices: Optional[Sequence[Any]] = None, allow_empty: bool = True) -> Any:
     """Read and validate one parameter.
 
+    The usual call passes a declaration of :mod:`trajectory_tracking.params`,
+    ``get_param(param)``: the private parameter ``~<param.name>`` is read with the declared
+    default, type and range (the other arguments are then ignored). A declaration with
+    ``default=None`` is optional: unset (or set to ``""``/null for a number) gives ``None``.
+
     Args:
-        name: parameter name, usually private (``"~rate_hz"``).
+        name: a :class:`~trajectory_tracking.params.Param`, or a parameter name, usually
+            private (``"~rate_hz"``), with the following arguments.
         default: value when unset; omit to make the parameter required.
         kind: ``float``, ``int``, ``bool`` or ``str``. Integers are accepted for floats;
             ``bool`` accepts only true booleans (YAML ``true``/``false``).
         minimum: lower bound (inclusive unless ``exclusive_minimum``), for numbers.
-        maximum: inclusive upper bound, for numbers.
+        maximum: upper bound (inclusive unless ``exclusive_maximum``), for numbers.
         exclusive_minimum: make ``minimum`` strict (``> minimum``).
+        exclusive_maximum: make ``maximum`` strict (``< maximum``).
         choices: admissible values.
         allow_empty: for strings, whether ``""`` is accepted.
 
     Returns:
-        The value, converted to ``kind``.
+        The value, converted to ``kind`` (``None`` for an unset optional declaration).
 
     Raises:
         ParameterError: the parameter is missing, of the wrong type, non-finite or out of range.
     """
+    if isinstance(name, Param):
+        decl = name
+        name = "~" + decl.name
+        kind, minimum, maximum = decl.kind, decl.minimum, decl.maximum
+        exclusive_minimum, exclusive_maximum = decl.exclusive_minimum, decl.exclusive_maximum
+        choices, allow_empty = decl.choices, decl.allow_empty
+        if decl.default is None:
+            raw = rospy.get_param(name, None)
+            if raw is None or (raw == "" and kind is not str):
+                return None
+            default = raw
+        else:
+            default = decl.default
     shown = name
     if default is _MISSING:
         if not rospy.has_param(name):
@@ -81,8 +103,11 @@ def get_param(name: str, default: Any = _MISSING, kind: type = float, *,
             raise ParameterError(f"{shown}: must be > {minimum:g}, got {value!r}")
         if not exclusive_minimum and not value >= minimum:
             raise ParameterError(f"{shown}: must be >= {minimum:g}, got {value!r}")
-    if maximum is not None and not value <= maximum:
-        raise ParameterError(f"{shown}: must be <= {maximum:g}, got {value!r}")
+    if maximum is not None:
+        if exclusive_maximum and not value < maximum:
+            raise ParameterError(f"{shown}: must be < {maximum:g}, got {value!r}")
+        if not exclusive_maximum and not value <= maximum:
+            raise ParameterError(f"{shown}: must be <= {maximum:g}, got {value!r}")
     if choices is not None and value not in choices:
         raise ParameterError(f"{shown}: must be one of {', '.join(map(str, choices))}, got {value!r}")
     return value

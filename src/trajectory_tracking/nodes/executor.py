@@ -6,11 +6,11 @@ tested without ROS). The command loop runs in a dedicated thread, independent of
 behaviour: see :mod:`trajectory_tracking.executor` and ``docs/README_executor.md``.
 
 Topics:
-    subscribes ``~zb_topic`` (link/zb/pose), ``~zc_topic`` (link/zc/pose): geometry_msgs/PoseStamped,
-        tcp_nodelay, queue 1; ``~trajectory_topic`` (trajectory): nav_msgs/Path whose poses'
+    subscribes ``~zb_topic``, ``~zc_topic`` (the link's poses): geometry_msgs/PoseStamped,
+        tcp_nodelay, queue 1; ``~trajectory_topic``: nav_msgs/Path whose poses'
         ``header.stamp`` are the sample times (relative to the first), used when ``~trajectory``
         is empty (or when not running).
-    publishes ``cmd_vel`` (geometry_msgs/Twist, ``rate_hz``), ``link/request`` (std_msgs/Header,
+    publishes ``~cmd_vel_topic`` (geometry_msgs/Twist, ``rate_hz``), ``~request_topic`` (std_msgs/Header,
         intermittent mode), ``executor/status`` (std_msgs/String, JSON, ``~status_rate_hz``),
         ``executor/reference`` (geometry_msgs/PointStamped, ``~reference_rate_hz``),
         ``executor/markers`` (visualization_msgs/MarkerArray, ``~marker_rate_hz``),
@@ -19,51 +19,13 @@ Topics:
     service ``executor/start`` (std_srvs/Trigger): start (``start_on: service``) or resume after a
         segment's stop.
 
-Parameters (private; defaults in brackets; commented in ``config/burger.yaml`` and
-``config/executor.yaml``):
-    Control (validated by :class:`~trajectory_tracking.executor.ExecutorParams`):
-    ~mode (closed_loop), ~heading_source (orientation), ~start_on (receipt), ~l_m (0.0476 m),
-    ~v_max_mps (0.22), ~w_max_radps (2.84), ~k (unset: tuned by (2.18)), ~m (unset: tuned),
-    ~tune_margin (0.9), ~epsilon_m (0.05 m), ~p (0.25), ~noise_v_max_mps (0.01),
-    ~noise_w_max_radps (0.1), ~delay_s (0.12 s), ~rate_hz (120 Hz), ~pose_timeout_s (0.5 s),
-    ~segment_pause_s (1.0 s), ~request_retry_s (0.3 s), ~request_lead_s (0.0 s),
-    ~estimate_gain (0.5), ~estimate_min_step_m (0.004 m), ~history_s (3.0 s).
-    Node:
-    ~trajectory (str, ""): shipped name or CSV path; empty: wait for ``~trajectory_topic``.
-    ~trajectory_topic (str, trajectory), ~zb_topic (str, link/zb/pose), ~zc_topic (str, link/zc/pose),
-    ~cmd_vel_topic (str, cmd_vel), ~request_topic (str, link/request).
-    ~frame_id (str, world): frame of the reference, markers and the mocap.
-    ~status_rate_hz (10), ~reference_rate_hz (30), ~marker_rate_hz (2) [Hz].
-    ~publish_ticks (bool, true): publish ``executor/tick`` (queue 100, so that a lagging recorder
-        does not lose ticks; measured cost with a recorder subscribed ~140 µs p50, 160-250 µs
-        mean per tick, 1.6-3 % of the 8.3 ms period at 120 Hz; ~30 µs without subscriber).
-    ~exit_on_finish (bool, false; true in sim.launch's config): print the summary and shut down
-        at the end of the trajectory (a required node then ends the launch).
-    ~exit_on_error (bool, true): on a bad parameter or trajectory, publish zero and exit with
-        status 2; false: stay up in state ``error``, publishing zero velocity and the error status.
-    ~output_dir (str, ""): when set, write run.csv, summary.json and run.png there at the end.
-    ~loop (str, monotonic): ``monotonic`` (thread sleeping to absolute monotonic deadlines; wall
-        time only, falls back to ``rate`` under /use_sim_time), ``rate`` (thread + rospy.Rate),
-        ``timer`` (rospy.Timer; jumps of ROS time are caught in the callback).
-    ~phase_lock (bool, true): ``monotonic`` loop only: nudge the loop's phase by at most
-        ``phase_lock_max_us`` per period so that ticks fall ``phase_lock_target_us`` after pose
-        arrivals (cuts the pose-to-command latency without changing the rate).
-    ~phase_lock_max_us (float, 150), ~phase_lock_target_us (float, 1000) [us];
-    ~phase_lock_gain (float, 0.3, in (0, 1]): share of each arrival's phase error corrected (the
-        loop follows the mean phase of the arrivals, not each one's jitter).
-    ~pull_in_us (float, 2500): ``monotonic`` loop only: when a fresh pose arrives and the next
-        tick is more than this away, that tick runs now (one short period; the ticks after it
-        come ``1/rate_hz + catchup_margin_us`` apart until back on the schedule, so the rate is
-        unchanged); bounds the pose-to-command latency when a pose misses its phase-locked tick;
-        0 disables it.
-    ~catchup_s (float, 1.0): ``monotonic`` loop: the ticks missed in a stall (the process or the
-        machine frozen) are still sent while the loop is less than this behind its grid (the
-        average rate stays ``rate_hz``); further behind, they are dropped and the loop
-        resynchronises.
-    ~catchup_margin_us (float, 1500, in (0, 1e6/rate_hz]): ``monotonic`` loop: while catching up,
-        no period is shorter than ``1/rate_hz`` minus this, so the missed ticks follow at a
-        slightly higher rate instead of in a burst (every period but the stalled one stays within
-        this of the nominal one); ``1e6/rate_hz`` sends them at once. See ``tick_schedule``.
+Parameters: private, declared in :mod:`trajectory_tracking.params` (``EXECUTOR``: names,
+defaults, types, ranges) and documented, each with its default, unit, range and meaning, in
+``config/burger.yaml`` (the robot model) and ``config/executor.yaml`` (everything else), which
+every launch file loads. The control parameters are validated together by
+:class:`~trajectory_tracking.executor.ExecutorParams`; the node's own (topics, loop, outputs)
+by :func:`~trajectory_tracking.nodes.common.get_param`. The ``monotonic`` loop's phase lock,
+pull-in and bounded catch-up: :mod:`trajectory_tracking.tick_schedule`.
 """
 
 from __future__ import annotations
@@ -92,13 +54,16 @@ from trajectory_tracking.executor import (
 )
 from trajectory_tracking.model import RobotLimits, clamp_command
 from trajectory_tracking.nodes.common import get_param
+from trajectory_tracking.params import EXECUTOR_CONTROL, declared
 from trajectory_tracking.tick_schedule import TickSchedule, TickScheduleParams
 from trajectory_tracking.trajectory import Trajectory, load
 
 EXIT_ERROR = 2
 """Exit status after a bad parameter or trajectory."""
 
-CONTROL_PARAMS = [f for f in ExecutorParams.__dataclass_fields__]
+PARAMS = declared("executor")
+"""The node's parameters (names, defaults, ranges; meanings in ``config/burger.yaml`` and
+``config/executor.yaml``)."""
 
 DEFAULT_LIMITS = ExecutorParams().limits
 """The default limits: what the zeros published before the parameters are validated (a bad
@@ -151,30 +116,28 @@ class ExecutorNode:
         self.done = threading.Event()
         self.pub_cmd = pub_cmd
         self.pub_status = pub_status
-        self.exit_on_error = get_param("~exit_on_error", True, bool)
-        self.exit_on_finish = get_param("~exit_on_finish", False, bool)
-        self.output_dir = get_param("~output_dir", "", str)
-        self.frame_id = get_param("~frame_id", "world", str)
-        self.loop_kind = get_param("~loop", "monotonic", str, choices=("monotonic", "rate", "timer"))
-        self.phase_lock = get_param("~phase_lock", True, bool)
+        self.exit_on_error = get_param(PARAMS["exit_on_error"])
+        self.exit_on_finish = get_param(PARAMS["exit_on_finish"])
+        self.output_dir = get_param(PARAMS["output_dir"])
+        self.frame_id = get_param(PARAMS["frame_id"])
+        self.loop_kind = get_param(PARAMS["loop"])
+        self.phase_lock = get_param(PARAMS["phase_lock"])
         # out of range is an error naming the parameter (a negative phase_lock_max_us would
         # shift every period, i.e. change the rate), never a silent clamp
-        self.phase_max_s = get_param("~phase_lock_max_us", 150.0, minimum=0.0) * 1e-6
-        self.phase_target_s = get_param("~phase_lock_target_us", 1000.0, minimum=0.0) * 1e-6
-        self.phase_gain = get_param("~phase_lock_gain", 0.3, minimum=0.0, exclusive_minimum=True, maximum=1.0)
-        self.catchup_s = get_param("~catchup_s", 1.0, minimum=0.0)
-        self.catchup_margin_s = get_param("~catchup_margin_us", 1500.0, minimum=0.0,
-                                          exclusive_minimum=True) * 1e-6
-        self.pull_in_s = get_param("~pull_in_us", 2500.0, minimum=0.0) * 1e-6
+        self.phase_max_s = get_param(PARAMS["phase_lock_max_us"]) * 1e-6
+        self.phase_target_s = get_param(PARAMS["phase_lock_target_us"]) * 1e-6
+        self.phase_gain = get_param(PARAMS["phase_lock_gain"])
+        self.catchup_s = get_param(PARAMS["catchup_s"])
+        self.catchup_margin_s = get_param(PARAMS["catchup_margin_us"]) * 1e-6
+        self.pull_in_s = get_param(PARAMS["pull_in_us"]) * 1e-6
         self.wake = threading.Event()  # set by a fresh pose to pull the next tick in
-        rate = functools.partial(get_param, minimum=0.0, exclusive_minimum=True)
-        self.status_period = 1.0 / rate("~status_rate_hz", 10.0)
-        self.reference_period = 1.0 / rate("~reference_rate_hz", 30.0)
-        self.marker_period = 1.0 / rate("~marker_rate_hz", 2.0)
+        self.status_period = 1.0 / get_param(PARAMS["status_rate_hz"])
+        self.reference_period = 1.0 / get_param(PARAMS["reference_rate_hz"])
+        self.marker_period = 1.0 / get_param(PARAMS["marker_rate_hz"])
         values = {}
-        for name in CONTROL_PARAMS:
-            if rospy.has_param("~" + name):
-                values[name] = rospy.get_param("~" + name)
+        for decl in EXECUTOR_CONTROL:  # validated together by ExecutorParams (k, m: "" = tune)
+            if rospy.has_param("~" + decl.name):
+                values[decl.name] = rospy.get_param("~" + decl.name)
         self.params = ExecutorParams.from_mapping(values)  # raises ParameterError naming the parameter
         self.ex = Executor(self.params)
         period = 1.0 / self.params.rate_hz
@@ -186,15 +149,15 @@ class ExecutorNode:
             phase_max_s=self.phase_max_s if self.phase_lock else 0.0,
             phase_target_s=self.phase_target_s, phase_gain=self.phase_gain, pull_in_s=self.pull_in_s))
         self.limits = self.params.limits  # the final clamp of every cmd_vel (_twist)
-        self.traj_name = get_param("~trajectory", "", str)
+        self.traj_name = get_param(PARAMS["trajectory"])
         # -- the rest of the graph
-        self.pub_req = rospy.Publisher(get_param("~request_topic", "link/request", str), Header, queue_size=1,
+        self.pub_req = rospy.Publisher(get_param(PARAMS["request_topic"]), Header, queue_size=1,
                                        tcp_nodelay=True)
         self.pub_ref = rospy.Publisher("executor/reference", PointStamped, queue_size=2)
         # one small stamped message per tick, for the bag replay's tick times (the reference's
         # queue of 2 drops under load); a deep queue: the recorder may lag by tens of ms
         self.pub_tick = (rospy.Publisher("executor/tick", Header, queue_size=100)
-                         if get_param("~publish_ticks", True, bool) else None)
+                         if get_param(PARAMS["publish_ticks"]) else None)
         self.pub_markers = rospy.Publisher("executor/markers", MarkerArray, queue_size=1, latch=True)
         self.period_stats = RollingStats(8192)
         self.latency_stats = RollingStats(4096)
@@ -214,11 +177,11 @@ class ExecutorNode:
             traj = load(self.traj_name)  # raises TrajectoryError (file:line: what)
             self.ex.set_trajectory(traj)  # raises TrajectoryTooFastError (2.18)
         self._drain_log()
-        self.sub_zb = rospy.Subscriber(get_param("~zb_topic", "link/zb/pose", str), PoseStamped, self._on_zb,
+        self.sub_zb = rospy.Subscriber(get_param(PARAMS["zb_topic"]), PoseStamped, self._on_zb,
                                        queue_size=1, tcp_nodelay=True)
-        self.sub_zc = rospy.Subscriber(get_param("~zc_topic", "link/zc/pose", str), PoseStamped, self._on_zc,
+        self.sub_zc = rospy.Subscriber(get_param(PARAMS["zc_topic"]), PoseStamped, self._on_zc,
                                        queue_size=1, tcp_nodelay=True)
-        self.sub_traj = rospy.Subscriber(get_param("~trajectory_topic", "trajectory", str), Path,
+        self.sub_traj = rospy.Subscriber(get_param(PARAMS["trajectory_topic"]), Path,
                                          self._on_path, queue_size=1)
         self.srv = rospy.Service("executor/start", Trigger, self._on_start)
         rospy.loginfo("executor: mode %s, heading %s, %g Hz, loop %s%s; %s", self.params.mode,
@@ -647,7 +610,7 @@ def _fail_and_exit(pub: Optional[Any], message: str) -> int:
 def _stay_in_error(pub_cmd: Any, pub_status: Any, message: str, rate_hz: float) -> int:
     """``exit_on_error: false``: publish zero and the error status until shutdown."""
     rospy.logerr("%s: %s; staying up in state error, publishing zero velocity", rospy.get_name(), message)
-    period = 1.0 / rate_hz if rate_hz > 0 else 1.0 / 120.0
+    period = 1.0 / (rate_hz if rate_hz > 0 else PARAMS["rate_hz"].default)
     status = to_json({"state": "error", "reason": message, "error": message})
     k = 0
     next_t = time.monotonic()
@@ -664,21 +627,23 @@ def _stay_in_error(pub_cmd: Any, pub_status: Any, message: str, rate_hz: float) 
 def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of ``scripts/executor``."""
     rospy.init_node("executor", argv=argv)
-    topic = rospy.get_param("~cmd_vel_topic", "cmd_vel")
+    cmd_vel = PARAMS["cmd_vel_topic"]
+    topic = rospy.get_param("~" + cmd_vel.name, cmd_vel.default)
     bad_topic = not (isinstance(topic, str) and topic)
     # a bad topic name is an error like any other parameter: zero on the default topic, stopped
-    pub = rospy.Publisher("cmd_vel" if bad_topic else topic, Twist, queue_size=1, tcp_nodelay=True)
+    pub = rospy.Publisher(cmd_vel.default if bad_topic else topic, Twist, queue_size=1, tcp_nodelay=True)
     status_pub = rospy.Publisher("executor/status", String, queue_size=2, latch=True)
     try:
         if bad_topic:
             raise TrackingError(f"~cmd_vel_topic: must be a non-empty string, got {topic!r}")
         node = ExecutorNode(pub, status_pub)
     except (TrackingError, ValueError) as exc:
-        if rospy.get_param("~exit_on_error", True) is False:
-            rate = rospy.get_param("~rate_hz", 120.0)
+        on_error, rate_hz = PARAMS["exit_on_error"], PARAMS["rate_hz"]
+        if rospy.get_param("~" + on_error.name, on_error.default) is False:
+            rate = rospy.get_param("~" + rate_hz.name, rate_hz.default)
             ok_rate = (isinstance(rate, (int, float)) and not isinstance(rate, bool) and math.isfinite(rate)
                        and rate > 0)
-            return _stay_in_error(pub, status_pub, str(exc), float(rate) if ok_rate else 120.0)
+            return _stay_in_error(pub, status_pub, str(exc), float(rate) if ok_rate else rate_hz.default)
         return _fail_and_exit(pub, str(exc))
     rospy.on_shutdown(node.on_shutdown)
     zero_before_xmlrpc_shutdown(node.on_shutdown)

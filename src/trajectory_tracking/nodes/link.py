@@ -12,17 +12,8 @@ stays the measurement time, so the executor compensates the age), on ``link/zb/p
 With no delay and no jitter a sample is forwarded in its arrival callback (no added latency);
 otherwise a delivery thread sleeps until the next due time (wall clock, monotonic).
 
-Parameters (private; defaults in brackets; all in ``config/link.yaml``):
-    ~mode (str, stream): ``stream`` (forward every sample after its delay unless dropped) or
-        ``on_request`` (forward the latest sample only when a request arrives).
-    ~delay_s (float, 0.0): fixed delay δ [s], >= 0.
-    ~jitter_s (float, 0.0): extra delay, uniform in [0, jitter_s] [s], >= 0.
-    ~drop_probability (float, 0.0): loss probability per message (stream) or reply
-        (on_request), in [0, 1].
-    ~seed (int, 2): seed of the jitter and drops; -1 draws one from the OS.
-    ~zb_topic (str, /vrpn_client_node/zb/pose), ~zc_topic (str, /vrpn_client_node/zc/pose):
-        raw pose topics.
-    ~transmissions_rate_hz (float, 1.0): periodic republication rate of the count [Hz], > 0.
+Parameters: private, declared in :mod:`trajectory_tracking.params` (``LINK``) and
+documented, each with its default, unit, range and meaning, in ``config/link.yaml``.
 """
 
 from __future__ import annotations
@@ -36,24 +27,28 @@ import rospy
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import Header, UInt32
 
-from trajectory_tracking.link_core import MODES, LinkCore
+from trajectory_tracking.link_core import LinkCore
 from trajectory_tracking.nodes.common import get_param, run_node
+from trajectory_tracking.params import declared
+
+PARAMS = declared("link")
+"""The node's parameters (names, defaults, ranges; meanings in ``config/link.yaml``)."""
 
 
 class LinkNode:
     """The node (see the module docstring)."""
 
     def __init__(self) -> None:
-        mode = get_param("~mode", "stream", str, choices=MODES)
-        seed = get_param("~seed", 2, int, minimum=-1)
+        mode = get_param(PARAMS["mode"])
+        seed = get_param(PARAMS["seed"])
         self.core = LinkCore(
-            delay_s=get_param("~delay_s", 0.0, minimum=0.0),
-            jitter_s=get_param("~jitter_s", 0.0, minimum=0.0),
-            drop_probability=get_param("~drop_probability", 0.0, minimum=0.0, maximum=1.0),
+            delay_s=get_param(PARAMS["delay_s"]),
+            jitter_s=get_param(PARAMS["jitter_s"]),
+            drop_probability=get_param(PARAMS["drop_probability"]),
             seed=None if seed < 0 else seed, mode=mode)
-        zb_topic = get_param("~zb_topic", "/vrpn_client_node/zb/pose", str, allow_empty=False)
-        zc_topic = get_param("~zc_topic", "/vrpn_client_node/zc/pose", str, allow_empty=False)
-        count_rate = get_param("~transmissions_rate_hz", 1.0, minimum=0.0, exclusive_minimum=True)
+        zb_topic = get_param(PARAMS["zb_topic"])
+        zc_topic = get_param(PARAMS["zc_topic"])
+        count_rate = get_param(PARAMS["transmissions_rate_hz"])
         self.cond = threading.Condition()
         self.pubs: Dict[str, rospy.Publisher] = {
             "zb": rospy.Publisher("link/zb/pose", PoseStamped, queue_size=10, tcp_nodelay=True),

@@ -25,20 +25,8 @@ standard deviation ``position_noise_m`` per axis, or ``bounded``: uniform in
 The service ``~pause`` (std_srvs/SetBool: true pauses, false resumes) stops the publication,
 e.g. to test the executor's watchdog. Nothing non-finite is ever published.
 
-Parameters (private; defaults in brackets; all in ``config/mocap_sim.yaml``):
-    ~rate_hz (float, 10): publication rate [Hz], > 0.
-    ~base_point_offset_m (float, 0.0476): ℓ [m], > 0.
-    ~position_noise_m (float, 0.0005): position noise magnitude [m], >= 0.
-    ~position_noise_model (str, gaussian): ``gaussian`` or ``bounded``.
-    ~orientation_noise_rad (float, 0.0): standard deviation of the yaw noise [rad], >= 0.
-    ~seed (int, 1): seed of the noise; -1 draws one from the OS.
-    ~topic_prefix (str, /vrpn_client_node): prefix of the pose topics.
-    ~base_body (str, zb), ~centroid_body (str, zc): rigid-body names.
-    ~frame_id (str, world): frame of the poses.
-    ~odom_topic (str, odom): ground-truth topic.
-    ~max_odom_age_s (float, 0.5): skip publishing when the latest odometry is older [s].
-    ~catchup_s (float, 0.3): frames missed by a stall shorter than this are sent late (with
-        their own stamps); after a longer stall the clock skips ahead [s].
+Parameters: private, declared in :mod:`trajectory_tracking.params` (``MOCAP_SIM``) and
+documented, each with its default, unit, range and meaning, in ``config/mocap_sim.yaml``.
 """
 
 from __future__ import annotations
@@ -62,28 +50,31 @@ from trajectory_tracking.nodes.common import (
     pose_to_xy_yaw,
     run_node,
 )
+from trajectory_tracking.params import declared
 from trajectory_tracking.robot_sim_core import unicycle_exact
+
+PARAMS = declared("mocap_sim")
+"""The node's parameters (names, defaults, ranges; meanings in ``config/mocap_sim.yaml``)."""
 
 
 class MocapSimNode:
     """The node (see the module docstring)."""
 
     def __init__(self) -> None:
-        rate = get_param("~rate_hz", 10.0, minimum=0.0, exclusive_minimum=True)
-        self.l = get_param("~base_point_offset_m", 0.0476, minimum=0.0, exclusive_minimum=True)
-        self.noise = get_param("~position_noise_m", 0.0005, minimum=0.0)
-        self.noise_model = get_param("~position_noise_model", "gaussian", str,
-                                     choices=("gaussian", "bounded"))
-        self.yaw_noise = get_param("~orientation_noise_rad", 0.0, minimum=0.0)
-        seed = get_param("~seed", 1, int, minimum=-1)
+        rate = get_param(PARAMS["rate_hz"])
+        self.l = get_param(PARAMS["base_point_offset_m"])
+        self.noise = get_param(PARAMS["position_noise_m"])
+        self.noise_model = get_param(PARAMS["position_noise_model"])
+        self.yaw_noise = get_param(PARAMS["orientation_noise_rad"])
+        seed = get_param(PARAMS["seed"])
         self.rng = np.random.default_rng(None if seed < 0 else seed)
-        prefix = get_param("~topic_prefix", "/vrpn_client_node", str).rstrip("/")
-        zb = get_param("~base_body", "zb", str, allow_empty=False)
-        zc = get_param("~centroid_body", "zc", str, allow_empty=False)
-        self.frame_id = get_param("~frame_id", "world", str, allow_empty=False)
-        odom_topic = get_param("~odom_topic", "odom", str, allow_empty=False)
-        self.max_age = get_param("~max_odom_age_s", 0.5, minimum=0.0, exclusive_minimum=True)
-        self.catchup_s = get_param("~catchup_s", 0.3, minimum=0.0)
+        prefix = get_param(PARAMS["topic_prefix"]).rstrip("/")
+        zb = get_param(PARAMS["base_body"])
+        zc = get_param(PARAMS["centroid_body"])
+        self.frame_id = get_param(PARAMS["frame_id"])
+        odom_topic = get_param(PARAMS["odom_topic"])
+        self.max_age = get_param(PARAMS["max_odom_age_s"])
+        self.catchup_s = get_param(PARAMS["catchup_s"])
         self.period = 1.0 / rate
         self.pub_b = rospy.Publisher(f"{prefix}/{zb}/pose", PoseStamped, queue_size=10, tcp_nodelay=True)
         self.pub_c = rospy.Publisher(f"{prefix}/{zc}/pose", PoseStamped, queue_size=10, tcp_nodelay=True)

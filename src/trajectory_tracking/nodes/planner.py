@@ -29,21 +29,8 @@ l_m, v_max_mps, w_max_radps), so the preview (2.15) and the speed cap use exactl
 executor will use; ``k``/``m`` unset there means tuned per trajectory by (2.18), which the
 preview mirrors. ``~k``/``~m`` here override (only for the preview: keep them equal).
 
-Parameters (private; defaults in brackets; commented in ``config/planner.yaml``):
-    ~arena_width_m (1.5), ~arena_height_m (1.5): arena size [m];
-    ~arena_x_min_m, ~arena_y_min_m (minus half the size): world coordinates of its lower-left corner [m];
-    ~window_width_px (1100), ~window_height_px (760); ~fps (30);
-    ~speed_mps (0.05), ~speed_step_mps (0.005), ~speed_min_mps (0.005): speed selector [m/s];
-    ~ds_m (0.005): arc-length spacing of the trajectory samples [m];
-    ~mode (from ~executor_ns/mode, else closed_loop): for the display;
-    ~load_file (""): trajectory file or shipped name for the ``l`` key (``--load FILE`` loads one at start);
-    ~load_at_start (false): load ``~load_file`` at start (hand_drawn.launch sets it when ``load`` is given);
-    ~save_dir (~/.ros/trajectory_tracking/drawn): where ``s`` saves;
-    ~screenshot_path (~/.ros/trajectory_tracking/planner.png): where ``p`` / SIGUSR1 writes;
-    ~pose_topic (/vrpn_client_node/zb/pose); ~executor_ns (/executor);
-    ~send_wait_s (3.0): how long ``send`` waits for the executor to subscribe [s];
-    ~stop_repeats (5): zero ``cmd_vel`` messages published when quitting;
-    ~cmd_vel_topic (cmd_vel): where they go (hand_drawn.launch: the robot's topic on hardware).
+Parameters: private, declared in :mod:`trajectory_tracking.params` (``PLANNER``) and
+documented, each with its default, unit, range and meaning, in ``config/planner.yaml``.
 
 Command line: ``planner [--load FILE] [--screenshot PNG] [--max-frames N]``; ``planner --offline
 ...`` runs :mod:`trajectory_tracking.cli.planner_offline` instead (no ROS needed).
@@ -67,10 +54,15 @@ from std_msgs.msg import String, UInt32
 
 from trajectory_tracking.errors import ParameterError, TrackingError
 from trajectory_tracking.model import RobotLimits
+from trajectory_tracking.nodes.common import get_param
+from trajectory_tracking.params import Param, declared
 from trajectory_tracking.planner import Gains, yaw_from_quaternion
 from trajectory_tracking.trajectory import Trajectory
 
 RUNNING = ("running", "paused", "stale_pose")
+
+PARAMS = declared("planner")
+"""The node's parameters (names, defaults, ranges; meanings in ``config/planner.yaml``)."""
 
 
 def trajectory_to_path(traj: Trajectory, frame_id: str = "world", stamp: Optional[Any] = None) -> Path:
@@ -110,22 +102,6 @@ def _opt_float(raw: Any, name: str) -> Optional[float]:
     if not math.isfinite(val):
         raise ParameterError(f"{name}: must be finite, got {raw!r}")
     return val
-
-
-def _num(name: str, default: float, positive: bool = True) -> float:
-    raw = rospy.get_param(name, default)
-    if isinstance(raw, bool) or not isinstance(raw, (int, float)) or not math.isfinite(float(raw)):
-        raise ParameterError(f"{name}: must be a finite number, got {raw!r}")
-    if positive and not float(raw) > 0:
-        raise ParameterError(f"{name}: must be > 0, got {raw!r}")
-    return float(raw)
-
-
-def _str(name: str, default: str) -> str:
-    raw = rospy.get_param(name, default)
-    if not isinstance(raw, str):
-        raise ParameterError(f"{name}: must be a string, got {raw!r}")
-    return raw
 
 
 class RosBackend:
@@ -295,39 +271,49 @@ def _f(x: Any) -> Optional[float]:
     return float(x) if math.isfinite(float(x)) else None
 
 
-def _read_config(mode_default: str) -> Tuple[Any, str, float, int, str]:
+def _read_config() -> Tuple[Any, str, float, int, str]:
     """Planner parameters -> (PlannerConfig, pose topic, send wait, stop repeats, executor ns)."""
     from trajectory_tracking.planner_ui import PlannerConfig
 
-    ns = _str("~executor_ns", "/executor").rstrip("/")
+    ns = get_param(PARAMS["executor_ns"]).rstrip("/")
+    executor = declared("executor")
 
-    def ex(name: str, default: Any) -> Any:
-        return rospy.get_param(f"{ns}/{name}", default)
+    def ex(name: str) -> Any:
+        """The executor's parameter ``name``, or its declared default."""
+        return rospy.get_param(f"{ns}/{name}", executor[name].default)
 
-    k = _opt_float(rospy.get_param("~k", ex("k", None)), "k")
-    m = _opt_float(rospy.get_param("~m", ex("m", None)), "m")
-    margin = float(ex("tune_margin", 0.9))
-    limits = RobotLimits(float(ex("v_max_mps", 0.22)), float(ex("w_max_radps", 2.84)),
-                         float(ex("l_m", 0.0476)))
-    w = _num("~arena_width_m", 1.5)
-    h = _num("~arena_height_m", 1.5)
+    def own_or_executor(decl: Param) -> Any:
+        """This node's parameter when set (``""``: unset), else the executor's (preview gains, mode)."""
+        if rospy.has_param("~" + decl.name):
+            return get_param(decl)
+        return ex(decl.name)
+
+    k = _opt_float(own_or_executor(PARAMS["k"]), "k")
+    m = _opt_float(own_or_executor(PARAMS["m"]), "m")
+    margin = float(ex("tune_margin"))
+    limits = RobotLimits(float(ex("v_max_mps")), float(ex("w_max_radps")), float(ex("l_m")))
+    w = get_param(PARAMS["arena_width_m"])
+    h = get_param(PARAMS["arena_height_m"])
+    x_min, y_min = get_param(PARAMS["arena_x_min_m"]), get_param(PARAMS["arena_y_min_m"])
     home = os.path.join(os.environ.get("ROS_HOME", os.path.expanduser("~/.ros")), "trajectory_tracking")
+    save_dir, screenshot = get_param(PARAMS["save_dir"]), get_param(PARAMS["screenshot_path"])
     cfg = PlannerConfig(
         arena_width_m=w, arena_height_m=h,
-        arena_x_min_m=_num("~arena_x_min_m", -w / 2, positive=False),
-        arena_y_min_m=_num("~arena_y_min_m", -h / 2, positive=False),
-        window_px=(int(_num("~window_width_px", 1100)), int(_num("~window_height_px", 760))),
-        speed_mps=_num("~speed_mps", 0.05), speed_step_mps=_num("~speed_step_mps", 0.005),
-        speed_min_mps=_num("~speed_min_mps", 0.005), ds_m=_num("~ds_m", 0.005),
+        arena_x_min_m=-w / 2 if x_min is None else x_min,
+        arena_y_min_m=-h / 2 if y_min is None else y_min,
+        window_px=(get_param(PARAMS["window_width_px"]), get_param(PARAMS["window_height_px"])),
+        speed_mps=get_param(PARAMS["speed_mps"]), speed_step_mps=get_param(PARAMS["speed_step_mps"]),
+        speed_min_mps=get_param(PARAMS["speed_min_mps"]), ds_m=get_param(PARAMS["ds_m"]),
         gains=Gains(k=k, m=m, margin=margin), limits=limits,
-        mode=_str("~mode", str(ex("mode", mode_default))),
-        load_file=_str("~load_file", ""),
-        save_dir=os.path.expanduser(_str("~save_dir", os.path.join(home, "drawn"))),
-        screenshot_path=os.path.expanduser(_str("~screenshot_path", os.path.join(home, "planner.png"))),
-        fps=_num("~fps", 30.0),
+        mode=str(own_or_executor(PARAMS["mode"]) or executor["mode"].default),
+        load_file=get_param(PARAMS["load_file"]),
+        save_dir=os.path.expanduser(os.path.join(home, "drawn") if save_dir is None else save_dir),
+        screenshot_path=os.path.expanduser(
+            os.path.join(home, "planner.png") if screenshot is None else screenshot),
+        fps=get_param(PARAMS["fps"]),
     )
-    stop_repeats = int(_num("~stop_repeats", 5))
-    return cfg, _str("~pose_topic", "/vrpn_client_node/zb/pose"), _num("~send_wait_s", 3.0), stop_repeats, ns
+    return (cfg, get_param(PARAMS["pose_topic"]), get_param(PARAMS["send_wait_s"]),
+            get_param(PARAMS["stop_repeats"]), ns)
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -344,7 +330,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--max-frames", type=int, default=None, help="quit after this many frames (tests)")
     a = ap.parse_args(rospy.myargv(args))
     try:
-        cfg, pose_topic, wait_s, repeats, _ns = _read_config("closed_loop")
+        cfg, pose_topic, wait_s, repeats, _ns = _read_config()
+        cmd_vel_topic = get_param(PARAMS["cmd_vel_topic"])
+        load_at_start = get_param(PARAMS["load_at_start"])
     except TrackingError as exc:
         rospy.logfatal("planner: %s", exc)
         return 2
@@ -353,7 +341,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     from trajectory_tracking.planner_ui import PlannerApp, install_screenshot_signal
 
     backend = RosBackend(cfg.mode, pose_topic, wait_s, repeats,
-                         cmd_vel_topic=_str("~cmd_vel_topic", "cmd_vel"))
+                         cmd_vel_topic=cmd_vel_topic)
     try:
         app = PlannerApp(backend, cfg)
     except Exception as exc:  # pygame.error: no display, ...
@@ -372,7 +360,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             pass
 
     rospy.on_shutdown(_on_shutdown)
-    load = a.load or (cfg.load_file if rospy.get_param("~load_at_start", False) is True else "")
+    load = a.load or (cfg.load_file if load_at_start else "")
     if load:
         app.load(load)
     rospy.loginfo("planner: arena %.2f x %.2f m, mode %s, gains %s", cfg.arena_width_m, cfg.arena_height_m,

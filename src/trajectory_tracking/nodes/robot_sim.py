@@ -11,32 +11,8 @@ A steady ``rospy.Timer`` (``reset=True``: survives ROS time jumping backwards, w
 stops the robot until the next command) integrates at ``integration_rate_hz``; every command
 first integrates the previous one up to its arrival, so timing does not depend on that rate.
 
-Parameters (private, SI units; defaults in brackets; all in ``config/robot_sim.yaml``):
-    ~integration_rate_hz (float, 400): integration timer rate [Hz], > 0.
-    ~odom_rate_hz (float, 100): odometry + TF publication rate [Hz], > 0 (<= integration rate).
-    ~v_max_mps (float, 0.22): firmware clamp on |v| [m/s].
-    ~w_max_radps (float, 2.84): firmware clamp on |w| [rad/s].
-    ~cmd_timeout_s (float, 0.5): silence after which the robot stops [s].
-    ~noise_v_mps (float, 0.01): bound n̄_v of the actuation noise on v [m/s], >= 0.
-    ~noise_w_radps (float, 0.05): bound n̄_w of the actuation noise on w [rad/s], >= 0.
-    ~noise_model (str, smooth): ``smooth`` (sum of sinusoids, bounded) or ``uniform``
-        (i.i.d. per integration step).
-    ~noise_f_max_hz (float, 1.0): highest frequency of the smooth noise [Hz].
-    ~seed (int, 0): seed of the noise; -1 draws one from the OS.
-    ~initial_x_m, ~initial_y_m (float, 0.0): initial centroid position [m].
-    ~initial_theta_rad (float, 0.0): initial heading [rad].
-    ~initial_pose_from_trajectory (str, ""): shipped trajectory name or CSV path; when set, the
-        initial pose puts the base point at the trajectory's start plus the offsets below,
-        heading along the trajectory's initial direction (overrides ~initial_*).
-    ~initial_offset_x_m, ~initial_offset_y_m (float, 0.0): base-point start offset [m].
-    ~initial_offset_theta_rad (float, 0.0): heading offset from the trajectory direction [rad].
-    ~base_point_offset_m (float, 0.0476): ℓ [m], used only with ~initial_pose_from_trajectory.
-    ~odom_frame (str, odom), ~base_frame (str, base_footprint): frame ids.
-    ~publish_tf (bool, true): broadcast the TF.
-    ~world_frame (str, world): with ``~publish_tf``, a static identity TF ``world_frame ->
-        odom_frame`` is broadcast too: in simulation the odometry frame is the motion-capture
-        frame, so RViz (fixed frame ``world``) sees robot, markers and poses in one tree;
-        empty disables it (on hardware nothing publishes it: the real robot's odom drifts).
+Parameters: private, declared in :mod:`trajectory_tracking.params` (``ROBOT_SIM``) and
+documented, each with its default, unit, range and meaning, in ``config/robot_sim.yaml``.
 """
 
 from __future__ import annotations
@@ -58,21 +34,25 @@ from trajectory_tracking.nodes.common import (
     run_node,
     twist_to_vw,
 )
+from trajectory_tracking.params import declared
 from trajectory_tracking.robot_sim_core import RobotSimCore, initial_pose_from_start, make_noise
+
+PARAMS = declared("robot_sim")
+"""The node's parameters (names, defaults, ranges; meanings in ``config/robot_sim.yaml``)."""
 
 
 def _initial_pose() -> tuple:
-    name = get_param("~initial_pose_from_trajectory", "", str)
+    name = get_param(PARAMS["initial_pose_from_trajectory"])
     if not name:
-        return (get_param("~initial_x_m", 0.0), get_param("~initial_y_m", 0.0),
-                get_param("~initial_theta_rad", 0.0))
+        return (get_param(PARAMS["initial_x_m"]), get_param(PARAMS["initial_y_m"]),
+                get_param(PARAMS["initial_theta_rad"]))
     from trajectory_tracking.trajectory import load  # imported late: only when needed
 
     traj = load(name)
-    l = get_param("~base_point_offset_m", 0.0476, minimum=0.0, exclusive_minimum=True)  # noqa: E741
-    pose = initial_pose_from_start(traj.xy, l, get_param("~initial_offset_x_m", 0.0),
-                                   get_param("~initial_offset_y_m", 0.0),
-                                   get_param("~initial_offset_theta_rad", 0.0))
+    l = get_param(PARAMS["base_point_offset_m"])  # noqa: E741
+    pose = initial_pose_from_start(traj.xy, l, get_param(PARAMS["initial_offset_x_m"]),
+                                   get_param(PARAMS["initial_offset_y_m"]),
+                                   get_param(PARAMS["initial_offset_theta_rad"]))
     rospy.loginfo("robot_sim: initial pose from trajectory %s: centroid (%.4f, %.4f) m, theta %.4f rad",
                   name, *pose)
     return pose
@@ -82,30 +62,30 @@ class RobotSimNode:
     """The node: parameters, subscriptions, timers (see the module docstring)."""
 
     def __init__(self) -> None:
-        rate = get_param("~integration_rate_hz", 400.0, minimum=0.0, exclusive_minimum=True)
-        odom_rate = get_param("~odom_rate_hz", 100.0, minimum=0.0, exclusive_minimum=True)
-        seed = get_param("~seed", 0, int, minimum=-1)
+        rate = get_param(PARAMS["integration_rate_hz"])
+        odom_rate = get_param(PARAMS["odom_rate_hz"])
+        seed = get_param(PARAMS["seed"])
         rng = np.random.default_rng(None if seed < 0 else seed)
-        kind = get_param("~noise_model", "smooth", str, choices=("smooth", "uniform"))
-        f_max = get_param("~noise_f_max_hz", 1.0, minimum=0.0, exclusive_minimum=True)
-        noise_v = make_noise(kind, get_param("~noise_v_mps", 0.01, minimum=0.0), rng, f_max)
-        noise_w = make_noise(kind, get_param("~noise_w_radps", 0.05, minimum=0.0), rng, f_max)
+        kind = get_param(PARAMS["noise_model"])
+        f_max = get_param(PARAMS["noise_f_max_hz"])
+        noise_v = make_noise(kind, get_param(PARAMS["noise_v_mps"]), rng, f_max)
+        noise_w = make_noise(kind, get_param(PARAMS["noise_w_radps"]), rng, f_max)
         x, y, theta = _initial_pose()
-        self.odom_frame = get_param("~odom_frame", "odom", str, allow_empty=False)
-        self.base_frame = get_param("~base_frame", "base_footprint", str, allow_empty=False)
-        publish_tf = get_param("~publish_tf", True, bool)
+        self.odom_frame = get_param(PARAMS["odom_frame"])
+        self.base_frame = get_param(PARAMS["base_frame"])
+        publish_tf = get_param(PARAMS["publish_tf"])
         self.core = RobotSimCore(
             x, y, theta, rospy.get_time(),
-            v_max=get_param("~v_max_mps", 0.22, minimum=0.0, exclusive_minimum=True),
-            w_max=get_param("~w_max_radps", 2.84, minimum=0.0, exclusive_minimum=True),
-            cmd_timeout_s=get_param("~cmd_timeout_s", 0.5, minimum=0.0, exclusive_minimum=True),
+            v_max=get_param(PARAMS["v_max_mps"]),
+            w_max=get_param(PARAMS["w_max_radps"]),
+            cmd_timeout_s=get_param(PARAMS["cmd_timeout_s"]),
             noise_v=noise_v, noise_w=noise_w, max_step_s=1.0 / rate)
         self.lock = threading.Lock()
         self.warn_nan = LogOnce("robot_sim: non-finite cmd_vel treated as zero")
         self.warn_back = LogOnce("robot_sim: ROS time moved backwards; robot stopped, clock reset")
         self.odom_pub = rospy.Publisher("odom", Odometry, queue_size=10)
         self.tf = tf2_ros.TransformBroadcaster() if publish_tf else None
-        world_frame = get_param("~world_frame", "world", str)
+        world_frame = get_param(PARAMS["world_frame"])
         if publish_tf and world_frame:
             self.static_tf = tf2_ros.StaticTransformBroadcaster()
             ident = TransformStamped()

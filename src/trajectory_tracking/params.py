@@ -1,0 +1,279 @@
+"""Declarations of every node's private parameters: name, default, type, unit and range (pure, no ROS).
+
+One tuple of :class:`Param` per node (:data:`NODES`). The nodes read each parameter through
+``trajectory_tracking.nodes.common.get_param(declaration)``, which validates type, finiteness and
+range from the declaration; the executor's control parameters are validated by
+:class:`~trajectory_tracking.executor.ExecutorParams`, whose defaults they take.
+
+The meaning of each parameter lives in the node's commented reference, ``config/<node>.yaml``
+(the executor's is ``config/burger.yaml`` + ``config/executor.yaml``, :data:`CONFIG_FILES`), one
+line per parameter::
+
+    name: default   # [unit] range; meaning
+
+``test/unit/test_config_reference.py`` checks that each reference lists exactly the declared
+names, with the declared defaults, units and ranges (:meth:`Param.range_text`), so the two
+cannot drift. A parameter declared with ``default=None`` is optional (unset means something,
+e.g. ``k`` tuned by (2.18)); its line is commented out in the YAML.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any, Dict, Optional, Tuple
+
+from trajectory_tracking.executor import HEADING_SOURCES, MODES, START_ON, ExecutorParams
+from trajectory_tracking.link_core import MODES as LINK_MODES
+from trajectory_tracking.model import BURGER
+
+DIMENSIONLESS = "-"
+"""The unit of a dimensionless number (written ``[-]`` in the YAML)."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """One private parameter of a node.
+
+    Attributes:
+        name: the name without ``~`` (snake_case, unit suffix where it has one).
+        default: the value when unset; ``None``: optional, no default (unset has a meaning).
+        kind: ``float``, ``int``, ``bool`` or ``str``.
+        unit: unit of a number (``"m/s"``, ``"Hz"``, :data:`DIMENSIONLESS`); ``""`` for
+            strings and booleans.
+        minimum: lower bound of a number (inclusive unless ``exclusive_minimum``).
+        maximum: upper bound of a number (inclusive unless ``exclusive_maximum``).
+        exclusive_minimum: ``minimum`` is strict (``> minimum``).
+        exclusive_maximum: ``maximum`` is strict (``< maximum``).
+        choices: the admissible values.
+        allow_empty: for strings, whether ``""`` is accepted.
+    """
+
+    name: str
+    default: Any
+    kind: type = float
+    unit: str = ""
+    minimum: Optional[float] = None
+    maximum: Optional[float] = None
+    exclusive_minimum: bool = False
+    exclusive_maximum: bool = False
+    choices: Optional[Tuple[Any, ...]] = None
+    allow_empty: bool = True
+
+    def range_text(self) -> str:
+        """The range as the YAML reference writes it.
+
+        Returns:
+            ``> 0``, ``>= -1``, ``in (0, 1]``, ``a | b | c`` (choices), ``non-empty`` (strings), or
+            ``""`` (any value).
+        """
+        if self.choices is not None:
+            return " | ".join(str(c) for c in self.choices)
+        if self.kind is str and not self.allow_empty:
+            return "non-empty"
+        lo, hi = self.minimum, self.maximum
+        if lo is not None and hi is not None:
+            return (f"in {'(' if self.exclusive_minimum else '['}{lo:g}, {hi:g}"
+                    f"{')' if self.exclusive_maximum else ']'}")
+        if lo is not None:
+            return f"{'>' if self.exclusive_minimum else '>='} {lo:g}"
+        if hi is not None:
+            return f"{'<' if self.exclusive_maximum else '<='} {hi:g}"
+        return ""
+
+
+def _pos(name: str, default: Any, unit: str, kind: type = float) -> Param:
+    """A number ``> 0``."""
+    return Param(name, default, kind, unit, minimum=0.0, exclusive_minimum=True)
+
+
+def _nonneg(name: str, default: Any, unit: str) -> Param:
+    """A number ``>= 0``."""
+    return Param(name, default, float, unit, minimum=0.0)
+
+
+def _str(name: str, default: Optional[str], allow_empty: bool = True) -> Param:
+    return Param(name, default, str, allow_empty=allow_empty)
+
+
+def _bool(name: str, default: Optional[bool]) -> Param:
+    return Param(name, default, bool)
+
+
+def _seed(default: int) -> Param:
+    return Param("seed", default, int, DIMENSIONLESS, minimum=-1)
+
+
+_EP = ExecutorParams()
+_ONE = DIMENSIONLESS
+
+EXECUTOR_CONTROL: Tuple[Param, ...] = (
+    Param("mode", _EP.mode, str, choices=MODES),
+    Param("heading_source", _EP.heading_source, str, choices=HEADING_SOURCES),
+    Param("start_on", _EP.start_on, str, choices=START_ON),
+    _pos("l_m", _EP.l_m, "m"),
+    _pos("v_max_mps", _EP.v_max_mps, "m/s"),
+    _pos("w_max_radps", _EP.w_max_radps, "rad/s"),
+    _pos("k", _EP.k, "1/s"),
+    _nonneg("m", _EP.m, "m"),
+    Param("tune_margin", _EP.tune_margin, float, _ONE, minimum=0.0, maximum=1.0, exclusive_minimum=True),
+    _pos("epsilon_m", _EP.epsilon_m, "m"),
+    Param("p", _EP.p, float, _ONE, minimum=0.0, maximum=1.0, exclusive_maximum=True),
+    _nonneg("noise_v_max_mps", _EP.noise_v_max_mps, "m/s"),
+    _nonneg("noise_w_max_radps", _EP.noise_w_max_radps, "rad/s"),
+    _nonneg("delay_s", _EP.delay_s, "s"),
+    _pos("rate_hz", _EP.rate_hz, "Hz"),
+    _pos("pose_timeout_s", _EP.pose_timeout_s, "s"),
+    _nonneg("segment_pause_s", _EP.segment_pause_s, "s"),
+    _pos("request_retry_s", _EP.request_retry_s, "s"),
+    _nonneg("request_lead_s", _EP.request_lead_s, "s"),
+    Param("estimate_gain", _EP.estimate_gain, float, _ONE, minimum=0.0, maximum=1.0, exclusive_minimum=True),
+    _pos("estimate_min_step_m", _EP.estimate_min_step_m, "m"),
+    _pos("history_s", _EP.history_s, "s"),
+)
+"""The executor's control parameters: validated by ``ExecutorParams.from_mapping``, defaults from it."""
+
+EXECUTOR_NODE: Tuple[Param, ...] = (
+    _str("trajectory", ""),
+    _str("trajectory_topic", "trajectory", allow_empty=False),
+    _str("zb_topic", "link/zb/pose", allow_empty=False),
+    _str("zc_topic", "link/zc/pose", allow_empty=False),
+    _str("cmd_vel_topic", "cmd_vel", allow_empty=False),
+    _str("request_topic", "link/request", allow_empty=False),
+    _str("frame_id", "world"),
+    _bool("exit_on_finish", True),
+    _bool("exit_on_error", True),
+    _str("output_dir", ""),
+    Param("loop", "monotonic", str, choices=("monotonic", "rate", "timer")),
+    _bool("phase_lock", True),
+    _nonneg("phase_lock_max_us", 150.0, "us"),
+    _nonneg("phase_lock_target_us", 1000.0, "us"),
+    Param("phase_lock_gain", 0.3, float, _ONE, minimum=0.0, maximum=1.0, exclusive_minimum=True),
+    _nonneg("pull_in_us", 2500.0, "us"),
+    _nonneg("catchup_s", 1.0, "s"),
+    _pos("catchup_margin_us", 1500.0, "us"),
+    _pos("status_rate_hz", 10.0, "Hz"),
+    _pos("reference_rate_hz", 30.0, "Hz"),
+    _pos("marker_rate_hz", 2.0, "Hz"),
+    _bool("publish_ticks", True),
+)
+"""The executor node's own parameters (topics, loop, outputs), read by ``get_param``."""
+
+EXECUTOR: Tuple[Param, ...] = EXECUTOR_CONTROL + EXECUTOR_NODE
+
+ROBOT_SIM: Tuple[Param, ...] = (
+    _pos("integration_rate_hz", 400.0, "Hz"),
+    _pos("odom_rate_hz", 100.0, "Hz"),
+    _pos("v_max_mps", BURGER.v_max, "m/s"),
+    _pos("w_max_radps", BURGER.w_max, "rad/s"),
+    _pos("cmd_timeout_s", 0.5, "s"),
+    _nonneg("noise_v_mps", 0.01, "m/s"),
+    _nonneg("noise_w_radps", 0.05, "rad/s"),
+    Param("noise_model", "smooth", str, choices=("smooth", "uniform")),
+    _pos("noise_f_max_hz", 1.0, "Hz"),
+    _seed(0),
+    Param("initial_x_m", 0.0, float, "m"),
+    Param("initial_y_m", 0.0, float, "m"),
+    Param("initial_theta_rad", 0.0, float, "rad"),
+    _str("initial_pose_from_trajectory", ""),
+    Param("initial_offset_x_m", 0.0, float, "m"),
+    Param("initial_offset_y_m", 0.0, float, "m"),
+    Param("initial_offset_theta_rad", 0.0, float, "rad"),
+    _pos("base_point_offset_m", BURGER.l, "m"),
+    _str("odom_frame", "odom", allow_empty=False),
+    _str("base_frame", "base_footprint", allow_empty=False),
+    _bool("publish_tf", True),
+    _str("world_frame", "world"),
+)
+
+MOCAP_SIM: Tuple[Param, ...] = (
+    _pos("rate_hz", 10.0, "Hz"),
+    _pos("base_point_offset_m", BURGER.l, "m"),
+    _nonneg("position_noise_m", 0.0005, "m"),
+    Param("position_noise_model", "gaussian", str, choices=("gaussian", "bounded")),
+    _nonneg("orientation_noise_rad", 0.0, "rad"),
+    _seed(1),
+    _str("topic_prefix", "/vrpn_client_node"),
+    _str("base_body", "zb", allow_empty=False),
+    _str("centroid_body", "zc", allow_empty=False),
+    _str("frame_id", "world", allow_empty=False),
+    _str("odom_topic", "odom", allow_empty=False),
+    _pos("max_odom_age_s", 0.5, "s"),
+    _nonneg("catchup_s", 0.3, "s"),
+)
+
+LINK: Tuple[Param, ...] = (
+    Param("mode", "stream", str, choices=LINK_MODES),
+    _nonneg("delay_s", 0.0, "s"),
+    _nonneg("jitter_s", 0.0, "s"),
+    Param("drop_probability", 0.0, float, _ONE, minimum=0.0, maximum=1.0),
+    _seed(2),
+    _str("zb_topic", "/vrpn_client_node/zb/pose", allow_empty=False),
+    _str("zc_topic", "/vrpn_client_node/zc/pose", allow_empty=False),
+    _pos("transmissions_rate_hz", 1.0, "Hz"),
+)
+
+PLANNER: Tuple[Param, ...] = (
+    _pos("arena_width_m", 1.5, "m"),
+    _pos("arena_height_m", 1.5, "m"),
+    Param("arena_x_min_m", None, float, "m"),
+    Param("arena_y_min_m", None, float, "m"),
+    _pos("window_width_px", 1100, "px", int),
+    _pos("window_height_px", 760, "px", int),
+    _pos("fps", 30.0, "Hz"),
+    _pos("speed_mps", 0.05, "m/s"),
+    _pos("speed_step_mps", 0.005, "m/s"),
+    _pos("speed_min_mps", 0.005, "m/s"),
+    _pos("ds_m", 0.005, "m"),
+    _str("executor_ns", "/executor"),
+    Param("mode", None, str, choices=MODES),
+    _pos("k", None, "1/s"),
+    _nonneg("m", None, "m"),
+    _str("pose_topic", "/vrpn_client_node/zb/pose", allow_empty=False),
+    _str("load_file", ""),
+    _bool("load_at_start", False),
+    _str("save_dir", None),
+    _str("screenshot_path", None),
+    _pos("send_wait_s", 3.0, "s"),
+    _pos("stop_repeats", 5, _ONE, int),
+    _str("cmd_vel_topic", "cmd_vel", allow_empty=False),
+)
+
+CHECK_HARDWARE: Tuple[Param, ...] = (
+    _bool("vrpn", True),
+    _str("server", ""),
+    _str("mode", _EP.mode),
+)
+
+NODES: Dict[str, Tuple[Param, ...]] = {
+    "executor": EXECUTOR,
+    "robot_sim": ROBOT_SIM,
+    "mocap_sim": MOCAP_SIM,
+    "link": LINK,
+    "planner": PLANNER,
+    "check_hardware": CHECK_HARDWARE,
+}
+"""Every node's declarations, by node name."""
+
+CONFIG_FILES: Dict[str, Tuple[str, ...]] = {
+    "executor": ("burger.yaml", "executor.yaml"),
+    "robot_sim": ("robot_sim.yaml",),
+    "mocap_sim": ("mocap_sim.yaml",),
+    "link": ("link.yaml",),
+    "planner": ("planner.yaml",),
+    "check_hardware": ("check_hardware.yaml",),
+}
+"""The commented reference of each node, files under ``config/`` (loaded in this order)."""
+
+
+def declared(node: str) -> Dict[str, Param]:
+    """The declarations of ``node`` by name.
+
+    Raises:
+        KeyError: unknown node.
+    """
+    return {p.name: p for p in NODES[node]}
+
+
+def control_names() -> Tuple[str, ...]:
+    """Names of the executor's control parameters (the fields of ``ExecutorParams``)."""
+    return tuple(f.name for f in fields(ExecutorParams))
