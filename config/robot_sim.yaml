@@ -14,14 +14,14 @@ odom_rate_hz: 100.0            # [Hz] > 0; odometry (nav_msgs/Odometry on odom) 
 # (limits equal to config/burger.yaml, the executor's robot model).
 v_max_mps: 0.22                # [m/s] > 0; |v| clamp
 w_max_radps: 2.84              # [rad/s] > 0; |w| clamp
-cmd_timeout_s: 0.5             # [s] > 0; cmd_vel silent this long -> zero velocity
+cmd_timeout_s: 0.5             # [s] > 0; cmd_vel silent this long -> zero velocity (OpenCR CONTROL_MOTOR_TIMEOUT)
 
 # Bounded actuation noise (3.1): the robot executes v + n_v, w + n_w while it is commanded
 # to move, |n_v| <= noise_v_mps, |n_w| <= noise_w_radps.
 noise_v_mps: 0.01              # [m/s] >= 0; bound n̄_v (realistic Burger: wheel slip, motor tracking)
 noise_w_radps: 0.05            # [rad/s] >= 0; bound n̄_w
 noise_model: smooth            # smooth | uniform; smooth: sum of random-phase sinusoids (bounded); uniform: i.i.d. per integration step
-noise_f_max_hz: 1.0            # [Hz] > 0; highest frequency of the smooth noise
+noise_f_max_hz: 1.0            # [Hz] > 0; highest frequency of the smooth noise (lowest: min(0.05 Hz, this))
 seed: 0                        # [-] >= -1; noise seed; -1: from the OS
 
 # Initial centroid pose (used when initial_pose_from_trajectory is "").
