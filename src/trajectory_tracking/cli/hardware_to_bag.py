@@ -1,12 +1,13 @@
 """``hardware_to_bag CSV OUT.bag``: a thesis hardware recording as a bag, for the same ``report``.
 
-The thesis' hardware CSV (``../shared/thesis-data/hardware_results.csv``) has one row per
+The thesis' hardware CSV (``hardware_results.csv`` of its data, not shipped here) has one row per
 quantity and one column per sample: row 0 ``x`` [m], row 1 ``y`` [m] of the base point measured
-by the OptiTrack, row 2 the heading [rad]. It has no time column and the thesis does not
-record the sample period, so the converter takes it from ``--rate-hz`` (default **10 Hz**, the
-OptiTrack stream rate of the thesis' set-up; the data's median step of 1.4 mm suggests the log
-may have been written at the 120 Hz command rate instead, which gives the Burger's usual
-0.17 m/s: pass ``--rate-hz 120`` for that reading).
+by the OptiTrack, row 2 the heading [rad]. It has no time column: each sample is one step of
+the thesis' ``charlotte_logo.py`` loop, which ran at h = 0.03 s (**33.3 Hz**, the default
+``--rate-hz``) along the logo at 0.05 m/s with k = 2, m = 0.1 (the defaults of ``--k``,
+``--m``), so its 5059 samples last 151.7 s. (It is not a 120 Hz or 194.5 Hz log of an
+h = 0.08 s reference: at 0.03 s per sample the median step of 1.4 mm is the robot's 0.05 m/s.)
+The run saw a fresh pose on 95 % of its steps, so its motion capture streamed at 33 Hz or more.
 
 Written topics (bag time = ``header.stamp``, from ``--start-s``):
 
@@ -40,6 +41,13 @@ from trajectory_tracking.errors import TrackingError
 
 #: Base-point offset of the thesis' hardware run (Experiment 2) [m].
 HARDWARE_L_M = 0.0469
+
+#: Loop step of the thesis' hardware run (``charlotte_logo.py``): one CSV sample per step [s].
+HARDWARE_H_S = 0.03
+
+#: Gains of the thesis' hardware run: k [1/s] and m [m].
+HARDWARE_K = 2.0
+HARDWARE_M = 0.1
 
 
 class CsvError(TrackingError):
@@ -84,7 +92,7 @@ def load_hardware_csv(path: str) -> np.ndarray:
 def convert(
     csv_path: str,
     out: str,
-    rate_hz: float = 10.0,
+    rate_hz: float = 1.0 / HARDWARE_H_S,
     start_s: float = 1.0,
     trajectory: Optional[str] = None,
     trajectory_delay_s: float = 0.0,
@@ -142,14 +150,15 @@ def main(argv: Optional[List[str]] = None) -> int:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     ap.add_argument(
-        "csv", help="hardware CSV: rows x, y, heading (e.g. ../shared/thesis-data/hardware_results.csv)"
+        "csv", help="hardware CSV: rows x, y, heading (e.g. the thesis' hardware_results.csv)"
     )
     ap.add_argument("out", help="the bag to write")
     ap.add_argument(
         "--rate-hz",
         type=positive,
-        default=10.0,
-        help="sample rate of the CSV [Hz] (not recorded in the thesis; default 10, the OptiTrack stream)",
+        default=1.0 / HARDWARE_H_S,
+        help=f"sample rate of the CSV [Hz] (default {1.0 / HARDWARE_H_S:.4g}: one sample per step of the thesis'"
+        f" {HARDWARE_H_S:g} s loop)",
     )
     ap.add_argument(
         "--start-s", type=positive, default=1.0, help="bag time of the first sample [s] (default 1)"
@@ -167,8 +176,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         default=HARDWARE_L_M,
         help=f"base-point offset ℓ [m] (default {HARDWARE_L_M}, the thesis' hardware run)",
     )
-    ap.add_argument("--k", type=positive, help="gain k used on the robot (stored in the status)")
-    ap.add_argument("--m", type=positive, help="saturation m used on the robot (stored in the status)")
+    ap.add_argument("--k", type=positive, default=HARDWARE_K,
+                    help=f"gain k used on the robot (stored in the status; default {HARDWARE_K:g}, the thesis' run)")
+    ap.add_argument("--m", type=positive, default=HARDWARE_M,
+                    help=f"saturation m used on the robot (stored in the status; default {HARDWARE_M:g})")
     ap.add_argument("--epsilon", type=positive, help="ε [m] for the report (stored in the status)")
     ap.add_argument("--overwrite", action="store_true", help="replace OUT if it exists")
     args = common.parse_args(ap, argv)
@@ -191,8 +202,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     except common.INPUT_ERRORS as exc:
         return common.report(exc)
     print(
-        f"hardware_to_bag: {info['samples']} samples at {args.rate_hz:g} Hz (assumed: the thesis does not "
-        f"record the period) = {info['duration_s']:.1f} s, reference samples {info['reference_samples']} "
+        f"hardware_to_bag: {info['samples']} samples at {args.rate_hz:.4g} Hz (one per step of the loop) = "
+        f"{info['duration_s']:.1f} s, reference samples {info['reference_samples']} "
         f"-> {info['path']}"
     )
     return 0
