@@ -20,7 +20,7 @@ port), waits until the executor tracks, then measures for ``--duration`` seconds
   ``1/120 s + 2 ms`` stretches the period that spans it past 2 ms of jitter, so when more than
   1 % of the periods span one, no scheduler on this host can have a jitter p99 under 2 ms.
 
-Targets (issue 3): rate 120 Hz within 0.5 %, jitter p99 < 2 ms, latency p99 < 5 ms.
+Targets: rate 120 Hz within 0.5 %, jitter p99 < 2 ms, latency p99 < 5 ms.
 
     ./rosenv python bench/bench_graph.py                    # 60 s, figure_eight_tb3
     ./rosenv python bench/bench_graph.py --duration 20 --launch-arg mode:=intermittent

@@ -1,7 +1,7 @@
 """The executor's whole logic, pure Python (no ROS): the ROS node is a thin wrapper over it.
 
 :class:`Executor` turns delivered poses and the clock into velocity commands for the three
-modes of issue 3, and the bag-replay tests drive it with recorded poses and no ROS:
+modes below, and the bag-replay tests drive it with recorded poses and no ROS:
 
 - ``open_loop``: no feedback. The executor integrates its own noiseless model from the start
   pose and commands ``[v, w]ᵀ = J(θ̂)⁻¹ ż_r`` with ``θ̂`` the model's heading (the thesis'

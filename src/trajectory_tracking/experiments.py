@@ -1,4 +1,4 @@
-"""The thesis' simulated experiments (THESIS.md, "The experiments"), headless: PNG figures + JSON metrics.
+"""The thesis' simulated experiments, headless: PNG figures + JSON metrics.
 
 Each ``experiment_N(out_dir, ...)`` runs experiment ``N`` with the thesis' parameters (module
 constants below, SI units), writes its figures ``expN_*.png`` and returns a JSON-able dict of
@@ -120,9 +120,9 @@ EXP2_M = 0.1
 EXP2_H_S = 0.08
 """Step h [s]."""
 EXP2_LOGO_SCALE = 1.5 / 1000
-"""Pixels to metres (thesis-data README)."""
+"""Pixels to metres (the transform given with the thesis' logo data)."""
 EXP2_LOGO_OFFSET_M = (-1.5 / 2 * 1.1, -1.5 / 2 * 0.96)
-"""Offset added after scaling [m] (thesis-data README)."""
+"""Offset added after scaling [m] (given with the thesis' logo data)."""
 EXP2_HW_H_S = 0.03
 """Step h [s] of the real run's loop (33.3 Hz): one hardware sample per step."""
 EXP2_HW_SPEED_MPS = 0.05

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -10,8 +11,21 @@ import pytest
 from trajectory_tracking import experiments as ex
 from trajectory_tracking.cli import experiments as cli
 
-THESIS_DATA = Path(__file__).resolve().parents[3] / "shared" / "thesis-data"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+THESIS_DATA_ENV = "TT_THESIS_DATA"
+"""Environment variable naming the folder of the thesis' data (not shipped with the repository)."""
+
+
+def thesis_file(name: str) -> Path:
+    """A file of the thesis' data, or skip the test (with why) when it is not available."""
+    folder = os.environ.get(THESIS_DATA_ENV)
+    if not folder:
+        pytest.skip(f"thesis data not configured: set {THESIS_DATA_ENV} to the folder of the thesis' data")
+    path = Path(folder) / name
+    if not path.is_file():
+        pytest.skip(f"thesis data not available: {path} ({THESIS_DATA_ENV} = {folder})")
+    return path
 
 
 def _check_outputs(out: Path, n: int) -> dict:
@@ -62,9 +76,7 @@ def test_experiment_2_skipped_without_files(tmp_path, capsys):
 
 @pytest.mark.thesis_data
 def test_experiment_2_with_thesis_data(tmp_path):
-    logo, hw = THESIS_DATA / "logo.csv", THESIS_DATA / "hardware_results.csv"
-    if not (logo.is_file() and hw.is_file()):
-        pytest.skip(f"thesis data not found in {THESIS_DATA}")
+    logo, hw = thesis_file("logo.csv"), thesis_file("hardware_results.csv")
     assert cli.main(["2", "--out", str(tmp_path), "--logo", str(logo), "--hardware", str(hw), "--quiet"]) == 0
     data = _check_outputs(tmp_path, 2)
     dev = data["path_deviation"]

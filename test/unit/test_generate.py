@@ -19,7 +19,7 @@ SHIPPED = REPO / "trajectories"
 GENERATED = sorted(generate.GENERATORS)
 TB3 = [n for n in GENERATED if n.endswith("_tb3")]
 
-# TurtleBot3 Burger (THESIS.md, Section 3.3)
+# TurtleBot3 Burger (thesis, Section 3.3)
 V_MAX, W_MAX, L_BURGER = 0.22, 2.84, 0.0476
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Optional
@@ -19,10 +20,23 @@ from trajectory_tracking.bagio import BagTopicMissingError, BagWriter  # noqa: E
 from trajectory_tracking.cli import hardware_to_bag  # noqa: E402
 from trajectory_tracking.cli import report as report_cli  # noqa: E402
 
-THESIS = Path(__file__).resolve().parents[3] / "shared" / "thesis-data"
 RATE = 120.0
 T0 = 10.0  # bag start [s]
 RUN_S = 6.0
+
+THESIS_DATA_ENV = "TT_THESIS_DATA"
+"""Environment variable naming the folder of the thesis' data (not shipped with the repository)."""
+
+
+def thesis_file(name: str) -> Path:
+    """A file of the thesis' data, or skip the test (with why) when it is not available."""
+    folder = os.environ.get(THESIS_DATA_ENV)
+    if not folder:
+        pytest.skip(f"thesis data not configured: set {THESIS_DATA_ENV} to the folder of the thesis' data")
+    path = Path(folder) / name
+    if not path.is_file():
+        pytest.skip(f"thesis data not available: {path} ({THESIS_DATA_ENV} = {folder})")
+    return path
 OFFSET = 0.01  # constant error of the synthetic robot [m]
 
 
@@ -356,13 +370,12 @@ def test_hardware_csv_synthetic_round_trip(tmp_path: Path) -> None:
 
 @pytest.mark.thesis_data
 def test_thesis_hardware_run_through_the_report(tmp_path: Path) -> None:
-    hw = THESIS / "hardware_results.csv"
-    logo = THESIS / "logo.csv"
-    if not (hw.exists() and logo.exists()):
-        pytest.skip(f"thesis data not found at {THESIS} (a clone without ../shared): skipped")
+    hw = thesis_file("hardware_results.csv")
+    logo = thesis_file("logo.csv")
     from trajectory_tracking.trajectory import import_thesis_csv
 
-    # the logo reference of Experiment 2 (thesis-data README: p / 1000 * 1.5, then the offsets), h = 0.08
+    # the logo reference of Experiment 2 (the transform given with the thesis' data: p / 1000 * 1.5,
+    # then the offsets), h = 0.08
     ref = import_thesis_csv(logo, h=0.08, scale=1.5 / 1000, offset=(-1.5 / 2 * 1.1, -1.5 / 2 * 0.96))
     ref_csv = tmp_path / "logo.csv"
     ref.save_csv(ref_csv)

@@ -25,15 +25,14 @@ from trajectory_tracking.trajectory import (
 REPO = Path(__file__).resolve().parents[2]
 
 
-def thesis_dir() -> Path:
-    env = os.environ.get("TT_THESIS_DATA")
-    return Path(env) if env else REPO.parent / "shared" / "thesis-data"
-
-
 def thesis_file(name: str) -> Path:
-    p = thesis_dir() / name
+    """A file of the thesis' data (folder in $TT_THESIS_DATA, not shipped), or skip the test."""
+    env = os.environ.get("TT_THESIS_DATA")
+    if not env:
+        pytest.skip("thesis data not configured: set TT_THESIS_DATA to the folder of the thesis' data")
+    p = Path(env) / name
     if not p.is_file():
-        pytest.skip(f"thesis data not available: {p} (set TT_THESIS_DATA to the thesis-data folder)")
+        pytest.skip(f"thesis data not available: {p} (TT_THESIS_DATA = {env})")
     return p
 
 
@@ -400,7 +399,7 @@ def test_thesis_lane_change_and_city_street_import():
     assert len(lc) == 106
     assert lc.speed_max == pytest.approx(6.0, rel=1e-3)
     p1 = thesis_file("pt1.csv")
-    # inches -> metres and the 2.31 x 1.80 m arena (thesis-data/README.md)
+    # inches -> metres and the 2.31 x 1.80 m arena (as given with the thesis' data)
     sx, sy = 0.0254 * 2.3114 / 2.3368, 0.0254 * 1.8034 / 1.8288
     ox, oy = -(0.3048 + 0.03175) * 2.3114 / 2.3368, -0.3175 * 1.8034 / 1.8288 - 1.8034 / 2
     st = import_thesis_csv(p1, 0.1, scale=(sx, sy), offset=(ox, oy))

@@ -123,7 +123,7 @@ def main_import(argv: Optional[Sequence[str]] = None) -> int:
         prog="import_thesis_trajectory",
         description="Convert a thesis trajectory file (one row per coordinate, one column per sample, "
                     "no time) into the project's t,x,y CSV: t = i*h, x = x_in*sx + ox, y = y_in*sy + oy.")
-    ap.add_argument("input", type=Path, help="thesis CSV (e.g. ../shared/thesis-data/circle.csv)")
+    ap.add_argument("input", type=Path, help="thesis CSV (e.g. the thesis' circle.csv)")
     ap.add_argument("output", type=Path, help="output CSV in the project's format")
     ap.add_argument("--h", type=float, required=True,
                     help="sample period [s] (circle 0.02, lane change 0.08)")
