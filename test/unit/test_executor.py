@@ -285,6 +285,23 @@ def test_stale_pose_gives_zero_then_resumes() -> None:
     assert ex.status(sim.t)["stale_events"] == 1
 
 
+def test_stale_pose_boundary_is_strict() -> None:
+    """Dyadic ticks and 8 Hz poses (exact times): a pose exactly pose_timeout_s old is still used,
+    the first tick strictly past it gives the zero (``>``, not ``>=``)."""
+    traj = circle()
+    ex = make(traj=traj, pose_timeout_s=0.5, rate_hz=128.0)
+    sim = Sim(ex, start_pose(traj), mocap_hz=8.0, rate=128.0, t0=1024.0)
+    sim.run(2.0)
+    sim.deliver = False
+    stamp = ex._pose.stamp
+    sim.run(stamp + 0.5 - sim.t)  # the ticks before stamp + timeout
+    assert sim.t - stamp == 0.5 and sim.cmds[-1][1].state == "running"
+    c = ex.command(sim.t)
+    assert c.state == "running" and c.v != 0.0
+    c = ex.command(sim.t + 1.0 / 128.0)
+    assert c.state == "stale_pose" and (c.v, c.w) == (0.0, 0.0)
+
+
 def test_nan_and_out_of_order_poses_are_rejected() -> None:
     traj = circle()
     ex = make(traj=traj)
