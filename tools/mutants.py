@@ -1,6 +1,5 @@
 #!/usr/bin/env python3
-"""Hand-made mutation testing of the core: do the unit tests fail when an equation, a guard or a
-clamp is wrong?
+"""Hand-made mutation testing of the core: do the unit tests fail when an equation or a guard is wrong?
 
 Each mutant replaces one snippet of one file of ``src/trajectory_tracking`` (the snippet must
 occur exactly once: a stale mutant is an error, not a survivor). Mutants are applied one at a
@@ -18,6 +17,7 @@ Usage (inside ./rosenv: some tests need rospy): ``make mutants`` or
 Exit status 1 when a safety-guard mutant survives or the kill ratio is under 95 %.
 """
 
+# ruff: noqa: E501  (the mutant table reads best one mutant per line or two)
 from __future__ import annotations
 
 import argparse
@@ -71,6 +71,7 @@ class Mutant:
 
 def M(ident: str, file: str, original: str, replacement: str, tests: Sequence[str], safety: bool,
       what: str) -> Mutant:
+    """Shorthand for :class:`Mutant` (the table below)."""
     return Mutant(ident, file, original, replacement, tuple(tests), safety, what)
 
 
@@ -242,10 +243,12 @@ def apply(copy_pkg: Path, mutant: Mutant, originals: Dict[str, str]) -> None:
 
 
 def restore(copy_pkg: Path, mutant: Mutant, originals: Dict[str, str]) -> None:
+    """Put the original file back into the copy."""
     (copy_pkg / mutant.file).write_text(originals[mutant.file], encoding="utf-8")
 
 
 def markdown(rows: List[Tuple[Mutant, str, str, float]]) -> str:
+    """The result table in Markdown (docs/TESTING.md)."""
     out = ["| mutant | file | what | guard | result | killed by | s |", "|---|---|---|---|---|---|---|"]
     for mu, outcome, detail, dt in rows:
         res = "survived" if outcome == "pass" else ("killed (timeout)" if outcome == "timeout" else "killed")
@@ -256,6 +259,7 @@ def markdown(rows: List[Tuple[Mutant, str, str, float]]) -> str:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run the mutants; returns the exit status."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--only", nargs="*", default=None, help="run only these mutant ids")
     ap.add_argument("--list", action="store_true", help="list the mutants and exit")

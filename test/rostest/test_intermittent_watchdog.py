@@ -118,9 +118,10 @@ class IntermittentWatchdog(unittest.TestCase):
         retries = sum(1 for t, _ in self.req.snapshot() if t_zero < t <= t_check)
         stall = self.witness_stall_ms(t_req + p["pose_timeout_s"] - 0.05, t_zero + 0.005)
         conclusive = not ambiguous and (gap <= hi or stall <= p["stall_ms"])
-        print(f"MEASURED intermittent watchdog cycle {k}: request {1e3 * (t_req - t_silent):.1f} ms after the "
-              f"silence, zero {gap * 1e3:.2f} ms after it (limits [{lo * 1e3:.2f}, {hi * 1e3:.2f}] ms); zero for "
-              f"{zero_for:.2f} s with {retries} retried requests; witness max gap {stall:.1f} ms "
+        print(f"MEASURED intermittent watchdog cycle {k}: request {1e3 * (t_req - t_silent):.1f} ms "
+              f"after the silence, zero {gap * 1e3:.2f} ms after it (limits [{lo * 1e3:.2f}, "
+              f"{hi * 1e3:.2f}] ms); zero for {zero_for:.2f} s with {retries} retried requests; "
+              f"witness max gap {stall:.1f} ms "
               f"({'ok' if conclusive else 'inconclusive'})", flush=True)
         self.assertTrue(all(not is_zero_twist(m) for _, m in cmds[:idx]),
                         "a zero command between the silence and the watchdog: it must track until then")
@@ -131,10 +132,11 @@ class IntermittentWatchdog(unittest.TestCase):
 
         self.assertTrue(self.pause(False).success)
         t_resume = rospy.get_time()
-        t_move = wait_until(lambda: cmd.first(lambda t, m: t > t_resume and not is_zero_twist(m)), p["resume_s"])
+        t_move = wait_until(lambda: cmd.first(lambda t, m: t > t_resume and not is_zero_twist(m)),
+                            p["resume_s"])
         self.assertIsNotNone(t_move, f"no non-zero cmd_vel within {p['resume_s']:g} s of the link answering")
-        print(f"MEASURED intermittent watchdog resume {k}: tracking {1e3 * (t_move - t_resume):.1f} ms after the "
-              f"link answers again", flush=True)
+        print(f"MEASURED intermittent watchdog resume {k}: tracking {1e3 * (t_move - t_resume):.1f} ms "
+              f"after the link answers again", flush=True)
         hold(p["warmup_s"])
         return gap, hi, conclusive
 
