@@ -19,7 +19,7 @@ APT_PACKAGES := python3-rospy python3-roslaunch python3-rosbag python3-rostest l
   python3-venv python3-pip xvfb xdotool
 
 .PHONY: setup apt venv links workspace run test lint typecheck compat unit rostest bench experiments clean \
-  check-installs fresh-check install-space print-apt-packages
+  check-installs fresh-check install-space print-apt-packages mutants
 
 setup: apt venv workspace
 
@@ -86,6 +86,11 @@ test: setup
 
 bench: setup
 	@$(ROSENV) bash -c 'for b in $(ROOT)/bench/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done'
+
+# Hand-made mutants of the core's equations, guards and clamps against the unit tests, on a
+# temporary copy of src/ (docs/TESTING.md); not part of `make test` (tens of minutes).
+mutants: setup
+	@$(ROSENV) $(PY) $(ROOT)/tools/mutants.py
 
 # Every program and Python package that a test, tool, bench or documented command calls comes
 # from APT_PACKAGES' dependency closure, the venv or the workspace (also a step of `make test`).
