@@ -23,11 +23,11 @@ if [ "$(id -u)" != 0 ]; then
   echo "fresh-check: needs root (mmdebstrap, chroot, mounts)" >&2
   exit 2
 fi
-if ! command -v mmdebstrap >/dev/null; then
-  echo "fresh-check: installing mmdebstrap (Debian package)"
+if ! command -v mmdebstrap >/dev/null || ! command -v mount >/dev/null; then
+  echo "fresh-check: installing mmdebstrap and mount (Debian packages)"
   export DEBIAN_FRONTEND=noninteractive
-  apt-get install -y -qq --no-install-recommends mmdebstrap >/dev/null 2>&1 \
-    || { apt-get update -qq && apt-get install -y -qq --no-install-recommends mmdebstrap >/dev/null; }
+  apt-get install -y -qq --no-install-recommends mmdebstrap mount >/dev/null 2>&1 \
+    || { apt-get update -qq && apt-get install -y -qq --no-install-recommends mmdebstrap mount >/dev/null; }
 fi
 
 work="$(mktemp -d /var/tmp/tt-fresh.XXXXXX)"
@@ -72,6 +72,12 @@ mnt tmpfs tmpfs "$rootfs/dev/shm" mode=1777
 mnt tmpfs tmpfs "$rootfs/tmp" mode=1777
 # name resolution for apt and pip inside (the host's resolver, copied at run time)
 cp -L /etc/resolv.conf "$rootfs/etc/resolv.conf" 2>/dev/null || true
+# a network that intercepts TLS needs the CAs the host trusts locally: copied at run time (never
+# into the repository); pip (Debian's) reads the system store
+if compgen -G "/usr/local/share/ca-certificates/*.crt" >/dev/null; then
+  cp /usr/local/share/ca-certificates/*.crt "$rootfs/usr/local/share/ca-certificates/"
+  chroot "$rootfs" update-ca-certificates >/dev/null 2>&1 || true
+fi
 
 echo "fresh-check: make test inside (log $work/make_test.log; tail follows at the end)"
 t1=$(date +%s)
