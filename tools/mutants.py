@@ -195,6 +195,10 @@ MUTANTS: List[Mutant] = [
     M("tick-long", "tick_schedule.py",
       "return min(max(self.deadline, soonest), self.last_tick + p.period_s + p.catchup_margin_s)",
       "return max(self.deadline, soonest)", (TICK,), True, "no longest period (T + margin)"),
+    # ------------------------------------------------------------------ the node module's import
+    M("node-import", "nodes/executor.py", "from __future__ import annotations\n",
+      "from __future__ import annotations\nimport trajectory_tracking.no_such_module  # noqa\n", (EX,), False,
+      "the executor node module does not import (was: 6 tests skipped)"),
     # ------------------------------------------------------------------ report.py
     M("report-rms", "report.py", '"rms_error_m": float(np.sqrt(np.mean(err**2))),',
       '"rms_error_m": float(np.mean(np.abs(err))),', (REP,), False, "the report's RMS -> mean |e|"),
@@ -266,6 +270,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument("--markdown", action="store_true", help="print the table as Markdown too")
     ap.add_argument("--timeout", type=float, default=600.0, help="per mutant [s] (a timeout kills it)")
     ap.add_argument("--no-baseline", action="store_true", help="skip the baseline and canary runs")
+    ap.add_argument("--tests", nargs="+", default=None,
+                    help="pytest arguments instead of each mutant's own (e.g. one test, to show it kills it)")
     args = ap.parse_args(argv)
     mutants = [mu for mu in MUTANTS if args.only is None or mu.ident in args.only]
     if args.only is not None and len(mutants) != len(set(args.only)):
@@ -283,6 +289,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         for mu in mutants:  # every snippet must be there before anything runs
             if originals[mu.file].count(mu.original) != 1:
                 apply(copy_pkg, mu, originals)  # raises with the count
+        if args.tests:
+            mutants = [Mutant(mu.ident, mu.file, mu.original, mu.replacement, tuple(args.tests), mu.safety, mu.what)
+                       for mu in mutants]
         files = sorted({t.split("::")[0] for mu in mutants for t in mu.tests})
         if not args.no_baseline:
             outcome, detail, dt = run_tests(src_root, files, args.timeout * 3)
