@@ -15,6 +15,7 @@ step "type check (mypy, core)" .venv/bin/mypy
 step "Python 3.8 syntax and library use (vermin)" bash -c \
   '.venv/bin/vermin -q --no-tips --eval-annotations --violations -t=3.8- src scripts bench tools test && echo "vermin: every file runs on Python 3.8"'
 step "catkin_lint" catkin_lint --strict -W2 "$root/.ws/src/trajectory_tracking"
+step "every program and package called is installed by make setup" .venv/bin/python tools/check_installs.py
 step "core without ROS (import check)" bash tools/check_pure_core.sh
 if ls "$HOME"/.pyenv/versions/3.8*/bin/python >/dev/null 2>&1; then
   step "core tests under Python 3.8" bash tools/run_py38.sh
