@@ -62,7 +62,10 @@ run: setup
 	@$(ROSENV) bash $(ROOT)/tools/run_main.sh "$(OUT)"
 
 experiments: setup
-	@$(ROSENV) rosrun trajectory_tracking experiments all --out "$(OUT)/experiments"
+	@d="$${TT_THESIS_DATA:-$(abspath $(ROOT)/..)/shared/thesis-data}"; if [ -d "$$d" ]; then \
+	  $(ROSENV) rosrun trajectory_tracking experiments all --out "$(OUT)/experiments" --thesis-data "$$d"; \
+	else echo "experiments: no thesis data in $$d (set TT_THESIS_DATA): the shipped trajectories, experiment 2 skipped"; \
+	  $(ROSENV) rosrun trajectory_tracking experiments all --out "$(OUT)/experiments"; fi
 
 lint: venv
 	@echo "== lint (ruff)"; $(VENV)/bin/ruff check src scripts test bench tools
@@ -84,13 +87,13 @@ rostest: setup
 test: setup
 	@$(ROSENV) bash $(ROOT)/tools/run_all_tests.sh
 
-bench: setup
-	@$(ROSENV) bash -c 'for b in $(ROOT)/bench/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done'
-
 # Hand-made mutants of the core's equations, guards and clamps against the unit tests, on a
 # temporary copy of src/ (docs/TESTING.md); not part of `make test` (tens of minutes).
 mutants: setup
 	@$(ROSENV) $(PY) $(ROOT)/tools/mutants.py
+
+bench: setup
+	@$(ROSENV) bash -c 'for b in $(ROOT)/bench/bench_*.py; do echo "== $$b"; $(PY) $$b || exit 1; done'
 
 # Every program and Python package that a test, tool, bench or documented command calls comes
 # from APT_PACKAGES' dependency closure, the venv or the workspace (also a step of `make test`).

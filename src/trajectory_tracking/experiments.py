@@ -594,7 +594,9 @@ def _tube(ax: Any, zr: np.ndarray, radius: np.ndarray, color: str = "tab:red", l
     ax.plot([], [], color=color, alpha=0.3, lw=6, label=label)
 
 
-def exp3_code_noise(trials: int, steps: int, seed: int) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def exp3_code_noise(
+    trials: int, steps: int, seed: int
+) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Experiment 3's noise as the thesis' code writes it, for ``simulate(noise_sequences=...)`` (3.1).
 
     ``n_v = 0.5 − 1.0 U v`` and ``n_w = 0.1 − 0.2 U w`` with ``U`` uniform in [0, 1], drawn per
@@ -700,11 +702,13 @@ def experiment_3(
     with Progress(2 * len(traj.t), "experiment 3", quiet=quiet) as bar:
         for variant in ("code", "text"):
             runs[variant] = experiment_3_run(
-                trials, seed, progress=lambda _s: bar.update(), variant=variant, traj=traj, integrator=integrator
+                trials, seed, progress=lambda _s: bar.update(), variant=variant, traj=traj,
+                integrator=integrator,
             )
     fig, ax = pl.figure(2, 2, (13, 10.5))
     titles = {
-        "code": f"thesis' code: ℓ = {EXP3_L_M:g}, k = {EXP3_K:g}, m = {EXP3_M:g}, δ = {EXP3_DELAY_STEPS} steps,"
+        "code": f"thesis' code: ℓ = {EXP3_L_M:g}, k = {EXP3_K:g}, m = {EXP3_M:g},"
+        f" δ = {EXP3_DELAY_STEPS} steps,"
         " n_v = 0.5 − U v, n_w = 0.1 − 0.2 U w",
         "text": f"thesis' text: ℓ = {EXP3_TEXT_L_M:g}, k = {EXP3_TEXT_K:g}, m = {EXP3_TEXT_M:g},"
         " n̄ = 0.5 (v_r, w_r), no delay",
@@ -863,7 +867,8 @@ def experiment_4(
         ax[1, gi].legend(fontsize=7)
     e0_txt = "e(0) = 0" if e0_zero else "e(0) = 2 U(±n/5) lateral"
     fig.suptitle(
-        f"Experiment 4 (thesis Fig 3.3): lane change ({_source(thesis_data)}), ℓ = {EXP4_L_M:g}, k = {EXP4_K:g},"
+        f"Experiment 4 (thesis Fig 3.3): lane change ({_source(thesis_data)}), ℓ = {EXP4_L_M:g},"
+        f" k = {EXP4_K:g},"
         f" m = {EXP4_M:g}, h = {res.params['h']:g} s, {trials} trials per level, {e0_txt};"
         f" {INTEGRATOR_PROSE[integrator]}",
         fontsize=10,
@@ -955,7 +960,9 @@ def experiment_6(
     traj = _trajectory("circle", thesis_data)
     steps = int(traj.duration / EXP6_H_S + 1e-9) + 1
     with Progress(steps, "experiment 6", quiet=quiet) as bar:
-        res = experiment_6_run(trials, seed, progress=lambda _s: bar.update(), traj=traj, integrator=integrator)
+        res = experiment_6_run(
+            trials, seed, progress=lambda _s: bar.update(), traj=traj, integrator=integrator
+        )
     assert res.plans is not None and res.bound is not None
     fig, ax = pl.figure(1, 2, (12, 5))
     pl.plot_paths(ax[0, 0], res, 0)
@@ -1057,7 +1064,7 @@ def experiment_7(
     thesis_data: Optional[PathLike] = None,
     integrator: str = INTEGRATOR,
 ) -> Dict[str, Any]:
-    """Experiment 7, intermittent lane change (4.6)/(4.7), 4 noise levels: thesis Fig 4.4 (``exp7_lane_change.png``)."""
+    """Experiment 7, intermittent lane change (4.6)/(4.7), 4 noise levels: Fig 4.4 (``exp7_*.png``)."""
     traj = _trajectory("lane_change", thesis_data)
     runs = []
     with Progress(len(EXP7_LEVELS), "experiment 7", quiet=quiet) as bar:
@@ -1130,7 +1137,8 @@ def headline(n: int, metrics: Dict[str, Any]) -> str:
         return ""
     if n == 1:
         return "; ".join(
-            f"case {i + 1}: max |e - (2.10)| = {c['max_abs_sim_minus_2_10']:.2g} m" for i, c in enumerate(metrics["cases"])
+            f"case {i + 1}: max |e - (2.10)| = {c['max_abs_sim_minus_2_10']:.2g} m"
+            for i, c in enumerate(metrics["cases"])
         )
     if n == 2:
         hw = metrics["hardware_run"]
@@ -1163,7 +1171,8 @@ def headline(n: int, metrics: Dict[str, Any]) -> str:
             f" (thesis code: {metrics['thesis_code_triggers']})"
         )
     if n == 7:
-        return "communications per level: " + " / ".join(f"{c:.1f}" for c in metrics["communications_per_level"])
+        comm = metrics["communications_per_level"]
+        return "communications per level: " + " / ".join(f"{c:.1f}" for c in comm)
     return ""
 
 

@@ -50,7 +50,8 @@ Readings taken (the thesis is silent on them):
   ``θ[t−d−1] = atan2(Δy / v, Δx / v)`` with the commanded ``v`` (the thesis' MATLAB;
   :func:`~trajectory_tracking.robust.estimate_heading` with ``l = 0``), and the commanded turn
   ``h Σ_{i=t−d−1}^{t−1} w[i]`` is added (3.6). The window is ``(d + 1) h``, so (3.3) reads
-  ``|θ_e| ≤ (d + 1) h n̄_w``, which is what the (3.8) bound is given (for ``d ≥ 1``). Before a pair exists (the first
+  ``|θ_e| ≤ (d + 1) h n̄_w``, which is what the (3.8) bound is given (for ``d ≥ 1``). Before a
+  pair exists (the first
   ``d + 1`` steps: "before δ has elapsed") and where the direction is undefined (``v = 0``), the
   estimate is the initial measurement ``θ(0)`` dead-reckoned with the commanded ``w``. With the
   ``euler`` integrator the centroid chord has exactly the direction ``θ[j]``, so ``θ_e`` is exactly
@@ -835,8 +836,8 @@ def simulate(
                     # gives θ[j], turned by π where the noise reversed the commanded v
                     vj = v_h[jj, rows_all]
                     flip = (vj + nv_h[jj, rows_all]) * vj < 0.0
-                    est = np.where(np.abs(vj) > _TINY, th_h[jj, rows_all] + np.where(flip, math.pi, 0.0) + turn,
-                                   dead)
+                    est = np.where(np.abs(vj) > _TINY,
+                                   th_h[jj, rows_all] + np.where(flip, math.pi, 0.0) + turn, dead)
                 elif heading_source == "centroid":  # the thesis' atan2(Δy_c / v, Δx_c / v)
                     est = robust.estimate_heading(zc_h[jj, rows_all], zc_h[jj + 1, rows_all],
                                                   v_h[jj, rows_all], turn, l=0.0, fallback=dead)

@@ -28,6 +28,20 @@ def thesis_file(name: str) -> Path:
     return path
 
 
+def thesis_dir() -> Path:
+    """The folder of the thesis' data, or skip (with why)."""
+    return thesis_file("lane_change.csv").parent
+
+
+#: The thesis code's Experiment 4 figures (mean over 20 trials of the per-trial max ‖e‖, levels 2-4) [m]
+#: and the tolerance: 3 standard errors of a 20-trial mean (per-trial sd measured 0.08 / 0.16 / 0.28 m),
+#: since the thesis' figure is itself a 20-trial mean (ours uses 200 trials).
+EXP4_CODE = {False: (0.17, 0.42, 0.69), True: (0.16, 0.39, 0.64)}
+EXP4_TOL_M = (0.055, 0.11, 0.19)
+EXP4_TRIALS = 200
+EXP6_CODE_TRIGGERS = 14
+
+
 def _check_outputs(out: Path, n: int) -> dict:
     data = json.loads((out / f"exp{n}.json").read_text(encoding="utf-8"))
     assert data["experiment"] == n
@@ -76,9 +90,15 @@ def test_experiment_2_skipped_without_files(tmp_path, capsys):
 
 @pytest.mark.thesis_data
 def test_experiment_2_with_thesis_data(tmp_path):
-    logo, hw = thesis_file("logo.csv"), thesis_file("hardware_results.csv")
-    assert cli.main(["2", "--out", str(tmp_path), "--logo", str(logo), "--hardware", str(hw), "--quiet"]) == 0
+    thesis_file("logo.csv"), thesis_file("hardware_results.csv")
+    assert cli.main(["2", "--out", str(tmp_path), "--thesis-data", str(thesis_dir()), "--quiet"]) == 0
     data = _check_outputs(tmp_path, 2)
+    hw = data["hardware_run"]
+    # the real run: one sample per 0.03 s step, 5059 steps at ~0.05 m/s; measured 0.39 / 3.18 / 0.62 cm
+    assert hw["samples"] == 5059 and hw["h"] == ex.EXP2_HW_H_S
+    assert hw["speed"] == pytest.approx(ex.EXP2_HW_SPEED_MPS, rel=0.01)
+    assert hw["hardware_error"]["rms"] < 0.006 and hw["hardware_error"]["max"] < 0.04
+    assert hw["simulation_error"]["max"] < hw["hardware_error"]["max"]
     dev = data["path_deviation"]
     assert dev["hardware"]["mean"] < 0.01 and dev["simulation"]["mean"] < 0.05
     assert dev["simulation_clipped"]["mean"] > dev["simulation"]["mean"]  # too fast for the Burger
@@ -89,6 +109,7 @@ def test_experiment_2_with_thesis_data(tmp_path):
 
 def test_experiment_4_levels(tmp_path):
     data = ex.experiment_4(tmp_path, trials=20)
+    assert data["params"]["integrator"] == "euler_base"  # the thesis' own update by default
     levels = data["levels"]
     assert len(levels) == 4
     assert [lv["delay_steps"] for lv in levels] == [0, 4, 8, 12]
@@ -96,10 +117,12 @@ def test_experiment_4_levels(tmp_path):
     rms = [lv["rms"] for lv in levels]
     assert rms == sorted(rms)  # more noise and delay, more error
     assert levels[0]["bound_a_priori"] == "(3.8)"
-    # level 1: the bound is 0 (e(0) = 0, no noise); Euler's own error crosses it within the allowance
-    assert levels[0]["bound_crossings"] > 0 and levels[0]["bound_observed_crossings"] > 0
+    # level 1: no noise, no delay (the true heading), e(0) = 0: the thesis' update tracks exactly
+    assert levels[0]["max"] < 1e-9 and levels[0]["bound_violations"] == 0
     assert all(lv["bound_observed_violations"] == 0 for lv in levels)
-    assert levels[0]["bound_violations"] == 0 and levels[0]["allowance"] > levels[0]["max"]
+    # the random initial lateral offset 2 U(±n/5): within it, and not all zero
+    for lv in levels[1:]:
+        assert 0 < lv["e0_max"] <= 2 * lv["n"] / 5
     assert all(lv["bound_observed"] == "(3.8)" for lv in levels)
     assert (tmp_path / "exp4_lane_change.png").is_file()
 
@@ -108,7 +131,35 @@ def test_experiment_4_levels(tmp_path):
 def test_experiments_3_and_7(tmp_path):
     assert cli.main(["3", "7", "--out", str(tmp_path), "--quiet"]) == 0
     d3 = _check_outputs(tmp_path, 3)
-    assert d3["summary"]["bound"] == "(3.8)" and d3["summary"]["bound_violations"] == 0
+    assert d3["params"]["k"] == 10 and d3["text"]["params"]["k"] == 1  # the code's and the text's
+    for s in (d3["summary"], d3["text"]["summary"]):
+        assert s["bound_violations"] in (None, 0)
+    assert d3["text"]["summary"]["bound"] == "(3.8)"
     d7 = _check_outputs(tmp_path, 7)
     comm = d7["communications_per_level"]
     assert len(comm) == 4 and comm[0] < comm[-1]  # fewer communications at low noise
+
+
+@pytest.mark.slow
+@pytest.mark.thesis_data
+@pytest.mark.parametrize("e0_zero", [False, True])
+def test_experiment_4_matches_the_thesis_code(e0_zero):
+    """On the thesis' lane change (106 samples), the mean per-trial max ‖e‖ of levels 2-4 is the code's."""
+    traj = ex.thesis_trajectory("lane_change", thesis_dir())
+    assert len(traj.t) == 106
+    res = ex.experiment_4_run(trials=EXP4_TRIALS, traj=traj, e0_zero=e0_zero)
+    got = ex.mean_max_error(res)[1:]
+    print(f"MEASURED exp4 e0_zero={e0_zero}: mean max {[round(g, 3) for g in got]} vs {EXP4_CODE[e0_zero]}")
+    for g, want, tol in zip(got, EXP4_CODE[e0_zero], EXP4_TOL_M):
+        assert abs(g - want) <= tol
+
+
+@pytest.mark.slow
+@pytest.mark.thesis_data
+def test_experiment_6_triggers_as_the_thesis_code():
+    """On the thesis' circle resampled at h = 0.005 s: 14 communications per lap, as the code."""
+    traj = ex.thesis_trajectory("circle", thesis_dir())
+    res = ex.experiment_6_run(trials=8, traj=traj)
+    per_lap = res.trigger.sum(axis=1)
+    print(f"MEASURED exp6 triggers per lap: {per_lap.tolist()}")
+    assert all(int(n) == EXP6_CODE_TRIGGERS for n in per_lap)

@@ -177,7 +177,8 @@ def test_robust_bound_3_8_experiment_4(noise_bounds):
     observed levels 2, 3, 4: 0.15, 0.48, 1.6 m. A priori, levels 3 and 4 have no bound
     (|θ_e| ≤ δ n̄_w exceeds π/2); with the observed n̄ all four have one.
     """
-    res = ex.experiment_4_run(trials=EXP4_MC_TRIALS, seed=SEED, noise_bounds=noise_bounds)
+    res = ex.experiment_4_run(trials=EXP4_MC_TRIALS, seed=SEED, noise_bounds=noise_bounds, integrator="euler",
+                              e0_zero=True)  # the centroid Euler this test's allowance is stated for
     allowance = euler_remainder(res)
     exists, missing = [], []
     for gi, d in enumerate(res.summary()):
@@ -199,9 +200,10 @@ def test_robust_bound_3_8_experiment_4(noise_bounds):
 
 def test_robust_bound_3_8_traffic_circle():
     """Experiment 3's tube: (3.8) exists for the large initial error and is never crossed."""
-    m3 = ex.experiment_3_run(trials=200, seed=SEED)
+    # the text's parameters, the centroid Euler
+    m3 = ex.experiment_3_run(trials=200, seed=SEED, variant="text", integrator="euler")
     assert m3.bound is not None and m3.bound_valid.all()
-    assert m3.e_norm[0, 0] > ex.EXP3_M  # starts in the saturated region
+    assert m3.e_norm[0, 0] > ex.EXP3_TEXT_M  # starts in the saturated region
     excess = m3.e_norm - m3.bound - euler_remainder(m3)
     assert excess.max() <= 1e-12
 

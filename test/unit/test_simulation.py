@@ -367,3 +367,40 @@ def test_missing_bound_is_reported_on_the_plot(circle) -> None:
             assert all(np.isfinite(y).all() for y in ys)
     finally:
         plt.close(fig)
+
+
+def test_robust_without_delay_uses_the_true_heading(lane):
+    """δ = 0: the controller's heading is the true θ (the thesis' code), so (3.8) gets θ_e = 0."""
+    noise = NoiseModel(a=0.1, b=0.5, relative_to="command")
+    res = simulate(lane, "robust", l=2.0, k=2, m=5, noise=noise, delay_steps=0, trials=5, seed=1,
+                   integrator="euler_base")
+    assert res.theta_hat is not None
+    np.testing.assert_array_equal(res.theta_hat, res.theta)
+    assert res.extra["theta_e_bound"] == [0.0]
+
+
+def test_start_offsets_and_noise_sequences(lane):
+    """Per-trial start offsets move each base point (own (3.8) from its ‖e(0)‖); given noise is executed."""
+    T = 3
+    steps = len(simulate(lane, "continuous", l=2.0).t)
+    off = np.array([[0.0, 0.1], [0.0, -0.2], [0.0, 0.3]])
+    z = np.zeros((T, steps))
+    seqs = (np.full((T, steps), 0.05), z, z, z)
+    res = simulate(lane, "robust", l=2.0, k=2, m=5, trials=T, start_offsets=off, noise_sequences=seqs,
+                   delay_steps=2, heading_source="centroid_euler", integrator="euler_base")
+    np.testing.assert_allclose(res.e_norm[:, 0], [0.1, 0.2, 0.3], atol=1e-12)
+    np.testing.assert_allclose(res.n_v, 0.05)
+    assert res.n_v_bar == [pytest.approx(0.05)] and res.n_w_bar == [0.0]
+    if res.bound is not None:
+        valid = res.bound_valid
+        np.testing.assert_allclose(res.bound[valid, 0], res.e_norm[valid, 0], rtol=1e-9)
+    with pytest.raises(ParameterError, match="start_offsets"):
+        simulate(lane, "continuous", l=2.0, trials=2, start_offsets=np.zeros((3, 2)))
+
+
+def test_centroid_euler_heading_is_exact_without_noise(lane):
+    """A separately Euler-integrated centroid (the thesis' Experiment 3 code): θ̂ = θ without noise."""
+    res = simulate(lane, "robust", l=2.0, k=2, m=5, delay_steps=3, heading_source="centroid_euler",
+                   integrator="euler_base", start_base=(0.0, 0.3, 0.0))
+    assert res.theta_hat is not None
+    np.testing.assert_allclose(res.theta_hat, res.theta, atol=1e-9)

@@ -157,7 +157,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         "--rate-hz",
         type=positive,
         default=1.0 / HARDWARE_H_S,
-        help=f"sample rate of the CSV [Hz] (default {1.0 / HARDWARE_H_S:.4g}: one sample per step of the thesis'"
+        help=f"sample rate of the CSV [Hz] (default {1.0 / HARDWARE_H_S:.4g}: one sample per step of the"
+        f" thesis'"
         f" {HARDWARE_H_S:g} s loop)",
     )
     ap.add_argument(
@@ -177,7 +178,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         help=f"base-point offset ℓ [m] (default {HARDWARE_L_M}, the thesis' hardware run)",
     )
     ap.add_argument("--k", type=positive, default=HARDWARE_K,
-                    help=f"gain k used on the robot (stored in the status; default {HARDWARE_K:g}, the thesis' run)")
+                    help=f"gain k used on the robot (stored in the status; default {HARDWARE_K:g}, the"
+                    " thesis' run)")
     ap.add_argument("--m", type=positive, default=HARDWARE_M,
                     help=f"saturation m used on the robot (stored in the status; default {HARDWARE_M:g})")
     ap.add_argument("--epsilon", type=positive, help="ε [m] for the report (stored in the status)")
