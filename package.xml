@@ -14,6 +14,8 @@
 
   <buildtool_depend>catkin</buildtool_depend>
 
+  <!-- Run-time dependencies: rosdep install (from-paths src, ignore-src; docs/INSTALL.md) installs
+       them on Ubuntu 20.04 + Noetic. Keys checked against rosdistro's rosdep/base.yaml and python.yaml. -->
   <exec_depend>rospy</exec_depend>
   <exec_depend>roslaunch</exec_depend>
   <exec_depend>rosbag</exec_depend>
@@ -23,13 +25,34 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>tf2_ros</exec_depend>
+  <!-- rerecord_bags calls the rostopic and rosparam tools; the docs' operating commands use
+       rosservice (pause the mocap) and rosnode (kill a node) -->
+  <exec_depend>rostopic</exec_depend>
+  <exec_depend>rosparam</exec_depend>
+  <exec_depend>rosservice</exec_depend>
+  <exec_depend>rosnode</exec_depend>
+  <!-- Python packages (rosdep keys of python.yaml). rosbags is on PyPI only: key
+       python3-rosbags-pip (pip install rosbags; pip picks 0.9.x on Python 3.8, whose last
+       release for 3.8/3.9 is 0.9.x, and >= 0.10 on Python >= 3.10). -->
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-numpy</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-matplotlib</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-pygame</exec_depend>
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-yaml</exec_depend>
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-rosbags-pip</exec_depend>
+  <!-- Only launch/hardware.launch needs these: vrpn_client_ros (released for Noetic; not packaged
+       for Debian 12, where the sim route runs without it: sim.launch never names it, and
+       `roslaunch-check launch/hardware.launch` fails there until it is built from source) and
+       rviz (rviz:=true on any launch file; optional on Debian 12: apt-get install rviz). On
+       Debian 12 `rosdep install` is not used (docs/INSTALL.md); a rosdep run there skips them with
+       its skip-keys option: "vrpn_client_ros rviz". -->
+  <exec_depend>vrpn_client_ros</exec_depend>
+  <exec_depend>rviz</exec_depend>
 
   <test_depend>rostest</test_depend>
-  <test_depend>rostopic</test_depend>
   <test_depend condition="$ROS_PYTHON_VERSION == 3">python3-pytest</test_depend>
+  <!-- test/xvfb: the planner's real window under a virtual X server, driven by xdotool -->
+  <test_depend>xvfb</test_depend>
+  <test_depend>xdotool</test_depend>
 
   <export>
   </export>
