@@ -43,9 +43,15 @@ import unittest
 import numpy as np
 import rospy
 import rostest
-from geometry_msgs.msg import Twist
-from graph_test_util import CMD_VEL, GraphRecorder
-from std_srvs.srv import Trigger
+from geometry_msgs.msg import PointStamped, Twist
+from graph_test_util import (
+    CMD_VEL,
+    GraphRecorder,
+    connected_service_proxy,
+    find_service,
+    outbound_connections,
+)
+from std_srvs.srv import SetBool, Trigger
 
 from trajectory_tracking import bagio
 from trajectory_tracking.bag_replay import tick_times
@@ -80,7 +86,13 @@ class BagReplay(unittest.TestCase):
         self.settle = float(rospy.get_param("~settle_s", 0.5))
         self.start_lead = float(rospy.get_param("~start_lead_s", 0.004))
         self.stalls = {}  # loop -> (longest poll gap [s, wall], simulated time after it)
+        self.starts = {}  # loop -> (sim time of the call, sim time of its return, wall latency [s])
+        self.ref_stamps = []  # (loop, stamp [s]) of the executor's reference: its running ticks
+        self.start_srv = None
         self.graph.subscribe(CMD_VEL, Twist, self._on_cmd, queue_size=200, tcp_nodelay=True)
+        self.graph.subscribe(bagio.REFERENCE, PointStamped,
+                             lambda _t, m: self.ref_stamps.append((self.loop, m.header.stamp.to_sec())),
+                             queue_size=200, tcp_nodelay=True)
 
     def _on_cmd(self, t, msg):
         """Under ``self.graph.lock``, like the loop count it reads."""
@@ -96,10 +108,43 @@ class BagReplay(unittest.TestCase):
             self.last_t = t
         return t
 
-    def _start(self):
-        rospy.wait_for_service("/executor/start", timeout=20.0)
-        res = rospy.ServiceProxy("/executor/start", Trigger)()
+    def _resume_playback(self, deadline):
+        """Unpause ``rosbag play --pause`` once the graph is connected (the clock is frozen till then).
+
+        The recorded start is half a second into the bag: were the bag played after a fixed
+        delay, a test node or executor still starting up (imports, reading the bag, connecting;
+        seconds on a loaded host) would miss it and start late, against poses that have moved on.
+        """
+        node = rospy.get_param("~bag_node", "/bag_play")
+        me = rospy.get_name()
+        need = {("/clock", me), ("/clock", "/executor"), ("/link/zb/pose", "/executor")}
+
+        def ready():
+            return (need <= outbound_connections(node) and rospy.get_time() > 0.0
+                    and all(sub.get_num_connections() > 0 for sub in self.graph.subs))
+
+        ok = self.graph.wait_until(ready, deadline, step_s=0.1)
+        self.assertTrue(ok, f"graph not connected: {sorted(need - outbound_connections(node))} missing from "
+                            f"{node}, or this node's subscriptions unconnected")
+        srv = None
+        while srv is None and time.monotonic() < deadline and not rospy.is_shutdown():
+            srv = find_service(node, "pause_playback")
+            time.sleep(0.1)
+        self.assertIsNotNone(srv, f"{node} offers no pause_playback service")
+        res = rospy.ServiceProxy(srv, SetBool)(False)
+        self.assertTrue(res.success, f"{srv}: {res.message}")
+
+    def _start(self, loop):
+        """Call executor/start (connected beforehand: one round trip); record when, in sim time."""
+        t0, w0 = rospy.get_time(), time.monotonic()
+        res = self.start_srv()
+        self.starts[loop] = (t0, rospy.get_time(), time.monotonic() - w0)
         return res.success, res.message
+
+    def _first_tick(self, loop):
+        """Stamp of the executor's first running tick of ``loop`` (its first reference), or None."""
+        with self.graph.lock:
+            return next((t for k, t in self.ref_stamps if k == loop), None)
 
     def test_replay(self):
         limit = float(rospy.get_param("~time_limit_s", 100.0))
@@ -107,22 +152,29 @@ class BagReplay(unittest.TestCase):
         started = set()
         messages = []
         last_wall = None
+        step = 0.0005
+        self.start_srv = connected_service_proxy("/executor/start", Trigger)
+        self._resume_playback(deadline)
         while time.monotonic() < deadline and not rospy.is_shutdown():
             t = self._clock()
             loop = self.loop
-            # the longest this 0.5 ms poll was held up, per loop: a host freeze, after which
-            # rosbag play sends the clock in a burst and a trigger can land late
+            # the longest this poll was held up beyond its sleep, per loop: a host freeze or a
+            # starved process, after which the simulated clock has jumped on
             wall = time.monotonic()
-            if last_wall is not None and wall - last_wall > self.stalls.get(loop, (0.0, 0.0))[0]:
-                self.stalls[loop] = (wall - last_wall, t)
+            if last_wall is not None and wall - last_wall - step > self.stalls.get(loop, (0.0, 0.0))[0]:
+                self.stalls[loop] = (wall - last_wall - step, t)
             last_wall = wall
             if loop >= self.loops:
                 break
             if loop not in started and self.t_start - self.start_lead <= t < self.t_end:
-                ok, msg = self._start()
+                ok, msg = self._start(loop)
                 messages.append((loop, t, ok, msg))
                 started.add(loop)
-            time.sleep(0.0005)
+            # poll fast only near the start (the call must land on the recorded start tick);
+            # elsewhere the poll only counts the loops (less CPU on a shared host)
+            near = loop not in started and self.t_start - 0.3 <= t < self.t_end
+            step = 0.0005 if near else 0.01
+            time.sleep(step)
         self.assertGreaterEqual(
             self.loop, self.loops, f"the bag did not loop {self.loops} times in {limit} s (loop {self.loop})"
         )
@@ -150,35 +202,47 @@ class BagReplay(unittest.TestCase):
         rec_running = np.sum((self.rec_t >= t0) & (self.rec_t <= self.t_end))
         self.assertGreater(rec_running, 100, "bag: too few recorded running ticks")
         frac = len(got) / float(rec_running)
-        self.assertGreaterEqual(frac, float(rospy.get_param("~min_fraction", 0.8)),
-                                f"loop {loop}: {len(got)} commands for {rec_running} recorded ticks")
-        t = np.array([g[0] for g in got])
-        # the recorded command in force at each receipt time
-        idx = np.clip(np.searchsorted(self.rec_t, t, side="right") - 1, 0, len(self.rec_t) - 1)
-        dv = np.abs(np.array([g[1] for g in got]) - self.rec_v[idx])
-        dw = np.abs(np.array([g[2] for g in got]) - self.rec_w[idx])
-        # max over all but the ~max_outliers largest: a tick that lands on the other side of a
-        # trigger or a pose than the recorded one (the phases differ) shows as one big step
-        n_out = int(rospy.get_param("~max_outliers", 3))
-        stats = {"dv_p95": float(np.percentile(dv, 95)), "dw_p95": float(np.percentile(dw, 95)),
-                 "dv_max": float(np.sort(dv)[-1 - n_out]) if dv.size > n_out else float(np.max(dv)),
-                 "dw_max": float(np.sort(dw)[-1 - n_out]) if dw.size > n_out else float(np.max(dw))}
-        worst = int(np.argmax(dv + dw))
-        report.append(f"loop {loop}: {len(got)} commands ({100 * frac:.0f} % of the recorded ticks), "
-                      + ", ".join(f"{k} {v:.2e}" for k, v in stats.items())
-                      + f"; worst at {t[worst] - self.t_start:.3f} s after the start: v {got[worst][1]:.4f} "
-                      f"(recorded {self.rec_v[idx[worst]]:.4f}), w {got[worst][2]:.4f} "
-                      f"(recorded {self.rec_w[idx[worst]]:.4f})")
+        report.append(f"loop {loop}: {len(got)} commands ({100 * frac:.0f} % of the recorded ticks)")
+        stats = {}
+        if got:
+            t = np.array([g[0] for g in got])
+            # the recorded command in force at each receipt time
+            idx = np.clip(np.searchsorted(self.rec_t, t, side="right") - 1, 0, len(self.rec_t) - 1)
+            dv = np.abs(np.array([g[1] for g in got]) - self.rec_v[idx])
+            dw = np.abs(np.array([g[2] for g in got]) - self.rec_w[idx])
+            # max over all but the ~max_outliers largest: a tick that lands on the other side of a
+            # trigger or a pose than the recorded one (the phases differ) shows as one big step
+            n_out = int(rospy.get_param("~max_outliers", 3))
+            stats = {"dv_p95": float(np.percentile(dv, 95)), "dw_p95": float(np.percentile(dw, 95)),
+                     "dv_max": float(np.sort(dv)[-1 - n_out]) if dv.size > n_out else float(np.max(dv)),
+                     "dw_max": float(np.sort(dw)[-1 - n_out]) if dw.size > n_out else float(np.max(dw))}
+            worst = int(np.argmax(dv + dw))
+            report[-1] += (", " + ", ".join(f"{k} {v:.2e}" for k, v in stats.items())
+                           + f"; worst at {t[worst] - self.t_start:.3f} s after the start: "
+                           f"v {got[worst][1]:.4f} (recorded {self.rec_v[idx[worst]]:.4f}), "
+                           f"w {got[worst][2]:.4f} (recorded {self.rec_w[idx[worst]]:.4f})")
         if loop in self.stalls:
             gap, t_gap = self.stalls[loop]
             report[-1] += (f"; longest stall of this node {1e3 * gap:.0f} ms, "
                            f"at {t_gap - self.t_start:.3f} s after the start")
-        print("bag_replay: " + report[-1], flush=True)
+        if loop in self.starts:
+            # when the start landed against the recorded start tick (simulated time): a late
+            # start shifts the reference against the played poses, so every command differs
+            t_call, t_ret, wall_s = self.starts[loop]
+            first = self._first_tick(loop)
+            tick = "no running tick seen" if first is None else \
+                f"first running tick {1e3 * (first - self.t_start):+.1f} ms"
+            report[-1] += (f"; start called {1e3 * (t_call - self.t_start):+.1f} ms from the recorded "
+                           f"start tick, returned {1e3 * (t_ret - t_call):.1f} ms later "
+                           f"({1e3 * wall_s:.1f} ms wall), {tick}")
+        print("MEASURED bag_replay: " + report[-1], flush=True)
+        self.assertGreaterEqual(frac, float(rospy.get_param("~min_fraction", 0.8)),
+                                f"loop {loop}: {len(got)} commands for {rec_running} recorded ticks "
+                                f"({report[-1]})")
         for key, val in stats.items():
             tol = float(rospy.get_param("~" + key))
             self.assertTrue(math.isfinite(val) and val <= tol,
                             f"loop {loop}: {key} = {val:.3g} > {tol:g} ({report[-1]})")
-
 
 if __name__ == "__main__":
     rospy.init_node("check_bag_replay")

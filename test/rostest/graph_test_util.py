@@ -184,11 +184,59 @@ def kill_node(name):
     return code == 1, msg
 
 
+def connected_service_proxy(name, srv_type, timeout_s=20.0):
+    """A persistent ``rospy.ServiceProxy`` of ``name``, its connection opened now.
+
+    A plain proxy looks the service up at the master and connects at every call (tens to
+    hundreds of ms on a loaded host); this one pays that here, so a later call is one round
+    trip on an open socket (for a call that must land at a given time, e.g. a start under
+    simulated time). Falls back to connecting at the first call if rospy's internals differ.
+    """
+    rospy.wait_for_service(name, timeout=timeout_s)
+    proxy = rospy.ServiceProxy(name, srv_type, persistent=True)
+    try:
+        from rospy.impl.tcpros_service import TCPROSTransport
+
+        uri = proxy._get_service_uri(proxy.request_class())
+        host, port = rospy.core.parse_rosrpc_uri(uri)
+        transport = TCPROSTransport(proxy.protocol, proxy.resolved_name)
+        transport.buff_size = proxy.buff_size
+        transport.connect(host, port, uri)
+        proxy.transport = transport
+    except (AttributeError, ImportError, TypeError):
+        pass
+    return proxy
+
+
 class _TimeoutTransport(xmlrpc.client.Transport):
     def make_connection(self, host):
         conn = super().make_connection(host)
         conn.timeout = 1.0
         return conn
+
+
+def outbound_connections(node):
+    """``(topic, subscriber)`` pairs ``node`` publishes to over a live connection (its getBusInfo)."""
+    try:
+        uri = rosgraph.Master(rospy.get_name()).lookupNode(node)
+        code, _, info = xmlrpc.client.ServerProxy(uri, transport=_TimeoutTransport()).getBusInfo(
+            rospy.get_name())
+    except (rosgraph.MasterError, OSError, xmlrpc.client.Error):
+        return set()
+    if code != 1:
+        return set()
+    # rows: [id, peer, direction, transport, topic, connected, ...]
+    return {(row[4], row[1]) for row in info
+            if len(row) >= 5 and row[2] == "o" and (len(row) < 6 or bool(row[5]))}
+
+
+def find_service(node, suffix):
+    """The name of a service of ``node`` ending with ``suffix`` (master's system state), or None."""
+    try:
+        _pubs, _subs, services = rosgraph.Master(rospy.get_name()).getSystemState()
+    except (rosgraph.MasterError, OSError):
+        return None
+    return next((name for name, providers in services if name.endswith(suffix) and node in providers), None)
 
 
 def node_alive(name):
