@@ -18,11 +18,8 @@ from typing import Any, Dict
 import numpy as np
 import pytest
 
-pytest.importorskip("rosbags")
-pytestmark = pytest.mark.ros
-
-from trajectory_tracking import bagio  # noqa: E402
-from trajectory_tracking.bag_replay import TOLERANCES, replay, tick_times  # noqa: E402
+from trajectory_tracking import bagio
+from trajectory_tracking.bag_replay import TOLERANCES, replay, tick_times
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
 CASES = ["closed_loop", "intermittent"]

@@ -12,13 +12,10 @@ from typing import Optional
 import numpy as np
 import pytest
 
-pytest.importorskip("rosbags")
-pytestmark = pytest.mark.ros
-
-from trajectory_tracking import bagio, report  # noqa: E402
-from trajectory_tracking.bagio import BagTopicMissingError, BagWriter  # noqa: E402
-from trajectory_tracking.cli import hardware_to_bag  # noqa: E402
-from trajectory_tracking.cli import report as report_cli  # noqa: E402
+from trajectory_tracking import bagio, report
+from trajectory_tracking.bagio import BagTopicMissingError, BagWriter
+from trajectory_tracking.cli import hardware_to_bag
+from trajectory_tracking.cli import report as report_cli
 
 RATE = 120.0
 T0 = 10.0  # bag start [s]
@@ -372,30 +369,31 @@ def test_hardware_csv_synthetic_round_trip(tmp_path: Path) -> None:
 def test_thesis_hardware_run_through_the_report(tmp_path: Path) -> None:
     hw = thesis_file("hardware_results.csv")
     logo = thesis_file("logo.csv")
+    # the logo as the real run followed it: one sample per 0.03 s step of the thesis' loop at
+    # 0.05 m/s (5059 steps), the transform given with the thesis' data, gains k = 2, m = 0.1
+    from trajectory_tracking.experiments import hardware_reference
     from trajectory_tracking.trajectory import import_thesis_csv
 
-    # the logo reference of Experiment 2 (the transform given with the thesis' data: p / 1000 * 1.5,
-    # then the offsets), h = 0.08
-    ref = import_thesis_csv(logo, h=0.08, scale=1.5 / 1000, offset=(-1.5 / 2 * 1.1, -1.5 / 2 * 0.96))
+    raw = import_thesis_csv(logo, h=0.08, scale=1.5 / 1000, offset=(-1.5 / 2 * 1.1, -1.5 / 2 * 0.96))
+    ref = hardware_reference(raw, 5059)
     ref_csv = tmp_path / "logo.csv"
     ref.save_csv(ref_csv)
-    # default rate: 10 Hz, stated in the output; 5059 samples -> 505.8 s
-    out10 = tmp_path / "hw10.bag"
-    info = hardware_to_bag.convert(str(hw), str(out10))
-    assert info["samples"] == 5059 and info["duration_s"] == pytest.approx(5058 / 10.0)
-    # the reading under which the run spans the logo's 26 s (5058 periods / 26 s = 194.5 Hz)
+    # the default reading: one sample per 0.03 s step -> 5058 periods = 151.7 s
     out = tmp_path / "hw.bag"
-    hardware_to_bag.convert(str(hw), str(out), rate_hz=5058 / 26.0, trajectory=str(ref_csv), k=1.0, m=0.1)
+    info = hardware_to_bag.convert(str(hw), str(out), trajectory=str(ref_csv))
+    assert info["samples"] == 5059 and info["duration_s"] == pytest.approx(5058 * 0.03, rel=1e-3)
     rep = report.analyse(report.load_bag(out))
     m = rep.metrics
     assert m["samples"] > 5000
-    assert m["rms_error_m"] < 0.05 and m["max_error_m"] < 0.08  # measured: 3.0 cm RMS, 6.2 cm max
+    # measured: RMS 0.39 cm, max 3.18 cm (the start), final 0.62 cm
+    assert m["rms_error_m"] < 0.006 and m["max_error_m"] < 0.035 and m["final_error_m"] < 0.01
     assert m["transmissions"] is None and m["command_rate"]["achieved_hz"] is None
     files = report.write_figures(rep, tmp_path / "fig")
     assert len(files) == 5
 
 
 # ---------------------------------------------------------------------------- launch files
+@pytest.mark.ros
 @pytest.mark.parametrize("launch,args,want", [
     ("record.launch", ["bag_dir:=/tmp/bags", "prefix:=lab", "sim:=false"],
      ["/cmd_vel", "/link/zb/pose", "/vrpn_client_node/zc/pose", "/link/request", "/link/transmissions",
