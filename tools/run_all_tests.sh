@@ -4,6 +4,12 @@
 set -u
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
+# the thesis' reference data (a folder beside the checkout, or TT_THESIS_DATA): a few cross-check
+# tests read it and skip with a message without it
+if [ -z "${TT_THESIS_DATA:-}" ] && [ -d "$root/../shared/thesis-data" ]; then
+  export TT_THESIS_DATA="$(cd "$root/../shared/thesis-data" && pwd)"
+fi
+echo "thesis data: ${TT_THESIS_DATA:-none (its cross-check tests skip)}"
 passed=0; failed=0; failures=()
 step() {  # step NAME CMD...
   local name="$1"; shift
