@@ -44,8 +44,10 @@ Error bounds and the time discretisation (see :mod:`trajectory_tracking.simulati
 is the exact continuous-time error, so Experiment 1 reports the deviation from it; the upper
 bounds (3.8) and (4.14) count violations only beyond the discretisation allowance (0 for the
 thesis' update).
-- Experiment 7: the thesis gives no numbers; the levels are ``EXP7_LEVELS``
-  (reference-relative noise fraction, ε).
+- Experiment 7: the thesis' text gives no numbers ("noise and ε increase per level"); its code's
+  levels (:data:`EXP7_LEVELS`: ε and (n̄_v, n̄_w)) are run, read as absolute bounds (m/s, rad/s)
+  of a noise uniform in ±n̄ each step, with p = 0 and e(0) = 0.002 m read as a lateral offset of
+  the base point at the start (as Experiment 4's); e(0) ≠ 0 keeps ``t_f > t_k`` at ``t_0``.
 """
 
 from __future__ import annotations
@@ -205,10 +207,12 @@ EXP6_THESIS_CODE_TRIGGERS = 14
 # --- Experiment 7: intermittent lane change, 4 noise levels (Fig 4.4) -------------------------
 EXP7_L_M = 2.0
 """Base-point offset ℓ [m] (as Experiment 4)."""
-EXP7_P = 0.25
-"""Margin p of (4.16)."""
-EXP7_LEVELS = ((0.02, 0.1), (0.05, 0.2), (0.1, 0.4), (0.2, 0.8))
-"""Per level: (noise fraction a = b of v_r and w_r [-], ε [m])."""
+EXP7_P = 0.0
+"""Margin p of (4.16) (the thesis' code: p_k = p_min)."""
+EXP7_E0_M = 0.002
+"""Initial lateral offset ‖e(0)‖ of the base point [m] (the thesis' code)."""
+EXP7_LEVELS = ((0.5, 0.01, 0.01), (0.5, 0.03, 0.06), (1.5, 0.03, 0.06), (1.5, 0.07, 0.16))
+"""Per level (the thesis' code): (ε [m], n̄_v [m/s], n̄_w [rad/s]), noise uniform in ±n̄ each step."""
 EXP7_TRIALS = 20
 """Trials per level."""
 
@@ -1056,6 +1060,82 @@ def _next_trigger_margins(res: SimResult) -> Optional[float]:
 
 
 # ------------------------------------------------------------------------------------------------
+def exp7_initial_offsets(traj: Any, rows: int, e0: float = EXP7_E0_M) -> np.ndarray:
+    """Experiment 7's initial error: the base point ``e0`` to the left of the lane at the start.
+
+    Returns:
+        ``(rows, 2)`` base-point displacements [m], for ``simulate(start_offsets=...)``.
+    """
+    v0 = np.asarray(traj.velocity()[0], dtype=float)
+    th0 = math.atan2(v0[1], v0[0])
+    normal = np.array([-math.sin(th0), math.cos(th0)])
+    return np.tile(e0 * normal, (rows, 1))
+
+
+def max_error_after_t_n(res: SimResult, needed: int) -> List[Optional[float]]:
+    """Per trial, the largest ‖e(t)‖ for ``t ≥ t_N`` (Lemma 9), ``N`` = ``needed`` [m].
+
+    ``t_N`` is the trial's ``N``-th trigger after ``t_0`` (``t_0`` when ``N = 0``); ``None``
+    for a trial that never reached it.
+    """
+    out: List[Optional[float]] = []
+    for i in range(res.e_norm.shape[0]):
+        steps = np.nonzero(res.trigger[i])[0]
+        out.append(float(res.e_norm[i, steps[needed]:].max()) if len(steps) > needed else None)
+    return out
+
+
+def _min_margin_between_triggers(res: SimResult) -> Optional[float]:
+    """Smallest ``bound − ‖e‖`` over the samples that are not trigger instants [m] (None: no bound)."""
+    if res.bound is None or not bool(res.bound_valid.any()):
+        return None
+    rows = res.bound_valid
+    gap = (res.bound - res.e_norm)[rows][~res.trigger[rows]]
+    return float(gap.min()) if gap.size else None
+
+
+def experiment_7_run(
+    eps: float,
+    n_v_bar: float,
+    n_w_bar: float,
+    trials: int = EXP7_TRIALS,
+    seed: int = SEED,
+    traj: Any = None,
+    integrator: str = INTEGRATOR,
+    p: float = EXP7_P,
+    e0: float = EXP7_E0_M,
+    label: Optional[str] = None,
+) -> SimResult:
+    """One Experiment 7 level: intermittent feedback (4.6)/(4.7), policy (4.18)/(4.22), lane change.
+
+    Args:
+        eps: ε [m].
+        n_v_bar: n̄_v [m/s] of a noise uniform in ±n̄_v each step (3.1).
+        n_w_bar: n̄_w [rad/s], likewise.
+        trials: trials.
+        seed: seed.
+        traj: the lane change (default the shipped one).
+        integrator: see :data:`INTEGRATOR`.
+        p: margin of (4.16).
+        e0: initial lateral offset [m] (:func:`exp7_initial_offsets`).
+        label: the group's label.
+    """
+    traj = trajmod.load("lane_change") if traj is None else traj
+    return simulate(
+        traj,
+        "intermittent",
+        l=EXP7_L_M,
+        noise=NoiseModel(a=n_v_bar, b=n_w_bar, relative_to="absolute"),
+        epsilon=eps,
+        p=p,
+        trials=trials,
+        seed=seed,
+        group_labels=None if label is None else [label],
+        integrator=integrator,
+        start_offsets=exp7_initial_offsets(traj, trials, e0),
+    )
+
+
 def experiment_7(
     out_dir: Path,
     trials: int = EXP7_TRIALS,
@@ -1063,70 +1143,91 @@ def experiment_7(
     quiet: bool = False,
     thesis_data: Optional[PathLike] = None,
     integrator: str = INTEGRATOR,
+    levels: Sequence[Tuple[float, float, float]] = EXP7_LEVELS,
 ) -> Dict[str, Any]:
-    """Experiment 7, intermittent lane change (4.6)/(4.7), 4 noise levels: Fig 4.4 (``exp7_*.png``)."""
+    """Experiment 7, intermittent lane change (4.6)/(4.7), 4 noise levels: Fig 4.4 (``exp7_lane_change.png``).
+
+    Per level (``levels``: (ε [m], n̄_v [m/s], n̄_w [rad/s]), default the thesis' code's) the
+    communications per run, the largest error after Lemma 9's ``t_N`` against ε and the
+    crossings of e_upper (4.14).
+    """
     traj = _trajectory("lane_change", thesis_data)
     runs = []
-    with Progress(len(EXP7_LEVELS), "experiment 7", quiet=quiet) as bar:
-        for i, (a, eps) in enumerate(EXP7_LEVELS):
-            noise = NoiseModel(a=a, b=a, relative_to="reference")
+    with Progress(len(levels), "experiment 7", quiet=quiet) as bar:
+        for i, (eps, nv, nw) in enumerate(levels):
+            label = f"level {i + 1}: n̄ = ({nv:g} m/s, {nw:g} rad/s), ε = {eps:g} m"
             runs.append(
-                simulate(
-                    traj,
-                    "intermittent",
-                    l=EXP7_L_M,
-                    noise=noise,
-                    epsilon=eps,
-                    p=EXP7_P,
-                    trials=trials,
-                    seed=seed + i,
-                    group_labels=[f"level {i + 1}: n = {a:g} (v_r, w_r), ε = {eps:g} m"],
-                    integrator=integrator,
-                )
+                experiment_7_run(eps, nv, nw, trials, seed + i, traj=traj, integrator=integrator, label=label)
             )
             bar.update()
     G = len(runs)
     fig, ax = pl.figure(2, G, (4.2 * G, 7.5))
-    levels = []
+    out_levels = []
     for gi, res in enumerate(runs):
+        eps, nv, nw = levels[gi]
+        comm = res.trigger.sum(axis=1)
+        needed = int(res.extra["triggers_needed"][0])
+        after = max_error_after_t_n(res, needed)
+        reached = [a for a in after if a is not None]
         pl.plot_paths(ax[0, gi], res, 0, color=LEVEL_COLORS[gi], equal=False)
         ax[0, gi].set_title(res.group_labels[0], fontsize=9)
-        pl.plot_error(ax[1, gi], res, 0, color=LEVEL_COLORS[gi], epsilon=EXP7_LEVELS[gi][1], triggers=True)
+        pl.plot_error(ax[1, gi], res, 0, color=LEVEL_COLORS[gi], epsilon=eps, triggers=True)
+        ax[1, gi].set_title(
+            f"communications per run: {comm.min()}–{comm.max()} (mean {comm.mean():.1f})", fontsize=9
+        )
         ax[1, gi].legend(fontsize=7)
         d = _summary(res)[0]
         d.update(
             {
-                "noise_fraction": EXP7_LEVELS[gi][0],
-                "epsilon": EXP7_LEVELS[gi][1],
-                "communications_mean": d["triggers"],
+                "epsilon": eps,
+                "n_v_bar": nv,
+                "n_w_bar": nw,
+                "communications_mean": float(comm.mean()),
+                "communications_min": int(comm.min()),
+                "communications_max": int(comm.max()),
                 "steps": res.steps,
-                "triggers_needed_lemma_9": res.extra["triggers_needed"][0],
+                "triggers_needed_lemma_9": needed,
+                "trials_reaching_t_N": len(reached),
+                "max_error_after_t_N": max(reached) if reached else None,
+                "below_epsilon_after_t_N": bool(reached) and max(reached) <= eps,
+                # smallest e_upper (4.14) − ‖e‖ between triggers (at a trigger the bound restarts at ‖e‖)
+                "min_margin_4_14": _min_margin_between_triggers(res),
             }
         )
-        levels.append(d)
+        out_levels.append(d)
     fig.suptitle(
-        f"Experiment 7 (thesis Fig 4.4): intermittent lane change ({_source(thesis_data)}), {trials} trials"
-        f" per level; {INTEGRATOR_PROSE[integrator]}",
+        f"Experiment 7 (thesis Fig 4.4): intermittent lane change ({_source(thesis_data)}),"
+        f" ℓ = {EXP7_L_M:g} m, p = {EXP7_P:g}, e(0) = {EXP7_E0_M:g} m, {trials} trials per level;"
+        f" {INTEGRATOR_PROSE[integrator]}",
         fontsize=10,
     )
     pl.save(fig, out_dir / "exp7_lane_change.png")
-    comm = [d["communications_mean"] for d in levels]
+    comm_mean = [d["communications_mean"] for d in out_levels]
+    # the thesis' observation: at equal ε more noise needs more communications
+    same_eps = [
+        (a, b) for a in range(G) for b in range(G)
+        if levels[a][0] == levels[b][0] and levels[a][1:] < levels[b][1:]
+    ]
     return {
         "experiment": 7,
         "figures": ["exp7_lane_change.png"],
         "params": {
             "l": EXP7_L_M,
             "p": EXP7_P,
-            "levels": EXP7_LEVELS,
+            "e0": EXP7_E0_M,
+            "levels": [list(lv) for lv in levels],
+            "levels_fields": ["epsilon [m]", "n_v_bar [m/s]", "n_w_bar [rad/s]"],
+            "noise": "uniform in ±n̄ each step, absolute",
             "trials_per_level": trials,
             "seed": seed,
             "h": runs[0].params["h"],
             "integrator": integrator,
             "trajectory": _source(thesis_data),
         },
-        "levels": levels,
-        "communications_per_level": comm,
-        "fewer_at_low_noise": bool(all(a <= b for a, b in zip(comm[:-1], comm[1:]))),
+        "levels": out_levels,
+        "communications_per_level": comm_mean,
+        "fewer_at_low_noise": bool(same_eps) and all(comm_mean[a] < comm_mean[b] for a, b in same_eps),
+        "fewest_at_lowest_noise": bool(comm_mean[0] == min(comm_mean)),
     }
 
 
@@ -1171,8 +1272,19 @@ def headline(n: int, metrics: Dict[str, Any]) -> str:
             f" (thesis code: {metrics['thesis_code_triggers']})"
         )
     if n == 7:
-        comm = metrics["communications_per_level"]
-        return "communications per level: " + " / ".join(f"{c:.1f}" for c in comm)
+        lv = metrics["levels"]
+        return (
+            "communications per run, levels 1-4: "
+            + " / ".join(f"{d['communications_mean']:.1f}" for d in lv)
+            + "; max ‖e‖ after t_N vs ε: "
+            + " / ".join(
+                f"{d['max_error_after_t_N']:.3f} < {d['epsilon']:g}" if d["below_epsilon_after_t_N"]
+                else f"{d['max_error_after_t_N']} vs {d['epsilon']:g} (NOT below)"
+                for d in lv
+            )
+            + " m; (4.14) crossings: "
+            + " / ".join(str(d["bound_crossings"]) for d in lv)
+        )
     return ""
 
 

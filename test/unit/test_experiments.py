@@ -128,16 +128,39 @@ def test_experiment_4_levels(tmp_path):
 
 
 @pytest.mark.slow
-def test_experiments_3_and_7(tmp_path):
-    assert cli.main(["3", "7", "--out", str(tmp_path), "--quiet"]) == 0
+def test_experiment_3(tmp_path):
+    assert cli.main(["3", "--out", str(tmp_path), "--quiet"]) == 0
     d3 = _check_outputs(tmp_path, 3)
     assert d3["params"]["k"] == 10 and d3["text"]["params"]["k"] == 1  # the code's and the text's
     for s in (d3["summary"], d3["text"]["summary"]):
         assert s["bound_violations"] in (None, 0)
     assert d3["text"]["summary"]["bound"] == "(3.8)"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("source", ["shipped", pytest.param("thesis", marks=pytest.mark.thesis_data)])
+def test_experiment_7_levels(tmp_path, source):
+    """The thesis code's levels: fewer communications at low noise, ‖e‖ ≤ ε after t_N, (4.14) holds."""
+    args = ["7", "--out", str(tmp_path), "--quiet"]
+    if source == "thesis":
+        args += ["--thesis-data", str(thesis_dir())]
+    assert cli.main(args) == 0
     d7 = _check_outputs(tmp_path, 7)
+    assert d7["params"]["p"] == 0 and d7["params"]["e0"] == 0.002
+    assert [lv[0] for lv in d7["params"]["levels"]] == [0.5, 0.5, 1.5, 1.5]  # ε per level
+    levels = d7["levels"]
     comm = d7["communications_per_level"]
-    assert len(comm) == 4 and comm[0] < comm[-1]  # fewer communications at low noise
+    print(f"MEASURED exp7 {source}: communications {comm}, max after t_N "
+          f"{[round(lv['max_error_after_t_N'], 3) for lv in levels]}")
+    # at equal ε, more noise needs more communications; the quietest level needs the fewest
+    assert comm[0] < comm[1] and comm[2] < comm[3] and comm[0] == min(comm)
+    assert d7["fewer_at_low_noise"] and d7["fewest_at_lowest_noise"]
+    for lv in levels:
+        assert lv["bound"] == "(4.14)" and lv["bound_crossings"] == 0 and lv["bound_violations"] == 0
+        assert lv["min_margin_4_14"] >= 0.0
+        assert lv["trials_reaching_t_N"] == lv["trials"]  # Lemma 9's t_N reached in every trial
+        assert lv["max_error_after_t_N"] <= lv["epsilon"] and lv["below_epsilon_after_t_N"]
+        assert lv["velocity_violations"] == 0  # (4.25)
 
 
 @pytest.mark.slow
