@@ -22,6 +22,7 @@ step "Python 3.8 syntax and library use (vermin)" bash -c \
   '.venv/bin/vermin -q --no-tips --eval-annotations --violations -t=3.8- src scripts bench tools test && echo "vermin: every file runs on Python 3.8"'
 step "catkin_lint" catkin_lint --strict -W2 "$root/.ws/src/trajectory_tracking"
 step "every program and package called is installed by make setup" .venv/bin/python tools/check_installs.py
+step "catkin install space (catkin_make install; scripts, launch, config resolve)" bash tools/check_install_space.sh
 step "core without ROS (import check)" bash tools/check_pure_core.sh
 if ls "$HOME"/.pyenv/versions/3.8*/bin/python >/dev/null 2>&1; then
   step "core tests under Python 3.8" bash tools/run_py38.sh
