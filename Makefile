@@ -11,12 +11,13 @@ PY := $(VENV)/bin/python
 OUT ?= $(ROOT)/out
 ROSENV := $(ROOT)/rosenv
 
+# g++: catkin's CMake project() enables C and C++ (a fresh Debian 12 has no compiler).
 APT_PACKAGES := python3-rospy python3-roslaunch python3-rosbag python3-rostest librostest-dev \
   catkin catkin-lint rospack-tools rosbash python3-rostopic python3-geometry-msgs python3-nav-msgs \
   python3-std-msgs python3-std-srvs python3-visualization-msgs python3-tf2-ros ros-geometry-msgs \
   ros-nav-msgs ros-std-msgs ros-std-srvs ros-visualization-msgs python3-dynamic-reconfigure \
   python3-rosservice python3-rosnode python3-roswtf python3-rosmsg python3-rosparam \
-  python3-venv python3-pip xvfb xdotool
+  python3-venv python3-pip xvfb xdotool g++
 
 .PHONY: setup apt venv links workspace run test lint typecheck compat unit rostest bench experiments clean \
   check-installs fresh-check install-space print-apt-packages mutants
