@@ -447,7 +447,7 @@ def scan_repo(root: Path = ROOT) -> List[Use]:
     if re.search(r"^\s*project\((?![^)]*LANGUAGES\s+NONE)", cmake, re.M | re.I):
         # CMake's project() enables C and C++: catkin_make needs both compilers
         line = cmake[:cmake.lower().index("project(")].count("\n") + 1
-        uses += [Use("program", "cc", f"CMakeLists.txt:{line}"), Use("program", "c++", f"CMakeLists.txt:{line}")]
+        uses += [Use("program", cc, f"CMakeLists.txt:{line}") for cc in ("cc", "c++")]
     uses += scan_shell((root / "rosenv").read_text(), "rosenv")
     uses += scan_shell((root / "Makefile").read_text(), "Makefile", recipe_only=True)
     for md in [root / "README.md", *sorted((root / "docs").glob("*.md"))]:
