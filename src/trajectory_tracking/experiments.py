@@ -272,7 +272,7 @@ def _trajectory(name: str, thesis_data: Optional[PathLike]) -> Any:
 
 
 def _source(thesis_data: Optional[PathLike]) -> str:
-    return "shipped (trajectories/)" if thesis_data is None else "the thesis' own (thesis data)"
+    return "shipped trajectory" if thesis_data is None else "thesis data"
 
 
 def _offset_start(traj: Any, offset: Sequence[float], theta: float) -> Tuple[float, float, float]:
