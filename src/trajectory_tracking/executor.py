@@ -316,13 +316,8 @@ class ExecutorParams:
                 require(isinstance(val, str), f.name, f"must be a string, got {val!r}")
                 kwargs[f.name] = val
             else:
+                # a string is refused, never converted: k: '2.5' is a quoting mistake in the YAML
                 ok = isinstance(val, (int, float)) and not isinstance(val, bool)
-                if not ok and isinstance(val, str):
-                    try:
-                        val = float(val)
-                        ok = True
-                    except ValueError:
-                        ok = False
                 require(ok, f.name, f"must be a number, got {val!r}")
                 kwargs[f.name] = float(val)
         params = cls(**kwargs)

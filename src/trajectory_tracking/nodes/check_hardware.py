@@ -22,7 +22,8 @@ from typing import List
 
 import rospy
 
-from trajectory_tracking.nodes.common import get_param
+from trajectory_tracking.errors import TrackingError
+from trajectory_tracking.nodes.common import check_unknown_params, get_param
 from trajectory_tracking.params import declared
 
 PARAMS = declared("check_hardware")
@@ -56,9 +57,14 @@ def problems(vrpn: bool, server: str, mode: str) -> List[str]:
 def main() -> int:
     """Entry point of ``scripts/check_hardware``."""
     rospy.init_node("check_hardware")
-    vrpn = get_param(PARAMS["vrpn"])
-    server = get_param(PARAMS["server"])
-    mode = get_param(PARAMS["mode"])
+    check_unknown_params(PARAMS.values())
+    try:
+        vrpn = get_param(PARAMS["vrpn"])
+        server = get_param(PARAMS["server"])
+        mode = get_param(PARAMS["mode"])
+    except TrackingError as exc:
+        rospy.logfatal("hardware.launch: %s", exc)
+        return 2
     bad = problems(vrpn, server, mode)
     if bad:
         for msg in bad:

@@ -53,7 +53,7 @@ from trajectory_tracking.executor import (
     write_run_outputs,
 )
 from trajectory_tracking.model import RobotLimits, clamp_command
-from trajectory_tracking.nodes.common import get_param
+from trajectory_tracking.nodes.common import check_unknown_params, get_param, is_legal_topic, warn_gains
 from trajectory_tracking.params import EXECUTOR_CONTROL, declared
 from trajectory_tracking.tick_schedule import TickSchedule, TickScheduleParams
 from trajectory_tracking.trajectory import Trajectory, load
@@ -176,6 +176,7 @@ class ExecutorNode:
         if self.traj_name:
             traj = load(self.traj_name)  # raises TrajectoryError (file:line: what)
             self.ex.set_trajectory(traj)  # raises TrajectoryTooFastError (2.18)
+            warn_gains(self.ex.k, self.ex.m, self.limits, traj.speed_max, self.params.tune_margin)
         self._drain_log()
         self.sub_zb = rospy.Subscriber(get_param(PARAMS["zb_topic"]), PoseStamped, self._on_zb,
                                        queue_size=1, tcp_nodelay=True)
@@ -231,6 +232,7 @@ class ExecutorNode:
                 return
             try:
                 self.ex.set_trajectory(traj, fatal=False)
+                warn_gains(self.ex.k, self.ex.m, self.limits, traj.speed_max, self.params.tune_margin)
             except TrackingError as exc:
                 rospy.logerr("executor: trajectory topic rejected: %s", exc)
                 self._drain_log()
@@ -627,15 +629,16 @@ def _stay_in_error(pub_cmd: Any, pub_status: Any, message: str, rate_hz: float) 
 def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of ``scripts/executor``."""
     rospy.init_node("executor", argv=argv)
+    check_unknown_params(PARAMS.values())
     cmd_vel = PARAMS["cmd_vel_topic"]
     topic = rospy.get_param("~" + cmd_vel.name, cmd_vel.default)
-    bad_topic = not (isinstance(topic, str) and topic)
+    bad_topic = not (isinstance(topic, str) and is_legal_topic(topic))
     # a bad topic name is an error like any other parameter: zero on the default topic, stopped
     pub = rospy.Publisher(cmd_vel.default if bad_topic else topic, Twist, queue_size=1, tcp_nodelay=True)
     status_pub = rospy.Publisher("executor/status", String, queue_size=2, latch=True)
     try:
         if bad_topic:
-            raise TrackingError(f"~cmd_vel_topic: must be a non-empty string, got {topic!r}")
+            raise TrackingError(f"~cmd_vel_topic: must be a non-empty legal ROS topic name, got {topic!r}")
         node = ExecutorNode(pub, status_pub)
     except (TrackingError, ValueError) as exc:
         on_error, rate_hz = PARAMS["exit_on_error"], PARAMS["rate_hz"]

@@ -131,7 +131,7 @@ def _body() -> None:
 
 def main() -> int:
     """Entry point of ``scripts/link``."""
-    return run_node("link", _body)
+    return run_node("link", _body, declarations=PARAMS.values())
 
 
 if __name__ == "__main__":

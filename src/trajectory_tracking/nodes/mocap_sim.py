@@ -178,7 +178,7 @@ def _body() -> None:
 
 def main() -> int:
     """Entry point of ``scripts/mocap_sim``."""
-    return run_node("mocap_sim", _body)
+    return run_node("mocap_sim", _body, declarations=PARAMS.values())
 
 
 if __name__ == "__main__":

@@ -54,7 +54,7 @@ from std_msgs.msg import String, UInt32
 
 from trajectory_tracking.errors import ParameterError, TrackingError
 from trajectory_tracking.model import RobotLimits
-from trajectory_tracking.nodes.common import get_param
+from trajectory_tracking.nodes.common import check_unknown_params, get_param
 from trajectory_tracking.params import Param, declared
 from trajectory_tracking.planner import Gains, yaw_from_quaternion
 from trajectory_tracking.trajectory import Trajectory
@@ -329,6 +329,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--screenshot", default="", help="screenshot file (p key / SIGUSR1)")
     ap.add_argument("--max-frames", type=int, default=None, help="quit after this many frames (tests)")
     a = ap.parse_args(rospy.myargv(args))
+    check_unknown_params(PARAMS.values())
     try:
         cfg, pose_topic, wait_s, repeats, _ns = _read_config()
         cmd_vel_topic = get_param(PARAMS["cmd_vel_topic"])

@@ -173,7 +173,7 @@ def _body() -> None:
 
 def main() -> int:
     """Entry point of ``scripts/robot_sim``."""
-    return run_node("robot_sim", _body)
+    return run_node("robot_sim", _body, declarations=PARAMS.values())
 
 
 if __name__ == "__main__":
