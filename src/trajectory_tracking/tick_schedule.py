@@ -14,27 +14,42 @@ tick runs:
   apart from these shifts of at most ``phase_max_s``.
 - **Pull-in** (``pull_in_s > 0``): a fresh pose with the next tick more than ``pull_in_s``
   away runs that tick at once. It bounds the pose-to-command latency when a pose misses its
-  phase-locked tick (it arrived just after it), at the price of one short period: the ticks
-  after it come ``T + catchup_margin_s`` apart until the loop is back on its grid.
-- **Bounded catch-up** after a stall (the process or the whole machine frozen for longer than
-  a period): the grid is kept, so the ticks swallowed by the stall are still sent and the
-  average rate stays ``rate_hz``; but no period is made shorter than ``T - catchup_margin_s``,
-  so instead of a burst of back-to-back commands the loop runs slightly fast until it is back
-  on the grid. With ``catchup_margin_s = 1 ms`` at 120 Hz it catches up 12 % of a period per
-  tick: a 50 ms stall (6 ticks) is made up in 50 ticks (0.4 s). Ahead of the grid (after a
+  phase-locked tick (it arrived just after it). A pull-in *replaces* the next tick, it never
+  adds one: the pulled-in tick uses the next grid slot, the ticks after it come ``T +
+  catchup_margin_s`` apart until the loop is back on its grid, and no pull-in is granted while
+  the loop is ahead of its grid (the last tick ran earlier than its slot). So the ticks never
+  run more than one slot ahead of the grid, whatever the pose rate (240 Hz, a burst of
+  10,000 poses in a second, random phases).
+- **Stalls** (the process or the whole machine frozen for longer than a period): the first
+  tick due in the stall runs when it ends (late); of the other ticks the stall swallowed, at
+  most ``backlog_budget`` (the rate cap's spare ticks beyond the grid and that late tick: 0 at
+  120 Hz, 1 at 200 Hz, 9 at 1 kHz) are still sent, and the rest are dropped: the grid keeps its
+  phase and moves on to its next slot after now. Each such drop counts one ``resyncs`` and its
+  ticks in ``dropped_ticks``. So a stall loses ticks (the average rate over a stall is below
+  ``rate_hz``) instead of making them up with a faster stream.
+- **Bounded period after a stall**: no period is made shorter than ``T - catchup_margin_s``,
+  so a tick that runs right after the late one waits, and the loop, behind its grid by less
+  than a period, runs slightly fast until it is back on it. Ahead of the grid (after a
   pull-in) no period is longer than ``T + catchup_margin_s``. So every period but one spanning
   a stall or ending in a pull-in stays within ``catchup_margin_s`` of ``T``.
-  ``catchup_margin_s = T`` gives the burst (every missed tick at once).
-- **Pose-aligned catch-up**: while the poses come at a steady rate (the schedule learns their
-  grid ``anchor + k P`` from the arrivals, ignoring those a stall delayed),
-  the catch-up does not run at one fixed short period, which would slide its ticks across the
-  arrivals and make most poses miss their tick (a pull-in, i.e. a short period, each): it
-  spreads ``n`` ticks evenly up to the next predicted arrival + ``phase_target_s``, with ``n``
-  the largest count that keeps every period in ``[T - catchup_margin_s, T]``. So a tick still
-  falls just after each pose while the loop catches up.
+- **Pose-aligned return to the grid**: while the poses come at a steady rate (the schedule
+  learns their grid ``anchor + k P`` from the arrivals, ignoring those a stall delayed), the
+  loop behind its grid does not run at one fixed short period, which would slide its ticks
+  across the arrivals and make most poses miss their tick (a pull-in, i.e. a short period,
+  each): it spreads ``n`` ticks evenly up to the next predicted arrival + ``phase_target_s``,
+  with ``n`` the largest count that keeps every period in ``[T - catchup_margin_s, T]``. So a
+  tick still falls just after each pose while the loop gets back on its grid.
 - **Resync**: when the loop is more than ``catchup_s`` behind the grid, the missed ticks are
-  dropped and the grid restarts one period from now (a long stall should not be followed by
-  seconds of fast commands).
+  dropped and the grid restarts one period from now.
+- **Rate cap** (the contract): in any window ``[s, s + rate_window_s)`` at most
+  ``max_ticks = floor((1 + rate_tolerance) rate_hz rate_window_s)`` ticks run (121 in any second
+  at 120 Hz, the defaults ``rate_window_s = 1 s``, ``rate_tolerance = 1 %``). It is a hard rule
+  on the tick times, checked on every tick and every pull-in: a tick never runs earlier than
+  ``rate_window_s`` after the ``max_ticks``-th tick before it (it waits, and a pull-in is
+  refused). It binds only when the rules above would run faster (e.g. the phase lock
+  shortening every period by ``phase_max_s`` for a second); the pull-ins and the stalls keep
+  the tick count at most one above the grid's on their own. Without stalls the long-run rate
+  is ``rate_hz`` (the phase lock's shifts average out).
 
 All times are seconds on one monotonic clock (the node uses ``time.monotonic()``).
 """
@@ -42,8 +57,9 @@ All times are seconds on one monotonic clock (the node uses ``time.monotonic()``
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
-from typing import Optional
+from typing import Deque, Optional
 
 from trajectory_tracking.errors import require
 
@@ -54,6 +70,9 @@ STEADY_TOLERANCE = 0.05
 """How far from the learnt grid ``anchor + k P`` an arrival may be, as a share of ``P``."""
 PERIOD_EWMA_GAIN = 0.1
 """Weight of each on-grid arrival in the running estimate of the pose period ``P``."""
+ON_GRID_TOLERANCE_S = 10e-6
+"""How much earlier than its grid slot a tick may have run with the loop still on its grid
+(a pull-in is granted only then) [s]."""
 
 
 @dataclass(frozen=True)
@@ -69,6 +88,9 @@ class TickScheduleParams:
         phase_gain: share of each arrival's phase error corrected, in (0, 1].
         pull_in_s: a fresh pose with the next tick further away than this runs the tick now [s],
             >= 0 (0: off).
+        rate_window_s: the rate cap's window [s], > 0.
+        rate_tolerance: the rate cap: at most ``(1 + rate_tolerance) rate_window_s / period_s``
+            ticks (rounded down, at least 1) in any window of ``rate_window_s``, >= 0.
     """
 
     period_s: float
@@ -78,19 +100,37 @@ class TickScheduleParams:
     phase_target_s: float = 1e-3
     phase_gain: float = 0.3
     pull_in_s: float = 2.5e-3
+    rate_window_s: float = 1.0
+    rate_tolerance: float = 0.01
 
     def __post_init__(self) -> None:
         names = ("period_s", "catchup_s", "catchup_margin_s", "phase_max_s", "phase_target_s", "phase_gain",
-                 "pull_in_s")
+                 "pull_in_s", "rate_window_s", "rate_tolerance")
         for name in names:
             value = getattr(self, name)
             require(isinstance(value, (int, float)) and math.isfinite(value), name,
                     f"must be finite, got {value!r}")
             require(value >= 0.0, name, f"must be >= 0, got {value!r}")
         require(self.period_s > 0.0, "period_s", f"must be > 0, got {self.period_s!r}")
+        require(self.rate_window_s > 0.0, "rate_window_s", f"must be > 0, got {self.rate_window_s!r}")
         require(0.0 < self.phase_gain <= 1.0, "phase_gain", f"must be in (0, 1], got {self.phase_gain!r}")
         require(0.0 < self.catchup_margin_s <= self.period_s, "catchup_margin_s",
                 f"must be in (0, period {self.period_s:g} s], got {self.catchup_margin_s!r}")
+
+    @property
+    def max_ticks(self) -> int:
+        """The rate cap: the most ticks in any window ``[s, s + rate_window_s)``."""
+        return max(1, math.floor((1.0 + self.rate_tolerance) * self.rate_window_s / self.period_s + 1e-9))
+
+    @property
+    def backlog_budget(self) -> int:
+        """The most ticks a stall swallowed that are still sent after it (besides the late one).
+
+        The rate cap's spare ticks: ``max_ticks`` minus the grid's ticks in a window (rounded
+        up) minus the late tick, within ``catchup_s``.
+        """
+        spare = self.max_ticks - math.ceil(self.rate_window_s / self.period_s - 1e-9) - 1
+        return max(0, min(spare, math.floor(self.catchup_s / self.period_s + 1e-9)))
 
 
 class TickSchedule:
@@ -106,8 +146,11 @@ class TickSchedule:
 
     Attributes:
         deadline: the grid time of the next tick [s] (``None`` before :meth:`start`).
-        resyncs: how many times the backlog exceeded ``catchup_s`` and ticks were dropped.
+        resyncs: how many times ticks a stall swallowed were dropped (the backlog exceeded
+            ``backlog_budget``, or ``catchup_s``: the grid restarted).
         dropped_ticks: how many grid ticks those resyncs dropped.
+        capped: how many ticks the rate cap delayed, and pull-ins it refused.
+        ahead_s: how much earlier than its grid slot the last tick ran [s] (< 0: later).
         pose_period_s: the learnt period ``P`` of the pose arrivals [s] (``None`` until learnt).
         steady: arrivals on the learnt grid since the learning (re)started; the catch-up is
             aligned to the poses from ``STEADY_ARRIVALS`` on.
@@ -120,6 +163,10 @@ class TickSchedule:
         self.phase_err = 0.0
         self.resyncs = 0
         self.dropped_ticks = 0
+        self.capped = 0
+        self.ahead_s = 0.0
+        self.planned: Optional[float] = None  # the wake time last returned (the loop sleeps to it)
+        self.recent: Deque[float] = deque(maxlen=params.max_ticks)  # the last max_ticks tick times
         self.last_arrival: Optional[float] = None  # the anchor: the last arrival on the learnt grid
         self.pose_period_s: Optional[float] = None  # the learnt period P of the arrivals [s]
         self.steady = 0  # arrivals on the learnt grid since the learning (re)started
@@ -130,14 +177,31 @@ class TickSchedule:
         self.deadline = now + self.params.period_s
         self.last_tick = None
         self.phase_err = 0.0
-        return self.deadline
+        self.ahead_s = 0.0
+        self.planned = self.wake_time()
+        return self.planned
+
+    def earliest_allowed(self) -> float:
+        """The rate cap: the earliest time the next tick may run (``-inf``: any time).
+
+        ``rate_window_s`` after the ``max_ticks``-th tick before it, so that no window ``[s, s +
+        rate_window_s)`` holds more than ``max_ticks`` ticks.
+        """
+        if len(self.recent) < self.params.max_ticks:
+            return -math.inf
+        return self.recent[0] + self.params.rate_window_s
 
     def wake_time(self) -> float:
         """When the next tick runs: the grid time, moved into ``last tick + T ± catchup_margin_s``.
 
-        Behind the grid (after a stall) no period is shorter than ``T - catchup_margin_s``; ahead
-        of it (after a pull-in) none is longer than ``T + catchup_margin_s``.
+        Never before the rate cap allows (:meth:`earliest_allowed`). Behind the grid (after a
+        stall) no period is shorter than ``T - catchup_margin_s``; ahead of it (after a pull-in)
+        none is longer than ``T + catchup_margin_s``.
         """
+        return max(self._wanted_time(), self.earliest_allowed())
+
+    def _wanted_time(self) -> float:
+        """:meth:`wake_time` without the rate cap."""
         if self.deadline is None:
             raise RuntimeError("TickSchedule.wake_time before start")
         if self.last_tick is None:
@@ -165,7 +229,8 @@ class TickSchedule:
         """Pose-aligned catch-up: the next tick, or None to use the plain bounded catch-up.
 
         ``n`` ticks spread evenly from the last one to the next predicted arrival +
-        ``phase_target_s``; None when no ``n`` keeps every period in ``[T - catchup_margin_s, T]``.
+        ``phase_target_s``, ``n`` the grid slots up to there (so no tick runs ahead of its slot);
+        None when that ``n`` does not keep every period in ``[T - catchup_margin_s, T]``.
         """
         p = self.params
         arrival = self.next_arrival()
@@ -178,22 +243,26 @@ class TickSchedule:
             span = target - self.last_tick
         n_min = math.ceil(span / p.period_s - 1e-9)
         n_max = math.floor(span / (p.period_s - p.catchup_margin_s) + 1e-9)
-        if n_min > n_max:
+        # the grid slots in the span (the backlog included): as many ticks, none ahead of its slot
+        n = math.floor((target - self.deadline) / p.period_s + 1e-9) + 1
+        if not n_min <= n <= n_max:
             return None
-        # the ticks the grid wants in the span, plus the backlog, within what the margin allows
-        behind_ticks = (self.last_tick + p.period_s - self.deadline) / p.period_s
-        n = max(n_min, min(n_max, round(span / p.period_s) + math.ceil(behind_ticks - 1e-9)))
         return self.last_tick + span / n
 
     def after_tick(self, tick_time: float, now: float) -> float:
         """A tick ran at ``tick_time`` (its start); it is ``now``. Returns when the next one runs.
 
-        The grid advances one period (plus the phase lock's step); a backlog over ``catchup_s``
-        restarts the grid one period after ``now``.
+        The tick used the next grid slot, and the grid advances one period (plus the phase
+        lock's step). A stall's ticks beyond ``backlog_budget`` are dropped (the grid keeps its
+        phase); a backlog over ``catchup_s`` restarts the grid one period after ``now``.
         """
         p = self.params
         if self.deadline is None:
             raise RuntimeError("TickSchedule.after_tick before start")
+        if tick_time < self.earliest_allowed() - 1e-9:
+            self.capped += 1  # run before the cap allowed (the caller did not wait): counted, kept
+        self.recent.append(tick_time)
+        self.ahead_s = self.deadline - tick_time
         self.last_tick = tick_time
         adj = 0.0
         if p.phase_max_s > 0.0 and self.phase_err != 0.0:
@@ -210,7 +279,18 @@ class TickSchedule:
             self.dropped_ticks += missed
             self.deadline = now + p.period_s
             self.last_tick = None  # no catch-up after a resync: the next tick is one period away
-        return self.wake_time()
+        elif self.deadline <= now:
+            owed = int((now - self.deadline) / p.period_s) + 1  # grid slots already past
+            drop = owed - p.backlog_budget
+            if drop > 0:  # beyond the rate cap's spare ticks: dropped, the grid keeps its phase
+                self.resyncs += 1
+                self.dropped_ticks += drop
+                self.deadline += drop * p.period_s
+        wanted = self._wanted_time()
+        if wanted < self.earliest_allowed():
+            self.capped += 1
+        self.planned = max(wanted, self.earliest_allowed())
+        return self.planned
 
     def behind_s(self, now: float) -> float:
         """How far the loop is behind the grid at ``now`` [s] (0 when on schedule)."""
@@ -265,10 +345,21 @@ class TickSchedule:
                 self.steady = 0
                 self.off_grid = 0
 
-    def wants_pull_in(self, arrival: float) -> bool:
+    def wants_pull_in(self, arrival: float, now: Optional[float] = None) -> bool:
         """True when an unused fresh pose that arrived at ``arrival`` should run the next tick now.
 
-        That is when the next tick's time is more than ``pull_in_s`` after the arrival.
+        That is when the next tick's time (the one :meth:`after_tick` returned, which the loop
+        sleeps to) is more than ``pull_in_s`` after the arrival, the loop is on its grid (the last
+        tick ran no earlier than its slot: a pull-in replaces the next tick, never adds one) and
+        the rate cap allows a tick at ``now`` (default ``arrival``).
         """
         p = self.params
-        return self.deadline is not None and p.pull_in_s > 0.0 and self.wake_time() - arrival > p.pull_in_s
+        if self.deadline is None or p.pull_in_s <= 0.0 or self.ahead_s > ON_GRID_TOLERANCE_S:
+            return False
+        planned = self.planned if self.planned is not None else self._wanted_time()
+        if planned - arrival <= p.pull_in_s:
+            return False
+        if (arrival if now is None else now) < self.earliest_allowed():
+            self.capped += 1
+            return False
+        return True

@@ -3,6 +3,11 @@
 A simulated loop plays the node's ``run_monotonic``: it sleeps to the wake time the schedule
 gives (no earlier), except while the "machine" is frozen, when nothing runs until the freeze
 ends. Each property is checked on the tick times it produces.
+
+The rate contract: in any window ``[s, s + 1 s)`` at most ``floor(1.01 rate_hz)`` ticks, whatever
+the poses (240 Hz, a burst of 10,000 in a second, random phases) and the stalls; pull-ins
+replace a tick (never more ticks than grid slots + 1); without stalls the long-run rate is
+``rate_hz`` within 0.5 %; a stall's ticks beyond the cap's budget are dropped and counted.
 """
 
 from __future__ import annotations
@@ -39,8 +44,8 @@ def run_loop(sched: TickSchedule, duration_s: float, freezes: Sequence[Tuple[flo
         while pose_i < len(poses) and poses[pose_i] < wake:
             a = poses[pose_i]
             pose_i += 1
-            if ticks and a < ticks[-1]:
-                continue
+            if ticks and a <= ticks[-1]:
+                continue  # arrived by the time the last tick ran (e.g. held by a freeze): used by it
             if sched.on_pose(a):
                 t_run = a
                 pulls += 1
@@ -66,6 +71,18 @@ def jitter(ticks: np.ndarray) -> np.ndarray:
     return np.abs(np.diff(ticks) - T)
 
 
+def max_in_window(ticks: np.ndarray, window_s: float = 1.0) -> int:
+    """The most ticks in any half-open window ``[s, s + window_s)`` (one starting at a tick)."""
+    if len(ticks) == 0:
+        return 0
+    ends = np.searchsorted(ticks, ticks + window_s, side="left")
+    return int(np.max(ends - np.arange(len(ticks))))
+
+
+def rate_of(ticks: np.ndarray) -> float:
+    return (len(ticks) - 1) / (ticks[-1] - ticks[0])
+
+
 def test_on_schedule_ticks_are_the_grid() -> None:
     ticks, _ = run_loop(TickSchedule(TickScheduleParams(period_s=T, phase_max_s=0.0)), 10.0)
     assert len(ticks) == 1200
@@ -73,31 +90,37 @@ def test_on_schedule_ticks_are_the_grid() -> None:
 
 
 @pytest.mark.parametrize("freeze_ms", [20.0, 50.0, 146.0, 400.0])
-def test_stall_is_caught_up_without_a_burst(freeze_ms: float) -> None:
-    """After a freeze shorter than catchup_s every missed tick is still sent (rate kept) and no
+def test_stall_drops_the_ticks_beyond_the_rate_budget(freeze_ms: float) -> None:
+    """After a freeze shorter than catchup_s the tick due in it runs when it ends, the other
+    missed ticks are dropped and counted (at 120 Hz the 1 % cap leaves no spare tick for them:
+    sending them would put more than 121 ticks into the second after the freeze), and no
     period but the frozen one deviates by more than the margin from T."""
     sched = TickSchedule(TickScheduleParams(period_s=T, catchup_margin_s=MARGIN_S, phase_max_s=0.0))
+    assert sched.params.max_ticks == 121 and sched.params.backlog_budget == 0
     freeze = (3.0004, freeze_ms * 1e-3)
     ticks, _ = run_loop(sched, 10.0, freezes=[freeze])
-    assert len(ticks) == 1200  # nothing lost: 120 Hz over the 10 s
+    missed = int(np.floor((freeze[0] + freeze[1]) / T) - np.floor(freeze[0] / T))  # grid slots in it
+    assert sched.resyncs == 1 and sched.dropped_ticks == missed - 1
+    assert len(ticks) == 1200 - sched.dropped_ticks  # the dropped ticks only are lost
+    assert max_in_window(ticks) <= 121
     j = jitter(ticks)
     big = np.flatnonzero(j > MARGIN_S + 1e-9)
     assert len(big) == 1  # the period spanning the freeze only
     assert ticks[big[0]] < freeze[0] < ticks[big[0] + 1]
     assert float(np.min(np.diff(ticks))) >= T - MARGIN_S - 1e-9
     # back on the grid once the backlog (freeze length) is made up at MARGIN_S per tick
-    n_catchup = freeze_ms * 1e-3 / MARGIN_S
-    back = big[0] + 1 + int(np.ceil(n_catchup)) + 1
+    # back on the grid (its phase kept) once less than a period behind is made up at MARGIN_S per tick
+    back = big[0] + 1 + int(np.ceil(T / MARGIN_S)) + 1
     assert float(np.max(np.abs(ticks[back:] - np.round(ticks[back:] / T) * T))) < 1e-9
-    assert sched.resyncs == 0
 
 
-def test_margin_equal_to_the_period_is_the_burst() -> None:
+def test_margin_equal_to_the_period_sends_no_burst_either() -> None:
+    """catchup_margin_s = T used to send every missed tick back to back; the rate cap drops them."""
     sched = TickSchedule(TickScheduleParams(period_s=T, catchup_margin_s=T, phase_max_s=0.0))
     ticks, _ = run_loop(sched, 5.0, freezes=[(2.0004, 0.05)])
-    assert len(ticks) == 600
-    # the 5 missed ticks follow the freeze back to back (a tick's cost apart)
-    assert int(np.sum(np.diff(ticks) < 2 * TICK_COST_S)) == 5
+    assert sched.dropped_ticks == 5 and len(ticks) == 600 - 5
+    assert int(np.sum(np.diff(ticks) < 2 * TICK_COST_S)) == 0
+    assert max_in_window(ticks) <= 121
 
 
 def test_long_stall_resynchronises_and_drops_the_missed_ticks() -> None:
@@ -110,15 +133,17 @@ def test_long_stall_resynchronises_and_drops_the_missed_ticks() -> None:
     assert len(ticks) == pytest.approx(1200 - 1.2 / T, abs=2)
 
 
-def test_frequent_stalls_keep_the_rate_and_bound_the_other_periods() -> None:
-    """A host freezing twice a second for 20-80 ms (what bench_graph sees): rate within 0.1 %,
-    and the periods not spanning a freeze stay within the margin of T."""
+def test_frequent_stalls_lose_their_ticks_and_bound_the_other_periods() -> None:
+    """A host freezing twice a second for 20-80 ms (what bench_graph sees): the rate cap holds,
+    the ticks lost are exactly the dropped ones (the rate is below 120 Hz by them), and the
+    periods not spanning a freeze stay within the margin of T."""
     rng = np.random.default_rng(3)
     freezes = [(k * 0.5 + 0.14 + rng.uniform(0, 0.03), rng.uniform(0.02, 0.08)) for k in range(120)]
     sched = TickSchedule(TickScheduleParams(period_s=T, catchup_margin_s=MARGIN_S, phase_max_s=0.0))
     ticks, _ = run_loop(sched, 60.0, freezes=freezes)
-    rate = (len(ticks) - 1) / (ticks[-1] - ticks[0])
-    assert rate == pytest.approx(120.0, rel=1e-3)
+    assert len(ticks) + sched.dropped_ticks == 7200
+    assert sched.resyncs <= len(freezes)
+    assert max_in_window(ticks) <= 121
     spans = np.array([any(a < f0 < b for f0, _ in freezes) for a, b in zip(ticks, ticks[1:])])
     j = jitter(ticks)
     assert float(np.max(j[~spans])) <= MARGIN_S + 1e-9
@@ -139,9 +164,8 @@ def test_catchup_stays_aligned_with_the_poses(aligned: bool) -> None:
     margin = 1.5e-3  # the node's default: 14 ticks per 100 ms pose interval, 2 more than 12
     sched = TickSchedule(TickScheduleParams(period_s=T, catchup_margin_s=margin))
     ticks, pulls = run_loop(sched, 30.0, freezes=freezes, poses=poses)
-    rate = (len(ticks) - 1) / (ticks[-1] - ticks[0])
-    assert rate == pytest.approx(120.0, rel=2e-3)
-    assert sched.resyncs == 0
+    assert len(ticks) + sched.dropped_ticks == pytest.approx(3600, rel=2e-3)
+    assert max_in_window(ticks) <= 121
     spans = np.array([any(a < f0 < b for f0, _ in freezes) for a, b in zip(ticks, ticks[1:])])
     j = jitter(ticks)
     off = int(np.sum(j[~spans] > margin + 1e-9))  # periods outside freezes beyond the margin
@@ -207,6 +231,94 @@ def test_pull_in_bounds_the_latency_of_a_pose_that_missed_its_tick() -> None:
     assert (len(ticks) - 1) / (ticks[-1] - ticks[0]) == pytest.approx(120.0, rel=2e-3)
 
 
+def _poses(kind: str, duration_s: float, seed: int = 11) -> List[float]:
+    rng = np.random.default_rng(seed)
+    if kind == "240hz":
+        return list(np.arange(0.0013, duration_s, 1.0 / 240.0))
+    if kind == "burst":  # 10 Hz, and 10,000 fresh poses within one second at random phases
+        return sorted(list(np.arange(0.0537, duration_s, 0.1)) + list(rng.uniform(5.0, 6.0, 10000)))
+    if kind == "random":  # 240 per second on average, at random phases
+        return sorted(rng.uniform(0.0, duration_s, int(240 * duration_s)))
+    raise ValueError(kind)
+
+
+STALLS = [(2.0004 + 1.7 * k, length) for k, length in enumerate([0.02, 0.05, 0.1, 0.146, 0.2, 0.4])]
+
+
+@pytest.mark.parametrize("kind", ["240hz", "burst", "random"])
+@pytest.mark.parametrize("stalls", [False, True])
+@pytest.mark.parametrize("share,rate_tol", [(0.01, 0.005)])
+def test_rate_contract_whatever_the_poses(kind: str, stalls: bool, share: float, rate_tol: float) -> None:
+    """In every 1 s window at most floor((1 + share) rate_hz) ticks, under 240 Hz poses, a
+    10,000-pose burst and random phases, with and without stalls of 20-400 ms; without stalls
+    the long-run rate is rate_hz within rate_tol; with them only the dropped ticks are lost."""
+    duration = 12.0
+    sched = TickSchedule(TickScheduleParams(period_s=T))
+    freezes = STALLS if stalls else []
+    ticks, pulls = run_loop(sched, duration, freezes=freezes, poses=_poses(kind, duration))
+    assert pulls > 0
+    assert max_in_window(ticks) <= int(np.floor((1.0 + share) * 120.0))
+    if stalls:
+        assert sched.dropped_ticks > 0
+        assert len(ticks) + sched.dropped_ticks == pytest.approx(duration / T, abs=3)
+    else:
+        assert sched.dropped_ticks == 0
+        assert rate_of(ticks) == pytest.approx(120.0, rel=rate_tol)
+
+
+@pytest.mark.parametrize("kind", ["240hz", "burst", "random"])
+def test_a_pull_in_replaces_the_next_tick(kind: str) -> None:
+    """Pull-ins are rate-neutral: by any time t there are at most the grid's slots up to t, plus
+    one, ticks (the grid fixed: no phase lock), however many poses ask for a pull-in."""
+    sched = TickSchedule(TickScheduleParams(period_s=T, phase_max_s=0.0))
+    ticks, pulls = run_loop(sched, 10.0, poses=_poses(kind, 10.0))
+    assert pulls > 0
+    slots = np.floor(ticks / T + 1e-9)  # grid slots T, 2T, ... up to each tick
+    assert int(np.max(np.arange(1, len(ticks) + 1) - slots)) <= 1
+
+
+def test_the_rate_cap_binds_when_the_phase_lock_would_run_fast() -> None:
+    """Poses that always ask the phase lock for a shorter period (their phase error keeps one
+    sign) would run the loop phase_max_s per period (1.8 %) fast; the cap holds 121 per second."""
+    def run(rate_tolerance: float) -> Tuple[np.ndarray, TickSchedule]:
+        sched = TickSchedule(TickScheduleParams(period_s=T, pull_in_s=0.0, rate_tolerance=rate_tolerance))
+        wake, ticks = sched.start(0.0), []
+        while wake < 10.0:
+            sched.on_pose(wake - sched.params.phase_target_s - T / 4)  # a quarter period too early
+            ticks.append(wake)
+            wake = sched.after_tick(wake, wake + TICK_COST_S)
+        return np.array(ticks), sched
+
+    ticks, sched = run(0.01)
+    assert max_in_window(ticks) <= 121 and sched.capped > 0
+    uncapped, _ = run(1.0)  # the cap out of the way: the phase lock alone
+    assert max_in_window(uncapped) > 121
+
+
+def test_pull_in_refused_ahead_of_the_grid_and_by_the_cap() -> None:
+    sched = TickSchedule(TickScheduleParams(period_s=T, phase_max_s=0.0, pull_in_s=1e-3))
+    sched.start(0.0)
+    assert sched.on_pose(0.001)  # on the grid, next tick 7.3 ms away: pull in
+    sched.after_tick(0.001, 0.001 + TICK_COST_S)  # it used the slot at T: ahead of the grid
+    assert sched.ahead_s == pytest.approx(T - 0.001)
+    assert not sched.on_pose(0.002)  # ahead: no second pull-in
+    # the cap: 121 ticks within the last second refuse a pull-in, whatever the grid
+    capped = TickSchedule(TickScheduleParams(period_s=T, phase_max_s=0.0, pull_in_s=1e-3))
+    capped.start(1.0)  # next tick at 1.0083
+    for k in range(121):
+        capped.recent.append(0.5 + k * 1e-3)
+    assert capped.earliest_allowed() == pytest.approx(1.5)
+    assert not capped.wants_pull_in(1.001) and capped.capped == 1
+    assert capped.wants_pull_in(1.001, now=1.5)
+
+
+@pytest.mark.parametrize("rate_hz,max_ticks,budget", [(120.0, 121, 0), (10.0, 10, 0), (200.0, 202, 1),
+                                                      (1000.0, 1010, 9)])
+def test_the_cap_and_the_backlog_budget(rate_hz: float, max_ticks: int, budget: int) -> None:
+    params = TickScheduleParams(period_s=1.0 / rate_hz, catchup_margin_s=1e-4)
+    assert params.max_ticks == max_ticks and params.backlog_budget == budget
+
+
 def test_wants_pull_in_before_start_is_false() -> None:
     sched = TickSchedule(TickScheduleParams(period_s=T))
     assert not sched.on_pose(1.0)
@@ -226,6 +338,8 @@ def test_wants_pull_in_before_start_is_false() -> None:
     ("catchup_margin_s", 0.01, "catchup_margin_s: must be in (0, period"),
     ("phase_max_s", float("inf"), "phase_max_s: must be finite"),
     ("pull_in_s", -1e-3, "pull_in_s: must be >= 0"),
+    ("rate_window_s", 0.0, "rate_window_s: must be > 0"),
+    ("rate_tolerance", -0.01, "rate_tolerance: must be >= 0"),
 ])
 def test_bad_parameters_name_the_field(field: str, value: float, want: str) -> None:
     kwargs = {"period_s": T, field: value}
