@@ -438,7 +438,8 @@ class ExecutorNode:
     def run_monotonic(self) -> None:
         """Thread sleeping to absolute monotonic deadlines (wall time), as TickSchedule says.
 
-        That is: phase lock, pull-in, bounded catch-up after a stall, resync after a long one.
+        That is: phase lock, pull-ins that replace a tick, a stall's ticks dropped, and the rate
+        cap (no 1 s window with more than floor(1.01 rate_hz) ticks).
         """
         with self.lock:
             wake_at = self.schedule.start(time.monotonic())
@@ -454,11 +455,13 @@ class ExecutorNode:
             with self.lock:
                 self.wake.clear()
                 wake_at = self.schedule.after_tick(t, time.monotonic())
+                now = time.monotonic()
                 if self.pose_seq != self.used_seq and self.latest_arrival_mono is not None \
-                        and self.schedule.wants_pull_in(self.latest_arrival_mono):
-                    # a pose arrived while the tick ran, after its command was computed
+                        and self.schedule.wants_pull_in(self.latest_arrival_mono, now):
+                    # a pose arrived while the tick ran, after its command was computed (refused
+                    # ahead of the grid or by the rate cap: a pull-in replaces a tick, never adds one)
                     self.pull_ins += 1
-                    wake_at = t
+                    wake_at = now
 
     def run_timer(self) -> None:
         """rospy.Timer (jitter comparison); jumps of ROS time are caught in the callback."""
