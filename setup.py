@@ -2,5 +2,6 @@
 from catkin_pkg.python_setup import generate_distutils_setup
 from setuptools import setup
 
-setup(**generate_distutils_setup(packages=["trajectory_tracking", "trajectory_tracking.cli", "trajectory_tracking.nodes"],
+setup(**generate_distutils_setup(packages=["trajectory_tracking", "trajectory_tracking.cli",
+                                           "trajectory_tracking.experiments", "trajectory_tracking.nodes"],
                                  package_dir={"": "src"}))

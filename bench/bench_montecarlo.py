@@ -19,8 +19,8 @@ from typing import Callable, List, Tuple
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "src"))
 
-from trajectory_tracking import experiments as ex
 from trajectory_tracking import trajectory
+from trajectory_tracking.experiments import exp34
 from trajectory_tracking.simulation import simulate
 
 TARGET_SMALL_S = 0.020
@@ -48,9 +48,9 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true")
     args = ap.parse_args()
     traj = trajectory.load("lane_change")
-    noises = ex.exp4_noise_levels()
-    delays = list(ex.EXP4_DELAY_STEPS)
-    kw = {"l": ex.EXP4_L_M, "k": ex.EXP4_K, "m": ex.EXP4_M}
+    noises = exp34.exp4_noise_levels()
+    delays = list(exp34.EXP4_DELAY_STEPS)
+    kw = {"l": exp34.EXP4_L_M, "k": exp34.EXP4_K, "m": exp34.EXP4_M}
     n_large = 1000 if args.quick else 10000
     repeats = 5 if args.quick else 20
 

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from trajectory_tracking import experiments as ex
 from trajectory_tracking.cli import experiments as cli
+from trajectory_tracking.experiments import common, exp12, exp34, exp67
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -76,7 +76,7 @@ def test_experiment_6(tmp_path):
     assert {"exp6_error.png", "exp6_triggers.png"} <= set(data["figures"])
     s = data["summary"]
     assert s["bound"] == "(4.14)" and s["bound_violations"] == 0 and s["velocity_violations"] == 0
-    assert s["final_max"] <= ex.EXP6_EPSILON_M
+    assert s["final_max"] <= exp67.EXP6_EPSILON_M
     assert data["case1_triggers"] > 0 and data["case2_triggers"] > 0
     assert data["min_margin_4_19"] >= 0.0
 
@@ -95,8 +95,8 @@ def test_experiment_2_with_thesis_data(tmp_path):
     data = _check_outputs(tmp_path, 2)
     hw = data["hardware_run"]
     # the real run: one sample per 0.03 s step, 5059 steps at ~0.05 m/s; measured 0.39 / 3.18 / 0.62 cm
-    assert hw["samples"] == 5059 and hw["h"] == ex.EXP2_HW_H_S
-    assert hw["speed"] == pytest.approx(ex.EXP2_HW_SPEED_MPS, rel=0.01)
+    assert hw["samples"] == 5059 and hw["h"] == exp12.EXP2_HW_H_S
+    assert hw["speed"] == pytest.approx(exp12.EXP2_HW_SPEED_MPS, rel=0.01)
     assert hw["hardware_error"]["rms"] < 0.006 and hw["hardware_error"]["max"] < 0.04
     assert hw["simulation_error"]["max"] < hw["hardware_error"]["max"]
     dev = data["path_deviation"]
@@ -108,7 +108,7 @@ def test_experiment_2_with_thesis_data(tmp_path):
 
 
 def test_experiment_4_levels(tmp_path):
-    data = ex.experiment_4(tmp_path, trials=20)
+    data = exp34.experiment_4(tmp_path, trials=20)
     assert data["params"]["integrator"] == "euler_base"  # the thesis' own update by default
     levels = data["levels"]
     assert len(levels) == 4
@@ -168,10 +168,10 @@ def test_experiment_7_levels(tmp_path, source):
 @pytest.mark.parametrize("e0_zero", [False, True])
 def test_experiment_4_matches_the_thesis_code(e0_zero):
     """On the thesis' lane change (106 samples), the mean per-trial max ‖e‖ of levels 2-4 is the code's."""
-    traj = ex.thesis_trajectory("lane_change", thesis_dir())
+    traj = common.thesis_trajectory("lane_change", thesis_dir())
     assert len(traj.t) == 106
-    res = ex.experiment_4_run(trials=EXP4_TRIALS, traj=traj, e0_zero=e0_zero)
-    got = ex.mean_max_error(res)[1:]
+    res = exp34.experiment_4_run(trials=EXP4_TRIALS, traj=traj, e0_zero=e0_zero)
+    got = exp34.mean_max_error(res)[1:]
     print(f"MEASURED exp4 e0_zero={e0_zero}: mean max {[round(g, 3) for g in got]} vs {EXP4_CODE[e0_zero]}")
     for g, want, tol in zip(got, EXP4_CODE[e0_zero], EXP4_TOL_M):
         assert abs(g - want) <= tol
@@ -181,8 +181,8 @@ def test_experiment_4_matches_the_thesis_code(e0_zero):
 @pytest.mark.thesis_data
 def test_experiment_6_triggers_as_the_thesis_code():
     """On the thesis' circle resampled at h = 0.005 s: 14 communications per lap, as the code."""
-    traj = ex.thesis_trajectory("circle", thesis_dir())
-    res = ex.experiment_6_run(trials=8, traj=traj)
+    traj = common.thesis_trajectory("circle", thesis_dir())
+    res = exp67.experiment_6_run(trials=8, traj=traj)
     per_lap = res.trigger.sum(axis=1)
     print(f"MEASURED exp6 triggers per lap: {per_lap.tolist()}")
     assert all(int(n) == EXP6_CODE_TRIGGERS for n in per_lap)

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from trajectory_tracking import control, intermittent, trajectory
-from trajectory_tracking import experiments as ex
+from trajectory_tracking.experiments import exp12, exp34, exp67
 from trajectory_tracking.model import wrap_angle
 from trajectory_tracking.noise import NoiseModel
 from trajectory_tracking.simulation import simulate
@@ -68,7 +68,7 @@ def test_allowance_is_the_euler_remainder(circle):
 
 
 # ---------------------------------------------------------------------------------- (2.10)
-@pytest.mark.parametrize("k,m", ex.EXP1_CASES)
+@pytest.mark.parametrize("k,m", exp12.EXP1_CASES)
 @pytest.mark.parametrize("dt", FINE_STEPS_S)
 def test_exact_error_2_10_within_discretisation(circle, k, m, dt):
     res = simulate(circle, "continuous", l=L_CIRCLE, k=k, m=m, dt=dt, start=START_EXP1)
@@ -95,7 +95,7 @@ def test_euler_base_linear_phase_is_exact(circle):
     With Euler on the base-point form (2.3) and the forward-difference reference, the discrete
     closed loop is exactly ``e[t+1] = e[t] − h K(e[t])``; saturated, ``K`` is parallel to ``e``.
     """
-    k, m = ex.EXP1_CASES[1]
+    k, m = exp12.EXP1_CASES[1]
     res = simulate(circle, "continuous", l=L_CIRCLE, k=k, m=m, start=START_EXP1, integrator="euler_base")
     e0 = res.e_norm[0, 0]
     t_star = control.exact_t_star(e0, k, m)
@@ -109,7 +109,7 @@ def test_euler_centroid_linear_phase_within_remainder(circle):
     """The thesis' Euler on the centroid (2.1): the linear phase is *not* exact (measured 4.1e-3 m
     over 70 steps at h = 0.02); its deviation is bounded by the accumulated remainder
     ``Σ ℓ (h w)² / 2`` (see :func:`euler_remainder`), measured 0.025 m there."""
-    k, m = ex.EXP1_CASES[1]
+    k, m = exp12.EXP1_CASES[1]
     res = simulate(circle, "continuous", l=L_CIRCLE, k=k, m=m, start=START_EXP1, integrator="euler")
     e0 = res.e_norm[0, 0]
     closed = e0 - k * m * res.t
@@ -177,8 +177,9 @@ def test_robust_bound_3_8_experiment_4(noise_bounds):
     observed levels 2, 3, 4: 0.15, 0.48, 1.6 m. A priori, levels 3 and 4 have no bound
     (|θ_e| ≤ δ n̄_w exceeds π/2); with the observed n̄ all four have one.
     """
-    res = ex.experiment_4_run(trials=EXP4_MC_TRIALS, seed=SEED, noise_bounds=noise_bounds, integrator="euler",
-                              e0_zero=True)  # the centroid Euler this test's allowance is stated for
+    # the centroid Euler this test's allowance is stated for
+    res = exp34.experiment_4_run(trials=EXP4_MC_TRIALS, seed=SEED, noise_bounds=noise_bounds,
+                                 integrator="euler", e0_zero=True)
     allowance = euler_remainder(res)
     exists, missing = [], []
     for gi, d in enumerate(res.summary()):
@@ -201,9 +202,9 @@ def test_robust_bound_3_8_experiment_4(noise_bounds):
 def test_robust_bound_3_8_traffic_circle():
     """Experiment 3's tube: (3.8) exists for the large initial error and is never crossed."""
     # the text's parameters, the centroid Euler
-    m3 = ex.experiment_3_run(trials=200, seed=SEED, variant="text", integrator="euler")
+    m3 = exp34.experiment_3_run(trials=200, seed=SEED, variant="text", integrator="euler")
     assert m3.bound is not None and m3.bound_valid.all()
-    assert m3.e_norm[0, 0] > ex.EXP3_TEXT_M  # starts in the saturated region
+    assert m3.e_norm[0, 0] > exp34.EXP3_TEXT_M  # starts in the saturated region
     excess = m3.e_norm - m3.bound - euler_remainder(m3)
     assert excess.max() <= 1e-12
 
@@ -211,7 +212,7 @@ def test_robust_bound_3_8_traffic_circle():
 # ---------------------------------------------------------------------------------- Chapter 4
 @pytest.fixture(scope="module")
 def exp6():
-    return ex.experiment_6_run(trials=EXP6_MC_TRIALS, seed=SEED)
+    return exp67.experiment_6_run(trials=EXP6_MC_TRIALS, seed=SEED)
 
 
 def test_e_upper_4_14_never_crossed(exp6):
@@ -304,10 +305,10 @@ def test_lemma_9_error_within_epsilon_after_t_n(circle):
     """Lemma 9's claim itself: ‖e(t)‖ ≤ ε for every t ≥ t_N (the N-th trigger after t₀), in a
     setting whose every trial reaches t_N (asserted, not assumed). Measured max 0.024 m vs ε = 0.2 m."""
     z0 = circle.xy[0]
-    res = simulate(circle, "intermittent", l=ex.EXP6_L_M, dt=ex.EXP6_H_S,
-                   start_base=(z0[0] + LEMMA9_OFFSET_M, z0[1], ex.EXP6_THETA0_RAD),
-                   noise=NoiseModel(a=ex.EXP6_NOISE[0], b=ex.EXP6_NOISE[1], relative_to="reference"),
-                   epsilon=ex.EXP6_EPSILON_M, p=LEMMA9_P, trials=LEMMA9_TRIALS, seed=SEED)
+    res = simulate(circle, "intermittent", l=exp67.EXP6_L_M, dt=exp67.EXP6_H_S,
+                   start_base=(z0[0] + LEMMA9_OFFSET_M, z0[1], exp67.EXP6_THETA0_RAD),
+                   noise=NoiseModel(a=exp67.EXP6_NOISE[0], b=exp67.EXP6_NOISE[1], relative_to="reference"),
+                   epsilon=exp67.EXP6_EPSILON_M, p=LEMMA9_P, trials=LEMMA9_TRIALS, seed=SEED)
     P = res.plans
     eps = res.params["epsilon"]
     n_needed = res.extra["triggers_needed"][0]

@@ -371,7 +371,7 @@ def test_thesis_hardware_run_through_the_report(tmp_path: Path) -> None:
     logo = thesis_file("logo.csv")
     # the logo as the real run followed it: one sample per 0.03 s step of the thesis' loop at
     # 0.05 m/s (5059 steps), the transform given with the thesis' data, gains k = 2, m = 0.1
-    from trajectory_tracking.experiments import hardware_reference
+    from trajectory_tracking.experiments.exp12 import hardware_reference
     from trajectory_tracking.trajectory import import_thesis_csv
 
     raw = import_thesis_csv(logo, h=0.08, scale=1.5 / 1000, offset=(-1.5 / 2 * 1.1, -1.5 / 2 * 0.96))
