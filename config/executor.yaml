@@ -42,6 +42,8 @@ request_lead_s: 0.0          # [s] >= 0; send the request this long before the t
 # --- timing and safety
 rate_hz: 120.0               # [Hz] > 0; cmd_vel rate (the thesis' hardware rate)
 pose_timeout_s: 0.5          # [s] > 0; closed loop: no pose younger than this (by its stamp) -> zero velocity, state stale_pose; intermittent: a request unanswered this long
+heartbeat_timeout_s: 0.5     # [s] > 0; intermittent: no link heartbeat (heartbeat_topic) this long -> dead link: zero velocity, state stale_pose, until heartbeats return and a fresh measurement arrives
+odom_timeout_s: 0.5          # [s] > 0; open loop: no robot odometry (odom_topic) this long -> dead link: zero velocity, state stale_pose, until odometry returns
 history_s: 3.0               # [s] > 0; command history kept for age compensation; must be > pose_timeout_s + one period
 
 # --- heading_source: estimate (3.6)
@@ -54,6 +56,8 @@ zb_topic: link/zb/pose       # non-empty; delivered base-point poses (geometry_m
 zc_topic: link/zc/pose       # non-empty; delivered centroid poses (heading_source two_points)
 cmd_vel_topic: cmd_vel       # non-empty; the commands (geometry_msgs/Twist)
 request_topic: link/request  # non-empty; intermittent mode: measurement requests (std_msgs/Header)
+heartbeat_topic: link/heartbeat  # intermittent: the link's heartbeat (std_msgs/UInt32, heartbeat_timeout_s); "": not watched (a dead link is then seen only at the next trigger + pose_timeout_s)
+odom_topic: odom             # open loop: the robot's odometry (nav_msgs/Odometry, odom_timeout_s); "": not watched (a dead robot link is then not seen)
 frame_id: world              # frame of the reference, the markers and the mocap
 
 # --- loop

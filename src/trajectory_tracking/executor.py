@@ -52,6 +52,7 @@ import numpy as np
 from trajectory_tracking.control import admissible_km, continuous_control, tune_gains
 from trajectory_tracking.errors import ParameterError, TrackingError, TrajectoryTooFastError, require
 from trajectory_tracking.intermittent import IntermittentPolicy, optimal_u
+from trajectory_tracking.liveness import Liveness
 from trajectory_tracking.model import RobotLimits, clamp_command, wrap_angle
 from trajectory_tracking.robust import RobustBound, estimate_heading, heading_error_bound, robust_control
 from trajectory_tracking.trajectory import Trajectory
@@ -256,6 +257,9 @@ class ExecutorParams:
             motion-capture period) for the heading-error bound (3.3) in the bound (3.8), ``>= 0``.
         rate_hz: command rate [Hz], ``> 0``.
         pose_timeout_s: a pose older than this is stale [s], ``> 0``.
+        heartbeat_timeout_s: intermittent mode: no link heartbeat for this long is a dead link
+            (zero velocity) [s], ``> 0`` (:mod:`trajectory_tracking.liveness`).
+        odom_timeout_s: open loop: no robot odometry for this long is a dead link [s], ``> 0``.
         segment_pause_s: stop between two segments [s], ``>= 0`` (the start service resumes earlier).
         request_retry_s: intermittent mode: re-send a request unanswered for this long [s], ``> 0``.
         request_lead_s: intermittent mode: request this long before the trigger time [s], ``>= 0``
@@ -283,6 +287,8 @@ class ExecutorParams:
     delay_s: float = 0.12
     rate_hz: float = 120.0
     pose_timeout_s: float = 0.5
+    heartbeat_timeout_s: float = 0.5
+    odom_timeout_s: float = 0.5
     segment_pause_s: float = 1.0
     request_retry_s: float = 0.3
     request_lead_s: float = 0.0
@@ -363,6 +369,9 @@ class ExecutorParams:
         require(_finite(self.rate_hz) and self.rate_hz > 0, "rate_hz", f"must be > 0, got {self.rate_hz!r}")
         require(_finite(self.pose_timeout_s) and self.pose_timeout_s > 0, "pose_timeout_s",
                 f"must be > 0, got {self.pose_timeout_s!r}")
+        for name in ("heartbeat_timeout_s", "odom_timeout_s"):
+            val = getattr(self, name)
+            require(_finite(val) and val > 0, name, f"must be > 0, got {val!r}")
         require(_finite(self.segment_pause_s) and self.segment_pause_s >= 0, "segment_pause_s",
                 f"must be >= 0, got {self.segment_pause_s!r}")
         require(_finite(self.request_retry_s) and self.request_retry_s > 0, "request_retry_s",
@@ -517,6 +526,7 @@ class Executor:
         self._ref_v: List[List[float]] = []
         self._ref_i = 0
         self._max_ticks_kept = 4 * int(params.rate_hz * params.history_s) + 16
+        self.liveness = Liveness(params.mode, params.heartbeat_timeout_s, params.odom_timeout_s)
         self._reset_state()
         if trajectory is not None:
             self.set_trajectory(trajectory)
@@ -638,6 +648,7 @@ class Executor:
         self.counters.time_resets += 1
         self.log.append(f"reset: {reason}")
         self._reset_state()
+        self.liveness.disarm()
         self.reason = f"reset: {reason}"
 
     def override_last_command(self, t: float, v: float, w: float) -> bool:
@@ -669,6 +680,12 @@ class Executor:
         return True
 
     # ------------------------------------------------------------------ inputs
+    def on_beat(self, name: str, now_s: float, seq: Optional[int] = None) -> None:
+        """A ``heartbeat`` (link) or ``odom`` (robot) message received at ``now_s`` [s] (liveness)."""
+        line = self.liveness.beat(name, now_s, seq)
+        if line is not None:
+            self.log.append(line)
+
     def on_pose(
         self,
         stamp_s: float,
@@ -938,6 +955,13 @@ class Executor:
                 self._note_tick(now)
                 return self._out(0.0, 0.0, None, self.reason, now)
 
+        # -- dead link (trajectory_tracking.liveness: heartbeat in intermittent, odom in open loop)
+        dead = self.liveness.check(now, self.log)
+        if dead is not None:
+            return self._stop_dead_link(now, dead)
+        if p.mode == "open_loop" and self.state == "stale_pose":
+            self.state, self.reason = "running", "tracking"
+
         # -- stale poses (closed loop only)
         if p.mode == "closed_loop":
             assert self._pose is not None
@@ -1096,6 +1120,17 @@ class Executor:
             self._bound_t0 = now
         if self.params.mode == "intermittent" and self._plan is not None:
             self._plan.t_next = now  # ask for a fresh measurement at once
+
+    def _stop_dead_link(self, now: float, why: str) -> Command:
+        """Zero while a watched signal is dead; intermittent mode then resumes on a fresh measurement."""
+        self.state, self.reason = "stale_pose", why
+        if self.params.mode == "intermittent" and not self._awaiting:
+            self._awaiting, self._awaiting_since, self._request_sent = True, now, None
+        cmd = self._out(0.0, 0.0, None, why, now)
+        cmd.request = self._request_due(now)
+        self._advance_pred(now)
+        self._note_tick(now)
+        return cmd
 
     def _use_pose(self, now: float) -> bool:
         """Rebuild the prediction from the latest pose (age compensation). True if the pose is new."""
@@ -1337,6 +1372,7 @@ class Executor:
             "internal_errors": c.internal_errors,
             "rate_hz": self.params.rate_hz,
         }
+        st.update(self.liveness.status())
         st = _jsonable(st)
         st.update(self._status_params)  # constant part (STATUS_PARAMS), built once in __init__
         return st

@@ -12,6 +12,13 @@ on request), with the defects a Wi-Fi hop adds (jitter, losses):
   lost as a whole with ``drop_probability``. A request that arrives before any sample is kept
   pending and served by the first sample.
 
+A *heartbeat* (:meth:`LinkCore.heartbeat`, a few bytes at a low rate, in both modes) goes
+through the same delay/jitter/drop model, so a dead or lossy link silences or thins it like the
+poses; the intermittent executor's dead-link watchdog listens to it
+(:mod:`trajectory_tracking.liveness`). Heartbeats are counted apart (``heartbeats_*``), never as
+transmissions, and their random draws come from a generator of their own (the poses' delays
+and drops for a seed are the same with or without heartbeats).
+
 The link never alters a sample (the header stamp stays the time of the measurement, so the
 executor can compensate the age), and it counts what it delivered: ``transmissions`` is the
 number of samples of the counted body (``zb``) delivered so far, the communication cost of a
@@ -42,12 +49,17 @@ class LinkStats:
         delivered: samples delivered, per body.
         dropped: messages (stream) or replies (on_request) lost.
         requests: requests received (on_request).
+        heartbeats_sent: heartbeats offered to the channel.
+        heartbeats_dropped: heartbeats lost (``drop_probability``); delivered ones are
+            ``delivered["heartbeat"]``.
     """
 
     received: Dict[str, int] = field(default_factory=dict)
     delivered: Dict[str, int] = field(default_factory=dict)
     dropped: int = 0
     requests: int = 0
+    heartbeats_sent: int = 0
+    heartbeats_dropped: int = 0
 
 
 class LinkCore:
@@ -79,6 +91,7 @@ class LinkCore:
         self.counted_key = counted_key
         self.keys = tuple(keys)
         self._rng = np.random.default_rng(seed)
+        self._hb_rng = np.random.default_rng(None if seed is None else [seed, 1])  # heartbeats' own
         self._queue: List[Tuple[float, int, str, Any]] = []
         self._seq = 0
         self._last_due: Dict[str, float] = {}
@@ -96,18 +109,36 @@ class LinkCore:
         """True when the link adds no delay (samples can be forwarded in the arrival callback)."""
         return self.delay_s == 0.0 and self.jitter_s == 0.0
 
-    def _latency(self) -> float:
+    def _latency(self, rng: Optional[np.random.Generator] = None) -> float:
         if self.jitter_s == 0.0:
             return self.delay_s
-        return self.delay_s + float(self._rng.uniform(0.0, self.jitter_s))
+        return self.delay_s + float((rng or self._rng).uniform(0.0, self.jitter_s))
 
-    def _dropped(self) -> bool:
+    def _lost(self, rng: np.random.Generator) -> bool:
         if self.drop_probability <= 0.0:
             return False
-        if self.drop_probability >= 1.0 or float(self._rng.random()) < self.drop_probability:
+        return self.drop_probability >= 1.0 or float(rng.random()) < self.drop_probability
+
+    def _dropped(self) -> bool:
+        if self._lost(self._rng):
             self.stats.dropped += 1
             return True
         return False
+
+    def heartbeat(self, payload: Any, t: float) -> bool:
+        """Send a heartbeat at ``t`` [s]: the poses' delay, jitter and drop model, in both modes.
+
+        Delivered by :meth:`due` under the key ``"heartbeat"`` (in order); never a transmission.
+
+        Returns:
+            True when it was scheduled, False when it was lost.
+        """
+        self.stats.heartbeats_sent += 1
+        if self._lost(self._hb_rng):
+            self.stats.heartbeats_dropped += 1
+            return False
+        self._schedule("heartbeat", payload, t, self._latency(self._hb_rng))
+        return True
 
     def _schedule(self, key: str, payload: Any, t: float, latency: float) -> None:
         due = max(t + latency, self._last_due.get(key, -math.inf))

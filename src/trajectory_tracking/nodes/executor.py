@@ -9,7 +9,9 @@ Topics:
     subscribes ``~zb_topic``, ``~zc_topic`` (the link's poses): geometry_msgs/PoseStamped,
         tcp_nodelay, queue 1; ``~trajectory_topic``: nav_msgs/Path whose poses'
         ``header.stamp`` are the sample times (relative to the first), used when ``~trajectory``
-        is empty (or when not running).
+        is empty (or when not running); ``~heartbeat_topic`` (std_msgs/UInt32, the link's heartbeat,
+        intermittent mode) and ``~odom_topic`` (nav_msgs/Odometry, open loop): the dead-link
+        watchdogs of :mod:`trajectory_tracking.liveness` (``""``: not watched).
     publishes ``~cmd_vel_topic`` (geometry_msgs/Twist, ``rate_hz``), ``~request_topic`` (std_msgs/Header,
         intermittent mode), ``executor/status`` (std_msgs/String, JSON, ``~status_rate_hz``),
         ``executor/reference`` (geometry_msgs/PointStamped, ``~reference_rate_hz``),
@@ -39,8 +41,8 @@ from typing import Any, Dict, List, Optional
 
 import rospy
 from geometry_msgs.msg import Point, PointStamped, PoseStamped, Twist
-from nav_msgs.msg import Path
-from std_msgs.msg import ColorRGBA, Header, String
+from nav_msgs.msg import Odometry, Path
+from std_msgs.msg import ColorRGBA, Header, String, UInt32
 from std_srvs.srv import Trigger, TriggerResponse
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -52,6 +54,7 @@ from trajectory_tracking.executor import (
     to_json,
     write_run_outputs,
 )
+from trajectory_tracking.liveness import WATCHED
 from trajectory_tracking.model import RobotLimits, clamp_command
 from trajectory_tracking.nodes.common import check_unknown_params, get_param, is_legal_topic, warn_gains
 from trajectory_tracking.params import EXECUTOR_CONTROL, declared
@@ -185,6 +188,11 @@ class ExecutorNode:
         self.sub_traj = rospy.Subscriber(get_param(PARAMS["trajectory_topic"]), Path,
                                          self._on_path, queue_size=1)
         self.srv = rospy.Service("executor/start", Trigger, self._on_start)
+        self.sub_beats = [  # dead-link watchdogs: only the signals this mode watches
+            rospy.Subscriber(topic, msg_type, self._on_beat, callback_args=name, queue_size=10, tcp_nodelay=True)
+            for name, topic, msg_type in (("heartbeat", get_param(PARAMS["heartbeat_topic"]), UInt32),
+                                          ("odom", get_param(PARAMS["odom_topic"]), Odometry))
+            if topic and name in WATCHED[self.params.mode]]
         rospy.loginfo("executor: mode %s, heading %s, %g Hz, loop %s%s; %s", self.params.mode,
                       self.params.heading_source, self.params.rate_hz, self.loop_kind,
                       " (phase lock)" if self.phase_lock and self.loop_kind == "monotonic" else "",
@@ -210,6 +218,10 @@ class ExecutorNode:
                                    " (non-finite %d, out of order %d, future %d, other %d)",
                                    msg.header.stamp.to_sec(), c.rejected, c.rejected_nonfinite,
                                    c.rejected_out_of_order, c.rejected_future, c.rejected_other)
+
+    def _on_beat(self, msg: Any, name: str) -> None:
+        with self.lock:
+            self.ex.on_beat(name, rospy.get_time(), msg.data if name == "heartbeat" else None)
 
     def _on_zc(self, msg: PoseStamped) -> None:
         if self.params.heading_source != "two_points":

@@ -7,7 +7,10 @@ jitter, drops; no netem). Subscribes the raw poses ``zb_topic`` and ``zc_topic``
 executor's intermittent mode). Publishes the delivered samples, untouched (the header stamp
 stays the measurement time, so the executor compensates the age), on ``link/zb/pose`` and
 ``link/zc/pose``, and ``link/transmissions`` (std_msgs/UInt32, latched: cumulative number of
-``zb`` samples delivered, published on every delivery and at 1 Hz).
+``zb`` samples delivered, published on every delivery and at 1 Hz), and ``link/heartbeat``
+(std_msgs/UInt32, a sequence number from 1, ``~heartbeat_rate_hz`` when ``~heartbeat``: sent
+through the same delay/jitter/drop model, so a dead link silences it; the intermittent
+executor's dead-link watchdog; 8 bytes per message on the wire, not a transmission).
 
 With no delay and no jitter a sample is forwarded in its arrival callback (no added latency);
 otherwise a delivery thread sleeps until the next due time (wall clock, monotonic).
@@ -55,6 +58,10 @@ class LinkNode:
             "zc": rospy.Publisher("link/zc/pose", PoseStamped, queue_size=10, tcp_nodelay=True),
         }
         self.count_pub = rospy.Publisher("link/transmissions", UInt32, queue_size=1, latch=True)
+        self.hb_period = 1.0 / get_param(PARAMS["heartbeat_rate_hz"]) if get_param(PARAMS["heartbeat"]) else None
+        self.hb_seq = 0
+        self.hb_next = time.monotonic()
+        self.pubs["heartbeat"] = rospy.Publisher("link/heartbeat", UInt32, queue_size=10, tcp_nodelay=True)
         self.count_pub.publish(UInt32(0))
         # queue 10, not 1: the link is the channel, it must not lose samples itself (two frames
         # can arrive back to back after a scheduling stall); only drop_probability drops.
@@ -67,9 +74,10 @@ class LinkNode:
         self.thread.start()
         self.timer = rospy.Timer(rospy.Duration(1.0 / count_rate), self.on_count_timer, reset=True)
         rospy.on_shutdown(self.on_shutdown)
-        rospy.loginfo("link: mode %s, delay %.3f s, jitter %.3f s, drop %.3f; %s, %s -> link/{zb,zc}/pose",
-                      mode, self.core.delay_s, self.core.jitter_s, self.core.drop_probability,
-                      zb_topic, zc_topic)
+        rospy.loginfo("link: mode %s, delay %.3f s, jitter %.3f s, drop %.3f; %s, %s -> link/{zb,zc}/pose;"
+                      " heartbeat %s", mode, self.core.delay_s, self.core.jitter_s,
+                      self.core.drop_probability, zb_topic, zc_topic,
+                      f"{1.0 / self.hb_period:g} Hz" if self.hb_period else "off")
 
     def on_pose(self, msg: PoseStamped, key: str) -> None:
         """A raw sample: hand it to the core; publish what is due now, wake the delivery thread."""
@@ -98,15 +106,29 @@ class LinkNode:
         if any(key == "zb" for key, _ in out):
             self.count_pub.publish(UInt32(self.core.transmissions))
 
+    def _send_heartbeat(self, now: float) -> None:
+        """Hand the heartbeat due at ``now`` to the channel (under ``cond``); never a burst after a stall."""
+        if self.hb_period is None or now < self.hb_next:
+            return
+        self.hb_seq += 1
+        self.core.heartbeat(UInt32(self.hb_seq), now)
+        self.hb_next += self.hb_period
+        if self.hb_next <= now:
+            self.hb_next = now + self.hb_period
+
     def deliver_loop(self) -> None:
-        """Delivery thread: sleep until the next due sample, publish it."""
+        """Delivery thread: send the heartbeats, sleep until the next due sample, publish it."""
         while not rospy.is_shutdown():
             with self.cond:
-                nxt = self.core.next_due()
                 now = time.monotonic()
+                self._send_heartbeat(now)
+                nxt = self.core.next_due()
+                if self.hb_period is not None:
+                    nxt = self.hb_next if nxt is None else min(nxt, self.hb_next)
                 if nxt is None or nxt > now:
                     self.cond.wait(0.2 if nxt is None else min(0.2, nxt - now))
                     now = time.monotonic()
+                    self._send_heartbeat(now)
                 out = self.core.due(now)
             try:
                 self.publish(out)
@@ -120,8 +142,9 @@ class LinkNode:
     def on_shutdown(self) -> None:
         """Log the communication statistics."""
         s = self.core.stats
-        rospy.loginfo("link: delivered %s, dropped %d, requests %d, received %s",
-                      dict(s.delivered), s.dropped, s.requests, dict(s.received))
+        rospy.loginfo("link: delivered %s, dropped %d, requests %d, received %s; heartbeats sent %d,"
+                      " dropped %d", dict(s.delivered), s.dropped, s.requests, dict(s.received),
+                      s.heartbeats_sent, s.heartbeats_dropped)
 
 
 def _body() -> None:
