@@ -70,6 +70,10 @@ mnt bind /dev "$rootfs/dev"
 mnt devpts devpts "$rootfs/dev/pts" newinstance,ptmxmode=0666
 mnt tmpfs tmpfs "$rootfs/dev/shm" mode=1777
 mnt tmpfs tmpfs "$rootfs/tmp" mode=1777
+# /etc/hosts as every Debian installation (and container) has it; mmdebstrap leaves none, and
+# without it "localhost" (every ROS master URI here) does not resolve
+[ -s "$rootfs/etc/hosts" ] || printf '127.0.0.1\tlocalhost\n::1\t\tlocalhost ip6-localhost ip6-loopback\n' \
+  > "$rootfs/etc/hosts"
 # name resolution for apt and pip inside (the host's resolver, copied at run time)
 cp -L /etc/resolv.conf "$rootfs/etc/resolv.conf" 2>/dev/null || true
 # a network that intercepts TLS needs the CAs the host trusts locally: copied at run time (never
