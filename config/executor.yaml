@@ -46,6 +46,24 @@ heartbeat_timeout_s: 0.5     # [s] > 0; intermittent: no link heartbeat (heartbe
 odom_timeout_s: 0.5          # [s] > 0; open loop: no robot odometry (odom_topic) this long -> dead link: zero velocity, state stale_pose, until odometry returns
 history_s: 3.0               # [s] > 0; command history kept for age compensation; must be > pose_timeout_s + one period
 
+# --- plausibility gates and limits. A pose failing a gate is rejected, counted in the status
+# (rejected_frame, rejected_arena, rejected_jump, rejected_zc_distance, rejected_heading) and logged
+# once per episode (until a pose is accepted) with the numbers. The jump gate compares a pose with
+# the last accepted one (the first pose passes it): it moved more than (sqrt(v_max² + l² w_max²) +
+# jump_speed_margin_mps) dt + jump_noise_m, or turned more than (w_max + jump_turn_margin_radps) dt + jump_noise_rad.
+allow_limits_above_robot: false  # true: accept v_max_mps / w_max_radps above the robot model's (config/burger.yaml), warned about every minute; false: refused at start
+max_start_error_m: 1.0       # [m] > 0; a trajectory starting farther than this from the robot's base point is refused (a Path on arrival when a pose is there, else at the start; a parameter trajectory: state error)
+arena_x_min_m: -5.0          # [m]; arena box: a base point outside it is rejected (reason arena)
+arena_x_max_m: 5.0           # [m]; arena box, x upper bound (> arena_x_min_m)
+arena_y_min_m: -5.0          # [m]; arena box, y lower bound
+arena_y_max_m: 5.0           # [m]; arena box, y upper bound (> arena_y_min_m)
+jump_speed_margin_mps: 0.25  # [m/s] >= 0; jump gate: added to the base-point speed limit sqrt(v_max² + l² w_max²) (0.258 m/s for the Burger)
+jump_noise_m: 0.05           # [m] >= 0; jump gate: mocap noise and jitter allowance on the position
+jump_turn_margin_radps: 2.0  # [rad/s] >= 0; jump gate: added to w_max for the heading
+jump_noise_rad: 0.3          # [rad] >= 0; jump gate: noise allowance on the heading
+zc_distance_tolerance_m: 0.02  # [m] > 0; when a zc sample of the same frame is there: |zb - zc| must be l_m within this (reason zc_distance)
+zc_heading_tolerance_rad: 0.5  # [rad] > 0; heading_source orientation with a zc sample: the heading must be within this of atan2(zb - zc) (reason heading)
+
 # --- heading_source: estimate (3.6)
 estimate_gain: 0.5           # [-] in (0, 1]; weight of each new direction-of-travel reading
 estimate_min_step_m: 0.004   # [m] > 0; smallest base-point displacement between two samples giving a reading
@@ -58,7 +76,7 @@ cmd_vel_topic: cmd_vel       # non-empty; the commands (geometry_msgs/Twist)
 request_topic: link/request  # non-empty; intermittent mode: measurement requests (std_msgs/Header)
 heartbeat_topic: link/heartbeat  # intermittent: the link's heartbeat (std_msgs/UInt32, heartbeat_timeout_s); "": not watched (a dead link is then seen only at the next trigger + pose_timeout_s)
 odom_topic: odom             # open loop: the robot's odometry (nav_msgs/Odometry, odom_timeout_s); "": not watched (a dead robot link is then not seen)
-frame_id: world              # frame of the reference, the markers and the mocap
+frame_id: world              # frame of the reference and the markers, and the frame_id every delivered pose must have (pose gate); "": any frame accepted
 
 # --- loop
 loop: monotonic              # monotonic | rate | timer; monotonic: thread on absolute monotonic deadlines (best jitter; rate under /use_sim_time); rate: thread + rospy.Rate; timer: rospy.Timer

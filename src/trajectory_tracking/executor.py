@@ -44,13 +44,15 @@ import bisect
 import json
 import math
 from collections import deque
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from typing import Any, Deque, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from trajectory_tracking.control import admissible_km, continuous_control, tune_gains
-from trajectory_tracking.errors import ParameterError, TrackingError, TrajectoryTooFastError, require
+from trajectory_tracking.errors import (ParameterError, TrackingError, TrajectoryError, TrajectoryTooFastError,
+                                        require)
+from trajectory_tracking.gates import LimitsWarner, PoseGate, PoseGateParams, start_refusal, validate_gates
 from trajectory_tracking.intermittent import IntermittentPolicy, optimal_u
 from trajectory_tracking.liveness import Liveness
 from trajectory_tracking.model import RobotLimits, clamp_command, wrap_angle
@@ -246,6 +248,22 @@ class ExecutorParams:
         l_m: base-point offset ``ℓ`` [m] (2.2), ``> 0``.
         v_max_mps: largest ``|v|`` [m/s], ``> 0``.
         w_max_radps: largest ``|w|`` [rad/s], ``> 0``.
+        allow_limits_above_robot: accept ``v_max_mps``/``w_max_radps`` above the robot model's
+            (``model.BURGER``, ``config/burger.yaml``); then warned about every minute.
+        max_start_error_m: a trajectory starting farther than this from the robot's base point
+            is refused [m], ``> 0`` (checked when both are known: at the trajectory's arrival
+            when a pose is there, else at the start).
+        frame_id: expected ``header.frame_id`` of the poses; ``""``: any.
+        arena_x_min_m: arena box for the base point (pose gate), x lower bound [m].
+        arena_x_max_m: arena box, x upper bound [m].
+        arena_y_min_m: arena box, y lower bound [m].
+        arena_y_max_m: arena box, y upper bound [m].
+        jump_speed_margin_mps: jump gate: added to the base-point speed limit (2.3) [m/s], ``>= 0``.
+        jump_noise_m: jump gate: position noise allowance [m], ``>= 0``.
+        jump_turn_margin_radps: jump gate: added to ``w_max`` for the heading [rad/s], ``>= 0``.
+        jump_noise_rad: jump gate: heading noise allowance [rad], ``>= 0``.
+        zc_distance_tolerance_m: ``‖z_b − z_c‖`` must be ``ℓ`` within this [m], ``> 0``.
+        zc_heading_tolerance_rad: the heading must be within this of ``atan2(z_b − z_c)`` [rad], ``> 0``.
         k: gain [1/s] of (2.8), ``> 0``; ``None``: tuned by (2.18).
         m: saturation radius [m] of (2.8), ``>= 0``; ``None``: tuned by (2.18).
         tune_margin: fraction of the admissible ``m k`` (2.18) used when tuning, in ``(0, 1]``.
@@ -277,6 +295,19 @@ class ExecutorParams:
     l_m: float = 0.0476
     v_max_mps: float = 0.22
     w_max_radps: float = 2.84
+    allow_limits_above_robot: bool = False
+    max_start_error_m: float = 1.0
+    frame_id: str = "world"
+    arena_x_min_m: float = -5.0
+    arena_x_max_m: float = 5.0
+    arena_y_min_m: float = -5.0
+    arena_y_max_m: float = 5.0
+    jump_speed_margin_mps: float = 0.25
+    jump_noise_m: float = 0.05
+    jump_turn_margin_radps: float = 2.0
+    jump_noise_rad: float = 0.3
+    zc_distance_tolerance_m: float = 0.02
+    zc_heading_tolerance_rad: float = 0.5
     k: Optional[float] = None
     m: Optional[float] = None
     tune_margin: float = 0.9
@@ -321,6 +352,9 @@ class ExecutorParams:
             if isinstance(default, str):
                 require(isinstance(val, str), f.name, f"must be a string, got {val!r}")
                 kwargs[f.name] = val
+            elif isinstance(default, bool):
+                require(isinstance(val, bool), f.name, f"must be true or false, got {val!r}")
+                kwargs[f.name] = val
             else:
                 # a string is refused, never converted: k: '2.5' is a quoting mistake in the YAML
                 ok = isinstance(val, (int, float)) and not isinstance(val, bool)
@@ -347,6 +381,7 @@ class ExecutorParams:
                 f"must be > 0, got {self.v_max_mps!r}")
         require(_finite(self.w_max_radps) and self.w_max_radps > 0, "w_max_radps",
                 f"must be > 0, got {self.w_max_radps!r}")
+        validate_gates(self)
         if self.k is not None:
             require(_finite(self.k) and self.k > 0, "k", f"must be > 0, got {self.k!r}")
         if self.m is not None:
@@ -454,6 +489,7 @@ class _Counters:
     rejected_out_of_order: int = 0
     rejected_future: int = 0
     rejected_other: int = 0
+    gated: Dict[str, int] = field(default_factory=dict)  # PoseGate.counts: per gate reason
     triggers: int = 0
     requests: int = 0
     commands: int = 0
@@ -466,7 +502,7 @@ class _Counters:
     @property
     def rejected(self) -> int:
         return (self.rejected_nonfinite + self.rejected_out_of_order + self.rejected_future
-                + self.rejected_other)
+                + self.rejected_other + sum(self.gated.values()))
 
 
 @dataclass
@@ -510,6 +546,10 @@ class Executor:
         self.m: Optional[float] = None
         self.error: Optional[str] = None
         self.counters = _Counters()
+        self.gate = PoseGate(PoseGateParams.from_object(params))  # trajectory_tracking.gates
+        self.counters.gated = self.gate.counts
+        self.limits_warner = LimitsWarner(self.limits)
+        self._traj_fatal = True
         self.log: List[str] = []  # messages for the node to log (drained by pop_log)
         self.records: List[Tuple[float, ...]] = []
         self._meas_errors: List[Tuple[float, float]] = []  # (τ, ‖z_r(τ(stamp)) − z_b‖) of accepted poses
@@ -597,7 +637,13 @@ class Executor:
             if fatal:
                 self.fail(str(exc))
             raise
-        self.trajectory = trajectory
+        why = (start_refusal(trajectory.xy[0], self._pose.zb, self.params.max_start_error_m, trajectory.source
+                             or "trajectory") if self._pose is not None else None)  # the trajectory gate
+        if why is not None:
+            if fatal:
+                self.fail(why)
+            raise TrajectoryError(why)
+        self.trajectory, self._traj_fatal = trajectory, fatal
         self.k, self.m = k, m
         self.log.append(note)
         segs = trajectory.segments()
@@ -617,6 +663,24 @@ class Executor:
             self._meas_errors = []
             self._start_requested = False
 
+    def _start_ok(self, traj: Trajectory, zb: Tuple[float, float]) -> bool:
+        """The trajectory gate: its start within ``max_start_error_m`` of the robot, else refused.
+
+        Refused: a trajectory given by parameter (``fatal``) puts the executor in ``error``; one
+        from the topic is dropped (back to waiting for a trajectory), with one error line.
+        """
+        why = start_refusal(traj.xy[0], zb, self.params.max_start_error_m, traj.source or "trajectory")
+        if why is None:
+            return True
+        if self._traj_fatal:
+            self.fail(why)
+        else:
+            self.log.append(f"error: {why}")
+            if self.trajectory is traj:
+                self.trajectory = None
+                self.state, self.reason = "waiting", f"waiting for trajectory ({why})"
+        return False
+
     def _make_policy(self, v_r_max: float) -> Any:
         """The intermittent communication policy (4.18)/(4.22) of :mod:`trajectory_tracking.intermittent`."""
         p = self.params
@@ -634,7 +698,7 @@ class Executor:
 
     def pop_log(self) -> List[str]:
         """Messages for the node to log since the last call."""
-        out, self.log = self.log, []
+        out, self.log = self.gate.pop_log() + self.log, []
         return out
 
     def reset(self, reason: str) -> None:
@@ -648,6 +712,7 @@ class Executor:
         self.counters.time_resets += 1
         self.log.append(f"reset: {reason}")
         self._reset_state()
+        self.gate.reset()
         self.liveness.disarm()
         self.reason = f"reset: {reason}"
 
@@ -693,6 +758,7 @@ class Executor:
         zb_xy: Sequence[float],
         quat_or_theta: Heading = None,
         zc_xy: Optional[Sequence[float]] = None,
+        frame_id: Optional[str] = None,
     ) -> bool:
         """A pose of the ``zb`` body arrives (the callback of ``link/zb/pose``).
 
@@ -704,10 +770,12 @@ class Executor:
                 ``heading_source = orientation`` (the first pose also initialises ``estimate``).
             zc_xy: the ``zc`` body at the same stamp, if the caller has it (``two_points``);
                 otherwise it is paired with :meth:`on_zc_pose` by stamp.
+            frame_id: the pose's ``header.frame_id``; ``None``: unknown, not checked.
 
         Returns:
             Whether the pose was accepted. Rejected: non-finite values, a stamp not after the
-            last accepted one, a stamp in the future, a missing heading.
+            last accepted one, a stamp in the future, a missing heading, and the pose gates
+            (:class:`trajectory_tracking.gates.PoseGate`: frame, arena, jump, zc distance, heading).
         """
         self.counters.poses_received += 1
         if self._last_now is not None and math.isfinite(now_s) and now_s < self._last_now:
@@ -740,6 +808,8 @@ class Executor:
         if stamp_s > now_s + FUTURE_TOLERANCE_S:
             self.counters.rejected_future += 1
             return False
+        if not self.gate.check_frame(frame_id):
+            return False
         zb = (float(zb_xy[0]), float(zb_xy[1]))
         src = self.params.heading_source
         if src == "orientation" and theta is None:
@@ -754,9 +824,10 @@ class Executor:
             return self._accept(stamp_s, now_s, zb, math.atan2(zb[1] - zc[1], zb[0] - zc[0]), zc)
         if src == "estimate":
             return self._accept(stamp_s, now_s, zb, theta if self._pose is None else None, None)
-        return self._accept(stamp_s, now_s, zb, theta, None)
+        return self._accept(stamp_s, now_s, zb, theta, self._zc_at(stamp_s))  # zc: the heading gate
 
-    def on_zc_pose(self, stamp_s: float, now_s: float, zc_xy: Sequence[float]) -> bool:
+    def on_zc_pose(self, stamp_s: float, now_s: float, zc_xy: Sequence[float],
+                   frame_id: Optional[str] = None) -> bool:
         """A pose of the ``zc`` (centroid) body arrives (``link/zc/pose``); used by ``two_points``.
 
         Returns:
@@ -770,7 +841,11 @@ class Executor:
         if not ok:
             self.counters.rejected_nonfinite += 1
             return False
+        if not self.gate.check_frame(frame_id):
+            return False
         self._zc.append((float(stamp_s), x, y))
+        if self.params.heading_source == "orientation":
+            self.gate.note_pair(float(stamp_s), (x, y), STAMP_TOLERANCE_S)
         pend = self._pending_zb
         if pend is not None and abs(pend[0] - stamp_s) <= STAMP_TOLERANCE_S:
             self._pending_zb = None
@@ -787,6 +862,8 @@ class Executor:
 
     def _accept(self, stamp: float, now: float, zb: Tuple[float, float], theta: Optional[float],
                 zc: Optional[Tuple[float, float]], arrival: Optional[float] = None) -> bool:
+        if not self.gate.check(stamp, zb, theta, zc):
+            return False
         pose = _Pose(stamp=float(stamp), arrival=float(now if arrival is None else arrival), zb=zb,
                      theta=theta, zc=zc)
         if self.params.heading_source == "estimate":
@@ -906,6 +983,9 @@ class Executor:
         """
         if not math.isfinite(now_s):
             return self._out(0.0, 0.0, None, "clock is not finite", now_s)
+        warn = self.limits_warner.due(now_s)
+        if warn is not None:
+            self.log.append(warn)
         jumped = self._check_clock(now_s)
         if self.state == "error":
             return self._out(0.0, 0.0, None, self.reason, now_s)
@@ -1073,6 +1153,8 @@ class Executor:
         p = self.params
         traj = self.trajectory
         assert traj is not None
+        if self._pose is not None and not self._start_ok(traj, self._pose.zb):
+            return
         self.state, self.reason = "running", "tracking"
         self._tau = traj.t_start
         self._seg_index = 0
@@ -1213,6 +1295,8 @@ class Executor:
         if not (abs(vc) <= self.limits.v_max and abs(wc) <= self.limits.w_max):
             self.counters.limit_violations += 1  # cannot happen after the clamp; counted to prove it
             vc, wc = 0.0, 0.0
+        elif self.limits_warner.exceeds(vc, wc):
+            self.counters.limit_violations += 1  # above the robot model's (allow_limits_above_robot)
         if math.isfinite(now):
             h = self._history
             if not h or now > h[-1][0]:
@@ -1358,6 +1442,7 @@ class Executor:
             "rejected_poses": c.rejected,
             "rejected_nonfinite": c.rejected_nonfinite,
             "rejected_out_of_order": c.rejected_out_of_order,
+            **{f"rejected_{r}": n for r, n in c.gated.items()},
             "triggers": c.triggers,
             "requests": c.requests,
             "eps_reached_t_ros": self._eps_reached_t,

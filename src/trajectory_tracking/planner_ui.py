@@ -29,6 +29,7 @@ import numpy as np
 import pygame
 
 from trajectory_tracking.errors import TrackingError
+from trajectory_tracking.gates import start_refusal
 from trajectory_tracking.model import BURGER, RobotLimits
 from trajectory_tracking.planner import (
     ArenaTransform,
@@ -157,6 +158,8 @@ class PlannerConfig:
         screenshot_path: file ``p`` (or SIGUSR1) writes.
         fps: frame rate [Hz].
         start_timeout_s: how long to wait for the executor to report a run after sending [s].
+        max_start_error_m: a trajectory starting farther than this from the robot's base point
+            is not sent (the executor's ``max_start_error_m``, which refuses it too) [m].
     """
 
     arena_width_m: float = 1.5
@@ -178,6 +181,7 @@ class PlannerConfig:
     screenshot_path: str = "planner.png"
     fps: float = 30.0
     start_timeout_s: float = 10.0
+    max_start_error_m: float = 1.0
 
 
 class PlannerApp:
@@ -313,6 +317,11 @@ class PlannerApp:
                 return
             if not self.preview.ok:
                 self.message = "not sent: " + self.preview.reason
+                return
+            far = (start_refusal(self.traj.xy[0], self.state.base_xy, self.cfg.max_start_error_m)
+                   if self.state.base_xy is not None else None)  # unknown: the executor checks at the start
+            if far is not None:
+                self.message = "not sent: " + far
                 return
             try:
                 self.backend.send(self.traj)

@@ -329,7 +329,8 @@ def test_nan_and_out_of_order_poses_are_rejected() -> None:
 @pytest.mark.parametrize("k,m,dx", [(50.0, 5.0, 1.0), (1e6, 100.0, 3.0), (1e3, 1e6, 50.0)])
 def test_clamp_under_absurd_gains(k: float, m: float, dx: float) -> None:
     traj = circle()
-    ex = make(traj=traj, k=k, m=m)
+    far = dict(max_start_error_m=100.0, arena_x_min_m=-100.0, arena_x_max_m=100.0)  # start dx away
+    ex = make(traj=traj, k=k, m=m, **far)
     assert any("WARNING" in line for line in ex.pop_log()) or k * m <= 0.06
     sim = Sim(ex, start_pose(traj, dx=dx, dth=2.5))
     sim.run(4.0)

@@ -180,6 +180,20 @@ def test_no_admissible_speed_is_refused_with_a_reason():
     assert "no admissible speed" in app.speed_note
 
 
+@pytest.mark.parametrize("max_start", [0.3, 2.0])
+def test_a_path_starting_far_from_the_robot_is_not_sent(max_start):
+    """The trajectory gate (gates.start_refusal): the robot is ~0.7 m from the drawn start."""
+    be = FakeBackend(base=(-0.5, -0.5))
+    app = make_app(be, max_start_error_m=max_start)
+    post_drag(app, l_path())
+    key(app, pygame.K_SPACE)
+    key(app, pygame.K_SPACE)
+    if max_start < 0.7:
+        assert be.sent == [] and "max_start_error_m = 0.3" in app.message and "m from the robot" in app.message
+    else:
+        assert len(be.sent) == 1
+
+
 def test_escape_stops_the_robot_and_quits():
     be = FakeBackend()
     app = make_app(be)

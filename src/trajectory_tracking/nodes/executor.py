@@ -205,14 +205,16 @@ class ExecutorNode:
         q = msg.pose.orientation
         with self.lock:
             now = rospy.get_time()
+            gated = self.ex.gate.total
             ok = self.ex.on_pose(msg.header.stamp.to_sec(), now, (msg.pose.position.x, msg.pose.position.y),
-                                 (q.x, q.y, q.z, q.w))
+                                 (q.x, q.y, q.z, q.w), frame_id=msg.header.frame_id)
+            gated = self.ex.gate.total > gated  # the gate logs its own line (once per episode)
             if ok:
                 self.pose_seq += 1
                 self.latest_arrival_mono = arrival
                 if self.loop_kind == "monotonic" and self.schedule.on_pose(arrival):
                     self.wake.set()  # the next tick is far away: run it now
-        if not ok:
+        if not ok and not gated:
             c = self.ex.counters
             rospy.logwarn_throttle(2.0, "executor: pose rejected (stamp %.3f): %d rejected so far"
                                    " (non-finite %d, out of order %d, future %d, other %d)",
@@ -224,11 +226,12 @@ class ExecutorNode:
             self.ex.on_beat(name, rospy.get_time(), msg.data if name == "heartbeat" else None)
 
     def _on_zc(self, msg: PoseStamped) -> None:
-        if self.params.heading_source != "two_points":
+        if self.params.heading_source == "estimate":
             return
-        with self.lock:
+        with self.lock:  # two_points: the heading; orientation: the pose gates' zb-zc checks
             now = rospy.get_time()
-            self.ex.on_zc_pose(msg.header.stamp.to_sec(), now, (msg.pose.position.x, msg.pose.position.y))
+            self.ex.on_zc_pose(msg.header.stamp.to_sec(), now, (msg.pose.position.x, msg.pose.position.y),
+                               frame_id=msg.header.frame_id)
 
     def _on_path(self, msg: Path) -> None:
         try:
@@ -404,7 +407,7 @@ class ExecutorNode:
         for line in self.ex.pop_log():
             if line.startswith("error"):
                 rospy.logerr("executor: %s", line)
-            elif "WARNING" in line or line.startswith(("stale", "reset")):
+            elif "WARNING" in line or line.startswith(("stale", "reset", "clock", "pose gate")):
                 rospy.logwarn("executor: %s", line)
             else:
                 rospy.loginfo("executor: %s", line)

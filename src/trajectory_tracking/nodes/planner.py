@@ -311,6 +311,7 @@ def _read_config() -> Tuple[Any, str, float, int, str]:
         screenshot_path=os.path.expanduser(
             os.path.join(home, "planner.png") if screenshot is None else screenshot),
         fps=get_param(PARAMS["fps"]),
+        max_start_error_m=float(ex("max_start_error_m")),
     )
     return (cfg, get_param(PARAMS["pose_topic"]), get_param(PARAMS["send_wait_s"]),
             get_param(PARAMS["stop_repeats"]), ns)
