@@ -2,8 +2,12 @@
 """rostest: a regression bag played into the executor under simulated time, commands compared.
 
 ``bag_replay.test`` starts the executor (``/use_sim_time``; its 120 Hz loop on ROS time) and
-``rosbag play --clock --hz=1000 -l`` of the bag's delivered motion-capture topics
+``rosbag play --clock --hz=1000 -l --pause`` of the bag's delivered motion-capture topics
 (``/link/zb/pose``, ``/link/zc/pose``) only. This node:
+
+0. resumes the paused playback once ``rosbag play`` (``~bag_node``) is connected to it and to
+   the executor (so a slow start-up cannot let the recorded start pass), with the start
+   service's connection already open;
 
 1. reads the recorded commands with rosbags (``trajectory_tracking.bagio``): the executor's
    tick times (the stamps of its ``executor/reference``, see ``trajectory_tracking.bag_replay``)
@@ -31,8 +35,8 @@ differ by what the command changes in that time, most at the ticks right after a
 tolerances in the m/s and 0.1 rad/s range, not the deterministic test's 1e-6
 (``test/unit/test_bag_replay.py``).
 
-Parameters (private): ~bag (path), ~loops (2), ~play_s (bag seconds per loop, as played),
-~settle_s (0.5), ~start_lead_s (0.004), ~max_outliers (3), ~min_fraction (0.8), ~dv_p95,
+Parameters (private): ~bag (path), ~bag_node (/bag_play), ~loops (2), ~play_s (bag seconds per
+loop, as played), ~settle_s (0.5), ~start_lead_s (0.004), ~max_outliers (3), ~min_fraction (0.8), ~dv_p95,
 ~dw_p95, ~dv_max, ~dw_max, ~time_limit_s (100).
 """
 import math
