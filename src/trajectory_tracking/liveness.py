@@ -160,8 +160,12 @@ class Liveness:
         self._episode = None
 
     def status(self) -> Dict[str, object]:
-        """Status keys: ``<name>_state`` (:data:`STATES`), ``<name>_received``, ``<name>_dead_events``,
-        and ``heartbeats_lost`` (missing sequence numbers)."""
+        """The status keys of every signal.
+
+        Returns:
+            ``<name>_state`` (:data:`STATES`), ``<name>_received``, ``<name>_dead_events``, and
+            ``heartbeats_lost`` (missing sequence numbers).
+        """
         out: Dict[str, object] = {}
         for name, dog in self.dogs.items():
             out[f"{name}_state"] = dog.state if name in self.watched else "off"

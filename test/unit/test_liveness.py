@@ -81,7 +81,7 @@ def _run(ex, t0, t1, beat, poses=True, rate=RATE_HZ):
     Returns the commands ``(t, cmd)``.
     """
     out = []
-    n = int(round((t1 - t0) * rate))
+    n = round((t1 - t0) * rate)
     for i in range(n):
         t = t0 + i / rate
         if i % 24 == 0 and beat(t):  # 5 Hz

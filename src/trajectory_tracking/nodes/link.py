@@ -58,7 +58,8 @@ class LinkNode:
             "zc": rospy.Publisher("link/zc/pose", PoseStamped, queue_size=10, tcp_nodelay=True),
         }
         self.count_pub = rospy.Publisher("link/transmissions", UInt32, queue_size=1, latch=True)
-        self.hb_period = 1.0 / get_param(PARAMS["heartbeat_rate_hz"]) if get_param(PARAMS["heartbeat"]) else None
+        hb_rate = get_param(PARAMS["heartbeat_rate_hz"])
+        self.hb_period = 1.0 / hb_rate if get_param(PARAMS["heartbeat"]) else None
         self.hb_seq = 0
         self.hb_next = time.monotonic()
         self.pubs["heartbeat"] = rospy.Publisher("link/heartbeat", UInt32, queue_size=10, tcp_nodelay=True)
