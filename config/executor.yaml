@@ -31,7 +31,9 @@ tune_margin: 0.9             # [-] in (0, 1]; fraction of the admissible m k of 
 # Must bound the robot's real actuation noise (robot_sim: 0.01 m/s, 0.05 rad/s).
 noise_v_max_mps: 0.01        # [m/s] >= 0; actuation-noise bound n̄_v (3.1)
 noise_w_max_radps: 0.1       # [rad/s] >= 0; actuation-noise bound n̄_w (3.1); must be > 0 in intermittent mode
-delay_s: 0.12                # [s] >= 0; worst age δ of a pose when used (link delay + one 10 Hz mocap period), for (3.3)/(3.8)
+delay_s: 0.12                # [s] >= 0; worst age δ of a pose when used (link delay + one 10 Hz mocap period), for (3.3)/(3.8); must be < pose_timeout_s and >= link_delay_s (refused at start otherwise)
+link_delay_s: 0.0            # [s] >= 0; the link's configured delay (sim.launch passes its delay arg); subtracted from the smallest pose age for the clock-offset estimate
+clock_offset_tolerance_s: 0.05  # [s] > 0; warn when the pose stamps are this far behind/ahead of this clock (min of receive time - stamp over the last 100 poses, minus link_delay_s)
 
 # --- intermittent policy (Chapter 4)
 epsilon_m: 0.05              # [m] > 0; tolerance ε: after t_N the error stays under it (Lemma 9)
@@ -42,6 +44,7 @@ request_lead_s: 0.0          # [s] >= 0; send the request this long before the t
 # --- timing and safety
 rate_hz: 120.0               # [Hz] > 0; cmd_vel rate (the thesis' hardware rate)
 pose_timeout_s: 0.5          # [s] > 0; closed loop: no pose younger than this (by its stamp) -> zero velocity, state stale_pose; intermittent: a request unanswered this long
+clock_back_tolerance_s: 0.1  # [s] >= 0; the clock stepping back by up to this holds the reference (zero velocity until it passes the old time again); more: reset, the run restarts
 heartbeat_timeout_s: 0.5     # [s] > 0; intermittent: no link heartbeat (heartbeat_topic) this long -> dead link: zero velocity, state stale_pose, until heartbeats return and a fresh measurement arrives
 odom_timeout_s: 0.5          # [s] > 0; open loop: no robot odometry (odom_topic) this long -> dead link: zero velocity, state stale_pose, until odometry returns
 history_s: 3.0               # [s] > 0; command history kept for age compensation; must be > pose_timeout_s + one period

@@ -47,6 +47,9 @@
   <arg name="_mocap_seed" value="$(eval int(arg('seed')) + 1)"/>
   <arg name="_link_seed" value="$(eval int(arg('seed')) + 2)"/>
   <arg name="_assumed_delay" value="$(eval float(arg('delay')) + float(arg('jitter')) + 1.0 / float(arg('mocap_rate')) + 0.02)"/>
+  <!-- pose_timeout_s must exceed delay_s (the executor refuses it otherwise): unless given, it is
+       executor.yaml's 0.5 s, or delay_s + 0.25 s when that is larger (a long link delay) -->
+  <arg name="_pose_timeout" value="$(eval arg('pose_timeout') if arg('pose_timeout') != '' else ('' if float(arg('_assumed_delay')) + 0.25 &lt;= 0.5 else '%.3f' % (float(arg('_assumed_delay')) + 0.25)))"/>
   <arg name="_assumed_noise_v" value="$(eval max(float(arg('noise_v')), 0.01))"/>
   <arg name="_assumed_noise_w" value="$(eval max(float(arg('noise_w')), 0.1))"/>
 
@@ -102,10 +105,11 @@
       heading_source: "$(arg heading_source)"
       output_dir: "$(arg output_dir)"
       delay_s: $(arg _assumed_delay)
+      link_delay_s: $(arg delay)
       noise_v_max_mps: $(arg _assumed_noise_v)
       noise_w_max_radps: $(arg _assumed_noise_w)
     </rosparam>
-    <rosparam if="$(eval arg('pose_timeout') != '')" subst_value="true">pose_timeout_s: $(arg pose_timeout)</rosparam>
+    <rosparam if="$(eval arg('_pose_timeout') != '')" subst_value="true">pose_timeout_s: $(arg _pose_timeout)</rosparam>
     <rosparam subst_value="true">$(arg executor_extra)</rosparam>
   </node>
 

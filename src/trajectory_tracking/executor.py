@@ -49,6 +49,14 @@ from typing import Any, Deque, Dict, List, Mapping, Optional, Sequence, Tuple, U
 
 import numpy as np
 
+from trajectory_tracking.clock_coherence import (
+    HOLD,
+    RESET,
+    PoseAgeMonitor,
+    check_delay_coherence,
+    classify_backward_step,
+    waiting_reason,
+)
 from trajectory_tracking.control import admissible_km, continuous_control, tune_gains
 from trajectory_tracking.errors import (ParameterError, TrackingError, TrajectoryError, TrajectoryTooFastError,
                                         require)
@@ -272,9 +280,17 @@ class ExecutorParams:
         noise_v_max_mps: assumed actuation-noise bound ``n̄_v`` [m/s] (3.1), ``>= 0``.
         noise_w_max_radps: assumed actuation-noise bound ``n̄_w`` [rad/s] (3.1), ``>= 0``.
         delay_s: assumed worst age ``δ`` [s] of a pose when it is used (link delay plus one
-            motion-capture period) for the heading-error bound (3.3) in the bound (3.8), ``>= 0``.
+            motion-capture period) for the heading-error bound (3.3) in the bound (3.8), ``>= 0``;
+            below ``pose_timeout_s`` and at least ``link_delay_s``
+            (:mod:`trajectory_tracking.clock_coherence`).
+        link_delay_s: the link's configured delay [s], ``>= 0`` (the launch passes it): the
+            clock-offset estimate subtracts it from the smallest pose age.
+        clock_offset_tolerance_s: a clock offset between the pose stamps and this clock larger than
+            this is warned about [s], ``> 0``.
         rate_hz: command rate [Hz], ``> 0``.
         pose_timeout_s: a pose older than this is stale [s], ``> 0``.
+        clock_back_tolerance_s: the clock stepping back by up to this holds the reference (zero
+            velocity until it passes the old time again) instead of restarting the run [s], ``>= 0``.
         heartbeat_timeout_s: intermittent mode: no link heartbeat for this long is a dead link
             (zero velocity) [s], ``> 0`` (:mod:`trajectory_tracking.liveness`).
         odom_timeout_s: open loop: no robot odometry for this long is a dead link [s], ``> 0``.
@@ -316,8 +332,11 @@ class ExecutorParams:
     noise_v_max_mps: float = 0.01
     noise_w_max_radps: float = 0.1
     delay_s: float = 0.12
+    link_delay_s: float = 0.0
+    clock_offset_tolerance_s: float = 0.05
     rate_hz: float = 120.0
     pose_timeout_s: float = 0.5
+    clock_back_tolerance_s: float = 0.1
     heartbeat_timeout_s: float = 0.5
     odom_timeout_s: float = 0.5
     segment_pause_s: float = 1.0
@@ -404,6 +423,12 @@ class ExecutorParams:
         require(_finite(self.rate_hz) and self.rate_hz > 0, "rate_hz", f"must be > 0, got {self.rate_hz!r}")
         require(_finite(self.pose_timeout_s) and self.pose_timeout_s > 0, "pose_timeout_s",
                 f"must be > 0, got {self.pose_timeout_s!r}")
+        for name, strict in (("link_delay_s", False), ("clock_back_tolerance_s", False),
+                             ("clock_offset_tolerance_s", True)):
+            val = getattr(self, name)
+            require(_finite(val) and (val > 0 if strict else val >= 0), name,
+                    f"must be {'>' if strict else '>='} 0, got {val!r}")
+        check_delay_coherence(self.delay_s, self.pose_timeout_s, self.link_delay_s)
         for name in ("heartbeat_timeout_s", "odom_timeout_s"):
             val = getattr(self, name)
             require(_finite(val) and val > 0, name, f"must be > 0, got {val!r}")
@@ -497,6 +522,7 @@ class _Counters:
     limit_violations: int = 0
     stale_events: int = 0
     time_resets: int = 0
+    clock_holds: int = 0
     internal_errors: int = 0
 
     @property
@@ -566,6 +592,12 @@ class Executor:
         self._ref_v: List[List[float]] = []
         self._ref_i = 0
         self._max_ticks_kept = 4 * int(params.rate_hz * params.history_s) + 16
+        self.pose_ages = PoseAgeMonitor(params.pose_timeout_s, params.link_delay_s,
+                                        params.clock_offset_tolerance_s)  # clock_coherence
+        self._clock_hold: Optional[str] = None  # the reason while a small backward clock step holds
+        self.log.append(f"delays: a pose is used up to delay_s = {params.delay_s:g} s old and stale after"
+                        f" pose_timeout_s = {params.pose_timeout_s:g} s;"
+                        f" link_delay_s = {params.link_delay_s:g} s")
         self.liveness = Liveness(params.mode, params.heartbeat_timeout_s, params.odom_timeout_s)
         self._reset_state()
         if trajectory is not None:
@@ -802,6 +834,9 @@ class Executor:
         if not finite:
             self.counters.rejected_nonfinite += 1
             return False
+        note = self.pose_ages.on_pose(stamp_s, now_s)  # too old on arrival, clock offset
+        if note is not None:
+            self.log.append(note)
         if self._pose is not None and stamp_s <= self._pose.stamp:
             self.counters.rejected_out_of_order += 1
             return False
@@ -962,12 +997,37 @@ class Executor:
         return True, "starting"
 
     # ------------------------------------------------------------------ the command
+    def _waiting_reason(self) -> str:
+        """Why no pose is usable yet: the counts per reason (clock_coherence.waiting_reason)."""
+        c = self.counters
+        rejections = {f.name: getattr(c, f.name) for f in fields(c) if f.name.startswith("rejected_")}
+        rejections.update({f"rejected_{r}": n for r, n in getattr(c, "gated", {}).items()})
+        return waiting_reason(c.poses_received, rejections, self.pose_ages.too_old, self.pose_ages.last_age,
+                              self.params.pose_timeout_s)
+
     def _check_clock(self, now: float) -> bool:
-        """Reset when the clock moved backwards; return True when it did."""
-        if self._last_now is not None and now < self._last_now - BACKWARDS_TOLERANCE_S:
-            self.reset(f"clock moved backwards by {self._last_now - now:.3f} s")
+        """Hold or reset when the clock moved backwards; return True when it did (zero velocity).
+
+        Back by at most ``clock_back_tolerance_s``: hold (trajectory time, history and state
+        kept) until the clock passes the old time again; back by more: reset.
+        """
+        kind, back = classify_backward_step(self._last_now, now, BACKWARDS_TOLERANCE_S,
+                                            self.params.clock_back_tolerance_s)
+        if kind == RESET:
+            self._clock_hold = None
+            self.reset(f"clock moved backwards by {back:.3f} s (> clock_back_tolerance_s ="
+                       f" {self.params.clock_back_tolerance_s:g} s)")
             self._last_now = now
             return True
+        if kind == HOLD:
+            if self._clock_hold is None:
+                self.counters.clock_holds += 1
+                self.log.append(f"clock stepped back by {back:.3f} s (<= clock_back_tolerance_s ="
+                                f" {self.params.clock_back_tolerance_s:g} s): zero velocity, the reference"
+                                f" held until the clock passes {self._last_now:.3f} s again")
+            self._clock_hold = f"clock stepped back: holding until {self._last_now:.3f} s"
+            return True
+        self._clock_hold = None
         if self._last_now is None or now > self._last_now:
             self._last_now = now
         return False
@@ -990,7 +1050,7 @@ class Executor:
         if self.state == "error":
             return self._out(0.0, 0.0, None, self.reason, now_s)
         if jumped:
-            return self._out(0.0, 0.0, None, self.reason, now_s)
+            return self._out(0.0, 0.0, None, self._clock_hold or self.reason, now_s)
         try:
             return self._command(now_s)
         except Exception as exc:  # a bug must stop the robot, not crash the loop
@@ -1009,7 +1069,7 @@ class Executor:
                 need_pose = not (p.mode == "open_loop" and self._start_requested)
                 have_pose = self._pose is not None and (now - self._pose.stamp) <= p.pose_timeout_s
                 if need_pose and not have_pose:
-                    self.state, self.reason = "waiting", "waiting for a first pose"
+                    self.state, self.reason = "waiting", self._waiting_reason()
                     request = p.mode == "intermittent" and self._request_due(now)
                 elif p.start_on == "service" and not self._start_requested:
                     self.state, self.reason = "ready", "ready: call the start service"
@@ -1454,11 +1514,15 @@ class Executor:
             "velocity_limit_violations": c.limit_violations,
             "stale_events": c.stale_events,
             "time_resets": c.time_resets,
+            "clock_holds": c.clock_holds,
+            "rejected_future": c.rejected_future,
+            "rejected_other": c.rejected_other,
             "internal_errors": c.internal_errors,
             "rate_hz": self.params.rate_hz,
         }
         st.update(self.liveness.status())
         st = _jsonable(st)
+        st.update(self.pose_ages.status())  # poses_too_old, last_pose_age_s, clock_offset_s
         st.update(self._status_params)  # constant part (STATUS_PARAMS), built once in __init__
         return st
 

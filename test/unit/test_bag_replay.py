@@ -125,7 +125,9 @@ def test_replay_after_the_clock_jumps_back(name: str) -> None:
     first = replay(bag, params, traj, t_max=t_max, executor=ex)
     assert first.summary()["running_ticks"] > 500
     second = replay(bag, params, traj, t_max=t_max, executor=ex)
-    assert ex.counters.time_resets >= 1
+    # the original executor saw the clock go back (the replay goes on in copies of it): a reset,
+    # or a hold when the step was within clock_back_tolerance_s
+    assert ex.counters.time_resets + ex.counters.clock_holds >= 1
     s = second.summary()
     tol = TOLERANCES[side["case"]["mode"]]
     assert s["running_ticks"] > 500, s

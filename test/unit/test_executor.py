@@ -831,7 +831,7 @@ def test_rolling_stats_percentiles_at_once() -> None:
 
 @pytest.mark.ros
 @pytest.mark.parametrize("params,want", [
-    ({"~cmd_vel_topic": 5}, "~cmd_vel_topic: must be a non-empty string"),
+    ({"~cmd_vel_topic": 5}, "~cmd_vel_topic: must be a non-empty legal ROS topic name"),
     ({"~k": -1.0}, "k: must be > 0"),
     ({"~catchup_s": -1.0}, "~catchup_s: must be >= 0"),
 ])

@@ -407,7 +407,7 @@ class ExecutorNode:
         for line in self.ex.pop_log():
             if line.startswith("error"):
                 rospy.logerr("executor: %s", line)
-            elif "WARNING" in line or line.startswith(("stale", "reset", "clock", "pose gate")):
+            elif "WARNING" in line or line.startswith(("stale", "reset", "clock", "clock", "pose gate")):
                 rospy.logwarn("executor: %s", line)
             else:
                 rospy.loginfo("executor: %s", line)
@@ -493,12 +493,11 @@ class ExecutorNode:
         timer.shutdown()
 
     def _time_backwards(self) -> None:
-        rospy.logwarn("executor: ROS time moved backwards: zero velocity, executor reset")
-        with self.lock:
-            self.ex.reset("ROS time moved backwards")
+        # the executor decides at the next command (Executor._check_clock): a step back by up to
+        # clock_back_tolerance_s holds the reference (zero velocity), a larger one resets it
+        rospy.logdebug("executor: ROS time moved backwards (rospy.Rate): the next command decides")
         self.publish_zero(1)
         self.last_status = self.last_ref = self.last_markers = -1e9
-        self._drain_log()
 
     def _loop_error(self, exc: Exception) -> None:
         rospy.logerr_throttle(1.0, "executor: error in the command loop (zero velocity): %s: %s",
