@@ -22,6 +22,7 @@
   <arg name="sim" default="true" doc="also record the simulator's ground truth (odom, tf)"/>
   <arg name="markers" default="true" doc="also record executor/markers (for RViz on replay)"/>
   <arg name="extra_topics" default="" doc="more topics, space separated"/>
+  <arg name="chunksize" default="32" doc="rosbag record --chunksize [KB]: bounds what a kill -9 of the recorder loses (the chunk not yet written: at most about 0.3 s of a simulated run at 32 KB, measured; 768, rosbag's default, lost 1.7-2.8 s; see docs/README_bags.md)"/>
   <arg name="record_args" default="" doc="more rosbag record options, e.g. --bz2 or --duration=20 (not --lz4: Debian's recorder wrote unreadable multi-chunk LZ4 bags here)"/>
 
   <arg name="_sim_topics" value="$(eval '/odom /tf' if arg('sim') else '')"/>
@@ -32,7 +33,7 @@
        that file. bash gets: $0 = bag_dir, $1 = prefix, then the node's command line. -->
   <node pkg="rosbag" type="record" name="$(anon record)" output="screen"
         launch-prefix="bash -c 'mkdir -p &quot;$0&quot; &amp;&amp; f=&quot;$0/$1_`date +%Y-%m-%d-%H-%M-%S`.bag&quot; &amp;&amp; echo &quot;record: writing $f&quot; &amp;&amp; shift &amp;&amp; exec &quot;$@&quot; -O &quot;$f&quot;' &quot;$(arg bag_dir)&quot; &quot;$(arg prefix)&quot;"
-        args="$(arg record_args)
+        args="--chunksize=$(arg chunksize) $(arg record_args)
               /cmd_vel
               /vrpn_client_node/zb/pose /vrpn_client_node/zc/pose
               /link/zb/pose /link/zc/pose /link/request /link/transmissions

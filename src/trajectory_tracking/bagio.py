@@ -314,10 +314,73 @@ def _open_reader(path: str) -> Any:
     except Exception as exc:  # rosbags raises ReaderError, but also struct/OSError on garbage
         hint = ""
         if path.endswith(".active") or "index" in str(exc).lower():
-            hint = "; an interrupted recording: `rosbag reindex` it first"
+            hint = f"; an interrupted recording, not indexed: `rosbag reindex {path}` first"
         why = f"{type(exc).__name__}: {exc}"
         raise BagUnreadableError(f"{path}: not a readable ROS 1 bag ({why}){hint}") from None
     return reader
+
+
+REINDEX_TIMEOUT_S = 600.0
+"""Longest ``rosbag reindex`` of :func:`reindexed_copy` [s]."""
+
+
+def is_unindexed(path: PathLike) -> bool:
+    """Whether ``path`` is a ROS 1 bag without its index: an interrupted recording (``.bag.active``).
+
+    ``rosbag record`` writes the index when it closes the bag; a recorder killed (SIGKILL, a
+    crash, power) leaves ``NAME.bag.active`` without it, and everything but its last unwritten
+    chunk (``--chunksize``, see ``launch/record.launch``) can be recovered by ``rosbag reindex``.
+    """
+    p = Path(path)
+    if not p.is_file():
+        return False
+    reader = _serde().Reader(p)
+    try:
+        reader.open()
+    except Exception as exc:
+        why = str(exc).lower()
+        return "not indexed" in why or (p.name.endswith(".active") and "index" in why)
+    reader.close()
+    return False
+
+
+def reindexed_copy(path: PathLike, workdir: PathLike) -> Path:
+    """Copy the unindexed bag ``path`` into ``workdir`` and ``rosbag reindex`` the copy.
+
+    The original is left as it is. Needs ROS 1's ``rosbag`` command (``rosbags``, the library
+    the rest of this module uses, reads only indexed bags).
+
+    Args:
+        path: the unindexed bag (e.g. ``run_....bag.active``).
+        workdir: an existing directory for the copy (a temporary one).
+
+    Returns:
+        The reindexed copy.
+
+    Raises:
+        BagUnreadableError: ``rosbag`` is not available or failed, naming the command to run.
+    """
+    import shutil
+    import subprocess
+
+    src = Path(path)
+    how = (f"reindex it with `rosbag reindex {src}` (ROS 1; it keeps the original as *.orig.active),"
+           " then report it")
+    exe = shutil.which("rosbag")
+    if exe is None:
+        raise BagUnreadableError(f"{src}: an interrupted recording, not indexed (no `rosbag` here to"
+                                 f" reindex a copy): {how}")
+    dst = Path(workdir) / (src.name if src.name.endswith((".bag", ".active")) else src.name + ".bag")
+    shutil.copyfile(src, dst)
+    try:
+        done = subprocess.run([exe, "reindex", str(dst)], capture_output=True, text=True,
+                              timeout=REINDEX_TIMEOUT_S, check=False)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise BagUnreadableError(f"{src}: `rosbag reindex` of a copy failed ({exc}): {how}") from None
+    if done.returncode != 0:
+        last = (done.stderr or done.stdout).strip().splitlines()[-1:] or ["no output"]
+        raise BagUnreadableError(f"{src}: `rosbag reindex` of a copy failed ({last[0]}): {how}")
+    return dst
 
 
 @contextlib.contextmanager

@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import tempfile
 from pathlib import Path
 from typing import Callable, List, Optional
 
@@ -87,6 +88,15 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _default_out(bag_path: Path) -> Path:
+    """The default output directory: next to the bag, its name without ``.bag`` (or ``.bag.active``)."""
+    name = bag_path.name
+    for suffix in (".bag.active", ".active", ".bag"):
+        if name.endswith(suffix) and len(name) > len(suffix):
+            return bag_path.with_name(name[: -len(suffix)])
+    return bag_path.with_suffix("")
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     """Run the command; see the module docstring."""
     args = common.parse_args(build_parser(), argv)
@@ -104,9 +114,19 @@ def main(argv: Optional[List[str]] = None) -> int:
         pose_topic=bagio.normalize_topic(args.pose_topic),
     )
     bag_path = Path(args.bag)
-    out = Path(args.out) if args.out else bag_path.with_suffix("")
+    out = Path(args.out) if args.out else _default_out(bag_path)
+    with tempfile.TemporaryDirectory(prefix="report_") as tmp:
+        try:
+            read_path = bag_path
+            if bagio.is_unindexed(bag_path):  # an interrupted recording (.bag.active)
+                read_path = bagio.reindexed_copy(bag_path, tmp)
+                if not args.quiet:
+                    print(f"note: {bag_path} is not indexed (an interrupted recording): reading a reindexed"
+                          f" copy (`rosbag reindex`); the file itself is left as it is")
+            bag = rp.load_bag(read_path, params)
+        except common.INPUT_ERRORS as exc:
+            return common.report(exc)
     try:
-        bag = rp.load_bag(bag_path, params)
         rep = rp.analyse(bag, params)
         metrics_path = rp.write_metrics(rep, out / "metrics.json")
         figures = [] if args.no_figures else rp.write_figures(rep, out, title=bag_path.name)
