@@ -155,11 +155,11 @@ class PoseAgeMonitor:
         return self._ages[0][1] - self.link_delay_s
 
     def status(self) -> Dict[str, Optional[float]]:
-        """The status keys ``poses_too_old``, ``last_pose_age_s``, ``clock_offset_s``,
-        ``clock_offset_warnings``.
+        """The status keys of the pose ages and the clock offset.
 
         Returns:
-            Those keys, JSON-able (``None`` for what is not known yet).
+            ``poses_too_old``, ``last_pose_age_s``, ``clock_offset_s``, ``clock_offset_warnings``:
+            JSON-able (``None`` for what is not known yet).
         """
         off = self.offset()
         return {
