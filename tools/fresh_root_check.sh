@@ -14,6 +14,8 @@
 # Usage (root): bash tools/fresh_root_check.sh [--keep]   (--keep: leave the root for inspection)
 # Closing line: "fresh-check: make test in a fresh Debian 12 root: <its closing line> (exit N)".
 set -euo pipefail
+# the whole script is one function, read before it runs: editing this file during a run is safe
+main() {
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 keep=0
 [ "${1:-}" = "--keep" ] && keep=1
@@ -70,10 +72,11 @@ mnt bind /dev "$rootfs/dev"
 mnt devpts devpts "$rootfs/dev/pts" newinstance,ptmxmode=0666
 mnt tmpfs tmpfs "$rootfs/dev/shm" mode=1777
 mnt tmpfs tmpfs "$rootfs/tmp" mode=1777
-# /etc/hosts as every Debian installation (and container) has it; mmdebstrap leaves none, and
-# without it "localhost" (every ROS master URI here) does not resolve
-[ -s "$rootfs/etc/hosts" ] || printf '127.0.0.1\tlocalhost\n::1\t\tlocalhost ip6-localhost ip6-loopback\n' \
-  > "$rootfs/etc/hosts"
+# /etc/hosts as the Debian installer writes it (localhost, and this host's name on 127.0.1.1);
+# mmdebstrap leaves none, and ROS needs both: master URIs name localhost, nodes their host name
+# (the chroot shares this machine's host name)
+[ -s "$rootfs/etc/hosts" ] || printf '127.0.0.1\tlocalhost\n127.0.1.1\t%s\n::1\t\tlocalhost ip6-localhost ip6-loopback\n' \
+  "$(hostname 2>/dev/null || cat /proc/sys/kernel/hostname)" > "$rootfs/etc/hosts"
 # name resolution for apt and pip inside (the host's resolver, copied at run time)
 cp -L /etc/resolv.conf "$rootfs/etc/resolv.conf" 2>/dev/null || true
 # a network that intercepts TLS needs the CAs the host trusts locally: copied at run time (never
@@ -93,7 +96,9 @@ rc=$?
 set -e
 tail -40 "$work/make_test.log"
 cp "$work/make_test.log" /var/tmp/tt-fresh-make-test.log
-closing="$(grep -E '^make test: [0-9]+ passed, [0-9]+ failed' "$work/make_test.log" | tail -1)"
+closing="$(grep -E '^make test: [0-9]+ passed, [0-9]+ failed' "$work/make_test.log" | tail -1 || true)"
 echo "fresh-check: full log /var/tmp/tt-fresh-make-test.log; make test took $(( $(date +%s) - t1 )) s"
 echo "fresh-check: make test in a fresh Debian 12 root: ${closing:-no closing line} (exit $rc)"
 exit "$rc"
+}
+main "$@"
