@@ -58,8 +58,13 @@ from trajectory_tracking.clock_coherence import (
     waiting_reason,
 )
 from trajectory_tracking.control import admissible_km, continuous_control, tune_gains
-from trajectory_tracking.errors import (ParameterError, TrackingError, TrajectoryError, TrajectoryTooFastError,
-                                        require)
+from trajectory_tracking.errors import (
+    ParameterError,
+    TrackingError,
+    TrajectoryError,
+    TrajectoryTooFastError,
+    require,
+)
 from trajectory_tracking.gates import LimitsWarner, PoseGate, PoseGateParams, start_refusal, validate_gates
 from trajectory_tracking.intermittent import IntermittentPolicy, optimal_u
 from trajectory_tracking.liveness import Liveness

@@ -274,10 +274,10 @@ class PoseGate:
                 dth = abs(math.remainder(theta - last[3], 2.0 * math.pi))
                 allowed = float(jump_allowance(dt, p.w_max_radps, p.jump_turn_margin_radps, p.jump_noise_rad))
                 if dth > allowed:
-                    return self._refuse("jump", f"heading turned {dth:.3f} rad in {dt:.3f} s since the last "
-                                        f"accepted pose, allowed {allowed:.3f} rad ((w_max {p.w_max_radps:g} + "
-                                        f"jump_turn_margin_radps {p.jump_turn_margin_radps:g}) dt + "
-                                        f"jump_noise_rad {p.jump_noise_rad:g})")
+                    return self._refuse(
+                        "jump", f"heading turned {dth:.3f} rad in {dt:.3f} s since the last accepted pose, "
+                        f"allowed {allowed:.3f} rad ((w_max {p.w_max_radps:g} + jump_turn_margin_radps "
+                        f"{p.jump_turn_margin_radps:g}) dt + jump_noise_rad {p.jump_noise_rad:g})")
         self._last = (stamp, zb[0], zb[1], theta)
         for r in POSE_REASONS:  # an accepted pose ends every episode
             self._episode[r] = False
@@ -316,7 +316,8 @@ class PoseGate:
         self.counts[reason] += 1
         if not self._episode[reason]:
             self._episode[reason] = True
-            self.log.append(f"pose gate: pose rejected ({reason}): {text}; logged once until a pose is accepted")
+            self.log.append(f"pose gate: pose rejected ({reason}): {text}; "
+                            "logged once until a pose is accepted")
         return False
 
     def pop_log(self) -> List[str]:

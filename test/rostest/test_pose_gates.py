@@ -90,7 +90,8 @@ class PoseGates(unittest.TestCase):
         self.assertIn("starts 1e+12 m from the robot", lines[0])
         # -- 2. the real trajectory is taken
         self.publish_path(trajectory_to_path(load("circle_tb3")))
-        first = wait_until(lambda: self.cmd.first(lambda t, m: t > t_far and not is_zero_twist(m)), p["wait_s"])
+        first = wait_until(lambda: self.cmd.first(lambda t, m: t > t_far and not is_zero_twist(m)),
+                           p["wait_s"])
         self.assertIsNotNone(first, f"circle_tb3 as a Path did not start: {self.rec.status()}")
         hold(p["warmup_s"], since=first)
         st0 = self.rec.status()
@@ -99,7 +100,7 @@ class PoseGates(unittest.TestCase):
         period = 1.0 / p["bad_rate_hz"]
         t_bad = time.monotonic()
         for kind in ("frame", "arena", "flip"):
-            for i in range(n):
+            for _ in range(n):
                 real = self.mocap.last()[1]
                 msg = PoseStamped()
                 msg.header.stamp = rospy.Time.now()

@@ -231,7 +231,8 @@ def test_far_start_checked_at_the_start_when_the_pose_comes_after_the_trajectory
 def test_limits_above_the_robot_are_refused(name: str, value: float) -> None:
     with pytest.raises(ParameterError, match=f"^{name}: .*above the robot model's"):
         ExecutorParams.from_mapping({name: value})
-    assert getattr(ExecutorParams.from_mapping({name: value, "allow_limits_above_robot": True}), name) == value
+    allowed = ExecutorParams.from_mapping({name: value, "allow_limits_above_robot": True})
+    assert getattr(allowed, name) == value
     with pytest.raises(ParameterError, match="allow_limits_above_robot"):
         ExecutorParams.from_mapping({"allow_limits_above_robot": "yes"})
 

@@ -189,7 +189,8 @@ def test_a_path_starting_far_from_the_robot_is_not_sent(max_start):
     key(app, pygame.K_SPACE)
     key(app, pygame.K_SPACE)
     if max_start < 0.7:
-        assert be.sent == [] and "max_start_error_m = 0.3" in app.message and "m from the robot" in app.message
+        assert be.sent == []
+        assert "max_start_error_m = 0.3" in app.message and "m from the robot" in app.message
     else:
         assert len(be.sent) == 1
 

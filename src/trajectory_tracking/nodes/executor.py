@@ -189,7 +189,8 @@ class ExecutorNode:
                                          self._on_path, queue_size=1)
         self.srv = rospy.Service("executor/start", Trigger, self._on_start)
         self.sub_beats = [  # dead-link watchdogs: only the signals this mode watches
-            rospy.Subscriber(topic, msg_type, self._on_beat, callback_args=name, queue_size=10, tcp_nodelay=True)
+            rospy.Subscriber(topic, msg_type, self._on_beat, callback_args=name, queue_size=10,
+                             tcp_nodelay=True)
             for name, topic, msg_type in (("heartbeat", get_param(PARAMS["heartbeat_topic"]), UInt32),
                                           ("odom", get_param(PARAMS["odom_topic"]), Odometry))
             if topic and name in WATCHED[self.params.mode]]
@@ -407,7 +408,7 @@ class ExecutorNode:
         for line in self.ex.pop_log():
             if line.startswith("error"):
                 rospy.logerr("executor: %s", line)
-            elif "WARNING" in line or line.startswith(("stale", "reset", "clock", "clock", "pose gate")):
+            elif "WARNING" in line or line.startswith(("stale", "reset", "clock", "pose gate")):
                 rospy.logwarn("executor: %s", line)
             else:
                 rospy.loginfo("executor: %s", line)
