@@ -44,6 +44,9 @@ INT = "test/unit/test_intermittent.py"
 GUA = "test/unit/test_guarantees.py"
 TICK = "test/unit/test_tick_schedule.py"
 REP = "test/unit/test_report.py"
+CLK = "test/unit/test_clock_coherence.py"
+GATES = "test/unit/test_gates.py"
+LIVE = "test/unit/test_liveness.py"
 
 
 @dataclass(frozen=True)
@@ -178,8 +181,10 @@ MUTANTS: List[Mutant] = [
       "the executor's final clamp removed"),
     M("clock-nan", "executor.py", "if not math.isfinite(now_s):\n            return",
       "if False:\n            return", (EX,), True, "non-finite clock not stopped"),
-    M("clock-back", "executor.py", "if self._last_now is not None and now < self._last_now - BACKWARDS_TOLERANCE_S:",
-      "if False:", (EX,), True, "clock moving backwards ignored"),
+    M("clock-back", "clock_coherence.py", "if last_s is None or now_s >= last_s - ignore_s:",
+      "if True:", (EX, CLK), True, "clock moving backwards ignored"),
+    M("clock-hold-all", "clock_coherence.py", "return (HOLD if back <= hold_s else RESET), back",
+      "return HOLD, back", (EX, CLK), True, "a large backward step held instead of reset"),
     M("end-zero", "executor.py", "if self._tau >= seg_end:", "if self._tau >= seg_end + 1.0:", (EX,), True,
       "end of trajectory: no zero for 1 s"),
     M("arc-sign", "executor.py", "y - r * (math.cos(th1) - math.cos(th)), th1",
@@ -195,6 +200,20 @@ MUTANTS: List[Mutant] = [
     M("tick-long", "tick_schedule.py",
       "return min(max(self.deadline, soonest), self.last_tick + p.period_s + p.catchup_margin_s)",
       "return max(self.deadline, soonest)", (TICK,), True, "no longest period (T + margin)"),
+    M("rate-cap-off", "tick_schedule.py", "        if len(self.recent) < self.params.max_ticks:\n            return -math.inf",
+      "        if True:\n            return -math.inf", (TICK,), True, "no hard rate cap (any 1 s window)"),
+    M("pull-in-ahead", "tick_schedule.py", "or self.ahead_s > ON_GRID_TOLERANCE_S:",
+      "or self.ahead_s > 1.0:", (TICK,), True, "pull-ins granted ahead of the grid (rate follows poses)"),
+    # ------------------------------------------------------------------ gates.py, liveness.py
+    M("gate-frame-off", "gates.py", "if frame_id is None or not want or frame_id == want:",
+      "if True:", (GATES,), True, "frame gate off"),
+    M("gate-arena-off", "gates.py", "if bool(outside_arena(zb, p.box)):", "if False:", (GATES,), True,
+      "arena gate off"),
+    M("liveness-off", "liveness.py", "if not self.dead and silent > self.timeout_s:", "if False:",
+      (LIVE, EX), True, "heartbeat/odom watchdog never fires"),
+    M("liveness->=", "liveness.py", "if not self.dead and silent > self.timeout_s:",
+      "if not self.dead and silent >= self.timeout_s:", (LIVE, EX), True,
+      "heartbeat/odom watchdog fires at the timeout, not after it"),
     # ------------------------------------------------------------------ the node module's import
     M("node-import", "nodes/executor.py", "from __future__ import annotations\n",
       "from __future__ import annotations\nimport trajectory_tracking.no_such_module  # noqa\n", (EX,), False,
