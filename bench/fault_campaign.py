@@ -32,7 +32,9 @@ import bisect
 import json
 import math
 import os
+import random
 import re
+import signal
 import subprocess
 import sys
 import tempfile
@@ -43,7 +45,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from bench_graph import free_port
-from fault_campaign_faults import KINDS, draw
+from fault_campaign_faults import KINDS, draw, malformed_csv
 
 from trajectory_tracking import model
 from trajectory_tracking.report import LIMIT_SLACK
@@ -172,29 +174,71 @@ def check(spec, rec, run_dir):
     return out
 
 
+def write_launch(spec, run_dir):
+    """``run.launch``: sim_graph.launch with the spec's arguments (and ``/use_sim_time`` when asked)."""
+    args = dict(spec["args"])
+    if spec.get("csv_fault"):
+        csv = run_dir / "bad.csv"
+        csv.write_text(malformed_csv(spec["csv_fault"], random.Random(spec["rng"])))
+        args["trajectory"] = str(csv)
+    args.setdefault("trajectory", "circle_tb3")
+    lines = ["<launch>"]
+    if spec.get("sim_time"):
+        lines.append('  <param name="/use_sim_time" value="true"/>')
+    lines.append(f'  <include file="{ROOT}/test/launch/sim_graph.launch">')
+    lines += [f'    <arg name="{k}" value="{v}"/>' for k, v in args.items()]
+    lines += ["  </include>", '  <param name="/executor/exit_on_finish" value="false"/>', "</launch>"]
+    path = run_dir / "run.launch"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def stop_launch(launch, timeout_s=10.0):
+    """SIGINT to roslaunch (its nodes shut down), then SIGKILL to whatever is left of its group."""
+    if launch.poll() is None:
+        try:
+            os.killpg(launch.pid, signal.SIGINT)
+            launch.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            pass
+    try:
+        os.killpg(launch.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    launch.wait(5.0)
+
+
 def run_one(args, index):
+    """Run ``index``: the launch (its own master and process group), the recorder, the checks."""
     spec = draw(args.seed, index)
     run_dir = Path(args.work) / f"run_{index:04d}"
     run_dir.mkdir(parents=True, exist_ok=True)
     spec["dir"] = str(run_dir)
     (run_dir / "spec.json").write_text(json.dumps(spec))
-    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{free_port()}")
-    res_path = run_dir / "result.json"
+    port = free_port()
+    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}", ROS_LOG_DIR=str(run_dir / "log"))
+    rec_path = run_dir / "recording.json"
     t0 = time.monotonic()
-    try:
-        worker = [sys.executable, str(ROOT / "bench/fault_campaign_worker.py"), str(run_dir / "spec.json"),
-                  str(res_path)]
-        p = subprocess.run(worker, env=env, timeout=RUN_TIMEOUT_S, stdout=subprocess.PIPE,
-                           stderr=subprocess.STDOUT, start_new_session=True)
-        (run_dir / "worker.log").write_bytes(p.stdout)
-        res = json.loads(res_path.read_text())
-    except (subprocess.TimeoutExpired, OSError, ValueError) as exc:
-        res = {k: spec[k] for k in ("index", "kind", "mode", "detail", "expect")}
-        res.update({k: 0 for k in COLUMNS[1:]}, broken=1, error=f"worker: {type(exc).__name__}: {exc}")
-    res["worker_s"] = round(time.monotonic() - t0, 1)
+    with open(run_dir / "launch.log", "w") as log:
+        launch = subprocess.Popen(["roslaunch", "-p", str(port), str(write_launch(spec, run_dir))], env=env,
+                                  stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        try:
+            worker = [sys.executable, str(ROOT / "bench/fault_campaign_worker.py"),
+                      str(run_dir / "spec.json"), str(launch.pid), str(rec_path)]
+            p = subprocess.run(worker, env=env, timeout=RUN_TIMEOUT_S, stdout=subprocess.PIPE,
+                               stderr=subprocess.STDOUT, start_new_session=True)
+            (run_dir / "worker.log").write_bytes(p.stdout)
+            rec = json.loads(rec_path.read_text())
+        except (subprocess.TimeoutExpired, OSError, ValueError) as exc:
+            rec = f"recorder: {type(exc).__name__}: {exc}"
+        finally:
+            stop_launch(launch)
+    res = check(spec, rec, run_dir)
+    res["elapsed_s"] = round(time.monotonic() - t0, 1)
+    (run_dir / "result.json").write_text(json.dumps(res))
     flags = " ".join(f"{k}={res.get(k)}" for k in COLUMNS[1:] if res.get(k))
     print(f"run {index:4d} {res['kind']:<17} {res['mode']:<12} {res.get('detail', '')!s:<28} "
-          f"{res['worker_s']:5.1f} s  {flags or 'ok'} {res.get('error', '')}", flush=True)
+          f"{res['elapsed_s']:5.1f} s  {flags or 'ok'} {res.get('error', '')}", flush=True)
     return res
 
 

@@ -86,7 +86,7 @@ def draw(seed, index):
     mode = rng.choice(KINDS[kind])
     spec = {"index": index, "seed": seed, "kind": kind, "mode": mode, "args": {"mode": mode},
             "expect": "run", "line": None, "node": "executor", "inject_at_s": rng.uniform(1.0, 2.0),
-            "run_s": rng.uniform(5.0, 6.5), "params": {}, "detail": "", "rng": rng.randrange(1 << 30)}
+            "run_s": rng.uniform(4.5, 6.0), "params": {}, "detail": "", "rng": rng.randrange(1 << 30)}
     spec["args"]["seed"] = rng.randrange(1000)
     sub = getattr(_Kinds, kind)
     sub(spec, rng)

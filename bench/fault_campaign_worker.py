@@ -1,22 +1,18 @@
 #!/usr/bin/env python3
-"""One run of ``bench/fault_campaign.py``: the graph, its fault, the recording and the checks.
+"""The recorder of one run of ``bench/fault_campaign.py``: it records the graph and injects the fault.
 
-``python bench/fault_campaign_worker.py SPEC.json RESULT.json`` (inside ./rosenv, with
-ROS_MASTER_URI naming a free port): writes ``run.launch`` (test/launch/sim_graph.launch with
-the spec's arguments, and ``/use_sim_time`` when asked) into the spec's ``dir``, starts it with
-roslaunch in its own process group (its own master), records ``cmd_vel``, the usable
-measurement of the mode (the link's delivered poses without the injected bad ones, the link's
-heartbeat, the odometry), the executor's ticks and status, injects the fault (the recorder's
-node publishes the bad poses, Paths and the clock; kills and SIGSTOPs the nodes), ends the
-launch (SIGINT, then SIGKILL of the group after a timeout) and checks the invariants
-(:func:`fault_campaign.check`) on the logs and the recording.
+``python bench/fault_campaign_worker.py SPEC.json LAUNCH_PID REC.json`` (inside ./rosenv, with
+ROS_MASTER_URI naming the run's master; the campaign started the launch): records ``cmd_vel``,
+the usable measurement of the mode (the link's delivered poses without the injected bad ones,
+the link's heartbeat, the odometry), the executor's ticks and status; injects the fault (this
+node publishes the bad poses, the far Path and the simulated clock; kills and SIGSTOPs the
+nodes); writes the recording as JSON. The campaign then ends the launch and checks it.
 """
 import json
 import math
 import os
 import random
 import signal
-import subprocess
 import sys
 import threading
 import time
@@ -27,10 +23,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "test/rostest"))
 sys.path.insert(0, str(ROOT / "bench"))
 
-import fault_campaign  # noqa: E402
 import rosgraph  # noqa: E402
 import rospy  # noqa: E402
-from fault_campaign_faults import malformed_csv  # noqa: E402
 from geometry_msgs.msg import PoseStamped, Twist  # noqa: E402
 from graph_test_util import CMD_VEL, LINK_ZB, MOCAP_ZB, GraphRecorder, hold, kill_node, wait_until  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
@@ -41,24 +35,6 @@ from trajectory_tracking.nodes.planner import trajectory_to_path  # noqa: E402
 from trajectory_tracking.trajectory import Trajectory  # noqa: E402
 
 SIGNAL = {"closed_loop": LINK_ZB, "intermittent": "/link/heartbeat", "open_loop": "/odom"}
-
-
-def write_launch(spec, run_dir):
-    args = dict(spec["args"])
-    if spec.get("csv_fault"):
-        csv = run_dir / "bad.csv"
-        csv.write_text(malformed_csv(spec["csv_fault"], random.Random(spec["rng"])))
-        args["trajectory"] = str(csv)
-    args.setdefault("trajectory", "circle_tb3")
-    lines = ['<launch>']
-    if spec.get("sim_time"):
-        lines.append('  <param name="/use_sim_time" value="true"/>')
-    lines.append(f'  <include file="{ROOT}/test/launch/sim_graph.launch">')
-    lines += [f'    <arg name="{k}" value="{v}"/>' for k, v in args.items()]
-    lines += ['  </include>', '  <param name="/executor/exit_on_finish" value="false"/>', '</launch>']
-    path = run_dir / "run.launch"
-    path.write_text("\n".join(lines) + "\n")
-    return path
 
 
 class SimClock:
@@ -181,9 +157,9 @@ class Run:
     def inject_path_far(self):
         """A Path starting ``far_m`` from the robot, once a pose was accepted."""
         d = self.spec["far_m"]
-        ok = wait_until(lambda: self.rec.status().get("poses_accepted", 0) > 0, 10.0, 0.05)
+        ok = wait_until(lambda: self.rec.status().get("poses_accepted", 0) > 0, 60.0, 0.05)
         pub = rospy.Publisher("/trajectory", __import__("nav_msgs.msg").msg.Path, queue_size=1)
-        wait_until(lambda: pub.get_num_connections() > 0, 10.0, 0.05)
+        wait_until(lambda: pub.get_num_connections() > 0, 20.0, 0.05)
         far = Trajectory.from_arrays([0.0, 10.0], [[d, 0.0], [d + 0.5, 0.0]])
         pub.publish(trajectory_to_path(far))
         self.event(f"far Path published (poses accepted before: {ok})")
@@ -237,33 +213,37 @@ class Run:
                 "events": self.events}
 
 
-def stop_launch(launch, timeout_s=15.0):
-    if launch.poll() is None:
-        try:
-            os.killpg(launch.pid, signal.SIGINT)
-            launch.wait(timeout_s)
-        except subprocess.TimeoutExpired:
-            pass
+def launch_alive(pid):
+    """Whether roslaunch (``pid``, the campaign's child) still runs (not gone, not a zombie)."""
     try:
-        os.killpg(launch.pid, signal.SIGKILL)  # whatever is left of the group
-    except ProcessLookupError:
-        pass
-    launch.wait(5.0)
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except (OSError, IndexError):
+        return False
 
 
-def record(spec, launch):
+def node_died(run_dir, node):
+    """Whether roslaunch's output says ``node`` died."""
+    try:
+        text = (run_dir / "launch.log").read_text(errors="replace")
+    except OSError:
+        return False
+    return f"/scripts/{node} __name" in text and "process has died" in text
+
+
+def record(spec, pid, run_dir):
     """Waits for the master, records, injects; returns the snapshot (or an error string)."""
-    if not wait_until(lambda: rosgraph.is_master_online() or launch.poll() is not None, 30.0, 0.2):
+    if not wait_until(lambda: rosgraph.is_master_online() or not launch_alive(pid), 60.0, 0.2):
         return "the master did not come up"
     rospy.init_node("fault_campaign", disable_signals=True)
     run = Run(spec)
     clock = SimClock() if spec.get("sim_time") else None
     t_start = time.monotonic()
-    if spec["expect"] in ("refuse", "stopped"):
-        if spec["kind"] == "path_far":
-            run.inject_path_far()
-        wait_until(lambda: launch.poll() is not None, spec["run_s"] - (time.monotonic() - t_start), 0.1)
-        hold(0.5)
+    if spec["expect"] == "refuse":  # until the refusing node is gone (a loaded host: up to a minute)
+        wait_until(lambda: not launch_alive(pid) or node_died(run_dir, spec["node"]), 60.0, 0.2)
+        hold(1.0)
+    elif spec["expect"] == "stopped":
+        run.inject_path_far()
+        hold(spec["run_s"] - spec["inject_at_s"])
     else:
         first = wait_until(lambda: run.cmd.first(lambda _t, m: m.linear.x != 0.0 or m.angular.z != 0.0),
                            40.0, 0.05)
@@ -282,23 +262,14 @@ def record(spec, launch):
 
 
 def main(argv=None):
+    """``SPEC.json LAUNCH_PID OUT.json``: record the run of the launch ``LAUNCH_PID``, write the recording."""
     argv = sys.argv[1:] if argv is None else argv
     spec = json.loads(Path(argv[0]).read_text())
-    run_dir = Path(spec["dir"])
-    launch_file = write_launch(spec, run_dir)
-    env = dict(os.environ, ROS_LOG_DIR=str(run_dir / "log"))
-    with open(run_dir / "launch.log", "w") as log:
-        launch = subprocess.Popen(["roslaunch", "-p", os.environ["ROS_MASTER_URI"].rsplit(":", 1)[1],
-                                   str(launch_file)], env=env, stdout=log, stderr=subprocess.STDOUT,
-                                  start_new_session=True)
-        try:
-            rec = record(spec, launch)
-        except Exception as exc:  # a broken run is reported, never hidden
-            rec = f"recorder error: {type(exc).__name__}: {exc}"
-        finally:
-            stop_launch(launch)
-    result = fault_campaign.check(spec, rec, run_dir)
-    Path(argv[1]).write_text(json.dumps(result))
+    try:
+        rec = record(spec, int(argv[1]), Path(spec["dir"]))
+    except Exception as exc:  # a broken run is reported, never hidden
+        rec = f"recorder error: {type(exc).__name__}: {exc}"
+    Path(argv[2]).write_text(json.dumps(rec))
     rospy.signal_shutdown("done")
     return 0
 
