@@ -49,7 +49,7 @@
   <arg name="planner_args" default="" doc="extra planner command-line arguments, e.g. --screenshot /tmp/p.png"/>
 
   <arg name="executor_extra"
-       default="{trajectory: '', exit_on_finish: false, start_on: receipt, k: '$(arg k)', m: '$(arg m)'}"/>
+       default="$(eval '{trajectory: &quot;&quot;, exit_on_finish: false, start_on: receipt, k: %s, m: %s}' % (arg('k') or '&quot;&quot;', arg('m') or '&quot;&quot;'))"/>
 
   <include unless="$(arg hardware)" file="$(find trajectory_tracking)/launch/sim.launch">
     <arg name="trajectory" value=""/>
