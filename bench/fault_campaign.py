@@ -15,7 +15,9 @@ and checks every recorded command:
   ``SLACK_S`` after the last usable measurement of its mode, as received by the recorder (the
   delivered poses without the injected bad ones: pose_timeout_s, closed loop; the link heartbeat:
   heartbeat_timeout_s, intermittent; the odometry: odom_timeout_s, open loop);
-- **traceback**: "Traceback" in any node's log or roslaunch's output;
+- **traceback**: a distinct traceback through the package's code in any node's log or
+  roslaunch's output (``rospy_tb``: one of rospy's transport threads, about a peer gone; rosmaster's
+  own log is not read);
 - **bad-input line missing**: for bad input, no line (FATAL/ERROR for a refusal, else WARN or
   above) matching the fault's pattern, or for a refusal no non-zero exit of the refusing node
   (the simulated-time back step: no hold in the status, or a restart);
@@ -59,7 +61,7 @@ TIMEOUT_S = {"closed_loop": 0.5, "intermittent": 0.5, "open_loop": 0.5}
 """executor.yaml's pose_timeout_s, heartbeat_timeout_s, odom_timeout_s (a spec may override)."""
 RATE_LIMIT = math.floor(1.01 * 120 + 1e-9)
 RUN_TIMEOUT_S = 120.0
-COLUMNS = ("runs", "unsafe", "wd_miss", "tracebacks", "line_missing", "rate_over", "broken")
+COLUMNS = ("runs", "unsafe", "wd_miss", "tracebacks", "rospy_tb", "line_missing", "rate_over", "broken")
 
 
 def max_in_window(times, window_s=1.0):
@@ -125,13 +127,17 @@ def bad_input_ok(spec, logs):
 
 
 def tracebacks(logs):
-    """The distinct tracebacks in ``logs`` (a traceback is in a node's log and roslaunch's output)."""
+    """The distinct tracebacks in ``logs`` as ``(ours, last line)``.
+
+    ``ours``: a frame of the package (or of its scripts) is in it; else the traceback is rospy's
+    own, logged by its transport threads about a peer that went away (a killed or refused node).
+    """
     found = set()
     for block in logs.split("Traceback (most recent call last):")[1:]:
         lines = block.lstrip("\r\n").splitlines()
         end = next((i for i, ln in enumerate(lines) if not ln.startswith(" ")), len(lines) - 1)
         found.add("\n".join(lines[:end + 1]))
-    return sorted(found)
+    return sorted((("trajectory_tracking" in tb), tb.splitlines()[-1][:200]) for tb in found)
 
 
 def check(spec, rec, run_dir):
@@ -139,8 +145,9 @@ def check(spec, rec, run_dir):
     logs = read_logs(run_dir)
     out = {k: spec[k] for k in ("index", "kind", "mode", "detail", "expect")}
     tbs = tracebacks(logs)
-    out.update(unsafe=0, wd_miss=0, tracebacks=len(tbs), line_missing=0, rate_over=0, broken=0,
-               dir=str(run_dir), traceback_errors=[tb.splitlines()[-1][:200] for tb in tbs])
+    out.update(unsafe=0, wd_miss=0, tracebacks=sum(ours for ours, _ in tbs),
+               rospy_tb=sum(not ours for ours, _ in tbs), line_missing=0, rate_over=0, broken=0,
+               dir=str(run_dir), traceback_errors=[("" if ours else "rospy: ") + last for ours, last in tbs])
     if isinstance(rec, str):
         out.update(broken=1, error=rec)
         return out
@@ -270,7 +277,13 @@ def main(argv=None):
     ap.add_argument("--only", type=int, action="append", help="run only this index (repeatable)")
     ap.add_argument("--out", type=Path, default=Path("fault_campaign.json"), help="JSON results")
     ap.add_argument("--work", default=None, help="run directories (logs) (a temporary one)")
+    ap.add_argument("--recheck", action="store_true",
+                    help="no runs: check the recordings already in --work again (all its run_*)")
     args = ap.parse_args(argv)
+    if args.recheck:
+        dirs = sorted(Path(args.work).glob("run_*"))
+        times = [(d / "launch.log").stat().st_mtime for d in dirs if (d / "launch.log").exists()]
+        return report(args, [recheck(d) for d in dirs], max(times) - min(times) if times else 0.0)
     args.work = args.work or tempfile.mkdtemp(prefix="fault_campaign_")
     indices = args.only or list(range(args.runs))
     print(f"fault campaign: seed {args.seed}, {len(indices)} runs, {args.jobs} at a time, "
@@ -278,9 +291,27 @@ def main(argv=None):
     t0 = time.monotonic()
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         results = list(pool.map(lambda i: run_one(args, i), indices))
+    return report(args, results, time.monotonic() - t0)
+
+
+def recheck(run_dir):
+    """The verdict of a recorded run, checked again (its spec, recording.json and logs)."""
+    spec = json.loads((run_dir / "spec.json").read_text())
+    try:
+        rec = json.loads((run_dir / "recording.json").read_text())
+    except (OSError, ValueError) as exc:
+        rec = f"recorder: {type(exc).__name__}: {exc}"
+    res = check(spec, rec, run_dir)
+    old = json.loads((run_dir / "result.json").read_text()) if (run_dir / "result.json").exists() else {}
+    res["elapsed_s"] = old.get("elapsed_s")
+    return res
+
+
+def report(args, results, elapsed_s):
+    """Print the table and the totals, write the JSON; 1 when an invariant failed."""
     text, rows, total = table(results)
     print(text)
-    print(f"{len(results)} runs in {(time.monotonic() - t0) / 60:.1f} min; "
+    print(f"{len(results)} runs in {elapsed_s / 60:.1f} min; "
           f"unsafe commands {total['unsafe']}, "
           f"watchdog misses {total['wd_miss']} (limit timeout + {PERIOD_S * 1e3:.1f} ms + slack "
           f"{SLACK_S * 1e3:g} ms)", flush=True)

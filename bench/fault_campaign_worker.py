@@ -194,7 +194,7 @@ class Run:
     def inject(self, clock):
         """The run's fault."""
         kind = self.spec["kind"]
-        if kind.startswith("pose_") and kind != "pose_burst":
+        if kind in ("pose_frame", "pose_far", "pose_flip", "pose_other_robot"):
             self.inject_poses()
         elif kind == "pose_burst":
             self.inject_burst()
