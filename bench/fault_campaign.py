@@ -86,7 +86,11 @@ def unsafe_commands(cmds, refused):
 
 
 def watchdog_misses(cmds, signals, limit_s):
-    """Non-zero commands received more than ``limit_s`` after the last usable measurement."""
+    """Non-zero commands received more than ``limit_s`` after the last usable measurement.
+
+    Returns:
+        (their count, the largest age of the last measurement at a non-zero command [s]).
+    """
     sig = sorted(signals)
     miss, worst = 0, 0.0
     for c in cmds:
@@ -94,9 +98,8 @@ def watchdog_misses(cmds, signals, limit_s):
             continue
         i = bisect.bisect_right(sig, c[0])
         age = c[0] - sig[i - 1] if i else math.inf
-        if age > limit_s:
-            miss += 1
-            worst = max(worst, age)
+        miss += age > limit_s
+        worst = max(worst, age)
     return miss, worst
 
 
@@ -311,6 +314,11 @@ def report(args, results, elapsed_s):
     """Print the table and the totals, write the JSON; 1 when an invariant failed."""
     text, rows, total = table(results)
     print(text)
+    for mode in sorted({r["mode"] for r in results}):
+        ages = [r.get("wd_worst_age_s") for r in results if r["mode"] == mode]
+        ages = [a for a in ages if a is not None and math.isfinite(a)]
+        print(f"{mode}: oldest measurement at a non-zero command {max(ages, default=0.0) * 1e3:.0f} ms "
+              f"(limit {(TIMEOUT_S[mode] + PERIOD_S + SLACK_S) * 1e3:.0f} ms)")
     print(f"{len(results)} runs in {elapsed_s / 60:.1f} min; "
           f"unsafe commands {total['unsafe']}, "
           f"watchdog misses {total['wd_miss']} (limit timeout + {PERIOD_S * 1e3:.1f} ms + slack "
