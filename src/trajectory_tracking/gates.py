@@ -154,6 +154,9 @@ def validate_gates(p: Any, robot: RobotLimits = BURGER) -> None:
 class PoseGateParams:
     """The pose gates' parameters (same names as the executor's, see ``config/executor.yaml``).
 
+    No defaults here: the executor's parameters (``ExecutorParams``) hold them, once; build with
+    :meth:`from_object`.
+
     Attributes:
         frame_id: expected ``header.frame_id`` of the poses; ``""``: any frame.
         arena_x_min_m: arena box, x lower bound [m].
@@ -171,20 +174,20 @@ class PoseGateParams:
         w_max_radps: the robot's ``w_max`` [rad/s].
     """
 
-    frame_id: str = "world"
-    arena_x_min_m: float = -5.0
-    arena_x_max_m: float = 5.0
-    arena_y_min_m: float = -5.0
-    arena_y_max_m: float = 5.0
-    jump_speed_margin_mps: float = 0.25
-    jump_noise_m: float = 0.05
-    jump_turn_margin_radps: float = 2.0
-    jump_noise_rad: float = 0.3
-    zc_distance_tolerance_m: float = 0.02
-    zc_heading_tolerance_rad: float = 0.5
-    l_m: float = 0.0476
-    v_max_mps: float = 0.22
-    w_max_radps: float = 2.84
+    frame_id: str
+    arena_x_min_m: float
+    arena_x_max_m: float
+    arena_y_min_m: float
+    arena_y_max_m: float
+    jump_speed_margin_mps: float
+    jump_noise_m: float
+    jump_turn_margin_radps: float
+    jump_noise_rad: float
+    zc_distance_tolerance_m: float
+    zc_heading_tolerance_rad: float
+    l_m: float
+    v_max_mps: float
+    w_max_radps: float
 
     @classmethod
     def from_object(cls, obj: Any) -> PoseGateParams:

@@ -175,7 +175,7 @@ def test_defaults_pass_a_robot_at_its_limits_with_noise_at_240_and_10_hz() -> No
     """The gates' defaults do not reject a Burger at full v and w, 1 mm mocap noise, any rate."""
     rng = np.random.default_rng(3)
     for rate in (10.0, 120.0, 240.0):
-        gate = PoseGate(PoseGateParams())
+        gate = PoseGate(PoseGateParams.from_object(ExecutorParams()))
         x = y = th = 0.0
         dt = 1.0 / rate
         for i in range(int(20 * rate)):
