@@ -14,7 +14,8 @@ and checks every recorded command:
 - **watchdog miss**: a non-zero command received more than timeout + one period (1/120 s) +
   ``SLACK_S`` after the last usable measurement of its mode, as received by the recorder (the
   delivered poses without the injected bad ones: pose_timeout_s, closed loop; the link heartbeat:
-  heartbeat_timeout_s, intermittent; the odometry: odom_timeout_s, open loop);
+  heartbeat_timeout_s, intermittent; the odometry: odom_timeout_s, open loop); a measurement
+  received up to ``REORDER_S`` after the command counts as before it (two connections);
 - **traceback**: a distinct traceback through the package's code in any node's log or
   roslaunch's output (``rospy_tb``: one of rospy's transport threads, about a peer gone; rosmaster's
   own log is not read);
@@ -57,6 +58,10 @@ PERIOD_S = 1.0 / 120.0
 SLACK_S = 0.1
 """Receipt-time slack of the watchdog check [s]: two loaded cores (7 sessions) freeze processes
 for up to ~150 ms; the recorder's receipt times of commands and measurements carry that."""
+REORDER_S = 0.05
+"""A measurement received up to this long after a command may be the one the command came from
+[s]: the recorder receives both over separate connections (measured: 4.6 ms, the first command
+after a SIGCONT of the mocap)."""
 TIMEOUT_S = {"closed_loop": 0.5, "intermittent": 0.5, "open_loop": 0.5}
 """executor.yaml's pose_timeout_s, heartbeat_timeout_s, odom_timeout_s (a spec may override)."""
 RATE_LIMIT = math.floor(1.01 * 120 + 1e-9)
@@ -96,7 +101,7 @@ def watchdog_misses(cmds, signals, limit_s):
     for c in cmds:
         if all(x == 0.0 for x in c[1:]):
             continue
-        i = bisect.bisect_right(sig, c[0])
+        i = bisect.bisect_right(sig, c[0] + REORDER_S)
         age = c[0] - sig[i - 1] if i else math.inf
         miss += age > limit_s
         worst = max(worst, age)
