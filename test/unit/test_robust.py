@@ -46,6 +46,16 @@ def test_robust_bound_constants_by_hand() -> None:
     assert b.asymptote_in_linear_region
 
 
+def test_c2_grows_with_the_square_of_the_reference_speed() -> None:
+    # at v_r = 1 m/s (the set above) v_r and v_r² agree: c2 by hand at v_r = 0.22 and 6 m/s
+    # (the Burger's top speed and the thesis' lane change), c2 = (4 v_r² / α²) sin²(θ_e/2) + η / β²
+    for v_r in (0.22, 6.0):
+        b = RobustBound(**{**PARAMS, "v_r_max": v_r})
+        a2 = HAND["c1"] / 4  # α² = β² = c1 / 4
+        want = 4 * v_r**2 / a2 * math.sin(0.1) ** 2 + HAND["eta"] / a2
+        assert b.c2 == pytest.approx(want, rel=1e-12), v_r
+
+
 @pytest.mark.parametrize("e0", [4.0, 3.5, 3.0, 2.0, 1.2])
 def test_bound_monotone_to_asymptote(e0: float) -> None:
     b = RobustBound(**PARAMS)
