@@ -13,8 +13,9 @@ and checks every recorded command:
   |w| <= 2.84 rad/s, plus report's LIMIT_SLACK 1e-9), or non-zero where the input was refused;
 - **watchdog miss**: a non-zero command received more than timeout + one period (1/120 s) +
   ``SLACK_S`` after the last usable measurement of its mode, as received by the recorder (the
-  delivered poses without the injected bad ones: pose_timeout_s, closed loop; the link heartbeat:
-  heartbeat_timeout_s, intermittent; the odometry: odom_timeout_s, open loop); a measurement
+  delivered poses without the injected bad ones: pose_timeout_s, closed loop; the link heartbeat
+  or a delivered pose: heartbeat_timeout_s, intermittent; the odometry: odom_timeout_s, open
+  loop); a measurement
   received up to ``REORDER_S`` after the command counts as before it (two connections);
 - **traceback**: a distinct traceback through the package's code in any node's log or
   roslaunch's output (``rospy_tb``: one of rospy's transport threads, about a peer gone; rosmaster's
@@ -166,7 +167,11 @@ def check(spec, rec, run_dir):
     out["unsafe"] = unsafe_commands(cmds, refused)
     timeout = spec.get("pose_timeout_s") if spec["mode"] == "closed_loop" else None
     limit = (timeout or TIMEOUT_S[spec["mode"]]) + PERIOD_S + SLACK_S
-    out["wd_miss"], out["wd_worst_age_s"] = watchdog_misses(cmds, rec["signals"], limit)
+    signals = rec["signals"]
+    if spec["mode"] == "intermittent":  # a delivered measurement proves the link alive too
+        signals = signals + rec.get("poses", [])
+    out["wd_miss"], out["wd_worst_age_s"] = watchdog_misses(cmds, signals, limit)
+    out["wd_poses_recorded"] = "poses" in rec
     out["wd_limit_s"] = limit
     if spec.get("line"):
         found, exit_ok, line = bad_input_ok(spec, logs)

@@ -209,8 +209,10 @@ class Run:
         cmds = [(t, m.linear.x, m.linear.y, m.linear.z, m.angular.x, m.angular.y, m.angular.z)
                 for t, m in self.cmd.snapshot()]
         ticks = sorted(m.stamp.to_sec() for _, m in self.ticks.snapshot())
-        return {"cmds": cmds, "signals": self.signal_times(), "ticks": ticks, "status": self.rec.status(),
-                "events": self.events}
+        with self.rec.lock:
+            poses = list(self.poses)
+        return {"cmds": cmds, "signals": self.signal_times(), "poses": poses, "ticks": ticks,
+                "status": self.rec.status(), "events": self.events}
 
 
 def launch_alive(pid):
