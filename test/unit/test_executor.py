@@ -259,6 +259,25 @@ def test_closed_loop_converges_with_noise_and_delay() -> None:
     # the bound (3.8) is in force and holds for the measured error
     bounds = [c.bound for _, c in sim.cmds if c.bound is not None]
     assert bounds and all(b > 0 for b in bounds)
+    # the summary's figures are those of the measured errors (a 5 cm start error: they vary, so
+    # the RMS differs from the mean |e|)
+    errs = np.array([e for _, e in ex._meas_errors])
+    assert s["rms_error_m"] == pytest.approx(float(np.sqrt(np.mean(errs**2))), rel=1e-12)
+    assert s["rms_error_m"] > 1.05 * float(np.mean(errs))
+    assert s["max_error_m"] == pytest.approx(float(errs.max())) and s["final_error_m"] == errs[-1]
+
+
+def test_non_finite_clock_is_a_stop_not_an_internal_error() -> None:
+    traj = circle()
+    ex = make(traj=traj)
+    sim = Sim(ex, start_pose(traj))
+    sim.run(2.0)
+    for bad in (float("nan"), float("inf"), -float("inf")):
+        c = ex.command(bad)
+        assert (c.v, c.w) == (0.0, 0.0) and c.reason == "clock is not finite"
+    assert ex.counters.internal_errors == 0
+    sim.run(0.5)  # and the run goes on
+    assert sim.cmds[-1][1].state == "running" and sim.cmds[-1][1].v != 0.0
 
 
 def test_stale_pose_gives_zero_then_resumes() -> None:

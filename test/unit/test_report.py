@@ -7,7 +7,7 @@ import math
 import os
 import sys
 from pathlib import Path
-from typing import Optional
+from typing import Optional, Tuple
 
 import numpy as np
 import pytest
@@ -55,6 +55,7 @@ def synthetic_bag(
     over_v: float = 0.3,
     status_extra: Optional[dict] = None,
     reference_from_s: float = 0.0,
+    offsets: Optional[Tuple[float, ...]] = None,
 ) -> Path:
     """A closed-loop-like run: reference at 120 Hz, robot 1 cm off it (along x), poses at 10 Hz."""
     rng = np.random.default_rng(3)
@@ -74,8 +75,9 @@ def synthetic_bag(
         for j in range(int(RUN_S * 10)):
             t = T0 + j / 10.0
             zr = circle(np.array(t))
-            w.write_pose(bagio.RAW_ZB, t + 0.002, float(zr[0]) + OFFSET, float(zr[1]), 0.0, stamp=t)
-            w.write_pose(bagio.DELIVERED_ZB, t + 0.05, float(zr[0]) + OFFSET, float(zr[1]), 0.0, stamp=t)
+            off = OFFSET if offsets is None else offsets[j % len(offsets)]
+            w.write_pose(bagio.RAW_ZB, t + 0.002, float(zr[0]) + off, float(zr[1]), 0.0, stamp=t)
+            w.write_pose(bagio.DELIVERED_ZB, t + 0.05, float(zr[0]) + off, float(zr[1]), 0.0, stamp=t)
             w.write_uint32(bagio.TRANSMISSIONS, t + 0.05, j + 1)
             if mode == "intermittent" and j % 5 == 0:
                 w.write_header(bagio.REQUEST, t + 0.01)
@@ -116,6 +118,15 @@ def test_metrics_of_a_known_run(tmp_path: Path) -> None:
     m2 = report.analyse(bag, report.ReportParams(epsilon_m=0.005)).metrics
     assert m2["fraction_within_epsilon"] == 0.0
     json.dumps(m, allow_nan=False)
+
+
+def test_rms_max_final_of_a_varying_error(tmp_path: Path) -> None:
+    # errors alternating 1 and 3 cm: RMS sqrt(5) cm (the mean |e| would be 2 cm), max 3, final 3
+    bag = report.load_bag(synthetic_bag(tmp_path / "vary.bag", offsets=(0.01, 0.03), bound=None))
+    m = report.analyse(bag).metrics
+    assert m["rms_error_m"] == pytest.approx(math.sqrt(5e-4), rel=1e-3)
+    assert m["max_error_m"] == pytest.approx(0.03, abs=1e-6)
+    assert m["final_error_m"] == pytest.approx(0.03, abs=1e-6)
 
 
 def test_limit_bound_and_velocity_bound_violations(tmp_path: Path) -> None:
