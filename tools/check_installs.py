@@ -34,6 +34,9 @@ from typing import Dict, Iterable, Iterator, List, Optional, Set, Tuple
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV = ROOT / ".venv"
+REPO_MODULE_DIRS = ("test/rostest", "bench", "tools")
+"""Folders of the repository whose modules a script may import after adding them to ``sys.path``."""
+
 FRESH_PATH = [str(VENV / "bin"), "/usr/sbin", "/usr/bin", "/sbin", "/bin"]
 BOOTSTRAP = ("make", "git", "ca-certificates", "apt")  # what the README asks for before `make setup`
 PKG = "trajectory_tracking"
@@ -504,6 +507,9 @@ class Prover:
         here = ROOT / where.split(":")[0]
         if (here.parent / f"{name}.py").exists() or (here.parent / name).is_dir():
             return True, "the repository (a sibling module)"
+        for folder in REPO_MODULE_DIRS:  # helpers a bench or test puts on sys.path from the repository
+            if (ROOT / folder / f"{name}.py").exists():
+                return True, f"the repository ({folder}/)"
         try:
             spec = importlib.util.find_spec(name)
         except (ImportError, ValueError):
