@@ -99,13 +99,21 @@ class LinkNode:
         self.publish(out)
 
     def publish(self, out: list) -> None:
-        """Publish delivered samples, then the transmission count if zb samples were among them."""
+        """Publish delivered samples, then the transmission count if zb samples were among them.
+
+        After shutdown has closed the publishers (a callback or timer still running then) the
+        samples are dropped quietly; a closed publisher before shutdown is an error.
+        """
         if not out:
             return
-        for key, msg in out:
-            self.pubs[key].publish(msg)
-        if any(key == "zb" for key, _ in out):
-            self.count_pub.publish(UInt32(self.core.transmissions))
+        try:
+            for key, msg in out:
+                self.pubs[key].publish(msg)
+            if any(key == "zb" for key, _ in out):
+                self.count_pub.publish(UInt32(self.core.transmissions))
+        except rospy.ROSException:
+            if not rospy.is_shutdown():
+                raise
 
     def _send_heartbeat(self, now: float) -> None:
         """Hand the heartbeat due at ``now`` to the channel (under ``cond``); never a burst after a stall."""
@@ -131,14 +139,15 @@ class LinkNode:
                     now = time.monotonic()
                     self._send_heartbeat(now)
                 out = self.core.due(now)
-            try:
-                self.publish(out)
-            except rospy.ROSException:  # publisher closed during shutdown
-                return
+            self.publish(out)
 
     def on_count_timer(self, _event: rospy.timer.TimerEvent) -> None:
-        """Republish the cumulative count at ``transmissions_rate_hz``."""
-        self.count_pub.publish(UInt32(self.core.transmissions))
+        """Republish the cumulative count at ``transmissions_rate_hz`` (quietly nothing after shutdown)."""
+        try:
+            self.count_pub.publish(UInt32(self.core.transmissions))
+        except rospy.ROSException:
+            if not rospy.is_shutdown():
+                raise
 
     def on_shutdown(self) -> None:
         """Log the communication statistics."""
