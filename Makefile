@@ -17,7 +17,7 @@ APT_PACKAGES := python3-rospy python3-roslaunch python3-rosbag python3-rostest l
   python3-std-msgs python3-std-srvs python3-visualization-msgs python3-tf2-ros ros-geometry-msgs \
   ros-nav-msgs ros-std-msgs ros-std-srvs ros-visualization-msgs python3-dynamic-reconfigure \
   python3-rosservice python3-rosnode python3-roswtf python3-rosmsg python3-rosparam \
-  python3-venv python3-pip xvfb xdotool g++
+  python3-venv python3-pip xvfb xdotool g++ make
 
 .PHONY: setup apt venv links workspace run test lint typecheck compat unit rostest bench experiments clean \
   check-installs fresh-check install-space print-apt-packages mutants
