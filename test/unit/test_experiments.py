@@ -3,29 +3,16 @@
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import pytest
+from thesis_data import thesis_file  # test/unit/thesis_data.py
 
 from trajectory_tracking.cli import experiments as cli
 from trajectory_tracking.experiments import common, exp12, exp34, exp67
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
-THESIS_DATA_ENV = "TT_THESIS_DATA"
-"""Environment variable naming the folder of the thesis' data (not shipped with the repository)."""
-
-
-def thesis_file(name: str) -> Path:
-    """A file of the thesis' data, or skip the test (with why) when it is not available."""
-    folder = os.environ.get(THESIS_DATA_ENV)
-    if not folder:
-        pytest.skip(f"thesis data not configured: set {THESIS_DATA_ENV} to the folder of the thesis' data")
-    path = Path(folder) / name
-    if not path.is_file():
-        pytest.skip(f"thesis data not available: {path} ({THESIS_DATA_ENV} = {folder})")
-    return path
 
 
 def thesis_dir() -> Path:

@@ -11,6 +11,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 import pytest
+from thesis_data import thesis_file  # test/unit/thesis_data.py
 
 from trajectory_tracking import bagio, report
 from trajectory_tracking.bagio import BagTopicMissingError, BagWriter
@@ -21,19 +22,7 @@ RATE = 120.0
 T0 = 10.0  # bag start [s]
 RUN_S = 6.0
 
-THESIS_DATA_ENV = "TT_THESIS_DATA"
-"""Environment variable naming the folder of the thesis' data (not shipped with the repository)."""
 
-
-def thesis_file(name: str) -> Path:
-    """A file of the thesis' data, or skip the test (with why) when it is not available."""
-    folder = os.environ.get(THESIS_DATA_ENV)
-    if not folder:
-        pytest.skip(f"thesis data not configured: set {THESIS_DATA_ENV} to the folder of the thesis' data")
-    path = Path(folder) / name
-    if not path.is_file():
-        pytest.skip(f"thesis data not available: {path} ({THESIS_DATA_ENV} = {folder})")
-    return path
 OFFSET = 0.01  # constant error of the synthetic robot [m]
 
 
@@ -321,7 +310,6 @@ def test_cli_errors_exit_2_without_traceback(
 
 def test_cli_runs_as_a_script_without_ros(tmp_path: Path) -> None:
     """``scripts/report`` with the venv only: no ROS path, no ROS modules imported."""
-    import os
     import subprocess
     import sys
 
