@@ -17,6 +17,8 @@ APT_PACKAGES := python3-rospy python3-roslaunch python3-rosbag python3-rostest l
   python3-std-msgs python3-std-srvs python3-visualization-msgs python3-tf2-ros ros-geometry-msgs \
   ros-nav-msgs ros-std-msgs ros-std-srvs ros-visualization-msgs python3-dynamic-reconfigure \
   python3-rosservice python3-rosnode python3-roswtf python3-rosmsg python3-rosparam \
+  python3-diagnostic-updater python3-diagnostic-msgs ros-diagnostic-msgs python3-tf2-msgs ros-tf2-msgs tf2-tools \
+  libdynamic-reconfigure-config-init-mutex-dev ros-message-generation ros-message-runtime python3-genpy python3-genmsg \
   python3-venv python3-pip xvfb xdotool g++ make
 
 .PHONY: setup apt venv links workspace run test lint typecheck compat unit rostest bench experiments clean \
