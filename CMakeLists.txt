@@ -3,11 +3,16 @@
 cmake_minimum_required(VERSION 3.0.2)
 project(trajectory_tracking)
 
-find_package(catkin REQUIRED)
+find_package(catkin REQUIRED COMPONENTS message_generation std_msgs)
 
 catkin_python_setup()
 
-catkin_package()
+# msg/TrackingStatus.msg: the executor's typed status (generated into the package's Python
+# namespace, trajectory_tracking.msg; src/trajectory_tracking/__init__.py extends its path)
+add_message_files(FILES TrackingStatus.msg)
+generate_messages(DEPENDENCIES std_msgs)
+
+catkin_package(CATKIN_DEPENDS message_runtime std_msgs)
 
 # install(PROGRAMS) rather than catkin_install_python(): the scripts' shebang is already
 # `/usr/bin/env python3`, and no devel-space relay (which would pin /usr/bin/python3 and

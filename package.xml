@@ -13,6 +13,11 @@
   <license>BSD-3-Clause</license>
 
   <buildtool_depend>catkin</buildtool_depend>
+  <!-- msg/TrackingStatus.msg (the executor's typed status) -->
+  <build_depend>message_generation</build_depend>
+  <build_depend>std_msgs</build_depend>
+  <build_export_depend>std_msgs</build_export_depend>
+  <exec_depend>message_runtime</exec_depend>
 
   <!-- Run-time dependencies: rosdep install (from-paths src, ignore-src; docs/INSTALL.md) installs
        them on Ubuntu 20.04 + Noetic. Keys checked against rosdistro's rosdep/base.yaml and python.yaml. -->
