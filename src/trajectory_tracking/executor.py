@@ -70,6 +70,7 @@ from trajectory_tracking.intermittent import IntermittentPolicy, optimal_u
 from trajectory_tracking.liveness import Liveness
 from trajectory_tracking.model import RobotLimits, clamp_command, wrap_angle
 from trajectory_tracking.robust import RobustBound, estimate_heading, heading_error_bound, robust_control
+from trajectory_tracking.run_control import IN_PROGRESS, STOPPED, SUSPENDED, RunControl
 from trajectory_tracking.trajectory import Trajectory
 
 __all__ = [
@@ -95,11 +96,12 @@ HEADING_SOURCES = ("orientation", "two_points", "estimate")
 START_ON = ("receipt", "service")
 """Values of the ``start_on`` parameter: start when trajectory and first pose are there, or on the service."""
 
-STATES = ("waiting", "ready", "running", "paused", "stale_pose", "finished", "error")
+STATES = ("waiting", "ready", "running", "paused", "stale_pose", "finished", "error", SUSPENDED, STOPPED)
 """Executor states: ``waiting`` (no trajectory or no first pose yet), ``ready`` (waiting for the
 start service), ``running``, ``paused`` (stopped at the end of a segment), ``stale_pose`` (no
 fresh pose: zero velocity), ``finished`` (end of the trajectory: zero velocity), ``error`` (bad
-parameter or trajectory: zero velocity, never moves)."""
+parameter or trajectory: zero velocity, never moves), ``suspended`` and ``stopped`` (the pause
+and stop services: :mod:`trajectory_tracking.run_control`)."""
 
 STAMP_TOLERANCE_S = 1e-3
 """Two stamps closer than this are the same motion-capture frame (zb and zc pairing) [s]."""
@@ -604,6 +606,7 @@ class Executor:
                         f" pose_timeout_s = {params.pose_timeout_s:g} s;"
                         f" link_delay_s = {params.link_delay_s:g} s")
         self.liveness = Liveness(params.mode, params.heartbeat_timeout_s, params.odom_timeout_s)
+        self.run = RunControl()  # the stop / pause / resume services (stop, pause, resume)
         self._reset_state()
         if trajectory is not None:
             self.set_trajectory(trajectory)
@@ -613,6 +616,7 @@ class Executor:
         self.state = "waiting"
         self.reason = "waiting for trajectory" if self.trajectory is None else "waiting for a first pose"
         self._history: Deque[Tuple[float, float, float]] = deque()
+        self._last_saturated = False  # the last command was saturated (status ``saturated``)
         self._pose: Optional[_Pose] = None  # latest accepted pose
         self._pose_fresh = False  # accepted, not yet used by a command
         self._prev_pose: Optional[_Pose] = None  # previous accepted pose (estimate heading)
@@ -639,6 +643,7 @@ class Executor:
         self._triggers_to_eps: Optional[int] = None
         self._lemma9_n: Optional[int] = None
         self._start_requested = False
+        self._resume_rebase = False  # restart (3.8) at the first tracking command after a resume
 
     def set_trajectory(self, trajectory: Trajectory, fatal: bool = True) -> None:
         """Install a trajectory and choose the gains (2.18); only when not running.
@@ -654,7 +659,7 @@ class Executor:
                 ``fatal`` the executor goes to ``error`` and never moves.
             ParameterError: bad gains, or a run is in progress.
         """
-        if self.state in ("running", "paused", "stale_pose"):
+        if self.state in IN_PROGRESS:
             raise ParameterError("trajectory: a trajectory is running; the new one is ignored")
         v_r_max = trajectory.speed_max
         try:
@@ -691,7 +696,7 @@ class Executor:
         self._ref_v = trajectory.velocity().tolist()
         self._ref_i = 0
         self._policy = self._make_policy(v_r_max) if self.params.mode == "intermittent" else None
-        if self.state in ("waiting", "finished", "ready"):
+        if self.state in ("waiting", "finished", "ready", STOPPED):
             self.state = "waiting"
             self.reason = "waiting for a first pose"
             self._tau = None
@@ -752,6 +757,45 @@ class Executor:
         self.gate.reset()
         self.liveness.disarm()
         self.reason = f"reset: {reason}"
+
+    def apply_tuning(self, changes: Mapping[str, Any], now_s: float) -> Tuple[bool, str]:
+        """A live change (dynamic_reconfigure), applied between two commands; refused: nothing changes.
+
+        Checked by :func:`trajectory_tracking.reconfigure.check_tuning` against the run in force.
+        Accepted with a new ``k`` or ``m`` while a closed-loop run is under way, (3.8) restarts
+        now from ``‖e(0)‖ = max(‖ê(now)‖, the old bound now)``: the old bound held up to the change
+        and (3.8) grows with ``‖e(0)‖``, so the restarted one bounds the error under the new gains.
+        ``epsilon_m``, ``p``: the intermittent policy is rebuilt; the plan in force (its (4.14)
+        ``e_upper``) runs to its next trigger, planned with the new values.
+
+        Returns:
+            ``(accepted, reason)`` (also logged).
+        """
+        from trajectory_tracking.reconfigure import TuningContext, check_tuning  # imports this module
+
+        zc_age = now_s - self._zc[-1][0] if self._zc else None
+        gains = (self.k, self.m) if self.k is not None and self.m is not None else None
+        d = check_tuning(self.params, changes, TuningContext(
+            gains, self.trajectory.speed_max if self.trajectory is not None else None, zc_age))
+        self.log.append(f"tuning {'applied' if d.accepted else 'refused'}: {d.reason}")
+        if not d.accepted or d.params is None:
+            return False, d.reason
+        old_bound, p = self._robust_bound(now_s), d.params
+        if p.heading_source == "estimate" != self.params.heading_source and self._pred is not None:
+            self._theta_est = (self._pred[0], self._pred[3])  # the estimate starts from the heading now
+        self.params, self.pose_ages.pose_timeout_s = p, p.pose_timeout_s
+        self._status_params = _jsonable({n: getattr(p, n) for n in STATUS_PARAMS})
+        if p.mode == "intermittent" and self.trajectory is not None:
+            self._policy = self._make_policy(self.trajectory.speed_max)
+        if d.gains is not None:
+            self.k, self.m = d.gains
+        if ({"k", "m"} & set(changes) and p.mode == "closed_loop" and self._bound_t0 is not None
+                and self._pred is not None and self._tau is not None and self.trajectory is not None):
+            _, x, y, th = self._pred
+            zr = self.trajectory.sample(self._tau)
+            e_now = math.hypot(zr[0] - x - p.l_m * math.cos(th), zr[1] - y - p.l_m * math.sin(th))
+            self._bound_obj, self._bound_t0 = self._make_bound(max(e_now, old_bound or 0.0)), now_s
+        return True, d.reason
 
     def override_last_command(self, t: float, v: float, w: float) -> bool:
         """Replace the command the executor remembers having sent at ``t`` by ``(v, w)``.
@@ -992,7 +1036,12 @@ class Executor:
             return False, "already running"
         if self.trajectory is None:
             return False, "no trajectory yet"
-        if self.state == "finished":
+        refusal = self.run.start_refusal(self.state) or (start_refusal(
+            self.trajectory.xy[0], self._pose.zb, self.params.max_start_error_m, self.trajectory.source
+            or "trajectory") if self.state == STOPPED and self._pose is not None else None)
+        if refusal is not None:
+            return False, f"cannot start: {refusal}"
+        if self.state in ("finished", STOPPED):
             self.state = "waiting"
         self._start_requested = True
         if self.params.mode != "open_loop" and self._pose is None:
@@ -1000,6 +1049,34 @@ class Executor:
         if self._pose is None:
             return True, "starting the open-loop model on the reference (no pose)"
         return True, "starting"
+
+    def stop(self) -> Tuple[bool, str]:
+        """The stop service: zero velocity from the next command on, state ``stopped`` (run_control)."""
+        ans = self.run.stop(self.state)
+        if self.state not in ("error", STOPPED):
+            self.state, self.reason, self._start_requested = STOPPED, "stopped by the stop service", False
+        return ans.ok, ans.message
+
+    def pause(self, now_s: float) -> Tuple[bool, str]:
+        """The pause service: zero, ``τ`` frozen, state ``suspended`` until :meth:`resume` (run_control)."""
+        ans = self.run.pause(self.state, self.reason, now_s)
+        if ans.ok:
+            self.state, self.reason = SUSPENDED, "paused by the pause service"
+        return ans.ok, ans.message
+
+    def resume(self, now_s: float) -> Tuple[bool, str]:
+        """The resume service: the run continues, the reference time shifted by the pause (run_control)."""
+        ans, sus, shift = self.run.resume(self.state, now_s)
+        if sus is not None:
+            self.state, self.reason = sus.state, sus.reason
+            if self._pause_until is not None and sus.state == "paused":
+                self._pause_until += shift  # the stop between segments keeps its remaining time
+            self._resume_rebase = self.params.mode == "closed_loop"
+            if self.params.mode == "intermittent" and sus.state != "paused":  # a fresh trigger first
+                self.state, self.reason = "stale_pose", "resumed: waiting for a fresh measurement"
+                self._awaiting, self._awaiting_since, self._request_sent = True, now_s, None
+                self._pose_fresh = False
+        return ans.ok, ans.message
 
     # ------------------------------------------------------------------ the command
     def _waiting_reason(self) -> str:
@@ -1066,9 +1143,13 @@ class Executor:
     def _command(self, now: float) -> Command:
         p = self.params
         traj = self.trajectory
-        if self.state in ("waiting", "ready", "finished"):
+        if self.state == SUSPENDED:  # the pause service: zero, τ frozen (run_control)
+            self._advance_pred(now)
+            self._note_tick(now)
+            return self._out(0.0, 0.0, None, self.reason, now)
+        if self.state in ("waiting", "ready", "finished", STOPPED):
             request = False
-            if traj is not None and self.state != "finished":
+            if traj is not None and self.state not in ("finished", STOPPED):
                 # open loop starts its model from the first pose; without one only the start
                 # service starts it (the model then starts on the reference)
                 need_pose = not (p.mode == "open_loop" and self._start_requested)
@@ -1182,6 +1263,9 @@ class Executor:
             e = (float(zr[0] - zb_hat[0]), float(zr[1] - zb_hat[1]))
             assert self.k is not None and self.m is not None
             v, w = robust_control(th, p.l_m, zr_dot, e, self.k, self.m)  # (3.2): J(θ̂)⁻¹ (ż_r + K(e))
+            if self._resume_rebase:  # (3.8) restarts after a pause: ‖e(0)‖ = ‖e‖ now (run_control)
+                self._resume_rebase = False
+                self._bound_obj, self._bound_t0 = self._make_bound(math.hypot(*e)), now
             bound = self._robust_bound(now)
         else:
             if (self._pose_fresh and self._awaiting and self._pose is not None
@@ -1221,6 +1305,7 @@ class Executor:
         if self._pose is not None and not self._start_ok(traj, self._pose.zb):
             return
         self.state, self.reason = "running", "tracking"
+        self.run.new_run()
         self._tau = traj.t_start
         self._seg_index = 0
         self._start_time = now
@@ -1355,6 +1440,7 @@ class Executor:
         vc, wc = float(vc), float(wc)
         saturated = not (math.isfinite(v) and math.isfinite(w)) or abs(vc - v) > 1e-12 or abs(wc - w) > 1e-12
         self.counters.commands += 1
+        self._last_saturated = bool(saturated and reason == "tracking")
         if saturated and reason == "tracking":
             self.counters.saturated += 1
         if not (abs(vc) <= self.limits.v_max and abs(wc) <= self.limits.w_max):
@@ -1524,6 +1610,10 @@ class Executor:
             "rejected_other": c.rejected_other,
             "internal_errors": c.internal_errors,
             "rate_hz": self.params.rate_hz,
+            # the last command sent (after the clamp) and whether the law asked beyond the limits
+            "v": self._history[-1][1] if self._history else None,
+            "w": self._history[-1][2] if self._history else None,
+            "saturated": self._last_saturated,
         }
         st.update(self.liveness.status())
         st = _jsonable(st)

@@ -13,13 +13,16 @@ Topics:
         intermittent mode) and ``~odom_topic`` (nav_msgs/Odometry, open loop): the dead-link
         watchdogs of :mod:`trajectory_tracking.liveness` (``""``: not watched).
     publishes ``~cmd_vel_topic`` (geometry_msgs/Twist, ``rate_hz``), ``~request_topic`` (std_msgs/Header,
-        intermittent mode), ``executor/status`` (std_msgs/String, JSON, ``~status_rate_hz``),
+        intermittent mode), ``executor/status`` (trajectory_tracking/TrackingStatus, typed) and
+        ``executor/status_json`` (std_msgs/String, the whole dictionary as JSON), both latched at
+        ``~status_rate_hz`` (:mod:`trajectory_tracking.nodes.status_pub`),
         ``executor/reference`` (geometry_msgs/PointStamped, ``~reference_rate_hz``),
         ``executor/markers`` (visualization_msgs/MarkerArray, ``~marker_rate_hz``),
         ``executor/tick`` (std_msgs/Header, every tick, right after its ``cmd_vel``: ``stamp`` the
         clock reading the command was computed for, ``seq`` the tick count; ``~publish_ticks``).
     service ``executor/start`` (std_srvs/Trigger): start (``start_on: service``) or resume after a
-        segment's stop.
+        segment's stop; ``executor/stop``, ``executor/pause``, ``executor/resume`` (std_srvs/Trigger,
+        :mod:`trajectory_tracking.nodes.executor_services`).
 
 Parameters: private, declared in :mod:`trajectory_tracking.params` (``EXECUTOR``: names,
 defaults, types, ranges) and documented, each with its default, unit, range and meaning, in
@@ -42,7 +45,7 @@ from typing import Any, Dict, List, Optional
 import rospy
 from geometry_msgs.msg import Point, PointStamped, PoseStamped, Twist
 from nav_msgs.msg import Odometry, Path
-from std_msgs.msg import ColorRGBA, Header, String, UInt32
+from std_msgs.msg import ColorRGBA, Header, UInt32
 from std_srvs.srv import Trigger, TriggerResponse
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -51,13 +54,15 @@ from trajectory_tracking.executor import (
     Executor,
     ExecutorParams,
     RollingStats,
-    to_json,
     write_run_outputs,
 )
 from trajectory_tracking.liveness import WATCHED
 from trajectory_tracking.model import RobotLimits, clamp_command
+from trajectory_tracking.nodes import executor_services
 from trajectory_tracking.nodes.common import check_unknown_params, get_param, is_legal_topic, warn_gains
+from trajectory_tracking.nodes.status_pub import StatusPublisher
 from trajectory_tracking.params import EXECUTOR_CONTROL, declared
+from trajectory_tracking.run_control import IN_PROGRESS
 from trajectory_tracking.tick_schedule import TickSchedule, TickScheduleParams
 from trajectory_tracking.trajectory import Trajectory, load
 
@@ -116,6 +121,7 @@ class ExecutorNode:
         self.lock = threading.RLock()
         self.pub_lock = threading.Lock()  # orders the loop's cmd_vel against the shutdown zeros
         self.stopping = False
+        self.run_epoch = 0  # bumped by a stop/pause (under lock and pub_lock): see executor_services
         self.done = threading.Event()
         self.pub_cmd = pub_cmd
         self.pub_status = pub_status
@@ -188,6 +194,7 @@ class ExecutorNode:
         self.sub_traj = rospy.Subscriber(get_param(PARAMS["trajectory_topic"]), Path,
                                          self._on_path, queue_size=1)
         self.srv = rospy.Service("executor/start", Trigger, self._on_start)
+        self.run_srvs = executor_services.advertise(self, lambda: _twist(0.0, 0.0, self.limits))
         self.sub_beats = [  # dead-link watchdogs: only the signals this mode watches
             rospy.Subscriber(topic, msg_type, self._on_beat, callback_args=name, queue_size=10,
                              tcp_nodelay=True)
@@ -241,7 +248,7 @@ class ExecutorNode:
             rospy.logerr("executor: trajectory topic rejected: %s", exc)
             return
         with self.lock:
-            if self.ex.state in ("running", "paused", "stale_pose"):
+            if self.ex.state in IN_PROGRESS:
                 rospy.logwarn("executor: a trajectory is running; the one received on the topic is ignored")
                 return
             if self.ex.state == "error":
@@ -280,10 +287,12 @@ class ExecutorNode:
             now = rospy.get_time()
             cmd = self.ex.command(now)
             self.used_seq = self.pose_seq
+            epoch = self.run_epoch
         with self.pub_lock:
             if self.stopping:
                 return
-            self.pub_cmd.publish(_twist(cmd.v, cmd.w, self.limits))
+            same = epoch == self.run_epoch  # else a stop/pause came in meanwhile: zero (executor_services)
+            self.pub_cmd.publish(_twist(cmd.v if same else 0.0, cmd.w if same else 0.0, self.limits))
         if self.pub_tick is not None:
             self.pub_tick.publish(Header(seq=self.n_ticks, stamp=rospy.Time.from_sec(now)))
         if cmd.new_pose and self.latest_arrival_mono is not None:
@@ -334,6 +343,8 @@ class ExecutorNode:
             "pull_ins": self.pull_ins,
             "loop_behind_ms": (_ms(self.schedule.behind_s(time.monotonic()))
                                if self.loop_kind == "monotonic" else None),
+            "loop_stalled_ticks": self.schedule.stalled_ticks,
+            "loop_caught_up_ticks": self.schedule.caught_up_ticks,
             "loop_resyncs": self.schedule.resyncs,
             "loop_dropped_ticks": self.schedule.dropped_ticks,
             "loop": self.loop_kind,
@@ -342,8 +353,8 @@ class ExecutorNode:
         return st
 
     def publish_status(self, now: float) -> None:
-        """Publish ``executor/status`` (strict JSON)."""
-        self.pub_status.publish(String(data=to_json(self.status_dict(now))))
+        """Publish ``executor/status`` (TrackingStatus) and ``executor/status_json`` (strict JSON)."""
+        self.pub_status.publish_status(self.status_dict(now), now, self.frame_id)
 
     def publish_markers(self, now: float, cmd: Any) -> None:
         """Reference path (once per trajectory), reference point, robot, error-bound circle."""
@@ -454,7 +465,7 @@ class ExecutorNode:
     def run_monotonic(self) -> None:
         """Thread sleeping to absolute monotonic deadlines (wall time), as TickSchedule says.
 
-        That is: phase lock, pull-ins that replace a tick, a stall's ticks dropped, and the rate
+        That is: phase lock, pull-ins that replace a tick, a stall's ticks caught up, and the rate
         cap (no 1 s window with more than floor(1.01 rate_hz) ticks).
         """
         with self.lock:
@@ -631,13 +642,13 @@ def _stay_in_error(pub_cmd: Any, pub_status: Any, message: str, rate_hz: float) 
     """``exit_on_error: false``: publish zero and the error status until shutdown."""
     rospy.logerr("%s: %s; staying up in state error, publishing zero velocity", rospy.get_name(), message)
     period = 1.0 / (rate_hz if rate_hz > 0 else PARAMS["rate_hz"].default)
-    status = to_json({"state": "error", "reason": message, "error": message})
+    status = {"state": "error", "reason": message, "error": message}
     k = 0
     next_t = time.monotonic()
     while not rospy.is_shutdown():
         pub_cmd.publish(_twist(0.0, 0.0, DEFAULT_LIMITS))
         if k % max(1, int(0.1 / period)) == 0:
-            pub_status.publish(String(data=status))
+            pub_status.publish_status(status, rospy.get_time())
         k += 1
         next_t += period
         time.sleep(max(0.0, next_t - time.monotonic()))
@@ -653,7 +664,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     bad_topic = not (isinstance(topic, str) and is_legal_topic(topic))
     # a bad topic name is an error like any other parameter: zero on the default topic, stopped
     pub = rospy.Publisher(cmd_vel.default if bad_topic else topic, Twist, queue_size=1, tcp_nodelay=True)
-    status_pub = rospy.Publisher("executor/status", String, queue_size=2, latch=True)
+    status_pub = StatusPublisher()  # executor/status (TrackingStatus) and executor/status_json
     try:
         if bad_topic:
             raise TrackingError(f"~cmd_vel_topic: must be a non-empty legal ROS topic name, got {topic!r}")
