@@ -3,7 +3,7 @@
 cmake_minimum_required(VERSION 3.0.2)
 project(trajectory_tracking)
 
-find_package(catkin REQUIRED COMPONENTS message_generation std_msgs)
+find_package(catkin REQUIRED COMPONENTS dynamic_reconfigure message_generation std_msgs)
 
 catkin_python_setup()
 
@@ -12,7 +12,11 @@ catkin_python_setup()
 add_message_files(FILES TrackingStatus.msg)
 generate_messages(DEPENDENCIES std_msgs)
 
-catkin_package(CATKIN_DEPENDS message_runtime std_msgs)
+# cfg/Executor.cfg: the executor's live tuning (dynamic_reconfigure; generated into
+# trajectory_tracking.cfg.ExecutorConfig, its declarations read from src/trajectory_tracking/params.py)
+generate_dynamic_reconfigure_options(cfg/Executor.cfg)
+
+catkin_package(CATKIN_DEPENDS dynamic_reconfigure message_runtime std_msgs)
 
 # install(PROGRAMS) rather than catkin_install_python(): the scripts' shebang is already
 # `/usr/bin/env python3`, and no devel-space relay (which would pin /usr/bin/python3 and

@@ -16,6 +16,10 @@
   <!-- msg/TrackingStatus.msg (the executor's typed status) -->
   <build_depend>message_generation</build_depend>
   <build_depend>std_msgs</build_depend>
+  <!-- cfg/Executor.cfg (live tuning): generated at build time, the server and client at run time -->
+  <build_depend>dynamic_reconfigure</build_depend>
+  <build_export_depend>dynamic_reconfigure</build_export_depend>
+  <exec_depend>dynamic_reconfigure</exec_depend>
   <build_export_depend>std_msgs</build_export_depend>
   <exec_depend>message_runtime</exec_depend>
 
