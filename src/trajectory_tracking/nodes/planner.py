@@ -17,12 +17,14 @@ Topics:
         ``start_on: receipt``, starts at once); ``cmd_vel`` (geometry_msgs/Twist) only when
         quitting: ``~stop_repeats`` zero commands.
 
-Stopping (Escape, closing the window, Ctrl-C, roslaunch shutting down): the executor has no
-abort service, so the planner publishes zero ``cmd_vel`` ``~stop_repeats`` times and exits.
-``hand_drawn.launch`` marks the planner ``required``: its exit ends the launch, the executor's
-``on_shutdown`` publishes zero and stops publishing, and the robot's own ``cmd_vel`` watchdog
-(0.5 s, OpenCR firmware and ``robot_sim``) is the last line. Between runs the executor is in
-``finished`` and already commands zero.
+Stopping (Escape, closing the window, Ctrl-C, roslaunch shutting down): the planner calls the
+executor's ``executor/stop`` service (std_srvs/Trigger, under ``~executor_ns``; at most
+:data:`STOP_SERVICE_TIMEOUT_S` + 0.3 s to find and call it, one log line when it is absent or
+does not answer), which ends the run with zero velocity at once, then publishes zero ``cmd_vel``
+``~stop_repeats`` times and exits. ``hand_drawn.launch`` marks the planner ``required``: its
+exit ends the launch, the executor's ``on_shutdown`` publishes zero and stops publishing, and
+the robot's own ``cmd_vel`` watchdog (0.5 s, OpenCR firmware and ``robot_sim``) is the last
+line. Between runs the executor is in ``finished`` and already commands zero.
 
 Gains and limits: read from the executor's parameters (``~executor_ns``/k, m, tune_margin,
 l_m, v_max_mps, w_max_radps), so the preview (2.15) and the speed cap use exactly what the
@@ -51,15 +53,20 @@ import rospy
 from geometry_msgs.msg import PointStamped, PoseStamped, Twist
 from nav_msgs.msg import Path
 from std_msgs.msg import String, UInt32
+from std_srvs.srv import Trigger
 
 from trajectory_tracking.errors import ParameterError, TrackingError
 from trajectory_tracking.model import RobotLimits
 from trajectory_tracking.nodes.common import check_unknown_params, get_param
 from trajectory_tracking.params import Param, declared
 from trajectory_tracking.planner import Gains, yaw_from_quaternion
+from trajectory_tracking.run_control import IN_PROGRESS
 from trajectory_tracking.trajectory import Trajectory
 
-RUNNING = ("running", "paused", "stale_pose")
+RUNNING = IN_PROGRESS  # a run in progress: running, paused (segment stop), stale_pose, suspended
+
+STOP_SERVICE_TIMEOUT_S = 0.5
+"""How long quitting waits for the executor's ``stop`` service to appear [s] (its answer: 0.3 s more)."""
 
 PARAMS = declared("planner")
 """The node's parameters (names, defaults, ranges; meanings in ``config/planner.yaml``)."""
@@ -113,13 +120,16 @@ class RosBackend:
         send_wait_s: how long :meth:`send` waits for a subscriber on ``trajectory`` [s].
         stop_repeats: zero ``cmd_vel`` messages published by :meth:`stop`.
         cmd_vel_topic: where the zero commands of :meth:`stop` go.
+        stop_service: the executor's stop service (std_srvs/Trigger) :meth:`stop` calls first
+            (``""``: none).
         settle_s: after ``finished``, wait this long before measuring the final error on the
             stopped robot (its base point from the motion capture against the trajectory's end) [s].
     """
 
     def __init__(self, mode: str, pose_topic: str, send_wait_s: float = 3.0, stop_repeats: int = 5,
-                 settle_s: float = 0.3, cmd_vel_topic: str = "cmd_vel") -> None:
+                 settle_s: float = 0.3, cmd_vel_topic: str = "cmd_vel", stop_service: str = "") -> None:
         self.mode = mode
+        self.stop_service = stop_service
         self.settle_s = settle_s
         self.send_wait_s = send_wait_s
         self.stop_repeats = stop_repeats
@@ -244,10 +254,14 @@ class RosBackend:
         return rs
 
     def stop(self) -> None:
-        """Leave the robot stopped: zero ``cmd_vel`` ``stop_repeats`` times (see the module docstring)."""
+        """Leave the robot stopped: ``executor/stop``, then zero ``cmd_vel`` ``stop_repeats`` times.
+
+        See the module docstring.
+        """
         if self._stopped:
             return
         self._stopped = True
+        self.call_executor_stop()
         zero = Twist()
         for _ in range(self.stop_repeats):
             try:
@@ -256,6 +270,35 @@ class RosBackend:
                 break
             time.sleep(0.02)
         rospy.loginfo("planner: published zero cmd_vel x%d", self.stop_repeats)
+
+    def call_executor_stop(self, timeout_s: float = STOP_SERVICE_TIMEOUT_S) -> bool:
+        """Call the executor's stop service (at most ``timeout_s`` + 0.3 s in all); True when it answered.
+
+        The call runs in a thread (a ``rospy.ServiceProxy`` call has no timeout of its own), so a
+        hung executor cannot keep the planner from publishing its zeros and exiting.
+        """
+        name = self.stop_service
+        if not name:
+            return False
+        answer: List[Any] = []
+
+        def call() -> None:
+            try:
+                rospy.wait_for_service(name, timeout=timeout_s)
+                answer.append(rospy.ServiceProxy(name, Trigger)())
+            except (rospy.ROSException, rospy.ServiceException) as exc:
+                answer.append(exc)
+
+        th = threading.Thread(target=call, name="planner_stop", daemon=True)
+        th.start()
+        th.join(timeout_s + 0.3)
+        res = answer[0] if answer else None
+        if res is None or isinstance(res, Exception):
+            rospy.logwarn("planner: %s unavailable (%s): zero cmd_vel only", name,
+                          res or f"no answer within {timeout_s:g} s")
+            return False
+        rospy.loginfo("planner: %s: %s", name, res.message)
+        return True
 
     def close(self) -> None:
         """Unsubscribe and shut the node down (a required node ends the launch)."""
@@ -332,7 +375,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     a = ap.parse_args(rospy.myargv(args))
     check_unknown_params(PARAMS.values())
     try:
-        cfg, pose_topic, wait_s, repeats, _ns = _read_config()
+        cfg, pose_topic, wait_s, repeats, ns = _read_config()
         cmd_vel_topic = get_param(PARAMS["cmd_vel_topic"])
         load_at_start = get_param(PARAMS["load_at_start"])
     except TrackingError as exc:
@@ -343,7 +386,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     from trajectory_tracking.planner_ui import PlannerApp, install_screenshot_signal
 
     backend = RosBackend(cfg.mode, pose_topic, wait_s, repeats,
-                         cmd_vel_topic=cmd_vel_topic)
+                         cmd_vel_topic=cmd_vel_topic, stop_service=f"{ns}/stop")
     try:
         app = PlannerApp(backend, cfg)
     except Exception as exc:  # pygame.error: no display, ...
