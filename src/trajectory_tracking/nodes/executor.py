@@ -23,6 +23,9 @@ Topics:
     service ``executor/start`` (std_srvs/Trigger): start (``start_on: service``) or resume after a
         segment's stop; ``executor/stop``, ``executor/pause``, ``executor/resume`` (std_srvs/Trigger,
         :mod:`trajectory_tracking.nodes.executor_services`).
+    dynamic_reconfigure server ``executor/tuning`` (live tuning of ``k``, ``m``, ``epsilon_m``, ``p``,
+        ``pose_timeout_s``, ``heading_source``, applied at a tick boundary:
+        :mod:`trajectory_tracking.nodes.executor_reconfigure`).
 
 Parameters: private, declared in :mod:`trajectory_tracking.params` (``EXECUTOR``: names,
 defaults, types, ranges) and documented, each with its default, unit, range and meaning, in
@@ -122,6 +125,7 @@ class ExecutorNode:
         self.pub_lock = threading.Lock()  # orders the loop's cmd_vel against the shutdown zeros
         self.stopping = False
         self.run_epoch = 0  # bumped by a stop/pause (under lock and pub_lock): see executor_services
+        self.reconf: Optional[Any] = None  # the live tuning (nodes/executor_reconfigure), made by main()
         self.done = threading.Event()
         self.pub_cmd = pub_cmd
         self.pub_status = pub_status
@@ -265,6 +269,8 @@ class ExecutorNode:
         rospy.loginfo("executor: trajectory received on the topic: %d samples, %.2f s", len(traj),
                       traj.duration)
         self._drain_log()
+        if self.reconf is not None:
+            self.reconf.sync()  # the tuning server shows the gains (2.18) chose for this trajectory
 
     def _on_start(self, _req: Any) -> TriggerResponse:
         with self.lock:
@@ -285,6 +291,8 @@ class ExecutorNode:
         self.n_ticks += 1
         with self.lock:
             now = rospy.get_time()
+            if self.reconf is not None:  # live tuning: a change is applied here, between two ticks
+                self.reconf.apply_pending(now)
             cmd = self.ex.command(now)
             self.used_seq = self.pose_seq
             epoch = self.run_epoch
@@ -419,7 +427,8 @@ class ExecutorNode:
         for line in self.ex.pop_log():
             if line.startswith("error"):
                 rospy.logerr("executor: %s", line)
-            elif "WARNING" in line or line.startswith(("stale", "reset", "clock", "pose gate")):
+            elif "WARNING" in line or line.startswith(("stale", "reset", "clock", "pose gate",
+                                                       "tuning refused")):
                 rospy.logwarn("executor: %s", line)
             else:
                 rospy.loginfo("executor: %s", line)
@@ -658,7 +667,7 @@ def _stay_in_error(pub_cmd: Any, pub_status: Any, message: str, rate_hz: float) 
 def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of ``scripts/executor``."""
     rospy.init_node("executor", argv=argv)
-    check_unknown_params(PARAMS.values())
+    check_unknown_params(PARAMS.values(), allowed=("tuning",))  # ~tuning/*: the live tuning's mirror
     cmd_vel = PARAMS["cmd_vel_topic"]
     topic = rospy.get_param("~" + cmd_vel.name, cmd_vel.default)
     bad_topic = not (isinstance(topic, str) and is_legal_topic(topic))
@@ -679,6 +688,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         return _fail_and_exit(pub, str(exc))
     rospy.on_shutdown(node.on_shutdown)
     zero_before_xmlrpc_shutdown(node.on_shutdown)
+    from trajectory_tracking.nodes.executor_reconfigure import ExecutorReconfigure  # generated cfg: ROS only
+    node.reconf = ExecutorReconfigure(node)  # executor/tuning (dynamic_reconfigure)
     node.spin()
     return 0
 
