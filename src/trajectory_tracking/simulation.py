@@ -30,14 +30,23 @@ the noise) held over the step:
 tests and allowance are stated for it); :mod:`trajectory_tracking.experiments` reproduces the
 thesis and passes ``"euler_base"`` explicitly.
 
-Controllers:
+Controllers come from the registry (:mod:`trajectory_tracking.controllers.registry`); the
+simulator knows none by name. Each step it builds the estimate the controller's ``measures`` ask
+for (:mod:`trajectory_tracking.sim_measure`: the true heading, the estimate (3.6) from delayed
+samples, or the pose for a controller with its own model (4.1)), calls its vectorized step,
+clamps (``clamp``), integrates, and after the loop asks the controller for its guarantee. The
+thesis' controllers:
 
 - ``"open_loop"``: ``[v, w] = J(θ̂)⁻¹ ż_r`` with ``θ̂`` from an internal noiseless model started at
   the true start pose (no feedback);
 - ``"continuous"``: (2.7) with the exact state;
 - ``"robust"``: (3.2) with the heading estimate (3.6) from centroid samples delayed by ``δ``;
 - ``"intermittent"``: (4.6)/(4.7) with the communication policy of Chapter 4 (exact state at
-  the trigger instants, the noiseless model (4.1) in between).
+  the trigger instants, the noiseless model (4.1) in between);
+
+and the baselines ``"kanayama"``, ``"pure_pursuit"`` and ``"mpc"`` (they clamp to the robot's
+limits themselves, so they need ``limits``). ``pose_drop`` drops each pose with a probability:
+the controller then holds the last received base point and dead-reckons its heading.
 
 Readings taken (the thesis is silent on them):
 
@@ -90,435 +99,54 @@ simulated error is that of a discrete scheme, so the simulator states how it com
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+import time
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from trajectory_tracking import control, intermittent, model, robust
-from trajectory_tracking.errors import ParameterError, require
+from trajectory_tracking import control, model
+from trajectory_tracking.controllers import registry
+from trajectory_tracking.controllers.base import Estimate, Record, RefSample, RunSetup
+from trajectory_tracking.errors import require
 from trajectory_tracking.noise import NO_NOISE, NoiseModel
+from trajectory_tracking.sim_integrators import (
+    ALLOWANCE_FORMULA,
+    INTEGRATOR_NAMES,
+    INTEGRATORS,
+    discretisation_allowance,
+    integrate_step,
+    step_remainder_bound,
+)
+from trajectory_tracking.sim_measure import HEADING_SOURCES, DelayedHeading, History, PoseHold
+from trajectory_tracking.sim_reference import UNIFORM_TOL, Reference, make_reference, reference_heading
+from trajectory_tracking.sim_result import BOUND_TOL, SimResult
 
-CONTROLLERS = ("open_loop", "continuous", "robust", "intermittent")
-"""Controller names accepted by :func:`simulate`."""
+__all__ = [
+    "ALLOWANCE_FORMULA",
+    "BOUND_TOL",
+    "CONTROLLERS",
+    "HEADING_SOURCES",
+    "INTEGRATORS",
+    "INTEGRATOR_NAMES",
+    "UNIFORM_TOL",
+    "Reference",
+    "SimResult",
+    "discretisation_allowance",
+    "make_reference",
+    "reference_heading",
+    "simulate",
+    "step_remainder_bound",
+]
 
-INTEGRATORS = ("euler", "euler_base", "rk4")
-"""Integrator names accepted by :func:`simulate` (``euler_base`` is the thesis' own update)."""
+CONTROLLERS = registry.NAMES
+"""Controller names accepted by :func:`simulate` (the registry's)."""
 
-HEADING_SOURCES = ("centroid", "centroid_euler", "base")
-"""Positions the robust heading estimate (3.6) differences (``heading_source`` of :func:`simulate`)."""
-
-BOUND_TOL = 1e-9
-"""Relative tolerance [-] when counting bound violations (float rounding only)."""
-
-ALLOWANCE_FORMULA = {
-    "euler": "Σ ℓ (h w)²/2",
-    "euler_base": "0",
-    "rk4": "Σ ℓ (h w)²/2 + |v w| h²/2 + |v| w⁴ h⁵/2880",
-}
-"""Per integrator, the accumulated remainder bound of :func:`discretisation_allowance` (text)."""
-
-INTEGRATOR_NAMES = {"euler": "Euler", "euler_base": "base-point Euler", "rk4": "RK4"}
-"""Per integrator, its name in prose."""
-
-UNIFORM_TOL = 1e-6
-"""Relative spread of the sample periods [-] under which a trajectory counts as uniformly sampled."""
-
-_TINY = 1e-12
-
-_PLAN_KEYS = ("trial", "step", "t_k", "e_k", "p_k", "t_f", "b1", "b2", "t_next", "case", "guaranteed")
+_step = integrate_step  # the integrator step under its former name (tests use it)
 
 FloatArray = np.ndarray
 
-
-# ----------------------------------------------------------------------------------------------
-# reference
-# ----------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Reference:
-    """A sampled reference ready for simulation.
-
-    Attributes:
-        t: sample times [s], shape ``(N,)``, uniform with step ``h``.
-        zr: positions ``z_r`` [m], shape ``(N, 2)``.
-        zr_dot: forward-difference velocity [m/s], shape ``(N, 2)`` (last row zero).
-        v_r: reference speed ``‖ż_r‖`` [m/s], shape ``(N,)``.
-        h: sample period [s].
-    """
-
-    t: FloatArray
-    zr: FloatArray
-    zr_dot: FloatArray
-    v_r: FloatArray
-    h: float
-
-
-def make_reference(traj: Any, dt: Optional[float] = None) -> Reference:
-    """Sample a trajectory for simulation at its own period, or at ``dt`` [s] (resampled).
-
-    Args:
-        traj: a :class:`trajectory_tracking.trajectory.Trajectory` (``t``, ``xy``, ``sample(t)``).
-        dt: step [s]; ``None`` keeps the trajectory's samples (non-uniform samples, e.g. a
-            multi-segment trajectory with a stop gap, are resampled at their median period).
-
-    Returns:
-        The :class:`Reference`.
-    """
-    t = np.asarray(traj.t, dtype=float)
-    require(len(t) >= 2, "trajectory", f"needs at least 2 samples, got {len(t)}")
-    if dt is not None:
-        require(math.isfinite(dt) and dt > 0, "--dt", f"must be > 0, got {dt!r}")
-    periods = np.diff(t)
-    mean_h = float((t[-1] - t[0]) / (len(t) - 1))
-    uniform = bool(np.all(np.abs(periods - mean_h) <= UNIFORM_TOL * mean_h))
-    if dt is None and uniform:
-        h, src = mean_h, traj
-    else:
-        h = float(dt) if dt is not None else float(np.median(periods))
-        src = traj.resample(h)
-    tt = np.asarray(src.t, dtype=float) - float(src.t[0])
-    zr = np.array(src.xy, dtype=float)
-    # forward difference (z[t+1] - z[t]) / h, zero at the last sample (Trajectory.velocity)
-    zr_dot = np.array(src.velocity(), dtype=float)
-    return Reference(t=np.asarray(tt, dtype=float), zr=zr, zr_dot=zr_dot,
-                     v_r=np.hypot(zr_dot[:, 0], zr_dot[:, 1]), h=h)
-
-
-def reference_heading(ref: Reference) -> float:
-    """Direction [rad] of the reference velocity at the first sample where it is non-zero."""
-    nz = np.nonzero(ref.v_r > _TINY)[0]
-    i = int(nz[0]) if len(nz) else 0
-    return float(math.atan2(ref.zr_dot[i, 1], ref.zr_dot[i, 0]))
-
-
-# ----------------------------------------------------------------------------------------------
-# result
-# ----------------------------------------------------------------------------------------------
-@dataclass
-class SimResult:
-    """Outcome of :func:`simulate`; per-trial arrays are shaped ``(trials, steps, ...)``.
-
-    Attributes:
-        controller: controller name.
-        integrator: integrator name.
-        t: times [s], ``(S,)``.
-        zr: reference ``z_r`` [m], ``(S, 2)``.
-        v_r: reference speed [m/s], ``(S,)``.
-        zb: base point ``z_b`` [m], ``(T, S, 2)``.
-        zc: centroid [m], ``(T, S, 2)``.
-        theta: heading θ [rad] (unwrapped), ``(T, S)``.
-        theta_hat: the controller's heading (estimate or model) [rad], ``(T, S)``, or None.
-        v: commanded ``v`` [m/s], ``(T, S)`` (the last one is computed, not applied).
-        w: commanded ``w`` [rad/s], ``(T, S)``.
-        n_v: executed noise on ``v`` [m/s], ``(T, S)``.
-        n_w: executed noise on ``w`` [rad/s], ``(T, S)``.
-        e_norm: ``‖z_r − z_b‖`` [m], ``(T, S)``.
-        bound: the guarantee on ``‖e‖`` [m], ``(T, S)``: an upper bound ((3.8), (4.14)), or for the
-            rows of ``bound_exact`` the exact continuous-time error (2.10); rows where
-            ``bound_valid`` is False hold 0 and must not be used; None when no trial has a bound.
-        bound_valid: ``(T,)`` bool, which trials have a bound.
-        bound_kind: ``"(2.10)"``, ``"(3.8)"``, ``"(4.14)"`` or ``""``.
-        bound_exact: ``(T,)`` bool, trials whose ``bound`` is the exact continuous-time error
-            (2.10) (``continuous``, no noise), not an upper bound: compared by deviation
-            (:meth:`exact_deviation`), never counted as violations.
-        discretisation_allowance: ``(T, S)`` [m], the accumulated bound on the integrator's
-            base-point remainder (:func:`discretisation_allowance`): a sample violates an upper
-            bound only when ``‖e‖ > bound + discretisation_allowance``.
-        bound_reason: per group, why the bound does not exist (``""`` when it does).
-        v_bound: bound on ``|v|`` [m/s] ((2.15) or (4.25)), ``(T, S)``, or None.
-        w_bound: bound on ``|w|`` [rad/s], ``(T, S)``, or None.
-        trigger: ``(T, S)`` bool, the instants the intermittent controller got the state.
-        n_v_bar: per group, the noise bound ``n̄_v`` [m/s] used by the guarantees.
-        n_w_bar: per group, ``n̄_w`` [rad/s].
-        delay_steps: per group, the heading delay [steps].
-        group: ``(T,)`` group index of each trial.
-        group_labels: a label per group.
-        limits: ``(v_max, w_max)`` [m/s, rad/s] of the robot, or None.
-        params: the scalar parameters of the run.
-        plans: intermittent only: one entry per trigger (all trials), 1-D arrays keyed ``trial``,
-            ``step``, ``t_k``, ``e_k``, ``p_k``, ``t_f``, ``b1``, ``b2``, ``t_next``, ``case`` and
-            ``guaranteed`` (``e_upper(t_next)``, in case 1 ``e_k − b₁²/(4 b₂)`` (4.19)), in
-            trigger order (per trial, increasing in time).
-        extra: controller-specific extras (e.g. ``triggers_needed``, ``theta_e_bound``).
-    """
-
-    controller: str
-    integrator: str
-    t: FloatArray
-    zr: FloatArray
-    v_r: FloatArray
-    zb: FloatArray
-    zc: FloatArray
-    theta: FloatArray
-    theta_hat: Optional[FloatArray]
-    v: FloatArray
-    w: FloatArray
-    n_v: FloatArray
-    n_w: FloatArray
-    e_norm: FloatArray
-    bound: Optional[FloatArray]
-    bound_valid: FloatArray
-    bound_kind: str
-    bound_reason: List[str]
-    v_bound: Optional[FloatArray]
-    w_bound: Optional[FloatArray]
-    trigger: FloatArray
-    n_v_bar: List[float]
-    n_w_bar: List[float]
-    delay_steps: List[int]
-    group: FloatArray
-    group_labels: List[str]
-    limits: Optional[Tuple[float, float]]
-    bound_exact: FloatArray
-    discretisation_allowance: FloatArray
-    params: Dict[str, Any] = field(default_factory=dict)
-    plans: Optional[Dict[str, FloatArray]] = None
-    extra: Dict[str, Any] = field(default_factory=dict)
-
-    @property
-    def trials(self) -> int:
-        """Number of trials (all groups)."""
-        return int(self.e_norm.shape[0])
-
-    @property
-    def steps(self) -> int:
-        """Number of time steps."""
-        return int(self.e_norm.shape[1])
-
-    def _upper_rows(self, rows: Optional[FloatArray]) -> FloatArray:
-        """Trials (of ``rows``) whose bound exists and is an upper bound (not the exact (2.10))."""
-        sel = self.bound_valid & ~self.bound_exact
-        return sel if rows is None else (sel & rows)
-
-    def bound_violations(self, rows: Optional[FloatArray] = None, allowance: bool = True) -> int:
-        """Samples where ``‖e‖`` exceeds its upper bound ((3.8), (4.14)).
-
-        Args:
-            rows: ``(T,)`` bool, the trials to count (default all).
-            allowance: count only excesses beyond :attr:`discretisation_allowance` (the
-                violations); ``False`` counts every crossing of the bound (float tolerance
-                ``BOUND_TOL`` only), including those within the allowance.
-
-        Returns:
-            The number of samples; the exact solution (2.10) is not an upper bound and never
-            counts (see :meth:`exact_deviation`).
-        """
-        if self.bound is None:
-            return 0
-        sel = self._upper_rows(rows)
-        b = self.bound[sel]
-        lim = b + BOUND_TOL * np.maximum(1.0, b)
-        if allowance:
-            lim = lim + self.discretisation_allowance[sel]
-        return int(np.sum(self.e_norm[sel] > lim))
-
-    def exact_deviation(self, rows: Optional[FloatArray] = None) -> Optional[float]:
-        """``max |‖e‖ − (2.10)|`` [m] over the trials (of ``rows``) compared with the exact solution.
-
-        Returns:
-            The largest deviation of the simulated error from the exact continuous-time error
-            (2.10), the discretisation (first order in ``h``); None when no such trial.
-        """
-        if self.bound is None:
-            return None
-        sel = self.bound_valid & self.bound_exact
-        if rows is not None:
-            sel = sel & rows
-        if not sel.any():
-            return None
-        return float(np.abs(self.e_norm[sel] - self.bound[sel]).max())
-
-    def summary(self) -> List[Dict[str, Any]]:
-        """Per-group metrics.
-
-        Returns:
-            One dict per group: ``label``, ``trials``, ``rms`` (RMS over time of ``‖e‖``, mean
-            over trials) [m], ``max`` [m], ``final`` (mean final error) [m], ``final_max`` [m],
-            ``max_v``/``max_w`` (largest commanded magnitude), ``v_bound``/``w_bound`` (largest
-            guaranteed bound, or None), ``v_limit``/``w_limit`` (robot limits, or None),
-            ``bound`` (kind or None), ``bound_exact`` (True: ``bound`` is the exact (2.10), not
-            an upper bound), ``bound_reason``, ``exact_deviation`` (``max |‖e‖ − (2.10)|`` [m])
-            and ``exact_deviation_per_h`` (the same over ``h`` [m/s]) for an exact bound, else
-            None, ``allowance`` (largest :attr:`discretisation_allowance` of the group [m]),
-            ``bound_violations`` (samples above the upper bound beyond the allowance; None for
-            the exact (2.10) or no bound), ``bound_crossings`` (samples above the upper bound
-            at all, within the allowance included; None likewise), ``velocity_violations``
-            (samples beyond (2.15)/(4.25)), ``triggers`` (mean per trial), ``triggers_total``,
-            ``n_v_bar``, ``n_w_bar``, ``delay_steps``.
-        """
-        out = []
-        h = float(self.params.get("h", 0.0)) or None
-        for gi, label in enumerate(self.group_labels):
-            rows = self.group == gi
-            e = self.e_norm[rows]
-            has_bound = self.bound is not None and bool(self.bound_valid[rows].all())
-            exact = has_bound and bool(self.bound_exact[rows].all())
-            dev = self.exact_deviation(rows) if exact else None
-            upper = has_bound and not exact
-            d: Dict[str, Any] = {
-                "label": label,
-                "trials": int(rows.sum()),
-                "rms": float(np.mean(np.sqrt(np.mean(e ** 2, axis=1)))),
-                "max": float(e.max()),
-                "final": float(e[:, -1].mean()),
-                "final_max": float(e[:, -1].max()),
-                "max_v": float(np.abs(self.v[rows]).max()),
-                "max_w": float(np.abs(self.w[rows]).max()),
-                "v_bound": None if self.v_bound is None else float(self.v_bound[rows].max()),
-                "w_bound": None if self.w_bound is None else float(self.w_bound[rows].max()),
-                "v_limit": None if self.limits is None else self.limits[0],
-                "w_limit": None if self.limits is None else self.limits[1],
-                "bound": self.bound_kind_of(gi) if has_bound else None,
-                "bound_exact": exact,
-                "bound_reason": self.bound_reason[gi],
-                "exact_deviation": dev,
-                "exact_deviation_per_h": None if dev is None or h is None else dev / h,
-                "allowance": float(self.discretisation_allowance[rows].max()),
-                "bound_violations": self.bound_violations(rows) if upper else None,
-                "bound_crossings": self.bound_violations(rows, allowance=False) if upper else None,
-                "velocity_violations": self.velocity_violations(rows),
-                "triggers": float(self.trigger[rows].sum(axis=1).mean()),
-                "triggers_total": int(self.trigger[rows].sum()),
-                "n_v_bar": self.n_v_bar[gi],
-                "n_w_bar": self.n_w_bar[gi],
-                "delay_steps": self.delay_steps[gi],
-            }
-            out.append(d)
-        return out
-
-    def bound_kind_of(self, group: int) -> str:
-        """The kind of error bound of one group (``bound_kind`` may join several with ``/``)."""
-        if not self.bound_kind:
-            return ""
-        rows = self.group == group
-        if self.controller == "intermittent":
-            return "(4.14)"
-        if self.controller in ("continuous", "robust"):
-            return "(2.10)" if bool(self.bound_exact[rows].any()) else "(3.8)"
-        return self.bound_kind
-
-    def velocity_violations(self, rows: Optional[FloatArray] = None) -> int:
-        """Samples where ``|v|`` or ``|w|`` exceeds its guaranteed bound ((2.15) or (4.25))."""
-        if self.v_bound is None or self.w_bound is None:
-            return 0
-        sel = np.ones(self.trials, dtype=bool) if rows is None else rows
-        vb, wb = self.v_bound[sel], self.w_bound[sel]
-        bad_v = np.abs(self.v[sel]) > vb + BOUND_TOL * np.maximum(1.0, vb)
-        bad_w = np.abs(self.w[sel]) > wb + BOUND_TOL * np.maximum(1.0, wb)
-        return int(np.sum(bad_v | bad_w))
-
-
-# ----------------------------------------------------------------------------------------------
-# integrators
-# ----------------------------------------------------------------------------------------------
-def _step(integrator: str, xc: FloatArray, yc: FloatArray, th: FloatArray, v: FloatArray,
-          w: FloatArray, h: float, l: float) -> Tuple[FloatArray, FloatArray, FloatArray]:  # noqa: E741
-    """One step of the kinematics (2.1) with ``(v, w)`` held over the step.
-
-    Args:
-        integrator: ``"euler"`` (centroid form (2.1)), ``"euler_base"`` (base-point form (2.3))
-            or ``"rk4"``.
-        xc: centroid x [m], ``(T,)``.
-        yc: centroid y [m], ``(T,)``.
-        th: heading [rad], ``(T,)``.
-        v: executed linear velocity [m/s], ``(T,)``.
-        w: executed angular velocity [rad/s], ``(T,)``.
-        h: step [s].
-        l: base-point offset [m].
-
-    Returns:
-        The next ``(xc, yc, θ)``.
-    """
-    if integrator == "euler":  # x[t+1] = x[t] + h f(x[t], u[t]) on (2.1)
-        c, s = np.cos(th), np.sin(th)
-        return xc + h * v * c, yc + h * v * s, th + h * w
-    if integrator == "euler_base":  # z_b[t+1] = z_b[t] + h J(θ[t]) u[t] (2.3), θ[t+1] = θ[t] + h w
-        c, s = np.cos(th), np.sin(th)
-        xb = xc + l * c + h * (v * c - l * w * s)
-        yb = yc + l * s + h * (v * s + l * w * c)
-        th2 = th + h * w
-        return xb - l * np.cos(th2), yb - l * np.sin(th2), th2
-    # rk4 on (2.1): θ is linear in time with (v, w) held, so the stages are explicit
-    th_m = th + 0.5 * h * w
-    th_e = th + h * w
-    c1, s1 = np.cos(th), np.sin(th)
-    c2, s2 = np.cos(th_m), np.sin(th_m)
-    c4, s4 = np.cos(th_e), np.sin(th_e)
-    return (xc + h * v * (c1 + 4.0 * c2 + c4) / 6.0, yc + h * v * (s1 + 4.0 * s2 + s4) / 6.0, th_e)
-
-
-def step_remainder_bound(integrator: str, v: FloatArray, w: FloatArray, h: float,
-                         l: float) -> FloatArray:  # noqa: E741
-    """Bound [m] on one step's base-point remainder ``‖Δz_b − h J(θ) [v, w]ᵀ‖`` (2.3).
-
-    With ``(v, w)`` held over the step the base point moves, exactly, by
-    ``R(θ) [v, ℓ w]ᵀ ∫₀ʰ e^{i w τ} dτ`` (complex notation); the Euler step of (2.3) is
-    ``h R(θ) [v, ℓ w]ᵀ``. Per integrator:
-
-    - ``euler`` (centroid (2.1)): the centroid moves by the chord ``h v e^{iθ}`` and the base
-      point by ``ℓ (e^{i(θ + h w)} − e^{iθ})``, so ``‖r‖ = ℓ |e^{i h w} − 1 − i h w| ≤ ℓ (h w)² / 2``;
-    - ``euler_base``: the Euler step of (2.3) itself, ``r = 0``;
-    - ``rk4``: the centroid term is Simpson's rule for the arc ``v ∫ e^{i(θ + w τ)} dτ``, whose
-      distance from the chord is ``≤ |v w| h² / 2`` and whose quadrature error is
-      ``≤ |v| w⁴ h⁵ / 2880``, plus the base-point term ``ℓ (h w)² / 2`` of ``euler``.
-
-    Args:
-        integrator: one of :data:`INTEGRATORS`.
-        v: executed linear velocity [m/s], any shape.
-        w: executed angular velocity [rad/s], same shape.
-        h: step [s].
-        l: base-point offset ℓ [m].
-
-    Returns:
-        The per-step bound [m], the shape of ``v``.
-
-    Raises:
-        ParameterError: an unknown ``integrator``, ``h`` not finite and ``> 0``, or a bad ``l``.
-    """
-    require(integrator in INTEGRATORS, "integrator",
-            f"must be one of {', '.join(INTEGRATORS)}, got {integrator!r}")
-    require(math.isfinite(h) and h > 0.0, "h", f"must be > 0, got {h!r}")
-    model.check_l(l)
-    v = np.asarray(v, dtype=float)
-    w = np.asarray(w, dtype=float)
-    if integrator == "euler_base":
-        return np.zeros(np.broadcast(v, w).shape)
-    r = l * (h * w) ** 2 / 2.0
-    if integrator == "rk4":
-        av, aw = np.abs(v), np.abs(w)
-        r = r + av * aw * h * h / 2.0 + av * aw ** 4 * h ** 5 / 2880.0
-    return np.asarray(r + 0.0 * v, dtype=float)
-
-
-def discretisation_allowance(integrator: str, v: FloatArray, w: FloatArray, h: float,
-                             l: float, restart: Optional[FloatArray] = None) -> FloatArray:  # noqa: E741
-    """The accumulated remainder bound ``Σ_{j<t} ‖r_j‖`` [m] (:func:`step_remainder_bound`).
-
-    The discrete error is ``e[t+1] = e[t] + h ė[t] − r[t]`` (forward-difference reference,
-    ``ė`` the right side of (3.9) at the sample), so ``Σ ‖r‖`` is what the integrator may add
-    to an Euler recursion of the error dynamics: the allowance by which the simulated ``‖e‖``
-    may cross a continuous-time upper bound ((3.8), (4.14)) without it counting as a violation.
-
-    Args:
-        integrator: one of :data:`INTEGRATORS`.
-        v: executed linear velocity [m/s], ``(T, S)`` (the last step is not integrated).
-        w: executed angular velocity [rad/s], ``(T, S)``.
-        h: step [s].
-        l: base-point offset ℓ [m].
-        restart: ``(T, S)`` bool, samples where the bound restarts from the measured error
-            (the intermittent triggers): the sum restarts there.
-
-    Returns:
-        ``(T, S)``: 0 at ``t = 0`` (and at each restart), non-decreasing in between.
-    """
-    r = step_remainder_bound(integrator, v, w, h, l)
-    cum = np.zeros(r.shape)
-    cum[:, 1:] = np.cumsum(r[:, :-1], axis=1)
-    if restart is not None and np.any(restart):
-        S = r.shape[1]
-        last = np.maximum.accumulate(np.where(restart, np.arange(S)[None, :], 0), axis=1)
-        cum = cum - np.take_along_axis(cum, last, axis=1)
-    return cum
+_DROP_STREAM = 0xD509
+"""Second word of the pose-drop generator's seed (its own stream: the noise draws stay the same)."""
 
 
 # ----------------------------------------------------------------------------------------------
@@ -558,16 +186,6 @@ def _start_pose(ref: Reference, l: float, start: Optional[Sequence[float]],  # n
     return (float(ref.zr[0, 0] - l * math.cos(th)), float(ref.zr[0, 1] - l * math.sin(th)), th)
 
 
-def _robust_bound(e0: float, k: float, m: float, l: float, v_r_max: float, n_v_bar: float,  # noqa: E741
-                  n_w_bar: float, theta_e_max: float, t: FloatArray) -> Tuple[Optional[FloatArray], str]:
-    """The (3.8) bound over ``t`` (:class:`~trajectory_tracking.robust.RobustBound`), or why it is absent."""
-    rb = robust.RobustBound(k=k, m=m, l=l, v_r_max=v_r_max, n_v_max=n_v_bar, n_w_max=n_w_bar,
-                            theta_e_max=theta_e_max)
-    why = rb.reason_for(e0)
-    if why is not None:
-        return None, why
-    return np.asarray(rb.bound(t, e0), dtype=float), ""
-
 
 # ----------------------------------------------------------------------------------------------
 # the simulator
@@ -598,6 +216,8 @@ def simulate(
     heading_source: str = "centroid",
     start_offsets: Optional[FloatArray] = None,
     noise_sequences: Optional[Tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = None,
+    controller_params: Optional[Dict[str, float]] = None,
+    pose_drop: Union[float, Sequence[float]] = 0.0,
 ) -> SimResult:
     """Simulate ``trials`` runs of a controller on a trajectory (vectorized over trials).
 
@@ -607,7 +227,7 @@ def simulate(
     Args:
         traj: the reference (:class:`trajectory_tracking.trajectory.Trajectory`) or a
             :class:`Reference`.
-        controller: one of :data:`CONTROLLERS`.
+        controller: a registered name (:data:`CONTROLLERS`).
         l: base-point offset ℓ [m], ``> 0`` (2.2).
         k: gain [1/s], ``> 0`` (2.8).
         m: saturation radius [m], ``>= 0`` (2.8).
@@ -652,6 +272,13 @@ def simulate(
             executes ``v + n_v_add + n_v_mul v`` and ``w + n_w_add + n_w_mul w`` (e.g. another
             program's noise, or a biased noise). The guarantees then get the largest executed
             ``|n_v|``, ``|n_w|`` of each group as ``n̄_v``, ``n̄_w`` (known only after the run).
+        controller_params: the controller's declared parameters (``Controller.parameters``)
+            other than ``k``, ``m``, ``epsilon``, ``p`` (this function's own); unset ones take
+            their defaults.
+        pose_drop: probability [-] in ``[0, 1)`` that a pose is lost, or one per group: the
+            controller holds the last received base point and dead-reckons that pose's heading
+            with the commanded ``w`` (an intermittent trigger is retried at the next step). The
+            first pose always arrives. Drawn from its own generator (the noise stays the same).
 
     Returns:
         The :class:`SimResult`.
@@ -659,8 +286,7 @@ def simulate(
     Raises:
         ParameterError: a bad parameter (named in the message).
     """
-    require(controller in CONTROLLERS, "--controller",
-            f"must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
+    ctl = registry.get(controller)
     require(integrator in INTEGRATORS, "--integrator",
             f"must be one of {', '.join(INTEGRATORS)}, got {integrator!r}")
     model.check_l(l)
@@ -685,28 +311,29 @@ def simulate(
         for d in dl:
             require(_is_count(d) and d >= 0, "--delay-steps", f"must be an integer >= 0, got {d!r}")
         delays = [int(d) for d in dl]
-    G = max(len(noises), len(delays))
+    drops = [float(x) for x in (_as_groups(pose_drop, "pose_drop") or [0.0])]
+    for x in drops:
+        require(math.isfinite(x) and 0.0 <= x < 1.0, "pose_drop", f"must be in [0, 1), got {x!r}")
+    G = max(len(noises), len(delays), len(drops))
     require(len(noises) in (1, G) and len(delays) in (1, G), "noise/delay",
             f"per-group sequences must have the same length, got {len(noises)} and {len(delays)}")
+    require(len(drops) in (1, G), "pose_drop", f"needs 1 or {G} values (one per group), got {len(drops)}")
     noises = noises * G if len(noises) == 1 else noises
     delays = delays * G if len(delays) == 1 else delays
+    drops = drops * G if len(drops) == 1 else drops
     if group_labels is None:
         labels = [f"level {i + 1}" for i in range(G)] if G > 1 else ["all"]
     else:
         labels = [str(s) for s in group_labels]
         require(len(labels) == G, "group_labels", f"needs {G} labels, got {len(labels)}")
-    if controller == "intermittent":
-        require(epsilon is not None and math.isfinite(epsilon) and epsilon > 0, "--epsilon",
-                f"must be > 0, got {epsilon!r}")
-        require(p is not None and math.isfinite(p) and 0.0 <= p < 1.0, "--p",
-                f"must be in [0, 1), got {p!r}")
-        for nz in noises:
-            require(nz.relative_to != "command", "--noise-relative-to",
-                    "the intermittent controller needs a priori noise bounds: use absolute or reference")
-            require(nz.a > 0 or nz.b > 0, "--noise-v/--noise-w",
-                    "the intermittent policy needs n̄_v > 0 or n̄_w > 0 (η₁ > 0 in (4.16))")
-    require(noise_sequences is None or controller != "intermittent", "noise_sequences",
-            "the intermittent policy needs a priori noise bounds: give a NoiseModel")
+    T = G * trials
+    group = np.repeat(np.arange(G), trials)
+    v_r_max = float(ref.v_r.max())
+    setup = RunSetup(ref=ref, l=l, k=k, m=m, h=h, trials=trials, group=group, delays=delays, noises=noises,
+                     n_v_bar=[], n_w_bar=[], v_r_max=v_r_max, th0=0.0, epsilon=epsilon, p=p,
+                     noise_given=noise_sequences is not None, per_trial_e0=start_offsets is not None,
+                     params=ctl.resolve(controller_params))
+    ctl.check(setup)
     require(heading_source in HEADING_SOURCES, "heading_source",
             f"must be one of {', '.join(HEADING_SOURCES)}, got {heading_source!r}")
     require(noise_bounds in ("a_priori", "observed"), "noise_bounds",
@@ -714,26 +341,23 @@ def simulate(
     if limits is not None:
         require(limits[0] > 0 and limits[1] > 0, "--v-max/--w-max", f"must be > 0, got {limits!r}")
     require(not clamp or limits is not None, "clamp", "needs limits")
+    require(not ctl.needs_limits or limits is not None, "limits",
+            f"the {controller} controller clamps to the robot's limits: give limits=(v_max, w_max)")
     robot = None
-    if clamp and limits is not None:
-        robot = model.RobotLimits(v_max=float(limits[0]), w_max=float(limits[1]), l=l)
+    if limits is not None:
+        setup.limits = model.RobotLimits(v_max=float(limits[0]), w_max=float(limits[1]), l=l)
+        robot = setup.limits if clamp else None
 
-    T = G * trials
-    group = np.repeat(np.arange(G), trials)
     rng = np.random.default_rng(seed)
 
     # --- noise, drawn up front (per trial, (T, S)), stored time-major (S, T) like every buffer
     # of the loop below, so that each step reads and writes contiguous rows
-    v_r_max = float(ref.v_r.max())
-    cmd_v_max = v_r_max + k * m  # a priori |v| bound, any θ̂ (cf. (2.15))
-    if controller == "open_loop":
-        cmd_v_max = v_r_max
+    cmd_v_max = ctl.command_bound(v_r_max, k, m, setup.limits)  # a priori |v| bound, any θ̂ (cf. (2.15))
     nv_add = np.zeros((S, T))
     nw_add = np.zeros((S, T))
     nv_mul = np.zeros((S, T))
     nw_mul = np.zeros((S, T))
-    n_v_bar: List[float] = []
-    n_w_bar: List[float] = []
+    n_v_bar, n_w_bar = setup.n_v_bar, setup.n_w_bar
     any_mul = False
     for gi, nz in enumerate(noises):
         rows = slice(gi * trials, (gi + 1) * trials)
@@ -762,6 +386,7 @@ def simulate(
 
     # --- start ---------------------------------------------------------------------------------
     x0, y0, th0 = _start_pose(ref, l, start, start_base)
+    setup.th0 = th0
     xc = np.full(T, x0)
     yc = np.full(T, y0)
     th = np.full(T, th0)
@@ -773,40 +398,18 @@ def simulate(
         yc = yc + off[:, 1]
 
     # time-major buffers (S, T), transposed to (T, S) views after the loop
-    zb_h = np.empty((S, T, 2))
-    zc_h = np.empty((S, T, 2))
-    th_h = np.empty((S, T))
-    v_h = np.empty((S, T))
-    w_h = np.empty((S, T))
-    nv_h = np.empty((S, T))
-    nw_h = np.empty((S, T))
-    e_h = np.empty((S, T))
-    trig = np.zeros((S, T), dtype=bool)
-    clipped = np.zeros(T, dtype=bool)
-    thh_h: Optional[FloatArray] = None if controller == "continuous" else np.empty((S, T))
-
+    heading = ctl.measures.heading
+    hist = History(S, T, record_heading=heading != "true")
+    clipped = np.zeros((S, T), dtype=bool)
     zr, zrd = ref.zr, ref.zr_dot
-    rows_all = np.arange(T)
-    dly = np.asarray(delays)[group]  # (T,) heading delay per trial [steps]
-    # robust: direction history and cumulative commanded rotation h Σ w
-    if controller == "robust":
-        wcum = np.zeros((S + 1, T))  # h Σ_{i<s} w[i]
-    # open loop / intermittent: the heading θ̂ of the internal noiseless model (4.1). Its position
-    # ẑ_b is not needed: the input (4.6) uses θ̂ only, u of (4.7) is fixed at the trigger.
-    mth = th.copy()
-    # intermittent state: the plan in force per trial, and a log of every plan
-    if controller == "intermittent":
-        assert epsilon is not None and p is not None
-        policies = [intermittent.IntermittentPolicy(l=l, n_v_max=n_v_bar[gi], n_w_max=n_w_bar[gi],
-                                                    epsilon=float(epsilon), p=float(p), v_r=v_r_max)
-                    for gi in range(G)]
-        next_idx = np.zeros(T, dtype=int)
-        ux = np.zeros(T)
-        uy = np.zeros(T)
-        t_f = np.zeros(T)
-        plan_id = np.full((S, T), -1)
-        log: Dict[str, List[FloatArray]] = {key: [] for key in _PLAN_KEYS}
-        n_plans = 0
+    estimator = DelayedHeading(S, T, np.asarray(delays)[group], th0, h, l, heading_source) \
+        if heading == "estimate" else None
+    hold = None
+    if any(x > 0 for x in drops):  # its own generator: the noise above is drawn as without drops
+        drop_rng = np.random.default_rng(None if seed is None else [int(seed), _DROP_STREAM])
+        hold = PoseHold(drop_rng.random((S, T)) >= np.asarray(drops)[group][None, :], h)
+    run = ctl.start(setup)
+    t_ctl = 0.0
 
     for s in range(S):
         cs, sn = np.cos(th), np.sin(th)
@@ -814,84 +417,37 @@ def simulate(
         yb = yc + l * sn
         ex = zr[s, 0] - xb
         ey = zr[s, 1] - yb
-        zb_h[s, :, 0] = xb
-        zb_h[s, :, 1] = yb
-        zc_h[s, :, 0] = xc
-        zc_h[s, :, 1] = yc
-        th_h[s] = th
-        e_h[s] = np.hypot(ex, ey)
+        hist.zb[s, :, 0] = xb
+        hist.zb[s, :, 1] = yb
+        hist.zc[s, :, 0] = xc
+        hist.zc[s, :, 1] = yc
+        hist.th[s] = th
+        hist.e[s] = np.hypot(ex, ey)
 
-        if controller == "continuous":  # (2.7), exact state
-            v, w = control.continuous_control(th, l, zrd[s], np.stack((ex, ey), axis=-1), k, m)
-        elif controller == "robust":  # (3.2) with θ̂ of (3.6); δ = 0: the true θ (the thesis' code)
-            dead = np.full(T, th0) if s == 0 else thh_h[s - 1] + h * w_h[s - 1]  # type: ignore[index]
-            j = s - 1 - dly  # the newest pair (p[j], p[j+1] = p[t - d]) gives θ[j]
-            ok = j >= 0
-            if ok.any():
-                jj = np.where(ok, j, 0)
-                turn = wcum[s] - wcum[jj, rows_all]
-                if heading_source == "centroid_euler":
-                    # a centroid Euler-integrated on its own from the same θ and executed (v, w),
-                    # (2.1): its chord is h (v + n_v)(cos θ[j], sin θ[j]); atan2(Δy / v, Δx / v)
-                    # gives θ[j], turned by π where the noise reversed the commanded v
-                    vj = v_h[jj, rows_all]
-                    flip = (vj + nv_h[jj, rows_all]) * vj < 0.0
-                    est = np.where(np.abs(vj) > _TINY,
-                                   th_h[jj, rows_all] + np.where(flip, math.pi, 0.0) + turn, dead)
-                elif heading_source == "centroid":  # the thesis' atan2(Δy_c / v, Δx_c / v)
-                    est = robust.estimate_heading(zc_h[jj, rows_all], zc_h[jj + 1, rows_all],
-                                                  v_h[jj, rows_all], turn, l=0.0, fallback=dead)
-                else:  # base-point chord, corrected by atan2(ℓ w, v)
-                    est = robust.estimate_heading(zb_h[jj, rows_all], zb_h[jj + 1, rows_all],
-                                                  v_h[jj, rows_all], turn, w=w_h[jj, rows_all], l=l,
-                                                  fallback=dead)
-                thh = np.where(ok, est, dead)
-            else:
-                thh = dead
-            thh = np.where(dly == 0, th, thh)  # no delay: the true heading, θ_e = 0
-            thh_h[s] = thh  # type: ignore[index]
-            v, w = robust.robust_control(thh, l, zrd[s], np.stack((ex, ey), axis=-1), k, m)
-        elif controller == "open_loop":  # J(θ̂)⁻¹ ż_r, θ̂ from the noiseless model
-            thh_h[s] = mth  # type: ignore[index]
-            v, w = model.jacobian_inv_apply(mth, l, zrd[s, 0], zrd[s, 1])
-        else:  # intermittent (4.6)/(4.7)
-            fire = next_idx == s
-            if fire.any():
-                idx = np.nonzero(fire)[0]
-                mth[idx] = th[idx]  # exact state at t_k: Δ(t_k) = 0
-                trig[s, idx] = True
-                for gi in np.unique(group[idx]):
-                    ii = idx[group[idx] == gi]
-                    plan = policies[gi].plan(np.full(len(ii), ref.t[s]), e_h[s, ii])
-                    t_f[ii] = plan.t_f
-                    # (4.7): u = ê(t_k) / (t_f − t_k), ê(t_k) = e(t_k)
-                    u_k = intermittent.optimal_u(np.stack((ex[ii], ey[ii]), axis=-1), ref.t[s], ref.t[s],
-                                                 plan.t_f)
-                    ux[ii], uy[ii] = u_k[:, 0], u_k[:, 1]
-                    # t_{k+1} rounded down to a sample, at least one step ahead
-                    nxt = np.floor((np.asarray(plan.t_next) - ref.t[0]) / h + 1e-9)
-                    next_idx[ii] = np.maximum(np.minimum(nxt, S), s + 1).astype(int)
-                    plan_id[s, ii] = n_plans + np.arange(len(ii))
-                    n_plans += len(ii)
-                    for key, val in (("trial", ii), ("step", np.full(len(ii), s)), ("t_k", plan.t_k),
-                                     ("e_k", plan.e_k), ("p_k", plan.p_k), ("t_f", plan.t_f),
-                                     ("b1", plan.b1), ("b2", plan.b2), ("t_next", plan.t_next),
-                                     ("case", plan.case), ("guaranteed", plan.guaranteed_next_error)):
-                        log[key].append(np.broadcast_to(np.asarray(val), (len(ii),)).copy())
-            thh_h[s] = mth  # type: ignore[index]
-            # u on [t_k, t_f] and 0 after (4.7); the step straddling t_f is weighted by its share
-            frac = np.clip((t_f - ref.t[s]) / h, 0.0, 1.0)
-            # (4.6), (4.8), corrected: u inside J(θ̂)⁻¹
-            v, w = model.jacobian_inv_apply(mth, l, zrd[s, 0] + frac * ux, zrd[s, 1] + frac * uy)
+        th_m = estimator.estimate(s, hist, th) if estimator is not None else th
+        est = Estimate(xb=xb, yb=yb, ex=ex, ey=ey, theta=th_m)
+        if hold is not None:
+            mxb, myb, mth, got = hold.measure(s, xb, yb, th_m)
+            est = Estimate(xb=mxb, yb=myb, ex=zr[s, 0] - mxb, ey=zr[s, 1] - myb, theta=mth, received=got)
+        t0 = time.perf_counter()
+        v, w = run.step(RefSample(s=s, t=float(ref.t[s]), zr=zr[s], zr_dot=zrd[s], ref=ref), est)
+        t_ctl += time.perf_counter() - t0
+        if hist.thh is not None:
+            hist.thh[s] = run.theta_hat
+        fired = run.triggers()
+        if fired is not None:
+            hist.trig[s] = fired
 
         v = np.asarray(v, dtype=float)
         w = np.asarray(w, dtype=float)
         if robot is not None:
             vc, wc = model.clamp_command(v, w, robot)
-            clipped |= (vc != v) | (wc != w)
+            clipped[s] = (vc != v) | (wc != w)
             v, w = np.asarray(vc, dtype=float), np.asarray(wc, dtype=float)
-        v_h[s] = v
-        w_h[s] = w
+        if estimator is not None:
+            estimator.record(s, est.theta, w)
+        hist.v[s] = v
+        hist.w[s] = w
         # executed velocities (3.1)
         if any_mul:
             nv = nv_add[s] + nv_mul[s] * v
@@ -899,26 +455,26 @@ def simulate(
         else:
             nv = nv_add[s]
             nw = nw_add[s]
-        nv_h[s] = nv
-        nw_h[s] = nw
+        hist.nv[s] = nv
+        hist.nw[s] = nw
         if progress is not None:
             progress(s + 1)
         if s == S - 1:
             break
-        xc_n, yc_n, th_n = _step(integrator, xc, yc, th, v + nv, w + nw, h, l)
-        if controller == "robust":
-            wcum[s + 1] = wcum[s] + h * w
-        elif controller in ("open_loop", "intermittent"):  # the noiseless model (4.1): θ̂' = w
-            mth = mth + h * w  # the heading of every integrator's step (w held over the step)
+        xc_n, yc_n, th_n = integrate_step(integrator, xc, yc, th, v + nv, w + nw, h, l)
+        run.advance(v, w)
+        if estimator is not None:
+            estimator.advance(s, w)
+        if hold is not None:
+            hold.advance(w)
         xc, yc, th = xc_n, yc_n, th_n
 
     # back to (T, S, ...) (views of the time-major buffers)
-    zb_h, zc_h = zb_h.transpose(1, 0, 2), zc_h.transpose(1, 0, 2)
-    th_h, v_h, w_h, nv_h, nw_h, e_h, trig = th_h.T, v_h.T, w_h.T, nv_h.T, nw_h.T, e_h.T, trig.T
-    if thh_h is not None:
-        thh_h = thh_h.T
-    if controller == "intermittent":
-        plan_id = plan_id.T
+    zb_h, zc_h = hist.zb.transpose(1, 0, 2), hist.zc.transpose(1, 0, 2)
+    th_h, v_h, w_h, nv_h, nw_h, e_h, trig = (a.T for a in (hist.th, hist.v, hist.w, hist.nv, hist.nw, hist.e,
+                                                             hist.trig))
+    thh_h = None if hist.thh is None else hist.thh.T
+    clipped_s = clipped.T
 
     # --- guarantees ------------------------------------------------------------------------
     if noise_sequences is not None:
@@ -932,113 +488,36 @@ def simulate(
                 rows = group == gi
                 n_v_bar[gi] = float(nz.a * np.abs(v_h[rows]).max())
                 n_w_bar[gi] = float(nz.b * np.abs(w_h[rows]).max())
-    bound: Optional[FloatArray] = None
-    plans: Optional[Dict[str, FloatArray]] = None
-    bound_valid = np.zeros(T, dtype=bool)
-    bound_exact = np.zeros(T, dtype=bool)
-    bound_kind = ""
-    reasons = [""] * G
-    v_bound: Optional[FloatArray] = None
-    w_bound: Optional[FloatArray] = None
-    extra: Dict[str, Any] = {}
-    e0 = float(e_h[0, 0])
-    tt = ref.t - ref.t[0]
-    if controller in ("continuous", "robust"):
-        v_bound, w_bound = control.velocity_bounds(ref.v_r[None, :], e_h, k, m, l)  # (2.15)
-        v_bound = np.asarray(v_bound)
-        w_bound = np.asarray(w_bound)
-        bound = np.zeros((T, S))
-        theta_e_bounds = []
+    gu = ctl.guarantee(setup, Record(e_norm=e_h, v=v_h, w=w_h, trigger=trig), run)
+    bound, bound_valid, reasons, extra = gu.bound, gu.bound_valid, gu.reasons, gu.extra
+    clipped_rows = clipped_s.any(axis=1)
+    if clipped_rows.any() and bound is not None:
+        bound_valid &= ~clipped_rows
         for gi in range(G):
-            rows = group == gi
-            noiseless = noises[gi].is_zero if noise_sequences is None else (
-                n_v_bar[gi] == 0.0 and n_w_bar[gi] == 0.0)
-            # (3.3) over the estimator's window (d + 1) h (HeadingEstimator.window_s reading);
-            # no delay: the true heading, window 0
-            window_s = (delays[gi] + 1) * h if controller == "robust" and delays[gi] > 0 else 0.0
-            theta_e_max = robust.heading_error_bound(window_s, n_w_bar[gi])
-            theta_e_bounds.append(theta_e_max)
-            # each trial's own ‖e(0)‖ (they differ with start_offsets)
-            e0s = e_h[:, 0] if start_offsets is not None else np.full(T, e0)
-            if noiseless and controller == "continuous":
-                for i in np.nonzero(rows)[0]:
-                    bound[i] = np.asarray(control.exact_error_norm(tt, float(e0s[i]), k, m))  # (2.10)
-                bound_valid[rows] = True
-                bound_exact[rows] = True  # the exact continuous-time error, not an upper bound
-                kind = "(2.10)"
-            else:
-                kind = "(3.8)"
-                for e0_i in np.unique(e0s[rows]):
-                    b, why = _robust_bound(float(e0_i), k, m, l, v_r_max, n_v_bar[gi], n_w_bar[gi],
-                                           theta_e_max, tt)
-                    sel = rows & (e0s == e0_i)
-                    if b is None:
-                        reasons[gi] = reasons[gi] or why
-                    else:
-                        bound[sel] = b[None, :]
-                        bound_valid[sel] = True
-            bound_kind = kind if not bound_kind or bound_kind == kind else bound_kind + "/" + kind
-        extra["theta_e_bound"] = theta_e_bounds
-        if not bound_valid.any():
-            bound = None
-    elif controller == "intermittent":
-        plans = {key: np.concatenate(val) if val else np.zeros(0) for key, val in log.items()}
-        plans["trial"] = plans["trial"].astype(int)
-        plans["step"] = plans["step"].astype(int)
-        active = np.maximum.accumulate(plan_id, axis=1)  # the plan in force at each sample
-        bound = np.empty((T, S))
-        v_bound = np.empty((T, S))
-        w_bound = np.empty((T, S))
-        needed: List[Optional[int]] = []
-        for gi in range(G):
-            rows = group == gi
-            pol = policies[gi]
-            a_ = active[rows]
-            tp = intermittent.TriggerPlan(
-                t_k=plans["t_k"][a_], e_k=plans["e_k"][a_], p_k=plans["p_k"][a_], t_f=plans["t_f"][a_],
-                b1=plans["b1"][a_], b2=plans["b2"][a_], t_next=plans["t_next"][a_], case=plans["case"][a_],
-                guaranteed_next_error=plans["guaranteed"][a_], eta1=pol.eta1)
-            bound[rows] = tp.e_upper(ref.t[None, :])  # (4.14), and η₁ τ + b₂ τ² after t_f
-            # (4.25) with the smallest p_k of the run (‖u‖ = η₁ / p_k, see intermittent.velocity_bounds)
-            pk_lo = float(plans["p_k"][np.isin(plans["trial"], np.nonzero(rows)[0])].min())
-            vb, wb = intermittent.velocity_bounds(ref.v_r, l, pol.eta1, pk_lo)
-            v_bound[rows] = np.asarray(vb)[None, :]
-            w_bound[rows] = np.asarray(wb)[None, :]
-            try:
-                needed.append(pol.triggers_needed(e0))  # Lemma 9
-            except ParameterError:
-                needed.append(None)
-        bound_valid[:] = True
-        bound_kind = "(4.14)"
-        extra["triggers_needed"] = needed
-        extra["eta1"] = [pol.eta1 for pol in policies]
-        extra["p_bar"] = [pol.p_bar() for pol in policies]
-    else:
-        reasons = ["open loop: no guarantee"] * G
-
-    if clipped.any() and bound is not None:
-        bound_valid &= ~clipped
-        for gi in range(G):
-            if clipped[group == gi].any() and not reasons[gi]:
-                n_clip = int(clipped[group == gi].sum())
+            if clipped_rows[group == gi].any() and not reasons[gi]:
+                n_clip = int(clipped_rows[group == gi].sum())
                 reasons[gi] = (f"commands clipped to the limits in {n_clip} trial(s):"
                                " the guarantee assumes unclipped commands")
         if not bound_valid.any():
             bound = None
-    extra["clipped_trials"] = int(clipped.sum())
-    # executed velocities (3.1); the intermittent bound (4.14) restarts at every trigger
-    allowance = discretisation_allowance(integrator, v_h + nv_h, w_h + nw_h, h, l,
-                                         restart=trig if controller == "intermittent" else None)
+    extra["clipped_trials"] = int(clipped_rows.sum())
+    extra["clipped"] = clipped_s
+    extra["step_time_s"] = t_ctl / (S * T)
+    extra["pose_drop"] = drops
+    # executed velocities (3.1); a bound that restarts at the triggers ((4.14)) restarts the sum
+    allowance = discretisation_allowance(integrator, v_h + nv_h, w_h + nw_h, h, l, restart=trig)
     return SimResult(
-        controller=controller, integrator=integrator, t=tt, zr=zr, v_r=ref.v_r, zb=zb_h, zc=zc_h,
+        controller=controller, integrator=integrator, t=ref.t - ref.t[0], zr=zr, v_r=ref.v_r, zb=zb_h,
+        zc=zc_h,
         theta=th_h, theta_hat=thh_h, v=v_h, w=w_h, n_v=nv_h, n_w=nw_h, e_norm=e_h, bound=bound,
-        bound_valid=bound_valid, bound_kind=bound_kind, bound_reason=reasons, v_bound=v_bound,
-        w_bound=w_bound, trigger=trig, n_v_bar=n_v_bar, n_w_bar=n_w_bar, delay_steps=delays,
+        bound_valid=bound_valid, bound_kind=gu.bound_kind, bound_reason=reasons, v_bound=gu.v_bound,
+        w_bound=gu.w_bound, trigger=trig, n_v_bar=n_v_bar, n_w_bar=n_w_bar, delay_steps=delays,
         group=group, group_labels=labels,
         limits=None if limits is None else (float(limits[0]), float(limits[1])),
-        bound_exact=bound_exact, discretisation_allowance=allowance,
+        bound_exact=gu.bound_exact, discretisation_allowance=allowance,
         params={"l": l, "k": k, "m": m, "h": h, "trials": trials, "seed": seed, "epsilon": epsilon, "p": p,
                 "start": (x0, y0, th0), "noise": [nz.describe() for nz in noises],
-                "noise_bounds": noise_bounds, "heading_source": heading_source},
-        plans=plans, extra=extra,
+                "noise_bounds": noise_bounds, "heading_source": heading_source,
+                "controller_params": dict(setup.params)},
+        plans=gu.plans, extra=extra, group_bound_kinds=gu.group_kinds if gu.bound_kind else None,
     )

@@ -1,0 +1,210 @@
+"""``mpc``: linear time-varying MPC over a short horizon, the velocity limits as constraints (OSQP).
+
+The unicycle (2.1) linearised about the reference posture
+(:func:`~trajectory_tracking.controllers.base.reference_posture`: centroid ``(x_r, y_r)``,
+heading ``θ_r``, feed-forward ``(v_r, w_r)``), discretised with the MPC step ``Δ``:
+
+    x̃[i+1] = A_i x̃[i] + B_i ũ[i],   A_i = I + Δ [[0, 0, −v_r sin θ_r], [0, 0, v_r cos θ_r], [0, 0, 0]],
+    B_i = Δ [[cos θ_r, 0], [sin θ_r, 0], [0, 1]],
+
+with ``x̃ = (x − x_r, y − y_r, θ − θ_r)`` and ``ũ = (v − v_r, w − w_r)``. Over ``N`` steps it
+minimises ``Σ_{i=1..N} x̃ᵀ Q x̃ + Σ_{i=0..N-1} ũᵀ R ũ`` subject to ``|v_r + ṽ| ≤ v_max`` and
+``|w_r + w̃| ≤ w_max``: condensed, a QP in ``ũ`` with box constraints, ``H`` and the box the same
+for every trial (the linearisation is about the reference), only the linear term differs. The QP
+is solved by OSQP; where the unconstrained minimiser ``−H⁻¹ f`` already lies in the box it is
+the QP's solution (a convex QP) and OSQP is skipped (``always_osqp = 0``). The first input is
+applied (receding horizon), clamped. Tuning (Bryson's rule on the same budget as (2.18)): ``Q``
+weighs position by ``1 / m²`` and heading by ``1 / (0.5 rad)²``, ``R`` the velocities by the
+inverse squares of the budget ``min(v_max, ℓ w_max) − v_r,max`` and of ``w_max − w_r,max``.
+"""
+
+from __future__ import annotations
+
+from typing import Dict, Optional, Tuple
+
+import numpy as np
+
+from trajectory_tracking import model
+from trajectory_tracking.controllers.base import (
+    Controller,
+    ControllerRun,
+    Estimate,
+    Measures,
+    Param,
+    RefSample,
+    RunSetup,
+    clamp_to_limits,
+    reference_posture,
+)
+from trajectory_tracking.controllers.continuous import tune_feedback
+from trajectory_tracking.sim_reference import reference_heading
+
+__all__ = ["Mpc", "condensed_qp", "solve_box_qp"]
+
+FloatArray = np.ndarray
+
+HEADING_SCALE_RAD = 0.5
+"""Heading error [rad] weighted like ``m`` of position (Bryson's rule)."""
+
+OSQP_SETTINGS = {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7, "polish": True, "max_iter": 20000}
+"""OSQP settings (tight: the QP is small)."""
+
+
+def condensed_qp(xr: FloatArray, vr: FloatArray, wr: FloatArray, dt: float, q: Tuple[float, float, float],
+                 r: Tuple[float, float]) -> Tuple[FloatArray, FloatArray]:
+    """The condensed QP of the LTV model over the horizon: ``H`` (2N×2N) and ``F`` (2N×3), f = F x̃0.
+
+    Args:
+        xr: reference heading θ_r at the horizon's steps ``0..N−1`` [rad], ``(N,)``.
+        vr: feed-forward ``v_r`` [m/s], ``(N,)``.
+        wr: feed-forward ``w_r`` [rad/s], ``(N,)`` (unused by the linearisation; kept for the box).
+        dt: MPC step Δ [s].
+        q: the diagonal of ``Q`` (x, y, θ).
+        r: the diagonal of ``R`` (v, w).
+
+    Returns:
+        ``(H, F)``: the cost is ``½ ũᵀ H ũ + x̃0ᵀ Fᵀ ũ`` (+ const).
+    """
+    N = len(xr)
+    A = np.zeros((N, 3, 3))
+    A[:, 0, 0] = A[:, 1, 1] = A[:, 2, 2] = 1.0
+    A[:, 0, 2] = -dt * vr * np.sin(xr)
+    A[:, 1, 2] = dt * vr * np.cos(xr)
+    B = np.zeros((N, 3, 2))
+    B[:, 0, 0] = dt * np.cos(xr)
+    B[:, 1, 0] = dt * np.sin(xr)
+    B[:, 2, 1] = dt
+    Phi = np.zeros((N, 3, 3))  # x̃[i+1] = Phi[i] x̃0 + Σ_j Gam[i, j] ũ[j]
+    Gam = np.zeros((N, N, 3, 2))
+    P = np.eye(3)
+    for i in range(N):
+        P = A[i] @ P
+        Phi[i] = P
+        Gam[i, i] = B[i]
+        for j in range(i):
+            Gam[i, j] = A[i] @ Gam[i - 1, j]
+    G2 = Gam.transpose(0, 2, 1, 3).reshape(3 * N, 2 * N)
+    Qd = np.tile(np.asarray(q, dtype=float), N)
+    Rd = np.tile(np.asarray(r, dtype=float), N)
+    H = 2.0 * (G2.T * Qd) @ G2 + 2.0 * np.diag(Rd)
+    F = 2.0 * (G2.T * Qd) @ Phi.reshape(3 * N, 3)
+    return 0.5 * (H + H.T), F
+
+
+def solve_box_qp(H: FloatArray, f: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    """``min ½ uᵀ H u + fᵀ u`` s.t. ``lo ≤ u ≤ hi`` for a batch of ``f`` rows sharing ``H``, by OSQP.
+
+    The batch is one block-diagonal problem (one OSQP call). A row the solver leaves non-finite
+    gets its unconstrained minimiser projected on the box (the final clamp keeps it safe).
+
+    Args:
+        H: ``(n, n)`` positive definite.
+        f: ``(B, n)``.
+        lo: ``(n,)``.
+        hi: ``(n,)``.
+
+    Returns:
+        ``(B, n)``.
+    """
+    import osqp
+    from scipy import sparse
+
+    B, n = f.shape
+    P = sparse.kron(sparse.identity(B, format="csc"), sparse.csc_matrix(np.triu(H)), format="csc")
+    A = sparse.identity(B * n, format="csc")
+    prob = osqp.OSQP()
+    prob.setup(P, f.reshape(-1), A, np.tile(lo, B), np.tile(hi, B), **OSQP_SETTINGS)
+    res = prob.solve()
+    x = np.asarray(res.x, dtype=float).reshape(B, n) if res.x is not None else np.full((B, n), np.nan)
+    bad = ~np.all(np.isfinite(x), axis=1)
+    if bad.any():
+        x[bad] = np.clip(-np.linalg.solve(H, f[bad].T).T, lo, hi)
+    return np.clip(x, lo, hi)
+
+
+class _Run(ControllerRun):
+    def __init__(self, setup: RunSetup) -> None:
+        assert setup.limits is not None
+        p = setup.params
+        self.l, self.limits, self.S = setup.l, setup.limits, setup.S
+        self.N = int(p["horizon_steps"])
+        self.dt = float(p["horizon_s"]) / self.N
+        self.stride = max(1, round(self.dt / setup.h))
+        self.q = (p["q_xy"], p["q_xy"], p["q_theta"])
+        self.r = (p["r_v"], p["r_w"])
+        self.always = bool(p["always_osqp"])
+        self.post = reference_posture(setup.ref, setup.l, reference_heading(setup.ref))
+        self.qp_solves = 0
+        self.qp_rows = 0
+
+    def _horizon(self, s: int) -> FloatArray:
+        return np.minimum(s + self.stride * np.arange(self.N), self.S - 1)
+
+    def step(self, ref: RefSample, est: Estimate) -> Tuple[FloatArray, FloatArray]:
+        s, l, th = ref.s, self.l, est.theta  # noqa: E741
+        self.theta_hat = th
+        idx = self._horizon(s)
+        pt, pv, pw = self.post.theta[idx], self.post.v[idx], self.post.w[idx]
+        H, F = condensed_qp(pt, pv, pw, self.dt, self.q, self.r)
+        xc, yc = est.xb - l * np.cos(th), est.yb - l * np.sin(th)  # the centroid (2.2)
+        x0 = np.stack((xc - self.post.x[s], yc - self.post.y[s], model.wrap_angle(th - self.post.theta[s])),
+                      axis=-1)
+        f = np.atleast_2d(x0) @ F.T  # (T, 2N)
+        lo = np.empty(2 * self.N)
+        hi = np.empty(2 * self.N)
+        lo[0::2], hi[0::2] = -self.limits.v_max - pv, self.limits.v_max - pv  # |v_r + ṽ| ≤ v_max
+        lo[1::2], hi[1::2] = -self.limits.w_max - pw, self.limits.w_max - pw  # |w_r + w̃| ≤ w_max
+        u = -np.linalg.solve(H, f.T).T  # the unconstrained minimiser
+        out = np.any((u < lo) | (u > hi), axis=1) if not self.always else np.ones(len(u), dtype=bool)
+        if out.any():
+            u[out] = solve_box_qp(H, f[out], lo, hi)
+            self.qp_solves += 1
+            self.qp_rows += int(out.sum())
+        v = pv[0] + u[:, 0]
+        w = pw[0] + u[:, 1]
+        return clamp_to_limits(v.reshape(np.shape(th)), w.reshape(np.shape(th)), self.limits)
+
+
+class Mpc(Controller):
+    """LTV MPC with the velocity limits as constraints (OSQP), clamped to the limits."""
+
+    name = "mpc"
+    title = "LTV MPC"
+    parameters = (
+        Param("horizon_steps", "-", 10, 1, 100, "steps N of the horizon", integer=True),
+        Param("horizon_s", "s", 1.0, 0.0, float("inf"), "horizon length N Δ", low_open=True),
+        Param("q_xy", "1/m^2", 100.0, 0.0, float("inf"), "weight of the position error", low_open=True),
+        Param("q_theta", "1/rad^2", 1.0 / HEADING_SCALE_RAD ** 2, 0.0, float("inf"),
+              "weight of the heading error"),
+        Param("r_v", "s^2/m^2", 100.0, 0.0, float("inf"), "weight of ṽ", low_open=True),
+        Param("r_w", "s^2/rad^2", 1.0, 0.0, float("inf"), "weight of w̃", low_open=True),
+        Param("always_osqp", "-", 0, 0, 1, "1: OSQP at every step, even when the box is inactive",
+              integer=True),
+    )
+    measures = Measures(heading="estimate")
+    a_priori_v = "limits"
+    needs_limits = True
+    baseline = True
+
+    def tune(self, limits: model.RobotLimits, v_r_max: float, v_r_mean: float) -> Dict[str, float]:
+        """Bryson's rule on the (2.18) budget (see the module's docstring)."""
+        m = tune_feedback(limits, v_r_max)["m"]
+        v_b = max(min(limits.v_max, limits.l * limits.w_max) - v_r_max, 1e-6)
+        w_b = max(limits.w_max - v_r_max / limits.l, 0.1 * limits.w_max)
+        return {"q_xy": 1.0 / (m * m), "q_theta": 1.0 / HEADING_SCALE_RAD ** 2, "r_v": 1.0 / (v_b * v_b),
+                "r_w": 1.0 / (w_b * w_b)}
+
+    def start(self, setup: RunSetup) -> ControllerRun:
+        """A run (one QP per step over all trials)."""
+        return _Run(setup)
+
+
+def osqp_available() -> Optional[str]:
+    """None when OSQP imports, else why not (the MPC needs it)."""
+    try:
+        import osqp  # noqa: F401
+        from scipy import sparse  # noqa: F401
+    except ImportError as exc:
+        return str(exc)
+    return None
+
