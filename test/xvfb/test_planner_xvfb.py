@@ -222,7 +222,8 @@ def test_drawn_path_is_followed(xdisplay, tmp_path):
         assert sent and float(sent[3]) == pytest.approx(0.055, abs=1e-3)
 
         # -- draw again, send, and quit with Escape in the middle of the run: the planner
-        #    publishes zero, the launch ends (required node), the last command is zero
+        #    calls executor/stop, publishes zero, the launch ends (required node), the last
+        #    command is zero
         cmds = []
         rospy.Subscriber("/cmd_vel", Twist, lambda msg: cmds.append((msg.linear.x, msg.angular.z)))
         time.sleep(0.5)
@@ -247,6 +248,7 @@ def test_drawn_path_is_followed(xdisplay, tmp_path):
         launch.wait(30)
         text = logtext()
         assert "published zero cmd_vel" in text
+        assert "planner: /executor/stop: stopped (was running)" in text, "Escape did not stop the run"
         time.sleep(0.5)
         assert cmds[-1] == (0.0, 0.0), f"last cmd_vel {cmds[-1]}"
         print(f"after Escape: last cmd_vel {cmds[-1]}, launch exit status {launch.returncode}")

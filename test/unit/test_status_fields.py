@@ -1,0 +1,214 @@
+"""The typed status (msg/TrackingStatus.msg): conversion, bags with it, and old bags with JSON.
+
+Without ROS: the conversion both ways, the .msg file against :data:`status_fields.FIELDS`,
+bags written and read with rosbags, and the report of a committed (JSON status) regression bag
+against the same bag converted to the typed status. The tests marked ``ros`` also check the
+genpy class built by message_generation and ``rostopic echo -p`` (one column per field).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+from pathlib import Path
+from types import SimpleNamespace
+from typing import Any, Dict, List
+
+import pytest
+
+from trajectory_tracking import bagio, report, status_fields
+from trajectory_tracking.bag_replay import recorded_status
+from trajectory_tracking.status_fields import FIELDS, MSG_TYPE, fill, message_values, parse_msg, to_status
+
+REPO = Path(__file__).resolve().parents[2]
+MSG = REPO / "msg" / "TrackingStatus.msg"
+OLD_BAGS = [REPO / "test" / "bags" / f"{n}.bag" for n in ("closed_loop", "intermittent")]
+ECHO_TIMEOUT_S = 60.0
+
+STATUS: Dict[str, Any] = {
+    "state": "running", "reason": "tracking", "error": None, "mode": "intermittent",
+    "heading_source": "orientation", "t": 3.25, "t_start_ros": 12.5, "segment": 1, "e_norm": 0.012,
+    "bound": 0.04, "k": 1.3, "m": 0.08, "v": 0.1, "w": -0.2, "saturated": True, "commands": 400,
+    "saturated_commands": 7, "velocity_limit_violations": 0, "transmissions_used": 9, "triggers": 9,
+    "requests": 10, "next_trigger_ros": 16.0, "poses_received": 40, "poses_accepted": 39,
+    "rejected_poses": 1, "last_pose_age_s": 0.031, "clock_offset_s": None, "stale_events": 0,
+    "time_resets": 0, "internal_errors": 0, "rate_hz": 120.0, "rate_hz_achieved": 119.9,
+    "period_jitter_ms_p50": 0.02, "period_jitter_ms_p99": 0.3, "period_jitter_ms_max": 1.1,
+    "latency_ms_p50": 0.4, "latency_ms_p99": 1.2, "loop_behind_ms": 0.0, "loop_resyncs": 0,
+    "loop_dropped_ticks": 0, "pull_ins": 3,
+}
+
+
+def test_fields_are_the_msg_file() -> None:
+    """One entry of FIELDS per field of the .msg file, same order, same type; header first."""
+    fields = parse_msg(MSG.read_text(encoding="utf-8"))
+    assert fields[0] == ("std_msgs/Header", "header")
+    assert fields[1:] == [(f.kind, f.name) for f in FIELDS]
+    assert status_fields.msg_definition() == MSG.read_text(encoding="utf-8")
+
+
+def test_every_field_is_written_and_read_back() -> None:
+    msg = fill(SimpleNamespace(), STATUS)
+    assert set(vars(msg)) == {f.name for f in FIELDS}
+    back = to_status(msg)
+    for f in FIELDS:
+        want = STATUS.get(f.key)
+        if f.name == "e_upper":
+            want = STATUS["bound"]  # intermittent: the bound in force is e_upper (4.14)
+        assert back[f.key] == want, f.name
+
+
+@pytest.mark.parametrize("value", [None, math.nan, math.inf, -math.inf, "x", True])
+def test_not_available_is_nan_and_counts_are_zero(value: Any) -> None:
+    vals = message_values({f.key: value for f in FIELDS if f.kind in ("float64", "uint32")})
+    for f in FIELDS:
+        if f.kind == "float64":
+            assert math.isnan(vals[f.name]), f.name
+        elif f.kind == "uint32":
+            assert vals[f.name] == 0, f.name
+        elif f.kind == "string":
+            assert vals[f.name] == ""
+    assert math.isnan(message_values({"mode": "closed_loop", "bound": 0.1})["e_upper"])
+
+
+@pytest.mark.parametrize("value,want", [(-3, 0), (2**40, 2**32 - 1), (5.0, 5)])
+def test_counts_are_uint32(value: float, want: int) -> None:
+    assert message_values({"commands": value})["commands"] == want
+
+
+def test_error_message_goes_to_reason() -> None:
+    assert message_values({"state": "error", "error": "~k: must be > 0"})["reason"] == "~k: must be > 0"
+
+
+def _typed_bag(path: Path, statuses: List[Dict[str, Any]]) -> Path:
+    with bagio.BagWriter(path, overwrite=True) as w:
+        for i, st in enumerate(statuses):
+            t = 1.0 + 0.1 * i
+            w.write_status(t, st, stamp=t)
+            w.write_string(bagio.STATUS_JSON, t + 1e-4, json.dumps({**st, "epsilon_m": 0.03}), latching=True)
+    return path
+
+
+def test_a_typed_bag_reads_without_ros_and_nan_is_not_an_error(tmp_path: Path) -> None:
+    early = {"state": "waiting", "mode": "closed_loop"}  # every number not available yet
+    bag = bagio.read_bag(_typed_bag(tmp_path / "s.bag", [early, {**STATUS, "mode": "closed_loop"}]))
+    st = bag[bagio.STATUS]
+    assert st.msgtype == MSG_TYPE
+    assert math.isnan(st["e_norm"][0]) and st["e_norm"][1] == pytest.approx(0.012)
+    assert st["transmissions"].tolist() == [0.0, 9.0]
+    t, dicts = bagio.status_dicts(bag)
+    assert len(dicts) == 2 and dicts[1]["epsilon_m"] == 0.03  # the JSON's keys under the typed ones
+    assert dicts[1]["ros_time"] == pytest.approx(1.1)
+    assert recorded_status(bag)[0]["state"] == "waiting"
+
+
+def test_a_bag_with_another_version_of_the_message_reads(tmp_path: Path) -> None:
+    """An older TrackingStatus (other fields, other MD5) deserializes with the bag's definition."""
+    from rosbags.typesys import Stores, get_typestore
+
+    old_def = "std_msgs/Header header\nstring state\nfloat64 e_norm\nfloat64 bound\n"
+    store = get_typestore(Stores.ROS1_NOETIC)
+    bagio.register_msg(store, old_def, MSG_TYPE)
+    rb = bagio._serde()
+    path = tmp_path / "old_typed.bag"
+    writer = rb.Writer(path)
+    writer.open()
+    conn = writer.add_connection(bagio.STATUS, MSG_TYPE, typestore=store)
+    T = store.types
+    hdr = T["std_msgs/msg/Header"](seq=0, stamp=T["builtin_interfaces/msg/Time"](sec=1, nanosec=0), frame_id="w")
+    msg = T[MSG_TYPE](header=hdr, state="running", e_norm=0.02, bound=math.nan)
+    writer.write(conn, 1_000_000_000, bytes(store.serialize_ros1(msg, MSG_TYPE)))
+    writer.close()
+    d = bagio.status_dicts(bagio.read_bag(path))[1][0]
+    assert d["state"] == "running" and d["e_norm"] == 0.02 and d["bound"] is None
+
+
+def _to_typed(src: Path, dst: Path) -> None:
+    """Copy a bag, its JSON ``/executor/status`` turned into TrackingStatus + ``status_json``."""
+    rb = bagio._serde()
+    reader = rb.Reader(src)
+    reader.open()
+    writer = rb.Writer(dst)
+    writer.open()
+    out = {c.id: writer.add_connection(c.topic, c.msgtype, msgdef=getattr(c.msgdef, "data", c.msgdef),
+                                       md5sum=c.digest)
+           for c in reader.connections if bagio.normalize_topic(c.topic) != bagio.STATUS}
+    typed = writer.add_connection(bagio.STATUS, MSG_TYPE, typestore=rb.typestore, latching=1)
+    js = writer.add_connection(bagio.STATUS_JSON, "std_msgs/msg/String", typestore=rb.typestore, latching=1)
+    T = rb.types
+    for c, ts, raw in reader.messages():
+        if c.id in out:
+            writer.write(out[c.id], ts, raw)
+            continue
+        d = json.loads(rb.typestore.deserialize_ros1(raw, c.msgtype).data)
+        sec = math.floor(d["ros_time"])
+        stamp = T["builtin_interfaces/msg/Time"](sec=sec, nanosec=round((d["ros_time"] - sec) * 1e9) % 10**9)
+        hdr = T["std_msgs/msg/Header"](seq=0, stamp=stamp, frame_id="world")
+        msg = T[MSG_TYPE](header=hdr, **message_values(d))
+        writer.write(typed, ts, bytes(rb.typestore.serialize_ros1(msg, MSG_TYPE)))
+        writer.write(js, ts + 1000, raw)
+    writer.close()
+    reader.close()
+
+
+@pytest.mark.parametrize("old", OLD_BAGS, ids=lambda p: p.stem)
+def test_old_json_bags_still_report_and_a_typed_copy_reports_the_same(old: Path, tmp_path: Path) -> None:
+    """The committed bags have the JSON String status; their report (bound, (2.15)/(4.25) from
+    the status' k, m, parameters) is the same as that of a copy with the typed status."""
+    assert bagio.bag_topics(old)[bagio.STATUS][0] == "std_msgs/msg/String"
+    r_old = report.analyse(report.load_bag(old))
+    assert r_old.series.t_status.size > 100 and not any("no /executor/status" in n for n in r_old.notes)
+    new = tmp_path / "typed.bag"
+    _to_typed(old, new)
+    assert bagio.bag_topics(new)[bagio.STATUS][0] == MSG_TYPE
+    r_new = report.analyse(report.load_bag(new))
+    m_old, m_new = ({k: v for k, v in r.metrics.items() if k != "bag"} for r in (r_old, r_new))
+    assert json.dumps(m_new, sort_keys=True) == json.dumps(m_old, sort_keys=True)
+    assert r_new.notes == r_old.notes
+
+
+@pytest.mark.ros
+def test_genpy_class_round_trips() -> None:
+    """message_generation's class (devel space) carries every field through serialization."""
+    pytest.importorskip("genpy")
+    try:
+        from trajectory_tracking.msg import TrackingStatus
+    except ImportError as exc:
+        pytest.skip(f"no generated trajectory_tracking.msg ({exc}): run inside ./rosenv after make workspace")
+    from io import BytesIO
+
+    buf = BytesIO()
+    fill(TrackingStatus(), {**STATUS, "clock_offset_s": None}).serialize(buf)
+    got = TrackingStatus()
+    got.deserialize(buf.getvalue())
+    back = to_status(got)
+    assert back["e_norm"] == STATUS["e_norm"] and back["clock_offset_s"] is None and back["pull_ins"] == 3
+    md5 = bagio._serde().typestore.generate_msgdef(MSG_TYPE)[1]
+    assert TrackingStatus._md5sum == md5  # rosbags' registration is the same message
+
+
+@pytest.mark.ros
+def test_rostopic_echo_p_gives_one_numeric_column_per_field(tmp_path: Path) -> None:
+    """``rostopic echo -p -b BAG /executor/status``: a column per field, numbers where numeric."""
+    exe = shutil.which("rostopic")
+    if exe is None:
+        pytest.skip("no rostopic here (run inside ./rosenv)")
+    path = _typed_bag(tmp_path / "echo.bag", [{"state": "waiting", "mode": "closed_loop"}, STATUS])
+    done = subprocess.run([exe, "echo", "-p", "-b", str(path), bagio.STATUS], capture_output=True,
+                          text=True, timeout=ECHO_TIMEOUT_S, check=False)
+    assert done.returncode == 0, done.stderr
+    lines = [ln for ln in done.stdout.splitlines() if ln.strip()]
+    header = lines[0].split(",")
+    assert header[0] == "%time"
+    assert header[1:] == ["field.header.seq", "field.header.stamp", "field.header.frame_id"] + [
+        f"field.{f.name}" for f in FIELDS]
+    for row in lines[1:]:
+        cells = dict(zip(header, row.split(",")))
+        for f in FIELDS:
+            if f.kind != "string":
+                float(cells[f"field.{f.name}"])  # numeric (nan for "not available"), bools as True/False
+    last = dict(zip(header, lines[-1].split(",")))
+    assert float(last["field.e_norm"]) == pytest.approx(0.012)
+    assert math.isnan(float(dict(zip(header, lines[1].split(",")))["field.bound"]))
