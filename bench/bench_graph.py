@@ -8,7 +8,7 @@ port), waits until the executor tracks, then measures for ``--duration`` seconds
   ``|Δt − 1/120 s|`` p50/p99/max, and the delay from a delivered pose (``link/zb/pose``)
   to the next ``cmd_vel`` (an upper bound of "pose arrival to first command using it", as seen
   by a third process: it includes both messages' transport);
-- from the executor's own statistics (``executor/status`` JSON: ``rate_hz_achieved``,
+- from the executor's own statistics (``executor/status_json`` JSON: ``rate_hz_achieved``,
   ``period_jitter_ms_p50/p99/max``, ``latency_ms_p50/p99``: pose arrival in the executor to
   the first command computed with it), the last values of the window;
 - the CPU use of each node (``/proc/PID/stat``, percent of one core);
@@ -157,7 +157,7 @@ def run(args: argparse.Namespace, launch: subprocess.Popen) -> int:
     rospy.Subscriber("/cmd_vel", Twist, on_cmd, queue_size=1000, tcp_nodelay=True)
     rospy.Subscriber("/executor/tick", Header, on_tick, queue_size=1000, tcp_nodelay=True)
     rospy.Subscriber("/link/zb/pose", PoseStamped, on_pose, queue_size=100, tcp_nodelay=True)
-    rospy.Subscriber("/executor/status", String, on_status, queue_size=10)
+    rospy.Subscriber("/executor/status_json", String, on_status, queue_size=10)
     rospy.Subscriber("/odom", Odometry, on_odom, queue_size=1000, tcp_nodelay=True)
     if not cmd_nonzero.wait(40.0):
         print("bench_graph: the executor is not tracking (no non-zero cmd_vel in 40 s)", file=sys.stderr)

@@ -12,7 +12,8 @@
 
   Recorded: cmd_vel; the raw motion capture (/vrpn_client_node/zb/pose, zc/pose) and what the
   link delivered (link/zb/pose, link/zc/pose); link/request, link/transmissions; the executor's
-  reference, status, tick (one stamped Header per command: the replay's tick times) and markers;
+  reference, status (typed) and status_json (the whole dictionary), tick (one stamped Header per
+  command: the replay's tick times) and markers;
   the planner's trajectory; in simulation (sim:=true) the
   ground truth odom and tf. `report BAG` reads it without ROS.
 -->
@@ -37,6 +38,6 @@
               /cmd_vel
               /vrpn_client_node/zb/pose /vrpn_client_node/zc/pose
               /link/zb/pose /link/zc/pose /link/request /link/transmissions
-              /executor/reference /executor/status /executor/tick /trajectory
+              /executor/reference /executor/status /executor/status_json /executor/tick /trajectory
               $(arg _marker_topics) $(arg _sim_topics) $(arg extra_topics)"/>
 </launch>

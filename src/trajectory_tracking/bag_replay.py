@@ -15,6 +15,10 @@ bag time and within ``match_s`` before it), and falls back to the bag time other
 executor's ``reference_rate_hz`` above its ``rate_hz`` (the regression bags are recorded so)
 every running tick is stamped: the replay then uses the executor's own clock readings.
 
+The recorded status (:func:`recorded_status`: the typed ``TrackingStatus``, or an old bag's JSON
+string, through :func:`trajectory_tracking.bagio.status_dicts`) says what the recorded executor
+was doing; :func:`state_agreement` compares it with the replay's states.
+
 Pose arrival times are the recorder's receive times (not the executor's): a pose that reached
 the recorder just after a tick may have reached the executor just before it, and then the
 replayed command for that tick uses the previous pose (predicted forward). That is the one
@@ -235,6 +239,32 @@ def recorder_lag_corrector(cmd_t: np.ndarray, ticks: np.ndarray, stamped: np.nda
         return out
 
     return correct
+
+
+def recorded_status(bag: BagData) -> List[Dict[str, Any]]:
+    """The recorded executor's status dictionaries, in bag order, typed or JSON (``bagio.status_dicts``)."""
+    return bagio.status_dicts(bag)[1]
+
+
+def state_agreement(bag: BagData, res: ReplayResult) -> Dict[str, Any]:
+    """How often the replay runs when the recorded executor said ``running``.
+
+    Each recorded status stamped ``ros_time`` while ``running`` is matched with the replayed
+    state of the last tick before it.
+
+    Returns:
+        ``running_statuses`` (how many), ``replay_running_fraction`` (of those, the replay
+        running too; NaN without any) and ``modes`` (the statuses' modes).
+    """
+    st = recorded_status(bag)
+    running_t = np.array([float(d["ros_time"]) for d in st
+                          if d.get("state") == "running" and d.get("ros_time") is not None])
+    frac = math.nan
+    if running_t.size and len(res.t):
+        idx = np.clip(np.searchsorted(res.t, running_t) - 1, 0, len(res.t) - 1)
+        frac = float(np.mean([res.states[i] == "running" for i in idx]))
+    return {"running_statuses": int(running_t.size), "replay_running_fraction": frac,
+            "modes": sorted({str(d.get("mode")) for d in st})}
 
 
 def _params(config: Mapping[str, Any]) -> ExecutorParams:

@@ -15,6 +15,15 @@ per-type fields (``x``, ``y``, ``yaw`` for poses, ``v``, ``w`` for twists, ...).
 Writing (:class:`BagWriter`) uses ``rosbags.rosbag1.Writer``; it is what the hardware-CSV
 converter and the tests' synthetic bags use.
 
+The executor's typed status, ``trajectory_tracking/TrackingStatus`` (``/executor/status``), is
+registered in the type store from ``msg/TrackingStatus.msg``
+(:func:`trajectory_tracking.status_fields.msg_definition`; without the file, or for a bag
+recorded with another version of it, from the definition the bag carries). Its numeric
+fields go to :attr:`TopicData.fields` (NaN there means "not available", never an error) and
+each message as a status dictionary to :attr:`TopicData.records`. Bags recorded before it
+have a ``std_msgs/String`` of JSON on ``/executor/status``: their text is in
+:attr:`TopicData.text`, as for any ``String``.
+
 Everything ROS 1 specific comes from ``rosbags``' ROS 1 Noetic type store
 (``get_typestore(Stores.ROS1_NOETIC)``): messages are its classes, serialized with
 ``serialize_ros1`` and read with ``deserialize_ros1``; a connection's definition and MD5 sum
@@ -31,8 +40,10 @@ handled here: a reader's ``Connection.msgdef`` is the definition text itself, no
 
 from __future__ import annotations
 
+import bisect
 import contextlib
 import functools
+import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -41,6 +52,7 @@ from typing import Any, Callable, Dict, Iterable, Iterator, List, Optional, Sequ
 
 import numpy as np
 
+from . import status_fields
 from .errors import TrackingError
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -55,6 +67,7 @@ DELIVERED_ZB = "/link/zb/pose"
 DELIVERED_ZC = "/link/zc/pose"
 REFERENCE = "/executor/reference"
 STATUS = "/executor/status"
+STATUS_JSON = "/executor/status_json"
 TRANSMISSIONS = "/link/transmissions"
 REQUEST = "/link/request"
 
@@ -67,6 +80,7 @@ RECORDED_TOPICS = (
     DELIVERED_ZC,
     REFERENCE,
     STATUS,
+    STATUS_JSON,
     TRANSMISSIONS,
     REQUEST,
     ODOM,
@@ -123,7 +137,42 @@ class _Rosbags:
         self.Reader = Reader
         self.Writer = Writer
         self.typestore: Any = get_typestore(Stores.ROS1_NOETIC)
+        self.status_md5: Optional[str] = None  # of msg/TrackingStatus.msg, when found
+        text = status_fields.msg_definition()
+        if text is not None:
+            self.status_md5 = register_msg(self.typestore, text, status_fields.MSG_TYPE)
         self.types: Dict[str, Any] = self.typestore.types
+        self._by_definition: Dict[str, Any] = {}
+
+    def typestore_for(self, msgtype: str, digest: str, msgdef: Any) -> Any:
+        """The type store that deserializes a connection of ``msgtype``.
+
+        The shared one, or, for a ``TrackingStatus`` whose MD5 differs from
+        ``msg/TrackingStatus.msg``'s (another version, or the file not found), one built from
+        the connection's own definition ``msgdef``.
+        """
+        if msgtype != status_fields.MSG_TYPE or digest == self.status_md5:
+            return self.typestore
+        if digest not in self._by_definition:
+            from rosbags.typesys import Stores, get_typestore
+
+            store = get_typestore(Stores.ROS1_NOETIC)
+            register_msg(store, str(getattr(msgdef, "data", msgdef)), msgtype)
+            self._by_definition[digest] = store
+        return self._by_definition[digest]
+
+
+def register_msg(typestore: Any, text: str, msgtype: str) -> str:
+    """Register a ``.msg`` definition in ``rosbags``' ``typestore``; returns its ROS 1 MD5 sum.
+
+    ``text`` may be a bag connection's definition: its ``MSG:`` parts (the dependencies, here
+    ``std_msgs/Header``, already in the Noetic store) are left out.
+    """
+    from rosbags.typesys import get_types_from_msg
+
+    own = text.partition("\n" + "=" * 80 + "\n")[0]
+    typestore.register(get_types_from_msg(own, msgtype))
+    return str(typestore.generate_msgdef(msgtype)[1])
 
 
 def _rosbags_version() -> str:
@@ -155,6 +204,8 @@ class TopicData:
             ``angular.z``; odometry: its twist), ``data`` (``UInt32``), ``seq`` (``Header``).
         text: string payloads (``std_msgs/String``), else empty.
         frame_id: ``header.frame_id`` of the first message of stamped types, else ``""``.
+        records: ``trajectory_tracking/TrackingStatus``: each message as a status dictionary
+            (:func:`trajectory_tracking.status_fields.to_status`), else empty.
     """
 
     topic: str
@@ -164,6 +215,7 @@ class TopicData:
     fields: Dict[str, np.ndarray] = field(default_factory=dict)
     text: List[str] = field(default_factory=list)
     frame_id: str = ""
+    records: List[Dict[str, Any]] = field(default_factory=list)
 
     def __len__(self) -> int:
         """Number of messages."""
@@ -298,7 +350,12 @@ _EXTRACT: Dict[str, Tuple[bool, Callable[[Any], Dict[str, float]]]] = {
     "std_msgs/msg/Float64": (False, lambda m: {"data": float(m.data)}),
     "std_msgs/msg/Header": (True, lambda m: {"seq": float(m.seq)}),
     "std_msgs/msg/String": (False, lambda m: {}),
+    status_fields.MSG_TYPE: (True, lambda m: {
+        f.name: float(getattr(m, f.name, math.nan)) for f in status_fields.FIELDS if f.kind != "string"}),
 }
+
+#: Types whose NaN fields mean "not available" (never dropped nor an error, whatever ``nan``).
+_NAN_ALLOWED = frozenset({status_fields.MSG_TYPE})
 
 
 def _open_reader(path: str) -> Any:
@@ -470,7 +527,8 @@ def read_bag(
             for conn, ts, raw in reader.messages(connections=conns):
                 name = normalize_topic(conn.topic)
                 a = acc.setdefault(
-                    name, {"t": [], "stamp": [], "fields": {}, "text": [], "frame_id": None, "index": 0}
+                    name, {"t": [], "stamp": [], "fields": {}, "text": [], "records": [], "frame_id": None,
+                           "index": 0}
                 )
                 index = a["index"]
                 a["index"] += 1
@@ -479,7 +537,8 @@ def read_bag(
                     a["t"].append(ts * 1e-9)
                     continue
                 try:
-                    msg = serde.typestore.deserialize_ros1(raw, conn.msgtype)
+                    store = serde.typestore_for(conn.msgtype, conn.digest, conn.msgdef)
+                    msg = store.deserialize_ros1(raw, conn.msgtype)
                 except Exception as exc:
                     raise BagUnreadableError(
                         f"{spath}: topic {name}: message {index} (t={ts * 1e-9:.3f} s) does not deserialize "
@@ -491,7 +550,7 @@ def read_bag(
                 bad = [k for k, v in values.items() if not math.isfinite(v)]
                 if stamp is not None and not math.isfinite(stamp):
                     bad.append("header.stamp")
-                if bad and nan != "keep":
+                if bad and nan != "keep" and conn.msgtype not in _NAN_ALLOWED:
                     if nan == "error":
                         vals = ", ".join(f"{k}={values.get(k, stamp)}" for k in bad)
                         raise BagDataError(
@@ -509,6 +568,8 @@ def read_bag(
                     a["fields"].setdefault(k, []).append(v)
                 if conn.msgtype == "std_msgs/msg/String":
                     a["text"].append(str(msg.data))
+                elif conn.msgtype == status_fields.MSG_TYPE:
+                    a["records"].append(status_fields.to_status(msg))
     data: Dict[str, TopicData] = {}
     for name, a in acc.items():
         has_header = _EXTRACT.get(types[name], (False, None))[0]
@@ -520,6 +581,7 @@ def read_bag(
             fields={k: np.asarray(v, dtype=float) for k, v in a["fields"].items()},
             text=list(a["text"]),
             frame_id=a["frame_id"] or "",
+            records=list(a["records"]),
         )
     for name in wanted or set(types):
         if name in types and name not in data:
@@ -536,6 +598,56 @@ def read_bag(
                 )
             )
     return BagData(path=spath, start=start, end=end, types=types, counts=counts, data=data, dropped=dropped)
+
+
+# ---------------------------------------------------------------------------- the status
+STATUS_JSON_MATCH_S = 0.05
+"""A typed status and the ``status_json`` of the same publication are at most this far apart
+in bag time (published one right after the other, at 10 Hz) [s]."""
+
+
+def status_dicts(bag: BagData) -> Tuple[np.ndarray, List[Dict[str, Any]]]:
+    """The executor's status dictionaries of a bag and their bag times [s], whatever its format.
+
+    A bag with the typed status (``trajectory_tracking/TrackingStatus`` on ``/executor/status``):
+    each message as a dictionary (:func:`trajectory_tracking.status_fields.to_status`) over the
+    ``/executor/status_json`` dictionary published with it (the parameters and counters the
+    typed message leaves out; typed values win unless not available). An old bag
+    (``std_msgs/String`` of JSON on ``/executor/status``): its JSON dictionaries. Neither: empty.
+
+    Args:
+        bag: from :func:`read_bag` with ``/executor/status`` (and ``/executor/status_json``).
+    """
+    st = bag.get(STATUS)
+    js_t, js = _json_dicts(bag.get(STATUS_JSON))
+    if st is not None and st.records:
+        times = js_t.tolist()
+        out: List[Dict[str, Any]] = []
+        for t, rec in zip(st.t, st.records):
+            i = bisect.bisect_right(times, float(t) + STATUS_JSON_MATCH_S) - 1
+            base = js[i] if i >= 0 else (js[0] if js else {})
+            out.append({**base, **{k: v for k, v in rec.items() if v is not None or k not in base}})
+        return np.asarray(st.t, dtype=float), out
+    if st is not None and st.text:
+        return _json_dicts(st)
+    return js_t, js
+
+
+def _json_dicts(st: Optional[TopicData]) -> Tuple[np.ndarray, List[Dict[str, Any]]]:
+    """The JSON dictionaries of a ``std_msgs/String`` topic and their bag times (others skipped)."""
+    if st is None:
+        return np.zeros(0), []
+    out: List[Dict[str, Any]] = []
+    times: List[float] = []
+    for t, text in zip(st.t, st.text):
+        try:
+            d = json.loads(text)
+        except ValueError:
+            continue
+        if isinstance(d, dict):
+            out.append(d)
+            times.append(float(t))
+    return np.asarray(times, dtype=float), out
 
 
 # ---------------------------------------------------------------------------- writing
@@ -699,6 +811,26 @@ class BagWriter:
         """``std_msgs/String``."""
         msgtype = "std_msgs/msg/String"
         self._write(normalize_topic(topic), msgtype, t, self._msg(msgtype, data=str(text)), latching)
+
+    def write_status(
+        self,
+        t: float,
+        status: Dict[str, Any],
+        stamp: Optional[float] = None,
+        frame_id: str = "world",
+        topic: str = STATUS,
+    ) -> None:
+        """``trajectory_tracking/TrackingStatus`` of a status dictionary, latched, as the executor.
+
+        The fields come from :func:`trajectory_tracking.status_fields.message_values`.
+        """
+        topic = normalize_topic(topic)
+        msgtype = status_fields.MSG_TYPE
+        if msgtype not in self._rb.types:
+            raise BagError(f"{self.path}: no {msgtype} in the type store (msg/TrackingStatus.msg not found)")
+        header = self._header(topic, t, stamp, frame_id)
+        msg = self._msg(msgtype, header=header, **status_fields.message_values(status))
+        self._write(topic, msgtype, t, msg, latching=True)
 
     def write_uint32(self, topic: str, t: float, value: int) -> None:
         """``std_msgs/UInt32`` (``value`` modulo 2**32)."""

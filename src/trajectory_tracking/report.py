@@ -156,20 +156,8 @@ class Report:
 
 # ---------------------------------------------------------------------------- helpers
 def _statuses(bag: BagData) -> Tuple[np.ndarray, List[Dict[str, Any]]]:
-    st = bag.get(bagio.STATUS)
-    if st is None:
-        return np.zeros(0), []
-    out: List[Dict[str, Any]] = []
-    times: List[float] = []
-    for t, text in zip(st.t, st.text):
-        try:
-            d = json.loads(text)
-        except ValueError:
-            continue
-        if isinstance(d, dict):
-            out.append(d)
-            times.append(float(t))
-    return np.asarray(times), out
+    """The executor's status dictionaries, typed or an old bag's JSON (:func:`bagio.status_dicts`)."""
+    return bagio.status_dicts(bag)
 
 
 def _num(d: Dict[str, Any], key: str) -> float:
@@ -499,6 +487,7 @@ def load_bag(path: PathLike, params: Optional[ReportParams] = None) -> BagData:
         bagio.REFERENCE,
         bagio.CMD_VEL,
         bagio.STATUS,
+        bagio.STATUS_JSON,
         bagio.TRANSMISSIONS,
         bagio.REQUEST,
         bagio.DELIVERED_ZB,

@@ -19,8 +19,9 @@ import rosgraph
 import rospy
 from std_msgs.msg import String
 
-STATUS = "/executor/status"
-"""The executor's status topic (JSON in a ``std_msgs/String``)."""
+STATUS = "/executor/status_json"
+"""The executor's whole status dictionary (JSON in a ``std_msgs/String``; ``/executor/status`` is
+the typed ``trajectory_tracking/TrackingStatus`` with a subset of its keys)."""
 CMD_VEL = "/cmd_vel"
 MOCAP_ZB = "/vrpn_client_node/zb/pose"
 """The raw motion capture of the base point (ground truth plus the mocap's noise, no link)."""
@@ -69,7 +70,7 @@ class GraphRecorder:
 
     Args:
         ns: namespace prefixed to every topic (``"/bad_trajectory"``; ``""``: the root).
-        status: keep the latest executor status (``ns + /executor/status``, JSON decoded):
+        status: keep the latest executor status (``ns + /executor/status_json``, JSON decoded):
             :meth:`status`.
         clock: the receipt time taken in the callbacks (default ``time.monotonic``;
             ``rospy.get_time`` for simulated time).

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from trajectory_tracking import bagio
-from trajectory_tracking.bag_replay import TOLERANCES, replay, tick_times
+from trajectory_tracking.bag_replay import TOLERANCES, recorded_status, replay, state_agreement, tick_times
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
 CASES = ["closed_loop", "intermittent"]
@@ -62,15 +62,10 @@ def test_replay_reproduces_the_recorded_commands(case: Dict[str, Any]) -> None:
 
 def test_replayed_states_match_the_status(case: Dict[str, Any]) -> None:
     """The replayed executor runs when the recorded one did (status messages, 10 Hz)."""
-    bag, res = case["bag"], case["res"]
-    st = bag[bagio.STATUS]
-    rec = [json.loads(x) for x in st.text]
-    assert {d["mode"] for d in rec} == {case["side"]["case"]["mode"]}
-    running_t = np.array([d["ros_time"] for d in rec if d["state"] == "running"])
-    assert running_t.size > 100
-    idx = np.clip(np.searchsorted(res.t, running_t) - 1, 0, len(res.t) - 1)
-    states = [res.states[i] for i in idx]
-    assert sum(s == "running" for s in states) >= 0.97 * len(states)
+    agree = state_agreement(case["bag"], case["res"])
+    assert agree["modes"] == [case["side"]["case"]["mode"]]
+    assert agree["running_statuses"] > 100
+    assert agree["replay_running_fraction"] >= 0.97, agree
 
 
 def test_tick_times_come_from_the_executor_clock(case: Dict[str, Any]) -> None:
@@ -89,7 +84,7 @@ def test_a_changed_controller_is_detected(name: str, change: Dict[str, float]) -
     bag, side = load(name)
     params = dict(side["executor_params"])
     if "k_scale" in change:
-        m = json.loads(bag[bagio.STATUS].text[-1])
+        m = recorded_status(bag)[-1]
         params["k"] = m["k"] * change["k_scale"]
         params["m"] = m["m"]
     else:
@@ -101,7 +96,7 @@ def test_a_changed_controller_is_detected(name: str, change: Dict[str, float]) -
 
 def test_sidecar_matches_the_bag(case: Dict[str, Any]) -> None:
     side, bag = case["side"], case["bag"]
-    last = json.loads(bag[bagio.STATUS].text[-1])
+    last = recorded_status(bag)[-1]
     assert side["executor_params"]["mode"] == last["mode"]
     assert side["executor_params"]["trajectory"] == side["case"]["trajectory"]
     assert side["executor_params"]["start_on"] == "service"

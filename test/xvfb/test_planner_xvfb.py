@@ -155,7 +155,7 @@ def test_drawn_path_is_followed(xdisplay, tmp_path):
             with lock:
                 statuses.append(json.loads(msg.data))
 
-        rospy.Subscriber("/executor/status", String, on_status)
+        rospy.Subscriber("/executor/status_json", String, on_status)
         time.sleep(1.0)
 
         def to_screen(xy):

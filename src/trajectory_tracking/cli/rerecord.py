@@ -85,6 +85,7 @@ TOPICS = [
     "/link/transmissions",
     "/executor/reference",
     "/executor/status",
+    "/executor/status_json",
 ]
 
 #: Recordings tried per case until one replays within tolerance (a loaded machine delays the

@@ -8,8 +8,8 @@ the executor's 120 Hz loop, which runs in its own node.
 Topics:
     subscribes ``~pose_topic`` (/vrpn_client_node/zb/pose, geometry_msgs/PoseStamped, world):
         the robot's base point and heading, straight from the motion capture (so the display
-        works on hardware too); ``executor/status`` (std_msgs/String, JSON: state, t, e_norm,
-        bound, transmissions_used, ...); ``executor/reference`` (geometry_msgs/PointStamped);
+        works on hardware too); ``executor/status`` (trajectory_tracking/TrackingStatus: state,
+        t, e_norm, bound, transmissions, ...); ``executor/reference`` (geometry_msgs/PointStamped);
         ``link/transmissions`` (std_msgs/UInt32): each increment in ``intermittent`` mode is a
         trigger, drawn as a dot where the robot was.
     publishes ``trajectory`` (nav_msgs/Path, frame ``world``, each pose's ``header.stamp`` its
@@ -41,7 +41,6 @@ Command line: ``planner [--load FILE] [--screenshot PNG] [--max-frames N]``; ``p
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -52,15 +51,17 @@ from typing import Any, Dict, List, Optional, Tuple
 import rospy
 from geometry_msgs.msg import PointStamped, PoseStamped, Twist
 from nav_msgs.msg import Path
-from std_msgs.msg import String, UInt32
+from std_msgs.msg import UInt32
 from std_srvs.srv import Trigger
 
 from trajectory_tracking.errors import ParameterError, TrackingError
 from trajectory_tracking.model import RobotLimits
+from trajectory_tracking.msg import TrackingStatus
 from trajectory_tracking.nodes.common import check_unknown_params, get_param
 from trajectory_tracking.params import Param, declared
 from trajectory_tracking.planner import Gains, yaw_from_quaternion
 from trajectory_tracking.run_control import IN_PROGRESS
+from trajectory_tracking.status_fields import to_status
 from trajectory_tracking.trajectory import Trajectory
 
 RUNNING = IN_PROGRESS  # a run in progress: running, paused (segment stop), stale_pose, suspended
@@ -151,7 +152,7 @@ class RosBackend:
         self.pub_cmd = rospy.Publisher(cmd_vel_topic, Twist, queue_size=1)
         self.subs = [
             rospy.Subscriber(pose_topic, PoseStamped, self._on_pose, queue_size=1, tcp_nodelay=True),
-            rospy.Subscriber("executor/status", String, self._on_status, queue_size=5),
+            rospy.Subscriber("executor/status", TrackingStatus, self._on_status, queue_size=5),
             rospy.Subscriber("executor/reference", PointStamped, self._on_ref, queue_size=1),
             rospy.Subscriber("link/transmissions", UInt32, self._on_tx, queue_size=10),
         ]
@@ -165,13 +166,8 @@ class RosBackend:
             self._base = (p.x, p.y)
             self._theta = yaw_from_quaternion(q.x, q.y, q.z, q.w)
 
-    def _on_status(self, msg: String) -> None:
-        try:
-            st = json.loads(msg.data)
-        except ValueError:
-            return
-        if not isinstance(st, dict):
-            return
+    def _on_status(self, msg: TrackingStatus) -> None:
+        st = to_status(msg)  # the status dictionary's keys (NaN: None)
         with self.lock:
             self._status = st
             state = str(st.get("state", ""))
