@@ -175,10 +175,14 @@ def test_k_changed_mid_run_keeps_the_limits_and_the_bound() -> None:
     assert not ok and "(2.18)" in why and (ex.k, ex.m) == (k0, m0) and ex.params.k is None
     tau_change = ex._tau
     assert tau_change is not None
+    bound_before = ex._robust_bound(sim.t)
+    assert bound_before is not None
     ok, why = ex.apply_tuning({"k": 0.5 * k0}, sim.t)
     assert ok, why
     assert ex.k == 0.5 * k0 and ex.m == m0 and ex.status(sim.t)["k"] == 0.5 * k0
-    assert ex._bound_t0 == sim.t  # (3.8) restarts at the change
+    # (3.8) restarts at the change, for the new gains, from at least the bound that held up to it
+    assert ex._bound_t0 == sim.t and ex._bound_obj is not None and ex._bound_obj.k == 0.5 * k0
+    assert ex._bound_e0 >= bound_before and ex._robust_bound(sim.t) == pytest.approx(ex._bound_e0)
     log = ex.pop_log()
     assert any(line.startswith("tuning refused: k: (2.18)") for line in log)
     assert any(line.startswith("tuning applied: k") for line in log)
@@ -196,3 +200,19 @@ def test_tuning_applies_epsilon_p_and_pose_timeout() -> None:
     assert ex.pose_ages.pose_timeout_s == 0.8 and ex.status(1000.0)["epsilon_m"] == 0.02
     ok, why = ex.apply_tuning({"pose_timeout_s": 0.05}, 1000.0)
     assert not ok and "delay_s" in why and ex.params.pose_timeout_s == 0.8
+
+
+def test_heading_source_switched_mid_run_keeps_tracking() -> None:
+    traj = circle(duration=20.0, speed=V_R)
+    ex = make(traj=traj)
+    sim = Sim(ex, start_pose(traj, dx=0.02), delay=0.05)
+    sim.run(4.0)
+    ok, why = ex.apply_tuning({"heading_source": "estimate"}, sim.t)
+    assert ok, why
+    n0 = len(sim.cmds)
+    sim.run(40.0, until_state="finished")
+    assert ex.state == "finished" and ex.params.heading_source == "estimate"
+    assert all(c.state != "stale_pose" for _, c in sim.cmds[n0:])
+    assert ex.summary()["final_error_m"] < 0.01
+    ok, why = ex.apply_tuning({"heading_source": "two_points"}, sim.t)  # zc samples arrive: accepted
+    assert ok, why
