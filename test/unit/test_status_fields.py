@@ -99,6 +99,7 @@ def test_a_typed_bag_reads_without_ros_and_nan_is_not_an_error(tmp_path: Path) -
     assert math.isnan(st["e_norm"][0]) and st["e_norm"][1] == pytest.approx(0.012)
     assert st["transmissions"].tolist() == [0.0, 9.0]
     t, dicts = bagio.status_dicts(bag)
+    assert t.tolist() == pytest.approx([1.0, 1.1])
     assert len(dicts) == 2 and dicts[1]["epsilon_m"] == 0.03  # the JSON's keys under the typed ones
     assert dicts[1]["ros_time"] == pytest.approx(1.1)
     assert recorded_status(bag)[0]["state"] == "waiting"
@@ -117,7 +118,8 @@ def test_a_bag_with_another_version_of_the_message_reads(tmp_path: Path) -> None
     writer.open()
     conn = writer.add_connection(bagio.STATUS, MSG_TYPE, typestore=store)
     T = store.types
-    hdr = T["std_msgs/msg/Header"](seq=0, stamp=T["builtin_interfaces/msg/Time"](sec=1, nanosec=0), frame_id="w")
+    stamp = T["builtin_interfaces/msg/Time"](sec=1, nanosec=0)
+    hdr = T["std_msgs/msg/Header"](seq=0, stamp=stamp, frame_id="w")
     msg = T[MSG_TYPE](header=hdr, state="running", e_norm=0.02, bound=math.nan)
     writer.write(conn, 1_000_000_000, bytes(store.serialize_ros1(msg, MSG_TYPE)))
     writer.close()
