@@ -13,7 +13,7 @@ ws="$(mktemp -d /tmp/tt_install_ws.XXXXXX)"
 trap 'rm -rf "$ws"' EXIT
 pkg="$ws/src/trajectory_tracking"
 mkdir -p "$pkg"
-cp -r "$root"/{CMakeLists.txt,package.xml,setup.py,src,scripts,config,launch,rviz,trajectories} "$pkg"/
+cp -r "$root"/{CMakeLists.txt,package.xml,setup.py,src,scripts,config,launch,rviz,trajectories,msg,cfg} "$pkg"/
 find "$pkg" -name __pycache__ -prune -exec rm -rf {} +
 t0=$(date +%s)
 if ! (cd "$ws" && env -u CMAKE_PREFIX_PATH bash -c '. /opt/ros/noetic/setup.bash 2>/dev/null;
