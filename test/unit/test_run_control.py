@@ -213,3 +213,81 @@ def test_intermittent_resume_waits_for_a_fresh_trigger() -> None:
     assert ex.counters.triggers >= triggers + 1
     trig = next(c for _, c in cmds if c.trigger)
     assert trig.bound is not None and trig.bound == pytest.approx(trig.e_norm, abs=1e-6)  # (4.14) at t_k
+
+
+# ---------------------------------------------------------------------- node: the services and the loop
+
+
+@pytest.mark.ros
+def test_node_services_publish_zero_at_once_and_the_loop_drops_a_command_computed_before(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A stop arriving between the loop's command and its publication: only zeros go out."""
+    import threading
+    import types
+
+    import rospy
+
+    from trajectory_tracking.nodes import executor as node
+    from trajectory_tracking.nodes import executor_services
+
+    traj = circle()
+    ex = make(traj=traj)
+    sim = Sim(ex, start_pose(traj))
+    sim.run(2.0)
+    assert ex.state == "running"
+    handlers = {}
+    monkeypatch.setattr(rospy, "Service", lambda name, _t, h: handlers.setdefault(name, h))
+    monkeypatch.setattr(rospy, "get_time", lambda: sim.t)
+    sent = []
+
+    class InjectingLock:
+        """The loop's publication lock; the first time, a service call comes in just before."""
+
+        def __init__(self) -> None:
+            self.lock, self.inject = threading.Lock(), None
+
+        def __enter__(self) -> None:
+            inject, self.inject = self.inject, None
+            if inject is not None:
+                th = threading.Thread(target=inject)
+                th.start()
+                th.join(5.0)
+            self.lock.acquire()
+
+        def __exit__(self, *_a: object) -> None:
+            self.lock.release()
+
+    class Fake(types.SimpleNamespace):
+        def __getattr__(self, _name: str) -> None:  # what others add to the node later: unset
+            return None
+
+    lim = ex.limits
+    fake = Fake(
+        ex=ex, lock=threading.RLock(), pub_lock=InjectingLock(), stopping=False, run_epoch=0, limits=lim,
+        pub_cmd=types.SimpleNamespace(publish=lambda m: sent.append((m.linear.x, m.angular.z))),
+        last_tick_mono=None, period_stats=node.RollingStats(8), latency_stats=node.RollingStats(8),
+        n_ticks=0, pose_seq=0, used_seq=0, pub_tick=None, latest_arrival_mono=None, req_seq=0,
+        last_ref=sim.t, last_status=sim.t, last_markers=sim.t, reference_period=1e9, status_period=1e9,
+        marker_period=1e9, finished_handled=True, _drain_log=lambda: None,
+        publish_status=lambda _now: None, publish_markers=lambda _now, _cmd: None,
+        pub_ref=types.SimpleNamespace(publish=lambda _m: None))
+    executor_services.advertise(fake, lambda: node._twist(0.0, 0.0, lim))
+    assert sorted(handlers) == ["executor/pause", "executor/resume", "executor/stop"]
+    # a refused call publishes nothing
+    resp = handlers["executor/resume"](None)
+    assert not resp.success and "not paused" in resp.message and sent == [] and fake.run_epoch == 0
+    # the loop computes a tracking command, the stop comes in before its publication
+    fake.pub_lock.inject = lambda: sent.append(("answer", handlers["executor/stop"](None).success))
+    node.ExecutorNode.tick(fake)
+    assert sent[0] == (0.0, 0.0) and sent[1] == ("answer", True)  # zero before the answer
+    assert sent[2] == (0.0, 0.0)  # the loop's command computed before the stop: replaced by zero
+    assert ex.state == STOPPED and fake.run_epoch == 1
+    sim.t += TICK
+    node.ExecutorNode.tick(fake)
+    assert sent[3] == (0.0, 0.0)
+    # pause/resume on a run: zero at once on pause, nothing published by resume
+    assert ex.start(sim.t)[0]
+    sim.run(1.0)
+    n = len(sent)
+    assert handlers["executor/pause"](None).success and sent[n:] == [(0.0, 0.0)]
+    assert handlers["executor/resume"](None).success and len(sent) == n + 1
