@@ -6,7 +6,7 @@
    ``k`` with ``m k = bad_factor · min(v_max, l w_max)`` (breaks (2.18) whatever the trajectory's
    speed), ``p = 1`` (outside [0, 1)), ``pose_timeout_s = 0.05`` (<= delay_s).
 3. Accepted: ``k -> k_factor · k``: the returned config and the status (deadline) say so, ``m``
-   unchanged.
+   unchanged, the node's own ``~k`` (unset: tuned) untouched.
 4. For ~hold_s after it: every cmd_vel finite and within ~v_max_mps, ~w_max_radps; the true
    error, the motion capture's base point against the reference (``/executor/reference``,
    interpolated at the pose's stamp), stays under the bound in force (status ``bound`` at that
@@ -72,15 +72,19 @@ class Reconfigure(unittest.TestCase):
         self.refused({"pose_timeout_s": 0.05}, "pose_timeout_s", cfg["pose_timeout_s"])
 
         k1 = p["k_factor"] * k0
+        own_k = rospy.get_param("/executor/k", None)  # the node's setting (unset: tuned by (2.18))
         t_change_ros = rospy.get_time()
+        t_call = time.monotonic()
         got = self.client.update_configuration({"k": k1})
         t_change = time.monotonic()
+        self.assertEqual(rospy.get_param("/executor/k", None), own_k, "the server overwrote the node's ~k")
         self.assertAlmostEqual(got["k"], k1, msg="the accepted k is not in the returned config")
         self.assertAlmostEqual(got["m"], m0, msg="m changed with k")
         self.assertTrue(wait_until(lambda: abs((self.status_value("k") or 0.0) - k1) < 1e-9, 2.0),
                         f"the status never showed k = {k1:g}")
-        print(f"MEASURED reconfigure: k {k0:.4g} -> {k1:.4g} 1/s accepted (m = {m0:.4g} m); "
-              f"{(time.monotonic() - t_change) * 1e3:.0f} ms from the call to the status", flush=True)
+        print(f"MEASURED reconfigure: k {k0:.4g} -> {k1:.4g} 1/s accepted (m = {m0:.4g} m); the answer"
+              f" (applied at a tick) {(t_change - t_call) * 1e3:.1f} ms after the call, the status "
+              f"{(time.monotonic() - t_call) * 1e3:.0f} ms", flush=True)
         bounds = []  # (ros_time, bound) of the statuses after the change
         t_end = time.monotonic() + p["hold_s"]
         while time.monotonic() < t_end and not rospy.is_shutdown():
