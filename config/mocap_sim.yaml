@@ -5,6 +5,7 @@
 # Publishes geometry_msgs/PoseStamped on <topic_prefix>/<body>/pose, frame frame_id, from a
 # steady frame clock: frame k stamped T_0 + k / rate_hz, pose = ground truth at that time.
 # Service ~pause (std_srvs/SetBool): true stops the publication, false resumes it.
+# TF (broadcast_tf_*): frame_id -> base_body and frame_id -> centroid_body, like vrpn_client_ros.
 # Line format: name: default   # [unit] range; meaning   ([-]: dimensionless)
 
 rate_hz: 10.0                  # [Hz] > 0; publication rate (the thesis' hardware: 10 Hz)
@@ -17,6 +18,8 @@ topic_prefix: /vrpn_client_node  # prefix of the pose topics
 base_body: zb                  # non-empty; rigid body at the base point (with the robot's orientation)
 centroid_body: zc              # non-empty; rigid body at the centroid
 frame_id: world                # non-empty; frame of the poses
+broadcast_tf_base_body: true   # with each frame, the TF frame_id -> base_body (on /tf, stamped like the pose, same values), as vrpn_client_ros' broadcast_tf: true does
+broadcast_tf_centroid_body: true  # likewise the TF frame_id -> centroid_body
 odom_topic: odom               # non-empty; ground truth from robot_sim (nav_msgs/Odometry)
 max_odom_age_s: 0.5            # [s] > 0; do not publish from ground truth older than this
 catchup_s: 0.3                 # [s] >= 0; frames missed by a stall shorter than this are sent late, with their own stamps (a steady frame clock); longer: skipped

@@ -38,8 +38,10 @@
   <arg name="drop" default="0.0" doc="link drop probability"/>
   <arg name="seed" default="0" doc="noise seed"/>
   <arg name="rviz" default="false" doc="also start RViz"/>
-  <arg name="output_dir" default="$(env HOME)/.ros/trajectory_tracking" doc="executor's run outputs (each run overwrites)"/>
-  <arg name="record" default="false" doc="record a bag"/>
+  <arg name="output_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking')" doc="executor's run outputs (each run overwrites; default: $ROS_HOME/trajectory_tracking, ROS_HOME defaulting to ~/.ros)"/>
+  <arg name="record" default="false" doc="record a bag in bag_dir"/>
+  <arg name="bag_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking')" doc="directory of the bags when record:=true (default: $ROS_HOME/trajectory_tracking)"/>
+  <arg name="base_link_tf" default="true" doc="publish the static TF base_footprint -> base_link (hardware: false when the robot's robot_state_publisher does)"/>
   <!-- hardware -->
   <arg name="server" default="" doc="OptiTrack / VRPN server address (hardware:=true)"/>
   <arg name="vrpn" default="true" doc="hardware: start vrpn_client_ros here (false: it runs elsewhere)"/>
@@ -62,6 +64,8 @@
     <arg name="seed" value="$(arg seed)"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="record" value="$(arg record)"/>
+    <arg name="bag_dir" value="$(arg bag_dir)"/>
+    <arg name="base_link_tf" value="$(arg base_link_tf)"/>
     <arg name="output_dir" value="$(arg output_dir)"/>
     <arg name="executor_extra" value="$(arg executor_extra)"/>
     <arg name="robot_sim_extra"
@@ -80,6 +84,8 @@
     <arg name="drop" value="$(arg drop)"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="record" value="$(arg record)"/>
+    <arg name="bag_dir" value="$(arg bag_dir)"/>
+    <arg name="base_link_tf" value="$(arg base_link_tf)"/>
     <arg name="output_dir" value="$(arg output_dir)"/>
     <arg name="executor_extra" value="$(arg executor_extra)"/>
   </include>

@@ -32,9 +32,11 @@
   <arg name="link_mode" default="$(eval 'on_request' if arg('mode') == 'intermittent' else 'stream')"
        doc="stream | on_request; derived from mode"/>
   <arg name="cmd_vel_topic" default="/cmd_vel" doc="where the robot listens (e.g. /tb3_0/cmd_vel)"/>
-  <arg name="output_dir" default="$(env HOME)/.ros/trajectory_tracking/hardware" doc="executor's run outputs"/>
+  <arg name="output_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking/hardware')" doc="executor's run outputs (default: $ROS_HOME/trajectory_tracking/hardware, ROS_HOME defaulting to ~/.ros)"/>
   <arg name="executor_extra" default="{}" doc="YAML dict of extra executor private params, e.g. {k: 1.0}"/>
-  <arg name="record" default="false" doc="record a bag in ~/.ros/trajectory_tracking/ (launch/record.launch)"/>
+  <arg name="record" default="false" doc="record a bag in bag_dir (launch/record.launch)"/>
+  <arg name="bag_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking')" doc="directory of the bags when record:=true (default: $ROS_HOME/trajectory_tracking, ROS_HOME defaulting to ~/.ros)"/>
+  <arg name="base_link_tf" default="true" doc="publish the static TF base_footprint -> base_link (z 0.010 m, as turtlebot3_description's Burger); false when turtlebot3_bringup's robot_state_publisher (turtlebot3_remote.launch) already publishes it"/>
   <arg name="rviz" default="false" doc="start RViz with rviz/tracking.rviz"/>
   <arg name="_assumed_delay" value="$(eval float(arg('assumed_delay')) + float(arg('delay')) + float(arg('jitter')))"/>
 
@@ -83,9 +85,16 @@
     <remap from="cmd_vel" to="$(arg cmd_vel_topic)"/>
   </node>
 
-  <!-- Recording (launch/record.launch): ~/.ros/trajectory_tracking/hardware_YYYY-MM-DD-HH-MM-SS.bag -->
+  <!-- REP 105 body frame, as turtlebot3_description's Burger URDF (base_joint: base_link 10 mm
+       above base_footprint). The robot's turtlebot3_core publishes odom -> base_footprint;
+       vrpn_client_ros (broadcast_tf) world -> zb, world -> zc; nothing joins world and odom. -->
+  <node if="$(arg base_link_tf)" pkg="tf2_ros" type="static_transform_publisher" name="base_link_tf"
+        args="0 0 0.010 0 0 0 base_footprint base_link"/>
+
+  <!-- Recording (launch/record.launch): BAG_DIR/hardware_YYYY-MM-DD-HH-MM-SS.bag -->
   <include if="$(arg record)" file="$(find trajectory_tracking)/launch/record.launch">
     <arg name="sim" value="false"/>
+    <arg name="bag_dir" value="$(arg bag_dir)"/>
     <arg name="prefix" value="hardware"/>
     <arg name="extra_topics" value="$(arg cmd_vel_topic) /vrpn_client_node/$(arg base_body)/pose /vrpn_client_node/$(arg centroid_body)/pose"/>
   </include>

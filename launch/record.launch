@@ -14,19 +14,24 @@
   link delivered (link/zb/pose, link/zc/pose); link/request, link/transmissions; the executor's
   reference, status (typed) and status_json (the whole dictionary), tick (one stamped Header per
   command: the replay's tick times) and markers;
-  the planner's trajectory; in simulation (sim:=true) the
-  ground truth odom and tf. `report BAG` reads it without ROS.
+  the planner's trajectory; the whole TF tree, /tf and /tf_static (world -> odom, base_footprint ->
+  base_link: static; odom -> base_footprint, world -> zb, world -> zc: /tf; docs/README_graph.md),
+  so that a replay has every frame; in simulation (sim:=true) the ground truth odom. `report BAG`
+  reads it without ROS.
+
+  BAG_DIR defaults to $ROS_HOME/trajectory_tracking (~/.ros/trajectory_tracking when ROS_HOME is
+  unset), like roslaunch's own logs; every launch that includes this one forwards its bag_dir.
 -->
 <launch>
-  <arg name="bag_dir" default="$(env HOME)/.ros/trajectory_tracking" doc="directory of the bags (created)"/>
+  <arg name="bag_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking')" doc="directory of the bags (created; default: $ROS_HOME/trajectory_tracking, ROS_HOME defaulting to ~/.ros)"/>
   <arg name="prefix" default="run" doc="file name prefix; rosbag appends _YYYY-MM-DD-HH-MM-SS.bag"/>
-  <arg name="sim" default="true" doc="also record the simulator's ground truth (odom, tf)"/>
+  <arg name="sim" default="true" doc="also record the simulator's ground truth (odom)"/>
   <arg name="markers" default="true" doc="also record executor/markers (for RViz on replay)"/>
   <arg name="extra_topics" default="" doc="more topics, space separated"/>
   <arg name="chunksize" default="32" doc="rosbag record --chunksize [KB]: bounds what a kill -9 of the recorder loses (the chunk not yet written: at most about 0.3 s of a simulated run at 32 KB, measured; 768, rosbag's default, lost 1.7-2.8 s; see docs/README_bags.md)"/>
   <arg name="record_args" default="" doc="more rosbag record options, e.g. --bz2 or --duration=20 (not --lz4: Debian's recorder wrote unreadable multi-chunk LZ4 bags here)"/>
 
-  <arg name="_sim_topics" value="$(eval '/odom /tf' if arg('sim') else '')"/>
+  <arg name="_sim_topics" value="$(eval '/odom' if arg('sim') else '')"/>
   <arg name="_marker_topics" value="$(eval '/executor/markers' if arg('markers') else '')"/>
 
   <!-- The launch-prefix creates the directory, names the file as `rosbag record -o` would,
@@ -39,5 +44,6 @@
               /vrpn_client_node/zb/pose /vrpn_client_node/zc/pose
               /link/zb/pose /link/zc/pose /link/request /link/transmissions
               /executor/reference /executor/status /executor/status_json /executor/tick /trajectory
+              /tf /tf_static
               $(arg _marker_topics) $(arg _sim_topics) $(arg extra_topics)"/>
 </launch>

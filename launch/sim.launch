@@ -15,7 +15,7 @@
   <arg name="mode" default="closed_loop" doc="open_loop | closed_loop | intermittent"/>
   <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
   <arg name="pose_timeout" default="" doc="executor watchdog: no fresh pose for this long -> zero velocity [s]; empty: config/executor.yaml's pose_timeout_s"/>
-  <arg name="output_dir" default="$(env HOME)/.ros/trajectory_tracking" doc="executor's run summary / figure directory"/>
+  <arg name="output_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking')" doc="executor's run summary / figure directory (default: $ROS_HOME/trajectory_tracking, ROS_HOME defaulting to ~/.ros)"/>
   <!-- robot start: base point at the trajectory's start plus these offsets -->
   <arg name="start_dx" default="0.05" doc="base-point start offset along x [m]"/>
   <arg name="start_dy" default="0.0" doc="base-point start offset along y [m]"/>
@@ -34,7 +34,9 @@
   <arg name="link_mode" default="$(eval 'on_request' if arg('mode') == 'intermittent' else 'stream')"
        doc="stream | on_request; derived from mode (intermittent -> on_request)"/>
   <!-- extras -->
-  <arg name="record" default="false" doc="record a bag in ~/.ros/trajectory_tracking/ (launch/record.launch)"/>
+  <arg name="record" default="false" doc="record a bag in bag_dir (launch/record.launch)"/>
+  <arg name="bag_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking')" doc="directory of the bags when record:=true (default: $ROS_HOME/trajectory_tracking, ROS_HOME defaulting to ~/.ros)"/>
+  <arg name="base_link_tf" default="true" doc="publish the static TF base_footprint -> base_link (z 0.010 m, as turtlebot3_description's Burger)"/>
   <arg name="rviz" default="false" doc="start RViz with rviz/tracking.rviz"/>
   <arg name="executor" default="true" doc="start the executor (false: bring your own)"/>
   <arg name="executor_required" default="true" doc="the run ends when the executor exits"/>
@@ -113,9 +115,15 @@
     <rosparam subst_value="true">$(arg executor_extra)</rosparam>
   </node>
 
-  <!-- Recording (launch/record.launch): ~/.ros/trajectory_tracking/run_YYYY-MM-DD-HH-MM-SS.bag -->
+  <!-- REP 105 body frame: base_link 10 mm above base_footprint, as turtlebot3_description's
+       Burger URDF (robot_sim publishes world -> odom (static) and odom -> base_footprint) -->
+  <node if="$(arg base_link_tf)" pkg="tf2_ros" type="static_transform_publisher" name="base_link_tf"
+        args="0 0 0.010 0 0 0 base_footprint base_link"/>
+
+  <!-- Recording (launch/record.launch): BAG_DIR/run_YYYY-MM-DD-HH-MM-SS.bag -->
   <include if="$(arg record)" file="$(find trajectory_tracking)/launch/record.launch">
     <arg name="sim" value="true"/>
+    <arg name="bag_dir" value="$(arg bag_dir)"/>
   </include>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"

@@ -21,7 +21,8 @@
   <arg name="seed" default="0"/>
   <arg name="record" default="false"/>
   <arg name="rviz" default="false"/>
-  <arg name="output_dir" default="$(env HOME)/.ros/trajectory_tracking/figure_eight"/>
+  <arg name="bag_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking')" doc="directory of the bags when record:=true (default: $ROS_HOME/trajectory_tracking)"/>
+  <arg name="output_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking/figure_eight')" doc="executor's run outputs (default: $ROS_HOME/trajectory_tracking/figure_eight)"/>
   <include file="$(find trajectory_tracking)/launch/sim.launch">
     <arg name="trajectory" value="figure_eight_tb3"/>
     <arg name="mode" value="$(arg mode)"/>
@@ -37,6 +38,7 @@
     <arg name="drop" value="$(arg drop)"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="record" value="$(arg record)"/>
+    <arg name="bag_dir" value="$(arg bag_dir)"/>
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="output_dir" value="$(arg output_dir)"/>
   </include>

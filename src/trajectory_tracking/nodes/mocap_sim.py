@@ -25,6 +25,10 @@ standard deviation ``position_noise_m`` per axis, or ``bounded``: uniform in
 The service ``~pause`` (std_srvs/SetBool: true pauses, false resumes) stops the publication,
 e.g. to test the executor's watchdog. Nothing non-finite is ever published.
 
+TF, as ``vrpn_client_ros`` with ``broadcast_tf: true``: with each frame, ``frame_id -> base_body``
+(``broadcast_tf_base_body``) and ``frame_id -> centroid_body`` (``broadcast_tf_centroid_body``) on
+``/tf``, with the pose's stamp and values (noise included).
+
 Parameters: private, declared in :mod:`trajectory_tracking.params` (``MOCAP_SIM``) and
 documented, each with its default, unit, range and meaning, in ``config/mocap_sim.yaml``.
 """
@@ -39,7 +43,8 @@ from typing import Deque, Optional, Tuple
 
 import numpy as np
 import rospy
-from geometry_msgs.msg import PoseStamped
+import tf2_ros
+from geometry_msgs.msg import PoseStamped, TransformStamped
 from nav_msgs.msg import Odometry
 from std_srvs.srv import SetBool, SetBoolRequest, SetBoolResponse
 
@@ -48,6 +53,7 @@ from trajectory_tracking.nodes.common import (
     get_param,
     make_pose_stamped,
     pose_to_xy_yaw,
+    quaternion_from_yaw,
     run_node,
 )
 from trajectory_tracking.params import declared
@@ -78,6 +84,10 @@ class MocapSimNode:
         self.period = 1.0 / rate
         self.pub_b = rospy.Publisher(f"{prefix}/{zb}/pose", PoseStamped, queue_size=10, tcp_nodelay=True)
         self.pub_c = rospy.Publisher(f"{prefix}/{zc}/pose", PoseStamped, queue_size=10, tcp_nodelay=True)
+        # TF children, as vrpn_client_ros' broadcast_tf: the body names ("" for one not broadcast)
+        self.tf_b = zb if get_param(PARAMS["broadcast_tf_base_body"]) else ""
+        self.tf_c = zc if get_param(PARAMS["broadcast_tf_centroid_body"]) else ""
+        self.tf = tf2_ros.TransformBroadcaster() if self.tf_b or self.tf_c else None
         self.lock = threading.Lock()
         # odometry samples (stamp [s], x, y, yaw, v, w), oldest first, ~2 s at 100 Hz
         self.history: Deque[Tuple[float, float, float, float, float, float]] = deque(maxlen=256)
@@ -169,7 +179,21 @@ class MocapSimNode:
         stamp = rospy.Time.from_sec(t)
         self.pub_b.publish(make_pose_stamped(bx, by, yaw_b, stamp, self.frame_id))
         self.pub_c.publish(make_pose_stamped(cx, cy, yaw_c, stamp, self.frame_id))
+        if self.tf is not None:
+            self.tf.sendTransform([self._transform(child, px, py, yw, stamp) for child, px, py, yw
+                                   in ((self.tf_b, bx, by, yaw_b), (self.tf_c, cx, cy, yaw_c)) if child])
         self.published += 1
+
+    def _transform(self, child: str, x: float, y: float, yaw: float, stamp: rospy.Time) -> TransformStamped:
+        """The TF ``frame_id -> child`` of a body's pose (what its PoseStamped says)."""
+        tfm = TransformStamped()
+        tfm.header.stamp = stamp
+        tfm.header.frame_id = self.frame_id
+        tfm.child_frame_id = child
+        tfm.transform.translation.x = float(x)
+        tfm.transform.translation.y = float(y)
+        tfm.transform.rotation = quaternion_from_yaw(yaw)
+        return tfm
 
 def _body() -> None:
     MocapSimNode()
