@@ -4,8 +4,8 @@ The executor publishes its status twice: ``executor/status`` (``trajectory_track
 one typed field per quantity, so ``rostopic echo -p``, rqt_plot and PlotJuggler plot each
 one) and ``executor/status_json`` (``std_msgs/String``, the whole dictionary of
 :meth:`trajectory_tracking.executor.Executor.status` and the node's loop figures as JSON).
-:data:`FIELDS` says which dictionary key fills which message field; the field meanings and
-units are in ``msg/TrackingStatus.msg``.
+:data:`FIELDS` says which dictionary key fills which message field; the fields' meanings and
+units are documented in ``docs/README_executor.md`` (Status), the ``.msg`` file has the units.
 
 Conversions, pure (the message class is the caller's: genpy's on the ROS graph, ``rosbags``'
 when reading a bag):

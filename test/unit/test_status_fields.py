@@ -1,8 +1,10 @@
 """The typed status (msg/TrackingStatus.msg): conversion, bags with it, and old bags with JSON.
 
 Without ROS: the conversion both ways, the .msg file against :data:`status_fields.FIELDS`,
-bags written and read with rosbags, and the report of a committed (JSON status) regression bag
-against the same bag converted to the typed status. The tests marked ``ros`` also check the
+bags written and read with rosbags, the report of a committed (JSON status) regression bag
+against the same bag converted to the typed status, and ``test/bags/typed_status.bag`` (a
+``sim.launch record:=true`` run of ``circle_tb3`` with the typed status, thinned: see
+docs/README_bags.md) through the report and the status plot. The tests marked ``ros`` also check the
 genpy class built by message_generation and ``rostopic echo -p`` (one column per field).
 """
 
@@ -16,16 +18,22 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any, Dict, List
 
+import numpy as np
 import pytest
 
 from trajectory_tracking import bagio, report, status_fields
 from trajectory_tracking.bag_replay import recorded_status
+from trajectory_tracking.cli import report as report_cli
 from trajectory_tracking.status_fields import FIELDS, MSG_TYPE, fill, message_values, parse_msg, to_status
+from trajectory_tracking.status_plot import plot_status, status_series
 
 REPO = Path(__file__).resolve().parents[2]
 MSG = REPO / "msg" / "TrackingStatus.msg"
 OLD_BAGS = [REPO / "test" / "bags" / f"{n}.bag" for n in ("closed_loop", "intermittent")]
+TYPED_BAG = REPO / "test" / "bags" / "typed_status.bag"
 ECHO_TIMEOUT_S = 60.0
+MIN_STATUSES = 100  # a recorded run has hundreds of statuses (10 Hz)
+BOUND_TOLERANCE_M = 1e-9  # the executor's e_norm against its own bound: float rounding only
 
 STATUS: Dict[str, Any] = {
     "state": "running", "reason": "tracking", "error": None, "mode": "intermittent",
@@ -191,26 +199,69 @@ def test_genpy_class_round_trips() -> None:
     assert TrackingStatus._md5sum == md5  # rosbags' registration is the same message
 
 
-@pytest.mark.ros
-def test_rostopic_echo_p_gives_one_numeric_column_per_field(tmp_path: Path) -> None:
-    """``rostopic echo -p -b BAG /executor/status``: a column per field, numbers where numeric."""
+def _echo_p(path: Path) -> List[Dict[str, str]]:
+    """``rostopic echo -p -b PATH /executor/status`` as rows (column -> cell); checks the header."""
     exe = shutil.which("rostopic")
     if exe is None:
         pytest.skip("no rostopic here (run inside ./rosenv)")
-    path = _typed_bag(tmp_path / "echo.bag", [{"state": "waiting", "mode": "closed_loop"}, STATUS])
     done = subprocess.run([exe, "echo", "-p", "-b", str(path), bagio.STATUS], capture_output=True,
                           text=True, timeout=ECHO_TIMEOUT_S, check=False)
     assert done.returncode == 0, done.stderr
     lines = [ln for ln in done.stdout.splitlines() if ln.strip()]
     header = lines[0].split(",")
-    assert header[0] == "%time"
-    assert header[1:] == ["field.header.seq", "field.header.stamp", "field.header.frame_id"] + [
-        f"field.{f.name}" for f in FIELDS]
-    for row in lines[1:]:
-        cells = dict(zip(header, row.split(",")))
+    assert header == ["%time", "field.header.seq", "field.header.stamp", "field.header.frame_id"] + [
+        f"field.{f.name}" for f in FIELDS]  # one column per field
+    rows = [dict(zip(header, ln.split(","))) for ln in lines[1:]]
+    assert all(len(r) == len(header) for r in rows)
+    for r in rows:
         for f in FIELDS:
             if f.kind != "string":
-                float(cells[f"field.{f.name}"])  # numeric (nan for "not available"), bools as True/False
-    last = dict(zip(header, lines[-1].split(",")))
-    assert float(last["field.e_norm"]) == pytest.approx(0.012)
-    assert math.isnan(float(dict(zip(header, lines[1].split(",")))["field.bound"]))
+                float(r[f"field.{f.name}"])  # numeric: nan for "not available", bool as 0/1
+    return rows
+
+
+@pytest.mark.ros
+def test_rostopic_echo_p_gives_one_numeric_column_per_field(tmp_path: Path) -> None:
+    """``rostopic echo -p -b BAG /executor/status``: a column per field, numbers where numeric."""
+    rows = _echo_p(_typed_bag(tmp_path / "echo.bag", [{"state": "waiting", "mode": "closed_loop"}, STATUS]))
+    assert float(rows[-1]["field.e_norm"]) == pytest.approx(0.012)
+    assert math.isnan(float(rows[0]["field.bound"])) and rows[-1]["field.saturated"] == "1"
+
+
+@pytest.mark.ros
+def test_rostopic_echo_p_of_a_recorded_bag() -> None:
+    """The same for a bag recorded by record.launch from sim.launch (test/bags/typed_status.bag)."""
+    rows = _echo_p(TYPED_BAG)
+    running = [r for r in rows if r["field.state"] == "running"]
+    assert len(running) > MIN_STATUSES
+    for r in running:
+        assert math.isfinite(float(r["field.e_norm"])) and math.isfinite(float(r["field.bound"]))
+
+
+def test_a_recorded_typed_bag_reports_its_bound() -> None:
+    """report reads the recorded typed status: the bound (3.8) in force holds for the measured error."""
+    bag = report.load_bag(TYPED_BAG)
+    assert bag.types[bagio.STATUS] == MSG_TYPE
+    rep = report.analyse(bag)
+    assert rep.series.t_status.size > MIN_STATUSES
+    assert rep.metrics["bound_samples"] > MIN_STATUSES and rep.metrics["bound_violations"] == 0
+    assert rep.metrics["epsilon_m"] == recorded_status(bag)[-1]["epsilon_m"]  # from status_json
+
+
+@pytest.mark.parametrize("path", [TYPED_BAG, *OLD_BAGS], ids=lambda p: p.stem)
+def test_status_plot_is_written_headless(path: Path, tmp_path: Path) -> None:
+    """``report --plot-status``'s figure, for the typed and the old (JSON) status alike."""
+    bag = report.load_bag(path)
+    s = status_series(bag)
+    assert s["t"][0] == 0.0 and int(np.sum(np.isfinite(s["e_norm"]))) > MIN_STATUSES
+    finite = np.isfinite(s["bound"]) & np.isfinite(s["e_norm"])
+    assert np.all(s["e_norm"][finite] <= s["bound"][finite] + BOUND_TOLERANCE_M)
+    png = plot_status(bag, tmp_path / "f" / "status.png")
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_report_cli_plot_status(tmp_path: Path) -> None:
+    png = tmp_path / "status.png"
+    assert report_cli.main([str(TYPED_BAG), "--out", str(tmp_path / "r"), "--no-figures", "--quiet",
+                            "--plot-status", str(png)]) == 0
+    assert png.stat().st_size > 0

@@ -4,9 +4,11 @@ Usage::
 
     report run.bag [--out DIR] [--epsilon E] [--fail-on-violation] [--bound-tolerance M]
                    [--v-max V] [--w-max W] [--l L] [--rate-hz R] [--pose-topic TOPIC]
+                   [--plot-status PNG]
 
 Writes ``DIR/metrics.json`` and ``DIR/report*.png`` (default ``DIR``: the bag's name without
-``.bag``, next to it) and prints the main metrics. Exit status: 0; 1 with
+``.bag``, next to it) and prints the main metrics; ``--plot-status PNG`` also the executor's
+status ``e_norm`` against its ``bound`` (:mod:`trajectory_tracking.status_plot`). Exit status: 0; 1 with
 ``--fail-on-violation`` when a velocity limit, a velocity bound (2.15) or the error bound in
 force was broken; 2 when the bag cannot be used (unreadable, a topic missing, NaN messages,
 bad arguments), with one ``error: ...`` line and no traceback.
@@ -84,6 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--pose-topic", default=bagio.RAW_ZB, help=f"measured base point (default {bagio.RAW_ZB})"
     )
     ap.add_argument("--no-figures", action="store_true", help="metrics only")
+    ap.add_argument("--plot-status", metavar="PNG",
+                    help="also plot the status' e_norm and bound (executor/status) into PNG")
     ap.add_argument("--quiet", action="store_true", help="print nothing but errors")
     return ap
 
@@ -130,6 +134,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         rep = rp.analyse(bag, params)
         metrics_path = rp.write_metrics(rep, out / "metrics.json")
         figures = [] if args.no_figures else rp.write_figures(rep, out, title=bag_path.name)
+        if args.plot_status:
+            from trajectory_tracking.status_plot import plot_status
+
+            figures.append(plot_status(bag, args.plot_status))
     except common.INPUT_ERRORS as exc:
         return common.report(exc)
     m = rep.metrics
