@@ -88,7 +88,7 @@ phase_lock_max_us: 150.0     # [us] >= 0; largest phase shift per period
 phase_lock_target_us: 1000.0 # [us] >= 0; where a tick should fall after a pose arrival (covers the arrivals' jitter)
 phase_lock_gain: 0.3         # [-] in (0, 1]; share of each arrival's phase error corrected (follows the mean phase, not each arrival)
 pull_in_us: 2500.0           # [us] >= 0; monotonic loop: a fresh pose with the next tick more than this away runs that tick now in place of the next one, only while the loop is on its grid (one short period; the next ticks come 1/rate_hz + catchup_margin_us apart until back on the grid, so the rate is unchanged): bounds the pose-to-command latency when a pose misses its phase-locked tick; 0: off
-catchup_s: 1.0               # [s] >= 0; monotonic loop: further behind than this after a stall, the grid restarts one period after now; a stall's missed ticks are dropped either way beyond what the rate cap (floor(1.01 rate_hz) per second) leaves: none at 120 Hz
+catchup_s: 1.0               # [s] >= 0; monotonic loop: a stall's missed ticks are caught up (periods >= 1/rate_hz - catchup_margin_us, within the rate cap floor(1.01 rate_hz) per second, so a long stall takes about its missed ticks in seconds) up to this far behind the grid; further, they are dropped and the grid restarts one period after now (smaller: fewer cap waits on a freezing host, fewer ticks)
 catchup_margin_us: 1500.0    # [us] > 0; monotonic loop: behind the grid after a stall no period is shorter than 1/rate_hz minus this (and, ahead of it after a pull-in, none longer than plus this): the loop returns to its grid without a burst; must be <= 1e6/rate_hz
 
 # --- outputs

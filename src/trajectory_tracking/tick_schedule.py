@@ -12,44 +12,33 @@ tick runs:
   (10 Hz poses, 120 Hz ticks: one tick in twelve uses a fresh pose at once). A gain under 1
   follows the mean phase of the arrivals rather than each one's jitter. The rate is unchanged
   apart from these shifts of at most ``phase_max_s``.
-- **Pull-in** (``pull_in_s > 0``): a fresh pose with the next tick more than ``pull_in_s``
-  away runs that tick at once. It bounds the pose-to-command latency when a pose misses its
-  phase-locked tick (it arrived just after it). A pull-in *replaces* the next tick, it never
-  adds one: the pulled-in tick uses the next grid slot, the ticks after it come ``T +
-  catchup_margin_s`` apart until the loop is back on its grid, and no pull-in is granted while
-  the loop is ahead of its grid (the last tick ran earlier than its slot). So the ticks never
-  run more than one slot ahead of the grid, whatever the pose rate (240 Hz, a burst of
-  10,000 poses in a second, random phases).
-- **Stalls** (the process or the whole machine frozen for longer than a period): the first
-  tick due in the stall runs when it ends (late); of the other ticks the stall swallowed, at
-  most ``backlog_budget`` (the rate cap's spare ticks beyond the grid and that late tick: 0 at
-  120 Hz, 1 at 200 Hz, 9 at 1 kHz) are still sent, and the rest are dropped: the grid keeps its
-  phase and moves on to its next slot after now. Each such drop counts one ``resyncs`` and its
-  ticks in ``dropped_ticks``. So a stall loses ticks (the average rate over a stall is below
-  ``rate_hz``) instead of making them up with a faster stream.
-- **Bounded period after a stall**: no period is made shorter than ``T - catchup_margin_s``,
-  so a tick that runs right after the late one waits, and the loop, behind its grid by less
-  than a period, runs slightly fast until it is back on it. Ahead of the grid (after a
-  pull-in) no period is longer than ``T + catchup_margin_s``. So every period but one spanning
-  a stall or ending in a pull-in stays within ``catchup_margin_s`` of ``T``.
-- **Pose-aligned return to the grid**: while the poses come at a steady rate (the schedule
-  learns their grid ``anchor + k P`` from the arrivals, ignoring those a stall delayed), the
-  loop behind its grid does not run at one fixed short period, which would slide its ticks
-  across the arrivals and make most poses miss their tick (a pull-in, i.e. a short period,
-  each): it spreads ``n`` ticks evenly up to the next predicted arrival + ``phase_target_s``,
-  with ``n`` the largest count that keeps every period in ``[T - catchup_margin_s, T]``. So a
-  tick still falls just after each pose while the loop gets back on its grid.
-- **Resync**: when the loop is more than ``catchup_s`` behind the grid, the missed ticks are
-  dropped and the grid restarts one period from now.
-- **Rate cap** (the contract): in any window ``[s, s + rate_window_s)`` at most
-  ``max_ticks = floor((1 + rate_tolerance) rate_hz rate_window_s)`` ticks run (121 in any second
-  at 120 Hz, the defaults ``rate_window_s = 1 s``, ``rate_tolerance = 1 %``). It is a hard rule
-  on the tick times, checked on every tick and every pull-in: a tick never runs earlier than
-  ``rate_window_s`` after the ``max_ticks``-th tick before it (it waits, and a pull-in is
-  refused). It binds only when the rules above would run faster (e.g. the phase lock
-  shortening every period by ``phase_max_s`` for a second); the pull-ins and the stalls keep
-  the tick count at most one above the grid's on their own. Without stalls the long-run rate
-  is ``rate_hz`` (the phase lock's shifts average out).
+- **Pull-in** (``pull_in_s > 0``): a fresh pose with the next tick more than ``pull_in_s`` away
+  runs that tick at once (it bounds the pose-to-command latency of a pose that missed its
+  phase-locked tick). It *replaces* the next tick, never adds one: it uses the next grid slot,
+  the ticks after it come ``T + catchup_margin_s`` apart until the loop is back on its grid, and
+  no pull-in is granted ahead of the grid. So the ticks never run more than one slot ahead of
+  the grid, whatever the pose rate.
+- **Stalls** (the process or the machine frozen for longer than a period): the first tick due
+  in the stall runs when it ends (late); the other ticks it swallowed are *caught up*, not
+  dropped: the loop, behind its grid, runs slightly fast, no period shorter than ``T -
+  catchup_margin_s`` and within the rate cap, until it is back on its grid (``caught_up_ticks``
+  counts the ticks run in a slot already past). So the long-run rate stays ``rate_hz`` under
+  stalls shorter than ``catchup_s``. While the poses are steady the catch-up ticks are spread
+  up to the next predicted arrival + ``phase_target_s`` (the schedule learns the arrivals' grid
+  ``anchor + k P``), so a tick still falls just after each pose.
+- **Resync**: more than ``catchup_s`` behind the grid, the missed ticks are dropped
+  (``resyncs``, ``dropped_ticks``) and the grid restarts one period from now.
+- **Rate cap** (the contract): in any window ``[s, s + rate_window_s)`` at most ``max_ticks =
+  floor((1 + rate_tolerance) rate_hz rate_window_s)`` ticks (121 in any second at 120 Hz). A
+  hard rule on the tick times, checked on every tick and pull-in: a tick never runs earlier than
+  ``rate_window_s`` after the ``max_ticks``-th tick before it (it waits; a pull-in is refused).
+  It binds when the rules above would run faster (the phase lock shortening every period, a
+  catch-up of more ticks than the window's spare one at 120 Hz). A stall swallowing ``k > 2``
+  periods then takes about ``k - 2`` s to make up, and meanwhile the cap holds, once a window,
+  a gap shorter than the stall (the window's fast ticks come round again; a pose arriving
+  then waits for it: the pull-in bound does not hold while the cap binds). The fast catch-up
+  is kept for the rate: under frequent short stalls (the time frozen in a window is spare)
+  it makes up what a catch-up paced at the cap would lose.
 
 All times are seconds on one monotonic clock (the node uses ``time.monotonic()``).
 """
@@ -70,6 +59,9 @@ STEADY_TOLERANCE = 0.05
 """How far from the learnt grid ``anchor + k P`` an arrival may be, as a share of ``P``."""
 PERIOD_EWMA_GAIN = 0.1
 """Weight of each on-grid arrival in the running estimate of the pose period ``P``."""
+STALL_S = 0.5e-3
+"""A tick that ran or ended this much later than planned was stalled [s] (a backlog grown
+without one is the rate cap's doing)."""
 ON_GRID_TOLERANCE_S = 10e-6
 """How much earlier than its grid slot a tick may have run with the loop still on its grid
 (a pull-in is granted only then) [s]."""
@@ -122,16 +114,6 @@ class TickScheduleParams:
         """The rate cap: the most ticks in any window ``[s, s + rate_window_s)``."""
         return max(1, math.floor((1.0 + self.rate_tolerance) * self.rate_window_s / self.period_s + 1e-9))
 
-    @property
-    def backlog_budget(self) -> int:
-        """The most ticks a stall swallowed that are still sent after it (besides the late one).
-
-        The rate cap's spare ticks: ``max_ticks`` minus the grid's ticks in a window (rounded
-        up) minus the late tick, within ``catchup_s``.
-        """
-        spare = self.max_ticks - math.ceil(self.rate_window_s / self.period_s - 1e-9) - 1
-        return max(0, min(spare, math.floor(self.catchup_s / self.period_s + 1e-9)))
-
 
 class TickSchedule:
     """The executor loop's schedule: call :meth:`start`, then :meth:`after_tick` after each tick.
@@ -146,8 +128,11 @@ class TickSchedule:
 
     Attributes:
         deadline: the grid time of the next tick [s] (``None`` before :meth:`start`).
-        resyncs: how many times ticks a stall swallowed were dropped (the backlog exceeded
-            ``backlog_budget``, or ``catchup_s``: the grid restarted).
+        stalled_ticks: grid slots that passed while the loop was stalled (the backlog, the slots
+            already past at a tick's end, grew over a tick that ran or ended late).
+        caught_up_ticks: of those, the ticks made up since (neither dropped nor still owed).
+        resyncs: how many times the loop was more than ``catchup_s`` behind its grid (the grid
+            restarted).
         dropped_ticks: how many grid ticks those resyncs dropped.
         capped: how many ticks the rate cap delayed, and pull-ins it refused.
         ahead_s: how much earlier than its grid slot the last tick ran [s] (< 0: later).
@@ -161,6 +146,9 @@ class TickSchedule:
         self.deadline: Optional[float] = None
         self.last_tick: Optional[float] = None
         self.phase_err = 0.0
+        self.backlog = 0  # grid slots already past at the end of the last tick
+        self.stalled_ticks = 0
+        self.caught_up_ticks = 0
         self.resyncs = 0
         self.dropped_ticks = 0
         self.capped = 0
@@ -176,6 +164,7 @@ class TickSchedule:
         """Start the grid one period after ``now``; returns the first tick's time."""
         self.deadline = now + self.params.period_s
         self.last_tick = None
+        self.backlog = 0
         self.phase_err = 0.0
         self.ahead_s = 0.0
         self.planned = self.wake_time()
@@ -253,8 +242,8 @@ class TickSchedule:
         """A tick ran at ``tick_time`` (its start); it is ``now``. Returns when the next one runs.
 
         The tick used the next grid slot, and the grid advances one period (plus the phase
-        lock's step). A stall's ticks beyond ``backlog_budget`` are dropped (the grid keeps its
-        phase); a backlog over ``catchup_s`` restarts the grid one period after ``now``.
+        lock's step). Slots already past are caught up; a backlog over ``catchup_s`` restarts
+        the grid one period after ``now`` (its slots dropped).
         """
         p = self.params
         if self.deadline is None:
@@ -279,13 +268,14 @@ class TickSchedule:
             self.dropped_ticks += missed
             self.deadline = now + p.period_s
             self.last_tick = None  # no catch-up after a resync: the next tick is one period away
-        elif self.deadline <= now:
-            owed = int((now - self.deadline) / p.period_s) + 1  # grid slots already past
-            drop = owed - p.backlog_budget
-            if drop > 0:  # beyond the rate cap's spare ticks: dropped, the grid keeps its phase
-                self.resyncs += 1
-                self.dropped_ticks += drop
-                self.deadline += drop * p.period_s
+            self.backlog = 0
+        backlog = int((now - self.deadline) / p.period_s) + 1 if self.deadline <= now else 0
+        planned = tick_time if self.planned is None else self.planned
+        if backlog > self.backlog and (tick_time - planned) + (now - tick_time) > STALL_S:
+            self.stalled_ticks += backlog - self.backlog  # not a tick the rate cap delayed
+        self.backlog = backlog
+        self.caught_up_ticks = max(self.caught_up_ticks,
+                                   self.stalled_ticks - self.dropped_ticks - backlog)
         wanted = self._wanted_time()
         if wanted < self.earliest_allowed():
             self.capped += 1

@@ -6,8 +6,9 @@ ends. Each property is checked on the tick times it produces.
 
 The rate contract: in any window ``[s, s + 1 s)`` at most ``floor(1.01 rate_hz)`` ticks, whatever
 the poses (240 Hz, a burst of 10,000 in a second, random phases) and the stalls; pull-ins
-replace a tick (never more ticks than grid slots + 1); without stalls the long-run rate is
-``rate_hz`` within 0.5 %; a stall's ticks beyond the cap's budget are dropped and counted.
+replace a tick (never more ticks than grid slots + 1); the long-run rate is ``rate_hz``: a
+stall's ticks are caught up (periods >= T - margin, within the cap) and counted, beyond
+``catchup_s`` dropped and counted.
 """
 
 from __future__ import annotations
@@ -89,65 +90,96 @@ def test_on_schedule_ticks_are_the_grid() -> None:
     assert float(np.max(jitter(ticks))) < 1e-9
 
 
+def grid_deficit(ticks: np.ndarray) -> np.ndarray:
+    """Grid slots (``T, 2T, ...``) up to each tick minus the ticks run by then (> 0: behind)."""
+    return np.floor(ticks / T + 1e-9) - np.arange(1, len(ticks) + 1)
+
+
 @pytest.mark.parametrize("freeze_ms", [20.0, 50.0, 146.0, 400.0])
-def test_stall_drops_the_ticks_beyond_the_rate_budget(freeze_ms: float) -> None:
-    """After a freeze shorter than catchup_s the tick due in it runs when it ends, the other
-    missed ticks are dropped and counted (at 120 Hz the 1 % cap leaves no spare tick for them:
-    sending them would put more than 121 ticks into the second after the freeze), and no
-    period but the frozen one deviates by more than the margin from T."""
+def test_stall_catches_up_the_missed_ticks(freeze_ms: float) -> None:
+    """After a freeze shorter than catchup_s the tick due in it runs when it ends and the other
+    missed ticks are caught up and counted, none dropped: no period shorter than T - margin,
+    never more than 121 ticks in a second (so a long freeze takes a while: the cap leaves one
+    tick per second beyond the grid's 120), then the loop is back on its grid (phase kept)."""
     sched = TickSchedule(TickScheduleParams(period_s=T, catchup_margin_s=MARGIN_S, phase_max_s=0.0))
-    assert sched.params.max_ticks == 121 and sched.params.backlog_budget == 0
     freeze = (3.0004, freeze_ms * 1e-3)
-    ticks, _ = run_loop(sched, 10.0, freezes=[freeze])
     missed = int(np.floor((freeze[0] + freeze[1]) / T) - np.floor(freeze[0] / T))  # grid slots in it
-    assert sched.resyncs == 1 and sched.dropped_ticks == missed - 1
-    assert len(ticks) == 1200 - sched.dropped_ticks  # the dropped ticks only are lost
+    duration = 5.0 + 1.2 * missed  # the catch-up: about one tick a second
+    ticks, _ = run_loop(sched, duration, freezes=[freeze])
+    assert sched.resyncs == 0 and sched.dropped_ticks == 0
+    assert sched.stalled_ticks == sched.caught_up_ticks == missed - 1
+    assert len(ticks) == round(duration / T)  # none lost
     assert max_in_window(ticks) <= 121
-    j = jitter(ticks)
-    big = np.flatnonzero(j > MARGIN_S + 1e-9)
-    assert len(big) == 1  # the period spanning the freeze only
-    assert ticks[big[0]] < freeze[0] < ticks[big[0] + 1]
     assert float(np.min(np.diff(ticks))) >= T - MARGIN_S - 1e-9
-    # back on the grid once the backlog (freeze length) is made up at MARGIN_S per tick
-    # back on the grid (its phase kept) once less than a period behind is made up at MARGIN_S per tick
-    back = big[0] + 1 + int(np.ceil(T / MARGIN_S)) + 1
-    assert float(np.max(np.abs(ticks[back:] - np.round(ticks[back:] / T) * T))) < 1e-9
+    j = jitter(ticks)
+    big = np.flatnonzero(j > MARGIN_S + 1e-9)  # the period spanning the freeze, then the cap's
+    assert ticks[big[0]] < freeze[0] < ticks[big[0] + 1]
+    assert len(big) - 1 <= max(0, missed - 1)  # the cap's waits, a window apart,
+    assert float(np.max(np.diff(ticks)[big[1:]], initial=0.0)) < freeze[1]  # each shorter
+    tail = ticks[ticks > duration - 1.0]  # back on the grid, its phase kept
+    assert float(np.max(np.abs(tail - np.round(tail / T) * T))) < 1e-9
 
 
 def test_margin_equal_to_the_period_sends_no_burst_either() -> None:
-    """catchup_margin_s = T used to send every missed tick back to back; the rate cap drops them."""
+    """catchup_margin_s = T lets the missed ticks run back to back; the rate cap still holds."""
     sched = TickSchedule(TickScheduleParams(period_s=T, catchup_margin_s=T, phase_max_s=0.0))
-    ticks, _ = run_loop(sched, 5.0, freezes=[(2.0004, 0.05)])
-    assert sched.dropped_ticks == 5 and len(ticks) == 600 - 5
-    assert int(np.sum(np.diff(ticks) < 2 * TICK_COST_S)) == 0
+    ticks, _ = run_loop(sched, 12.0, freezes=[(2.0004, 0.05)])
+    assert sched.caught_up_ticks == 5 and len(ticks) == 1440
     assert max_in_window(ticks) <= 121
 
 
 def test_long_stall_resynchronises_and_drops_the_missed_ticks() -> None:
     sched = TickSchedule(TickScheduleParams(period_s=T, catchup_s=0.5, phase_max_s=0.0))
     ticks, _ = run_loop(sched, 10.0, freezes=[(3.0004, 1.2)])
-    assert sched.resyncs == 1
+    assert sched.resyncs == 1 and sched.caught_up_ticks == 0
     assert sched.dropped_ticks == pytest.approx(1.2 / T, abs=2)
     j = jitter(ticks)
     assert int(np.sum(j > 2 * TICK_COST_S)) == 1  # the frozen period; the grid restarts a period later
     assert len(ticks) == pytest.approx(1200 - 1.2 / T, abs=2)
 
 
-def test_frequent_stalls_lose_their_ticks_and_bound_the_other_periods() -> None:
-    """A host freezing twice a second for 20-80 ms (what bench_graph sees): the rate cap holds,
-    the ticks lost are exactly the dropped ones (the rate is below 120 Hz by them), and the
-    periods not spanning a freeze stay within the margin of T."""
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("poses", ["none", "240hz"])
+def test_random_stalls_lose_no_ticks_and_keep_the_cap(seed: int, poses: str) -> None:
+    """Property: random stalls, each shorter than catchup_s (here 0.2 s; 8.5 ms to catchup_s,
+    most just over a period, as the executor's loop sees under a 240 Hz mocap), each long one
+    followed by the time the cap needs to make it up: the tick count is the grid's within 1,
+    nothing was dropped, every stalled tick was caught up, no 1 s window held more than 121."""
+    rng = np.random.default_rng(seed)
+    catchup_s = 0.2
+    freezes: List[Tuple[float, float]] = []
+    t = rng.uniform(0.3, 1.0)
+    while t < 20.0:
+        length = rng.uniform(8.5e-3, 12e-3) if rng.uniform() < 0.8 else rng.uniform(8.5e-3, catchup_s)
+        freezes.append((float(t), float(length)))
+        # a stall of k periods takes about k - 1 s to make up (the cap's one spare tick a second)
+        t += length + rng.uniform(0.02, 1.0) + (1.2 * length / T if length > 2 * T else 0.0)
+    duration = t + 2.0
+    sched = TickSchedule(TickScheduleParams(period_s=T, catchup_s=catchup_s))
+    ticks, _ = run_loop(sched, duration, freezes=freezes,
+                        poses=_poses("240hz", duration) if poses == "240hz" else ())
+    assert max_in_window(ticks) <= 121
+    assert sched.dropped_ticks == 0
+    assert abs(len(ticks) - duration / T) <= 1
+    assert sched.caught_up_ticks == sched.stalled_ticks > 0
+
+
+def test_frequent_stalls_bound_the_other_periods() -> None:
+    """A host freezing twice a second for 20-80 ms (a bad host): the rate cap holds, every tick
+    is run, owed or dropped (counted), and the periods not spanning a freeze stay within the
+    margin of T but for the cap's waits."""
     rng = np.random.default_rng(3)
     freezes = [(k * 0.5 + 0.14 + rng.uniform(0, 0.03), rng.uniform(0.02, 0.08)) for k in range(120)]
     sched = TickSchedule(TickScheduleParams(period_s=T, catchup_margin_s=MARGIN_S, phase_max_s=0.0))
     ticks, _ = run_loop(sched, 60.0, freezes=freezes)
-    assert len(ticks) + sched.dropped_ticks == 7200
-    assert sched.resyncs <= len(freezes)
+    assert len(ticks) + sched.dropped_ticks + sched.backlog == pytest.approx(7200, abs=1)
+    assert sched.caught_up_ticks > 0
     assert max_in_window(ticks) <= 121
     spans = np.array([any(a < f0 < b for f0, _ in freezes) for a, b in zip(ticks, ticks[1:])])
     j = jitter(ticks)
-    assert float(np.max(j[~spans])) <= MARGIN_S + 1e-9
-    assert int(np.sum(j > MARGIN_S + 1e-9)) == int(np.sum(spans))
+    # beyond the margin: the frozen periods, and the gaps the cap holds (shorter than a freeze)
+    assert float(np.max(np.diff(ticks)[~spans])) < 0.08
+    assert int(np.sum(j[~spans] > MARGIN_S + 1e-9)) <= sched.capped
 
 
 @pytest.mark.parametrize("aligned", [True, False])
@@ -164,21 +196,25 @@ def test_catchup_stays_aligned_with_the_poses(aligned: bool) -> None:
     margin = 1.5e-3  # the node's default: 14 ticks per 100 ms pose interval, 2 more than 12
     sched = TickSchedule(TickScheduleParams(period_s=T, catchup_margin_s=margin))
     ticks, pulls = run_loop(sched, 30.0, freezes=freezes, poses=poses)
-    assert len(ticks) + sched.dropped_ticks == pytest.approx(3600, rel=2e-3)
+    assert len(ticks) + sched.dropped_ticks + sched.backlog == pytest.approx(3600, rel=2e-3)
     assert max_in_window(ticks) <= 121
     spans = np.array([any(a < f0 < b for f0, _ in freezes) for a, b in zip(ticks, ticks[1:])])
     j = jitter(ticks)
     off = int(np.sum(j[~spans] > margin + 1e-9))  # periods outside freezes beyond the margin
-    assert off <= pulls
+    assert off <= pulls + sched.capped  # the cap's waits while a catch-up runs fast
     arrivals = sorted(thaw(a, freezes) for a in poses)
     lat = np.array([ticks[i] - a for a in arrivals if (i := int(np.searchsorted(ticks, a))) < len(ticks)
                     and not any(a <= f0 <= ticks[i] for f0, _ in freezes)])  # a freeze in between: the host's
-    assert float(np.max(lat)) <= 2.5e-3 + 1e-9  # the pull-in bound
+    # the pull-in bound, but for poses the cap held (a gap repeating a catch-up a window later):
+    # on this host, frozen 10 % of the time, the loop is behind most of the time and the cap
+    # binds often (a smaller catchup_s drops the backlog instead: fewer waits, fewer ticks)
+    assert float(np.mean(lat > 2.5e-3 + 1e-9)) <= (0.15 if aligned else 0.3)
+    assert float(np.max(lat)) <= 0.08  # no wait longer than the longest freeze
     if aligned:
         assert sched.steady >= 100
         delayed = sum(thaw(a, freezes) != a for a in poses)  # poses a freeze held back
-        assert pulls <= delayed + 0.02 * len(poses)
-        assert off / len(j) < 0.01  # so the jitter p99 outside freezes is within the margin
+        assert pulls <= delayed + 0.15 * len(poses)  # besides the freezes' own: the cap's waits
+        assert off / len(j) < 0.03
     else:
         assert sched.steady < 3
 
@@ -251,7 +287,7 @@ STALLS = [(2.0004 + 1.7 * k, length) for k, length in enumerate([0.02, 0.05, 0.1
 def test_rate_contract_whatever_the_poses(kind: str, stalls: bool, share: float, rate_tol: float) -> None:
     """In every 1 s window at most floor((1 + share) rate_hz) ticks, under 240 Hz poses, a
     10,000-pose burst and random phases, with and without stalls of 20-400 ms; without stalls
-    the long-run rate is rate_hz within rate_tol; with them only the dropped ticks are lost."""
+    the long-run rate is rate_hz within rate_tol; with them the ticks are caught up or counted."""
     duration = 12.0
     sched = TickSchedule(TickScheduleParams(period_s=T))
     freezes = STALLS if stalls else []
@@ -259,8 +295,8 @@ def test_rate_contract_whatever_the_poses(kind: str, stalls: bool, share: float,
     assert pulls > 0
     assert max_in_window(ticks) <= int(np.floor((1.0 + share) * 120.0))
     if stalls:
-        assert sched.dropped_ticks > 0
-        assert len(ticks) + sched.dropped_ticks == pytest.approx(duration / T, abs=3)
+        assert sched.caught_up_ticks > 0
+        assert len(ticks) + sched.dropped_ticks + sched.backlog == pytest.approx(duration / T, abs=3)
     else:
         assert sched.dropped_ticks == 0
         assert rate_of(ticks) == pytest.approx(120.0, rel=rate_tol)
@@ -312,11 +348,9 @@ def test_pull_in_refused_ahead_of_the_grid_and_by_the_cap() -> None:
     assert capped.wants_pull_in(1.001, now=1.5)
 
 
-@pytest.mark.parametrize("rate_hz,max_ticks,budget", [(120.0, 121, 0), (10.0, 10, 0), (200.0, 202, 1),
-                                                      (1000.0, 1010, 9)])
-def test_the_cap_and_the_backlog_budget(rate_hz: float, max_ticks: int, budget: int) -> None:
-    params = TickScheduleParams(period_s=1.0 / rate_hz, catchup_margin_s=1e-4)
-    assert params.max_ticks == max_ticks and params.backlog_budget == budget
+@pytest.mark.parametrize("rate_hz,max_ticks", [(120.0, 121), (10.0, 10), (200.0, 202), (1000.0, 1010)])
+def test_the_cap(rate_hz: float, max_ticks: int) -> None:
+    assert TickScheduleParams(period_s=1.0 / rate_hz, catchup_margin_s=1e-4).max_ticks == max_ticks
 
 
 def test_wants_pull_in_before_start_is_false() -> None:
