@@ -35,6 +35,7 @@ from trajectory_tracking.control import DEFAULT_K, admissible_km
 from trajectory_tracking.errors import ParameterError, TrackingError
 from trajectory_tracking.executor import ExecutorParams
 from trajectory_tracking.params import EXECUTOR_CONTROL, Param
+from trajectory_tracking.robust import RobustBound, heading_error_bound
 
 __all__ = [
     "TUNABLE",
@@ -132,11 +133,14 @@ class TuningContext:
         gains: the gains ``(k, m)`` in force; ``None``: not chosen yet (no trajectory).
         v_r_max: the largest reference speed of the trajectory in force [m/s]; ``None``: none.
         zc_age_s: age of the newest ``zc`` sample [s]; ``None``: none received.
+        bound_e0: closed loop with the bound (3.8) in force: the ``‖e(0)‖`` it restarts from
+            after a change of the gains [m]; ``None``: no bound in force.
     """
 
     gains: Optional[Tuple[float, float]] = None
     v_r_max: Optional[float] = None
     zc_age_s: Optional[float] = None
+    bound_e0: Optional[float] = None
 
 
 @dataclass(frozen=True)
@@ -182,8 +186,10 @@ def check_tuning(params: ExecutorParams, changes: Mapping[str, Any], ctx: Tuning
     parameters pass :meth:`ExecutorParams.validate` (ranges, ``pose_timeout_s > delay_s``,
     ``history_s > pose_timeout_s + 1/rate_hz``); a changed ``k`` or ``m`` keeps (2.18)
     ``m k ≤ min(v_max, ℓ w_max) − v_r_max`` for the trajectory in force (the other gain at its
-    value in force); ``two_points`` only while ``zc`` samples younger than ``pose_timeout_s``
-    arrive (else every ``zb`` pose would wait for its ``zc``: zero velocity).
+    value in force) and, when the bound (3.8) is in force, a bound (3.8) for the new gains from
+    ``ctx.bound_e0`` (a run never loses its bound to a change); ``two_points`` only while ``zc``
+    samples younger than ``pose_timeout_s`` arrive (else every ``zb`` pose would wait for its
+    ``zc``: zero velocity).
 
     Args:
         params: the parameters in force.
@@ -221,6 +227,17 @@ def check_tuning(params: ExecutorParams, changes: Mapping[str, Any], ctx: Tuning
                     f" min({lim.v_max:g}, {lim.l:g} * {lim.w_max:g}) - {ctx.v_r_max:.4g} = {km:.4g} m/s for"
                     f" the trajectory in force; k = {k:g} 1/s, m = {m:g} m give m k = {m * k:.4g} m/s"
                     f" (admissible: {hint})")
+        if ("k" in values or "m" in values) and ctx.bound_e0 is not None and ctx.v_r_max is not None:
+            try:
+                why = RobustBound(k=k, m=m, l=new.l_m, v_r_max=ctx.v_r_max, n_v_max=new.noise_v_max_mps,
+                                  n_w_max=new.noise_w_max_radps,
+                                  theta_e_max=heading_error_bound(new.delay_s, new.noise_w_max_radps)
+                                  ).reason_for(ctx.bound_e0)  # (3.8)
+            except TrackingError as exc:
+                why = str(exc)
+            if why is not None:
+                return _refuse(f"{'k' if 'k' in values else 'm'}: the bound (3.8) in force would not exist"
+                               f" for k = {k:g} 1/s, m = {m:g} m from ‖e(0)‖ = {ctx.bound_e0:.4g} m: {why}")
         gains = (k, m)
     if values.get("heading_source") == "two_points" and params.heading_source != "two_points":
         if ctx.zc_age_s is None or not ctx.zc_age_s <= new.pose_timeout_s:

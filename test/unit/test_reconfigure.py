@@ -134,6 +134,15 @@ def test_out_of_range_or_incoherent_changes_are_refused(changes: Any, name: str)
     assert not d.accepted and d.reason.startswith(name), d.reason
 
 
+def test_a_gain_change_that_loses_the_bound_in_force_is_refused() -> None:
+    p = ExecutorParams()
+    ctx = TuningContext(gains=(1.0, 0.05), v_r_max=V_R, bound_e0=0.02)
+    d = check_tuning(p, {"m": 0.001}, ctx)
+    assert not d.accepted and d.reason.startswith("m: the bound (3.8) in force would not exist"), d.reason
+    assert check_tuning(p, {"m": 0.03}, ctx).accepted
+    assert check_tuning(p, {"m": 0.001}, replace(ctx, bound_e0=None)).accepted  # no bound in force
+
+
 def test_without_a_trajectory_only_the_ranges_are_checked() -> None:
     d = check_tuning(ExecutorParams(), {"k": 40.0}, TuningContext())
     assert d.accepted and d.gains is None and d.params is not None and d.params.k == 40.0
@@ -177,6 +186,8 @@ def test_k_changed_mid_run_keeps_the_limits_and_the_bound() -> None:
     assert tau_change is not None
     bound_before = ex._robust_bound(sim.t)
     assert bound_before is not None
+    ok, why = ex.apply_tuning({"m": 0.001}, sim.t)  # within (2.18), but (3.8) would not exist from ‖e‖ now
+    assert not ok and "(3.8)" in why and ex.m == m0 and ex._robust_bound(sim.t) == bound_before
     ok, why = ex.apply_tuning({"k": 0.5 * k0}, sim.t)
     assert ok, why
     assert ex.k == 0.5 * k0 and ex.m == m0 and ex.status(sim.t)["k"] == 0.5 * k0
