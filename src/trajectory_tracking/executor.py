@@ -775,12 +775,19 @@ class Executor:
 
         zc_age = now_s - self._zc[-1][0] if self._zc else None
         gains = (self.k, self.m) if self.k is not None and self.m is not None else None
+        old_bound, e0 = self._robust_bound(now_s), None
+        if (self.params.mode == "closed_loop" and self._bound_t0 is not None and self._pred is not None
+                and self._tau is not None and self.trajectory is not None):
+            _, x, y, th = self._pred
+            zr, l = self.trajectory.sample(self._tau), self.params.l_m  # noqa: E741
+            e0 = max(math.hypot(zr[0] - x - l * math.cos(th), zr[1] - y - l * math.sin(th)), old_bound or 0.0)
         d = check_tuning(self.params, changes, TuningContext(
-            gains, self.trajectory.speed_max if self.trajectory is not None else None, zc_age))
+            gains, self.trajectory.speed_max if self.trajectory is not None else None, zc_age,
+            e0 if old_bound is not None else None))
         self.log.append(f"tuning {'applied' if d.accepted else 'refused'}: {d.reason}")
         if not d.accepted or d.params is None:
             return False, d.reason
-        old_bound, p = self._robust_bound(now_s), d.params
+        p = d.params
         if p.heading_source == "estimate" != self.params.heading_source and self._pred is not None:
             self._theta_est = (self._pred[0], self._pred[3])  # the estimate starts from the heading now
         self.params, self.pose_ages.pose_timeout_s = p, p.pose_timeout_s
@@ -789,12 +796,8 @@ class Executor:
             self._policy = self._make_policy(self.trajectory.speed_max)
         if d.gains is not None:
             self.k, self.m = d.gains
-        if ({"k", "m"} & set(changes) and p.mode == "closed_loop" and self._bound_t0 is not None
-                and self._pred is not None and self._tau is not None and self.trajectory is not None):
-            _, x, y, th = self._pred
-            zr = self.trajectory.sample(self._tau)
-            e_now = math.hypot(zr[0] - x - p.l_m * math.cos(th), zr[1] - y - p.l_m * math.sin(th))
-            self._bound_obj, self._bound_t0 = self._make_bound(max(e_now, old_bound or 0.0)), now_s
+        if {"k", "m"} & set(changes) and e0 is not None:
+            self._bound_obj, self._bound_t0 = self._make_bound(e0), now_s  # (3.8) restarts now
         return True, d.reason
 
     def override_last_command(self, t: float, v: float, w: float) -> bool:
