@@ -1,0 +1,93 @@
+#!/usr/bin/env python3
+"""rostest: the executor's typed status, ``executor/status`` (trajectory_tracking/TrackingStatus).
+
+1. Waits (deadline ~wait_s) until the typed status says ``running``.
+2. Records both status topics for ~window_s: the typed one comes at ~rate_hz (within
+   ~rate_tolerance, measured on the header stamps, i.e. the executor's clock), each running
+   message has finite ``e_norm``, ``bound`` and ``t`` with ``e_norm <= bound`` (3.8),
+   ``e_upper`` NaN (closed loop), ``transmissions`` and ``commands`` non-decreasing.
+3. The typed fields equal the ``executor/status_json`` dictionary of the same publication (same
+   ``ros_time``; at least ~min_matched of them), through ``status_fields.to_status``.
+Prints MEASURED lines.
+"""
+import json
+import math
+import sys
+import time
+import unittest
+
+import rospy
+import rostest
+from graph_test_util import GraphRecorder, wait_until
+from std_msgs.msg import String
+from trajectory_tracking.msg import TrackingStatus
+
+from trajectory_tracking.status_fields import FIELDS, to_status
+
+PKG = "trajectory_tracking"
+
+
+class Status(unittest.TestCase):
+    def setUp(self):
+        self.p = {k: float(rospy.get_param("~" + k, d)) for k, d in [
+            ("wait_s", 20.0), ("window_s", 5.0), ("rate_hz", 10.0), ("rate_tolerance", 0.2),
+            ("min_matched", 20)]}
+        self.rec = GraphRecorder(status=False)
+        self.typed = self.rec.record("/executor/status", TrackingStatus, queue_size=100, tcp_nodelay=False)
+        self.js = self.rec.record("/executor/status_json", String, queue_size=100, tcp_nodelay=False)
+
+    def test_status(self):
+        p = self.p
+        ok = wait_until(lambda: self.typed.count() and self.typed.last()[1].state == "running",
+                        p["wait_s"], 0.05)
+        self.assertTrue(ok, f"no running status within {p['wait_s']} s")
+        n0 = self.typed.count()
+        t_end = time.monotonic() + p["window_s"]
+        wait_until(lambda: time.monotonic() >= t_end, p["window_s"] + 1.0, 0.05)
+        msgs = [m for _, m in self.typed.snapshot()[n0:]]
+        running = [m for m in msgs if m.state == "running"]
+        self.assertGreater(len(running), 2)
+        stamps = [m.header.stamp.to_sec() for m in running]
+        rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
+        print(f"MEASURED status rate {rate:.2f} Hz over {len(stamps)} running statuses", flush=True)
+        self.assertLess(abs(rate - p["rate_hz"]), p["rate_tolerance"] * p["rate_hz"])
+        for m in running:
+            self.assertTrue(all(math.isfinite(x) for x in (m.t, m.e_norm, m.bound)), m)
+            self.assertLessEqual(m.e_norm, m.bound + 1e-9)
+            self.assertTrue(math.isnan(m.e_upper))
+            self.assertEqual(m.mode, "closed_loop")
+        for a, b in zip(running, running[1:]):
+            self.assertGreaterEqual(b.transmissions, a.transmissions)
+            self.assertGreater(b.commands, a.commands)
+        print(f"MEASURED e_norm last {running[-1].e_norm:.4f} m, bound {running[-1].bound:.4f} m", flush=True)
+        # the typed fields are the JSON dictionary's values
+        js = {}
+        for _, m in self.js.snapshot():
+            d = json.loads(m.data)
+            js[round(d["ros_time"], 6)] = d
+        matched = 0
+        for m in msgs:
+            d = js.get(round(m.header.stamp.to_sec(), 6))
+            if d is None:
+                continue
+            matched += 1
+            typed = to_status(m)
+            for f in FIELDS:
+                want = d.get(f.key)
+                if f.name == "e_upper" or (f.kind == "uint32" and want is None):
+                    continue
+                if f.kind == "float64" and want is not None:
+                    self.assertAlmostEqual(typed[f.key], float(want), places=9, msg=f.name)
+                elif f.kind == "string" and want is None:
+                    continue
+                elif f.name == "reason" and not want:
+                    continue
+                else:
+                    self.assertEqual(typed[f.key], want, f.name)
+        print(f"MEASURED {matched} typed statuses matched with their JSON", flush=True)
+        self.assertGreaterEqual(matched, p["min_matched"])
+
+
+if __name__ == "__main__":
+    rospy.init_node("test_status", anonymous=True)
+    rostest.rosrun(PKG, "status", Status, sys.argv)
