@@ -265,3 +265,31 @@ def test_report_cli_plot_status(tmp_path: Path) -> None:
     assert report_cli.main([str(TYPED_BAG), "--out", str(tmp_path / "r"), "--no-figures", "--quiet",
                             "--plot-status", str(png)]) == 0
     assert png.stat().st_size > 0
+
+
+@pytest.mark.ros
+def test_a_reader_subscribed_with_anymsg_takes_both_formats() -> None:
+    """The planner's ``decode_status``: the typed status and an old bag's JSON String alike."""
+    pytest.importorskip("rospy")
+    try:
+        from trajectory_tracking.msg import TrackingStatus
+
+        from trajectory_tracking.nodes.status_pub import decode_status
+    except ImportError as exc:
+        pytest.skip(f"no generated trajectory_tracking.msg ({exc}): run inside ./rosenv after make workspace")
+    from io import BytesIO
+
+    from std_msgs.msg import String
+
+    def raw(msg: Any) -> SimpleNamespace:
+        buf = BytesIO()
+        msg.serialize(buf)
+        return SimpleNamespace(_connection_header={"type": msg._type}, _buff=buf.getvalue())
+
+    typed = decode_status(raw(fill(TrackingStatus(), STATUS)))
+    old = decode_status(raw(String(data=json.dumps(STATUS))))
+    assert typed is not None and old is not None
+    for key in ("state", "t", "e_norm", "bound", "transmissions_used"):
+        assert typed[key] == old[key] == STATUS[key], key
+    assert decode_status(raw(String(data="not json"))) is None
+    assert decode_status(SimpleNamespace(_connection_header={"type": "std_msgs/UInt32"}, _buff=b"")) is None

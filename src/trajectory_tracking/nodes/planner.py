@@ -9,7 +9,8 @@ Topics:
     subscribes ``~pose_topic`` (/vrpn_client_node/zb/pose, geometry_msgs/PoseStamped, world):
         the robot's base point and heading, straight from the motion capture (so the display
         works on hardware too); ``executor/status`` (trajectory_tracking/TrackingStatus: state,
-        t, e_norm, bound, transmissions, ...); ``executor/reference`` (geometry_msgs/PointStamped);
+        t, e_norm, bound, transmissions, ...; an old bag's JSON String too);
+        ``executor/reference`` (geometry_msgs/PointStamped);
         ``link/transmissions`` (std_msgs/UInt32): each increment in ``intermittent`` mode is a
         trigger, drawn as a dot where the robot was.
     publishes ``trajectory`` (nav_msgs/Path, frame ``world``, each pose's ``header.stamp`` its
@@ -56,12 +57,11 @@ from std_srvs.srv import Trigger
 
 from trajectory_tracking.errors import ParameterError, TrackingError
 from trajectory_tracking.model import RobotLimits
-from trajectory_tracking.msg import TrackingStatus
 from trajectory_tracking.nodes.common import check_unknown_params, get_param
+from trajectory_tracking.nodes.status_pub import decode_status
 from trajectory_tracking.params import Param, declared
 from trajectory_tracking.planner import Gains, yaw_from_quaternion
 from trajectory_tracking.run_control import IN_PROGRESS
-from trajectory_tracking.status_fields import to_status
 from trajectory_tracking.trajectory import Trajectory
 
 RUNNING = IN_PROGRESS  # a run in progress: running, paused (segment stop), stale_pose, suspended
@@ -152,7 +152,8 @@ class RosBackend:
         self.pub_cmd = rospy.Publisher(cmd_vel_topic, Twist, queue_size=1)
         self.subs = [
             rospy.Subscriber(pose_topic, PoseStamped, self._on_pose, queue_size=1, tcp_nodelay=True),
-            rospy.Subscriber("executor/status", TrackingStatus, self._on_status, queue_size=5),
+            # AnyMsg: the typed status, or an old bag's JSON String under replay.launch
+            rospy.Subscriber("executor/status", rospy.AnyMsg, self._on_status, queue_size=5),
             rospy.Subscriber("executor/reference", PointStamped, self._on_ref, queue_size=1),
             rospy.Subscriber("link/transmissions", UInt32, self._on_tx, queue_size=10),
         ]
@@ -166,8 +167,10 @@ class RosBackend:
             self._base = (p.x, p.y)
             self._theta = yaw_from_quaternion(q.x, q.y, q.z, q.w)
 
-    def _on_status(self, msg: TrackingStatus) -> None:
-        st = to_status(msg)  # the status dictionary's keys (NaN: None)
+    def _on_status(self, msg: Any) -> None:
+        st = decode_status(msg)  # the status dictionary's keys (NaN: None)
+        if st is None:
+            return
         with self.lock:
             self._status = st
             state = str(st.get("state", ""))

@@ -11,14 +11,15 @@ The dictionary -> message conversion is :func:`trajectory_tracking.status_fields
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+import json
+from typing import Any, Dict, Mapping, Optional
 
 import rospy
 from std_msgs.msg import String
 
 from trajectory_tracking.executor import to_json
 from trajectory_tracking.msg import TrackingStatus
-from trajectory_tracking.status_fields import fill
+from trajectory_tracking.status_fields import fill, to_status
 
 STATUS_TOPIC = "executor/status"
 STATUS_JSON_TOPIC = "executor/status_json"
@@ -43,3 +44,29 @@ class StatusPublisher:
         """Publish ``status`` (typed and JSON); the typed one stamped ``stamp_s`` [s] in ``frame_id``."""
         self.pub_typed.publish(to_msg(status, stamp_s, frame_id))
         self.pub_json.publish(String(data=to_json(status)))
+
+
+def decode_status(raw: Any) -> Optional[Dict[str, Any]]:
+    """The status dictionary of an ``executor/status`` message received as ``rospy.AnyMsg``.
+
+    A reader subscribed with ``rospy.AnyMsg`` takes both formats: the typed
+    ``trajectory_tracking/TrackingStatus`` and, from the bags recorded before it (replayed by
+    ``replay.launch``), a ``std_msgs/String`` of JSON.
+
+    Args:
+        raw: the ``AnyMsg`` (its ``_connection_header['type']`` and serialized ``_buff``).
+
+    Returns:
+        The dictionary (status keys, ``None`` for not available), or ``None`` for another type
+        or a message that does not decode.
+    """
+    kind = (getattr(raw, "_connection_header", None) or {}).get("type")
+    try:
+        if kind == TrackingStatus._type:
+            return to_status(TrackingStatus().deserialize(raw._buff))
+        if kind == String._type:
+            d = json.loads(String().deserialize(raw._buff).data)
+            return d if isinstance(d, dict) else None
+    except Exception:  # a truncated or foreign message: no status
+        return None
+    return None
