@@ -227,3 +227,19 @@ def test_heading_source_switched_mid_run_keeps_tracking() -> None:
     assert ex.summary()["final_error_m"] < 0.01
     ok, why = ex.apply_tuning({"heading_source": "two_points"}, sim.t)  # zc samples arrive: accepted
     assert ok, why
+
+
+def test_intermittent_epsilon_and_p_rebuild_the_policy_for_the_next_trigger() -> None:
+    traj = circle(duration=20.0, speed=V_R)
+    ex = make("intermittent", traj=traj, noise_v_max_mps=0.01, noise_w_max_radps=0.05)
+    sim = Sim(ex, start_pose(traj, dx=0.05), on_request=True)
+    sim.run(4.0)
+    plan_before, triggers = ex._plan, ex.counters.triggers
+    assert plan_before is not None and ex._policy is not None and ex._policy.epsilon == 0.05
+    ok, why = ex.apply_tuning({"epsilon_m": 0.03, "p": 0.4}, sim.t)
+    assert ok, why
+    assert ex._policy.epsilon == 0.03 and ex._policy.p == 0.4
+    assert ex._plan is plan_before  # the plan in force (its e_upper) runs to its next trigger
+    sim.run(40.0, until_state="finished")
+    assert ex.state == "finished" and ex.counters.triggers > triggers
+    assert ex.summary()["velocity_limit_violations"] == 0
