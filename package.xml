@@ -34,6 +34,9 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>tf2_ros</exec_depend>
+  <exec_depend>diagnostic_updater</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>tf2_msgs</exec_depend>
   <!-- rerecord_bags calls the rostopic and rosparam tools; the docs' operating commands use
        rosservice (pause the mocap) and rosnode (kill a node) -->
   <exec_depend>rostopic</exec_depend>

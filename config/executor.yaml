@@ -96,3 +96,14 @@ status_rate_hz: 10.0         # [Hz] > 0; executor/status (std_msgs/String, JSON)
 reference_rate_hz: 30.0      # [Hz] > 0; executor/reference (geometry_msgs/PointStamped)
 marker_rate_hz: 2.0          # [Hz] > 0; executor/markers (visualization_msgs/MarkerArray)
 publish_ticks: true          # publish executor/tick (std_msgs/Header, queue 100) right after every cmd_vel; measured ~30 µs per tick, ~140 µs p50 with a recorder subscribed
+
+# --- diagnostics: /diagnostics (diagnostic_msgs/DiagnosticArray, diagnostic_updater), one status per
+# check named "executor: <check>"; levels and meanings in docs/README_executor.md (Diagnostics)
+diagnostics_rate_hz: 1.0     # [Hz] >= 0; publication rate of /diagnostics; 0: none
+diag_pose_age_warn_s: 0.25   # [s] > 0; "pose age", closed loop: the latest accepted pose older than this (now - stamp) is a WARN
+diag_pose_age_error_s: 0.5   # [s] > 0; "pose age": older than this an ERROR while tracking (>= diag_pose_age_warn_s; the watchdog's pose_timeout_s by default)
+diag_pose_rate_warn_hz: 8.0  # [Hz] >= 0; "pose rate", closed loop: fewer accepted poses per second (over diag_rate_window_s) is a WARN (the mocap streams 10 Hz)
+diag_pose_rate_error_hz: 4.0 # [Hz] >= 0; "pose rate": fewer than this an ERROR while tracking (<= diag_pose_rate_warn_hz)
+diag_cmd_rate_warn_ratio: 0.95   # [-] in (0, 1]; "command rate": cmd_vel per second below this fraction of rate_hz (or above 2 minus it) is a WARN
+diag_cmd_rate_error_ratio: 0.8   # [-] in (0, 1]; "command rate": below this fraction of rate_hz an ERROR (<= diag_cmd_rate_warn_ratio)
+diag_rate_window_s: 2.0      # [s] > 0; the pose and command rates are counted over the last this many seconds

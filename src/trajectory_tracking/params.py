@@ -23,6 +23,7 @@ from dataclasses import dataclass, fields
 from typing import Any, Dict, Optional, Tuple
 
 from trajectory_tracking.executor import HEADING_SOURCES, MODES, START_ON, ExecutorParams
+from trajectory_tracking.health import HealthThresholds
 from trajectory_tracking.link_core import MODES as LINK_MODES
 from trajectory_tracking.model import BURGER
 
@@ -104,6 +105,7 @@ def _seed(default: int) -> Param:
 
 
 _EP = ExecutorParams()
+_HT = HealthThresholds()
 _ONE = DIMENSIONLESS
 
 EXECUTOR_CONTROL: Tuple[Param, ...] = (
@@ -174,6 +176,16 @@ EXECUTOR_NODE: Tuple[Param, ...] = (
     _pos("reference_rate_hz", 30.0, "Hz"),
     _pos("marker_rate_hz", 2.0, "Hz"),
     _bool("publish_ticks", True),
+    _nonneg("diagnostics_rate_hz", 1.0, "Hz"),
+    _pos("diag_pose_age_warn_s", _HT.pose_age_warn_s, "s"),
+    _pos("diag_pose_age_error_s", _HT.pose_age_error_s, "s"),
+    _nonneg("diag_pose_rate_warn_hz", _HT.pose_rate_warn_hz, "Hz"),
+    _nonneg("diag_pose_rate_error_hz", _HT.pose_rate_error_hz, "Hz"),
+    Param("diag_cmd_rate_warn_ratio", _HT.cmd_rate_warn_ratio, float, _ONE, minimum=0.0, maximum=1.0,
+          exclusive_minimum=True),
+    Param("diag_cmd_rate_error_ratio", _HT.cmd_rate_error_ratio, float, _ONE, minimum=0.0, maximum=1.0,
+          exclusive_minimum=True),
+    _pos("diag_rate_window_s", _HT.rate_window_s, "s"),
 )
 """The executor node's own parameters (topics, loop, outputs), read by ``get_param``."""
 

@@ -210,12 +210,15 @@ def test_executor_control_ranges_are_what_executor_params_enforces(decl: P.Param
 
 NODE_FILES = {"executor": "executor.py", "robot_sim": "robot_sim.py", "mocap_sim": "mocap_sim.py",
               "link": "link.py", "planner": "planner.py", "check_hardware": "check_hardware.py"}
+NODE_HELPERS = {"executor": ("diagnostics.py",)}
+"""Modules of a node's ROS layer besides its main one that read some of its parameters."""
 
 
 @pytest.mark.parametrize("node", NODE_NAMES)
 def test_nodes_read_exactly_their_declared_parameters(node: str) -> None:
     """No private parameter read by name outside the declarations; every declaration read."""
-    src = (NODE_SOURCES / NODE_FILES[node]).read_text(encoding="utf-8")
+    src = "\n".join((NODE_SOURCES / f).read_text(encoding="utf-8")
+                    for f in (NODE_FILES[node], *NODE_HELPERS.get(node, ())))
     literal = re.findall(r"get_param\(\s*f?[\"']~\w+", src)
     assert not literal, f"{node}: parameters read by a literal name, not a declaration: {literal}"
     used = set(re.findall(r"\bPARAMS\[\"(\w+)\"\]", src))

@@ -20,6 +20,8 @@ Topics:
         ``executor/markers`` (visualization_msgs/MarkerArray, ``~marker_rate_hz``),
         ``executor/tick`` (std_msgs/Header, every tick, right after its ``cmd_vel``: ``stamp`` the
         clock reading the command was computed for, ``seq`` the tick count; ``~publish_ticks``).
+    ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, ``~diagnostics_rate_hz``: pose age, pose rate,
+        command rate, velocity limits, watchdog; :mod:`trajectory_tracking.nodes.diagnostics`).
     service ``executor/start`` (std_srvs/Trigger): start (``start_on: service``) or resume after a
         segment's stop; ``executor/stop``, ``executor/pause``, ``executor/resume`` (std_srvs/Trigger,
         :mod:`trajectory_tracking.nodes.executor_services`).
@@ -64,6 +66,7 @@ from trajectory_tracking.model import RobotLimits, clamp_command
 from trajectory_tracking.nodes import executor_services
 from trajectory_tracking.nodes.common import check_unknown_params, get_param, is_legal_topic, warn_gains
 from trajectory_tracking.nodes.status_pub import StatusPublisher
+from trajectory_tracking.nodes.diagnostics import start as start_diagnostics
 from trajectory_tracking.params import EXECUTOR_CONTROL, declared
 from trajectory_tracking.run_control import IN_PROGRESS
 from trajectory_tracking.tick_schedule import TickSchedule, TickScheduleParams
@@ -207,6 +210,7 @@ class ExecutorNode:
             if topic and name in WATCHED[self.params.mode]]
         rospy.loginfo("executor: mode %s, heading %s, %g Hz, loop %s%s; %s", self.params.mode,
                       self.params.heading_source, self.params.rate_hz, self.loop_kind,
+        self.diagnostics = start_diagnostics(self, get_param(PARAMS["cmd_vel_topic"]))  # /diagnostics
                       " (phase lock)" if self.phase_lock and self.loop_kind == "monotonic" else "",
                       "trajectory " + self.traj_name if self.traj_name
                       else "waiting for a trajectory on the topic")
