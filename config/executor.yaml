@@ -66,6 +66,7 @@ jump_turn_margin_radps: 2.0  # [rad/s] >= 0; jump gate: added to w_max for the h
 jump_noise_rad: 0.3          # [rad] >= 0; jump gate: noise allowance on the heading
 zc_distance_tolerance_m: 0.02  # [m] > 0; when a zc sample of the same frame is there: |zb - zc| must be l_m within this (reason zc_distance)
 zc_heading_tolerance_rad: 0.5  # [rad] > 0; heading_source orientation with a zc sample: the heading must be within this of atan2(zb - zc) (reason heading)
+zc_pair_wait_s: 0.01         # [s] >= 0; heading_source orientation with a zc stream: a zb waits up to this for the zc of its frame (not usable meanwhile; its latency grows by the zb-to-zc gap), then is gated unpaired (refused if the last pair disagreed): no swapped body is ever used; 0: no wait
 
 # --- heading_source: estimate (3.6)
 estimate_gain: 0.5           # [-] in (0, 1]; weight of each new direction-of-travel reading

@@ -69,6 +69,7 @@ from trajectory_tracking.gates import LimitsWarner, PoseGate, PoseGateParams, st
 from trajectory_tracking.intermittent import IntermittentPolicy, optimal_u
 from trajectory_tracking.liveness import Liveness
 from trajectory_tracking.model import RobotLimits, clamp_command, wrap_angle
+from trajectory_tracking.pose_pairing import HeldPose, PairWait
 from trajectory_tracking.robust import RobustBound, estimate_heading, heading_error_bound, robust_control
 from trajectory_tracking.run_control import IN_PROGRESS, STOPPED, SUSPENDED, RunControl
 from trajectory_tracking.trajectory import Trajectory
@@ -279,6 +280,8 @@ class ExecutorParams:
         jump_noise_rad: jump gate: heading noise allowance [rad], ``>= 0``.
         zc_distance_tolerance_m: ``‖z_b − z_c‖`` must be ``ℓ`` within this [m], ``> 0``.
         zc_heading_tolerance_rad: the heading must be within this of ``atan2(z_b − z_c)`` [rad], ``> 0``.
+        zc_pair_wait_s: orientation heading: longest wait of a ``zb`` for the ``zc`` of its frame
+            before it is gated unpaired [s], ``>= 0`` (0: none; :mod:`trajectory_tracking.pose_pairing`).
         k: gain [1/s] of (2.8), ``> 0``; ``None``: tuned by (2.18).
         m: saturation radius [m] of (2.8), ``>= 0``; ``None``: tuned by (2.18).
         tune_margin: fraction of the admissible ``m k`` (2.18) used when tuning, in ``(0, 1]``.
@@ -331,6 +334,7 @@ class ExecutorParams:
     jump_noise_rad: float = 0.3
     zc_distance_tolerance_m: float = 0.02
     zc_heading_tolerance_rad: float = 0.5
+    zc_pair_wait_s: float = 0.01
     k: Optional[float] = None
     m: Optional[float] = None
     tune_margin: float = 0.9
@@ -581,6 +585,7 @@ class Executor:
         self.counters = _Counters()
         self.gate = PoseGate(PoseGateParams.from_object(params))  # trajectory_tracking.gates
         self.counters.gated = self.gate.counts
+        self.pairing = PairWait(params.zc_pair_wait_s)  # a zb waits for its zc (pose_pairing)
         self.limits_warner = LimitsWarner(self.limits)
         self._traj_fatal = True
         self.log: List[str] = []  # messages for the node to log (drained by pop_log)
@@ -755,6 +760,7 @@ class Executor:
         self.log.append(f"reset: {reason}")
         self._reset_state()
         self.gate.reset()
+        self.pairing.reset()
         self.liveness.disarm()
         self.reason = f"reset: {reason}"
 
@@ -911,7 +917,20 @@ class Executor:
             return self._accept(stamp_s, now_s, zb, math.atan2(zb[1] - zc[1], zb[0] - zc[0]), zc)
         if src == "estimate":
             return self._accept(stamp_s, now_s, zb, theta if self._pose is None else None, None)
-        return self._accept(stamp_s, now_s, zb, theta, self._zc_at(stamp_s))  # zc: the heading gate
+        zc = self._zc_at(stamp_s)  # zc: the zb-zc gates; none yet: wait for it (pose_pairing)
+        if zc is None and theta is not None and self.pairing.must_wait(now_s):
+            self._gate_unpaired(self.pairing.hold(HeldPose(stamp_s, now_s, zb, theta)))
+            return True  # held: usable once gated with its zc, or unpaired after zc_pair_wait_s
+        return self._accept(stamp_s, now_s, zb, theta, zc)
+
+    @property
+    def pose_held(self) -> bool:
+        """Whether a ``zb`` is waiting for its ``zc`` (accepted by :meth:`on_pose`, not usable yet)."""
+        return self.pairing.held is not None
+
+    def _gate_unpaired(self, held: Optional[HeldPose]) -> None:
+        if held is not None and (self._pose is None or held.stamp > self._pose.stamp):
+            self._accept(held.stamp, held.now, held.zb, held.theta, None, pair_expected=True)
 
     def on_zc_pose(self, stamp_s: float, now_s: float, zc_xy: Sequence[float],
                    frame_id: Optional[str] = None) -> bool:
@@ -933,6 +952,10 @@ class Executor:
         self._zc.append((float(stamp_s), x, y))
         if self.params.heading_source == "orientation":
             self.gate.note_pair(float(stamp_s), (x, y), STAMP_TOLERANCE_S)
+            self.pairing.note_zc(now_s)
+            held = self.pairing.take(float(stamp_s), STAMP_TOLERANCE_S)
+            if held is not None and (self._pose is None or held.stamp > self._pose.stamp):
+                self._accept(held.stamp, held.now, held.zb, held.theta, (x, y), arrival=now_s)
         pend = self._pending_zb
         if pend is not None and abs(pend[0] - stamp_s) <= STAMP_TOLERANCE_S:
             self._pending_zb = None
@@ -948,8 +971,9 @@ class Executor:
         return None
 
     def _accept(self, stamp: float, now: float, zb: Tuple[float, float], theta: Optional[float],
-                zc: Optional[Tuple[float, float]], arrival: Optional[float] = None) -> bool:
-        if not self.gate.check(stamp, zb, theta, zc):
+                zc: Optional[Tuple[float, float]], arrival: Optional[float] = None,
+                pair_expected: bool = False) -> bool:
+        if not self.gate.check(stamp, zb, theta, zc, pair_expected):  # unpaired: the last pair's verdict
             return False
         pose = _Pose(stamp=float(stamp), arrival=float(now if arrival is None else arrival), zb=zb,
                      theta=theta, zc=zc)
@@ -1137,6 +1161,7 @@ class Executor:
         if jumped:
             return self._out(0.0, 0.0, None, self._clock_hold or self.reason, now_s)
         try:
+            self._gate_unpaired(self.pairing.expire(now_s))  # a zb whose zc did not come in time
             return self._command(now_s)
         except Exception as exc:  # a bug must stop the robot, not crash the loop
             self.counters.internal_errors += 1
@@ -1602,6 +1627,8 @@ class Executor:
             "rejected_nonfinite": c.rejected_nonfinite,
             "rejected_out_of_order": c.rejected_out_of_order,
             **{f"rejected_{r}": n for r, n in c.gated.items()},
+            "zc_pair_waits": self.pairing.waits,
+            "zc_pair_timeouts": self.pairing.timeouts,
             "triggers": c.triggers,
             "requests": c.requests,
             "eps_reached_t_ros": self._eps_reached_t,

@@ -8,7 +8,9 @@ Written once for the executor and for any other consumer of poses (a simulator, 
   (``jump``: the base-point speed limit of (2.3), ``|ż_b| = sqrt(v² + ℓ² w²) <= sqrt(v_max² +
   ℓ² w_max²)``, plus a margin, times the stamp difference, plus a noise allowance; the heading
   likewise with ``w_max``), the ``zb``–``zc`` distance is not ``ℓ`` within a tolerance (2.2)
-  (``zc_distance``), or its heading disagrees with ``atan2(z_b − z_c)`` (``heading``, (2.2)).
+  (``zc_distance``), or its heading disagrees with ``atan2(z_b − z_c)`` (``heading``, (2.2)),
+  or, a ``zc`` stream there but its frame's sample missing, no pair has been checked good yet
+  (``zc_unpaired``, :mod:`trajectory_tracking.pose_pairing`).
   The first pose (after a reset) has nothing to compare with: the jump gate passes it, the
   others apply. A refusal starts an *episode* for its reason; the gate logs one line with the
   numbers at the start of each episode, and an accepted pose ends every episode (so a stream of
@@ -51,7 +53,7 @@ __all__ = [
     "zc_distance_error",
 ]
 
-POSE_REASONS = ("frame", "arena", "jump", "zc_distance", "heading")
+POSE_REASONS = ("frame", "arena", "jump", "zc_distance", "heading", "zc_unpaired")
 """Reasons a pose is refused by :class:`PoseGate` (status keys ``rejected_<reason>``)."""
 
 
@@ -148,6 +150,8 @@ def validate_gates(p: Any, robot: RobotLimits = BURGER) -> None:
     for name in ("zc_distance_tolerance_m", "zc_heading_tolerance_rad"):
         val = getattr(p, name)
         require(_num(val) and val > 0, name, f"must be > 0, got {val!r}")
+    wait = getattr(p, "zc_pair_wait_s", 0.0)
+    require(_num(wait) and wait >= 0, "zc_pair_wait_s", f"must be >= 0, got {wait!r}")
 
 
 @dataclass(frozen=True)
@@ -215,12 +219,14 @@ class PoseGate:
         self._speed = base_speed_max(params.v_max_mps, params.w_max_radps, params.l_m)
         self._last: Optional[Tuple[float, float, float, Optional[float]]] = None  # accepted (t, x, y, θ)
         self._raw: Optional[Tuple[float, float, float, Optional[float]]] = None  # last checked zb
-        self._pair_bad: Optional[str] = None  # orientation: the last zb/zc pair disagreed (why)
+        self._pair_bad: Optional[Tuple[str, str]] = None  # the last zb/zc pair disagreed: (reason, why)
+        self._pair_good = False  # a zb/zc pair has agreed (since the last reset)
 
     def reset(self) -> None:
         """Forget the last accepted pose (after a clock reset); counters are kept."""
         self._last = self._raw = None
         self._pair_bad = None
+        self._pair_good = False
 
     @property
     def total(self) -> int:
@@ -235,7 +241,7 @@ class PoseGate:
         return self._refuse("frame", f"frame_id {frame_id!r}, expected {want!r} (parameter frame_id)")
 
     def check(self, stamp: float, zb: Tuple[float, float], theta: Optional[float] = None,
-              zc: Optional[Tuple[float, float]] = None) -> bool:
+              zc: Optional[Tuple[float, float]] = None, pair_expected: bool = False) -> bool:
         """Gate a pose (after the frame gate); an accepted pose becomes the jump gate's reference.
 
         Args:
@@ -243,6 +249,8 @@ class PoseGate:
             zb: base point [m].
             theta: measured heading [rad], ``None`` when the pose has none.
             zc: the ``zc`` body at the same stamp [m], ``None`` when not there.
+            pair_expected: a ``zc`` stream is there but this frame's sample is missing: refused
+                (``zc_unpaired``) unless a pair has agreed before.
 
         Returns:
             Whether the pose passes every gate.
@@ -254,15 +262,15 @@ class PoseGate:
                                 f"[{p.arena_x_min_m:g}, {p.arena_x_max_m:g}], y in [{p.arena_y_min_m:g}, "
                                 f"{p.arena_y_max_m:g}] m (parameters arena_*_m)")
         if zc is not None:
-            dz = float(zc_distance_error(zb, zc, p.l_m))
-            if dz > p.zc_distance_tolerance_m:
-                d = math.hypot(zb[0] - zc[0], zb[1] - zc[1])
-                return self._refuse("zc_distance", f"|zb - zc| = {d:.4f} m, expected l_m = {p.l_m:g} ± "
-                                    f"{p.zc_distance_tolerance_m:g} m (parameter zc_distance_tolerance_m)")
-            if theta is not None and not self._heading_ok(theta, zb, zc):
-                return False
+            self._pair_bad = self._pair_verdict(zb, zc, theta)
+            if self._pair_bad is not None:
+                return self._refuse(*self._pair_bad)
+            self._pair_good = self._pair_good or self._pair_bad is None
         elif theta is not None and self._pair_bad is not None:
-            return self._refuse("heading", self._pair_bad + " (the last zb/zc pair)")
+            return self._refuse(self._pair_bad[0], self._pair_bad[1] + " (the last zb/zc pair)")
+        elif pair_expected and not self._pair_good:
+            return self._refuse("zc_unpaired", "no zc sample of its frame within zc_pair_wait_s and no "
+                                "zb/zc pair checked good yet (parameter zc_pair_wait_s)")
         last = self._last
         if last is not None:
             dt = stamp - last[0]
@@ -289,27 +297,29 @@ class PoseGate:
     def note_pair(self, stamp: float, zc: Tuple[float, float], tolerance_s: float) -> None:
         """A ``zc`` sample arrived after the ``zb`` of its frame (orientation heading): check the pair.
 
-        A disagreeing pair makes the next poses without their own ``zc`` fail the ``heading``
-        gate until a pair agrees again (one frame late: the ``zb`` of this frame was already gated).
+        A disagreeing pair (distance or heading) makes the next poses without their own ``zc``
+        fail that gate until a pair agrees again. (The executor holds a ``zb`` for its ``zc``,
+        :mod:`trajectory_tracking.pose_pairing`, so this is for a ``zb`` already gated unpaired.)
         """
         raw = self._raw
         if raw is None or raw[3] is None or abs(raw[0] - stamp) > tolerance_s:
             return
-        zb = (raw[1], raw[2])
-        bad = float(zc_distance_error(zb, zc, self.params.l_m)) > self.params.zc_distance_tolerance_m
-        mis = float(heading_mismatch(raw[3], zb, zc))
-        if bad:
-            self._pair_bad = None  # the distance is wrong: not a heading reading
-        elif mis > self.params.zc_heading_tolerance_rad:
-            self._pair_bad = self._heading_text(mis)
-        else:
-            self._pair_bad = None
+        self._pair_bad = self._pair_verdict((raw[1], raw[2]), zc, raw[3])
+        self._pair_good = self._pair_good or self._pair_bad is None
 
-    def _heading_ok(self, theta: float, zb: Tuple[float, float], zc: Tuple[float, float]) -> bool:
-        mis = float(heading_mismatch(theta, zb, zc))
-        if mis > self.params.zc_heading_tolerance_rad:
-            return self._refuse("heading", self._heading_text(mis))
-        return True
+    def _pair_verdict(self, zb: Tuple[float, float], zc: Tuple[float, float],
+                      theta: Optional[float]) -> Optional[Tuple[str, str]]:
+        """``(reason, why)`` when the pair disagrees (distance, then heading), else ``None``."""
+        p = self.params
+        if float(zc_distance_error(zb, zc, p.l_m)) > p.zc_distance_tolerance_m:
+            d = math.hypot(zb[0] - zc[0], zb[1] - zc[1])
+            return ("zc_distance", f"|zb - zc| = {d:.4f} m, expected l_m = {p.l_m:g} ± "
+                    f"{p.zc_distance_tolerance_m:g} m (parameter zc_distance_tolerance_m)")
+        if theta is not None:
+            mis = float(heading_mismatch(theta, zb, zc))
+            if mis > p.zc_heading_tolerance_rad:
+                return ("heading", self._heading_text(mis))
+        return None
 
     def _heading_text(self, mis: float) -> str:
         return (f"heading differs from atan2(zb - zc) by {mis:.3f} rad > zc_heading_tolerance_rad "

@@ -128,6 +128,7 @@ EXECUTOR_CONTROL: Tuple[Param, ...] = (
     _nonneg("jump_noise_rad", _EP.jump_noise_rad, "rad"),
     _pos("zc_distance_tolerance_m", _EP.zc_distance_tolerance_m, "m"),
     _pos("zc_heading_tolerance_rad", _EP.zc_heading_tolerance_rad, "rad"),
+    _nonneg("zc_pair_wait_s", _EP.zc_pair_wait_s, "s"),
     _pos("k", _EP.k, "1/s"),
     _nonneg("m", _EP.m, "m"),
     Param("tune_margin", _EP.tune_margin, float, _ONE, minimum=0.0, maximum=1.0, exclusive_minimum=True),

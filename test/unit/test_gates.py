@@ -113,7 +113,7 @@ def test_arena_gate_rejects_a_pose_outside_the_box(far: float) -> None:
 
 
 def test_jump_gate_rejects_a_teleport_and_accepts_once_the_robot_could_be_there() -> None:
-    ex = make()
+    ex = make(zc_pair_wait_s=0.0)  # no waiting for a zc (pose_pairing): gated at once
     t = feed(ex, 5, T0)
     ex.pop_log()
     assert not ex.on_pose(t + 0.1, t + 0.1, (1.5, 0.0), quat(math.pi / 2))  # 1 m in 0.1 s
@@ -129,7 +129,7 @@ def test_jump_gate_rejects_a_teleport_and_accepts_once_the_robot_could_be_there(
 
 
 def test_jump_gate_rejects_a_flipped_heading() -> None:
-    ex = make()
+    ex = make(zc_pair_wait_s=0.0)
     t = feed(ex, 5, T0, th=0.3)
     assert not ex.on_pose(t + 0.1, t + 0.1, (0.5, 0.0), quat(0.3 + math.pi))
     assert ex.status(t)["rejected_jump"] == 1
@@ -159,16 +159,18 @@ def test_heading_gate_orientation_against_zc() -> None:
     assert not ex.on_pose(T0, T0, zb, quat(th + math.pi))
     assert ex.status(T0)["rejected_heading"] == 1 and ex._pose is None
     assert "differs from atan2(zb - zc) by 3.142 rad" in gate_lines(ex)[0]
-    # zc after its zb (the simulated link's order): the pair is checked then, the next pose refused
-    assert ex.on_pose(T0 + 0.1, T0 + 0.1, zb, quat(th))
+    # zc after its zb (the simulated link's order): the zb waits for it (pose_pairing) and is
+    # gated with it, so a flipped one is never accepted
     t = T0 + 0.1
+    assert ex.on_pose(t, t, zb, quat(th)) and ex.pose_held and ex._pose is None
+    ex.on_zc_pose(t, t + 1e-3, zc)
+    assert not ex.pose_held and ex._pose is not None and ex._pose.stamp == t
     for i in range(1, 4):  # a body defined flipped: the heading turns slowly (no jump)
         flipped = th + math.pi if i > 1 else th
-        ok = ex.on_pose(t + 0.1 * i, t + 0.1 * i, zb, quat(th + 0.1 * i if i == 1 else flipped))
-        ex.on_zc_pose(t + 0.1 * i, t + 0.1 * i, zc)
-        if i == 3:
-            assert not ok
-    assert ex.status(T0)["rejected_heading"] >= 2
+        ex.on_pose(t + 0.1 * i, t + 0.1 * i, zb, quat(th + 0.1 * i if i == 1 else flipped))
+        ex.on_zc_pose(t + 0.1 * i, t + 0.1 * i + 1e-3, zc)
+    assert ex._pose.stamp == pytest.approx(t + 0.1)  # the flipped ones never accepted
+    assert ex.status(T0)["rejected_heading"] >= 3
 
 
 def test_defaults_pass_a_robot_at_its_limits_with_noise_at_240_and_10_hz() -> None:

@@ -198,6 +198,7 @@ class ExecutorNode:
                                        queue_size=1, tcp_nodelay=True)
         self.sub_zc = rospy.Subscriber(get_param(PARAMS["zc_topic"]), PoseStamped, self._on_zc,
                                        queue_size=1, tcp_nodelay=True)
+        self.ex.pairing.expect_zc = True  # the first zb poses wait for a zc too (pose_pairing)
         self.sub_traj = rospy.Subscriber(get_param(PARAMS["trajectory_topic"]), Path,
                                          self._on_path, queue_size=1)
         self.srv = rospy.Service("executor/start", Trigger, self._on_start)
@@ -225,11 +226,8 @@ class ExecutorNode:
             ok = self.ex.on_pose(msg.header.stamp.to_sec(), now, (msg.pose.position.x, msg.pose.position.y),
                                  (q.x, q.y, q.z, q.w), frame_id=msg.header.frame_id)
             gated = self.ex.gate.total > gated  # the gate logs its own line (once per episode)
-            if ok:
-                self.pose_seq += 1
-                self.latest_arrival_mono = arrival
-                if self.loop_kind == "monotonic" and self.schedule.on_pose(arrival):
-                    self.wake.set()  # the next tick is far away: run it now
+            if ok and not self.ex.pose_held:  # held: usable once its zc came (_on_zc)
+                self._fresh_pose(arrival)
         if not ok and not gated:
             c = self.ex.counters
             rospy.logwarn_throttle(2.0, "executor: pose rejected (stamp %.3f): %d rejected so far"
@@ -241,13 +239,24 @@ class ExecutorNode:
         with self.lock:
             self.ex.on_beat(name, rospy.get_time(), msg.data if name == "heartbeat" else None)
 
+    def _fresh_pose(self, arrival: float) -> None:
+        """A pose became usable at ``arrival`` (monotonic): the loop may pull its tick in."""
+        self.pose_seq += 1
+        self.latest_arrival_mono = arrival
+        if self.loop_kind == "monotonic" and self.schedule.on_pose(arrival):
+            self.wake.set()  # the next tick is far away: run it now
+
     def _on_zc(self, msg: PoseStamped) -> None:
         if self.params.heading_source == "estimate":
             return
+        arrival = time.monotonic()
         with self.lock:  # two_points: the heading; orientation: the pose gates' zb-zc checks
             now = rospy.get_time()
+            accepted = self.ex.counters.poses_accepted
             self.ex.on_zc_pose(msg.header.stamp.to_sec(), now, (msg.pose.position.x, msg.pose.position.y),
                                frame_id=msg.header.frame_id)
+            if self.ex.counters.poses_accepted > accepted:  # a held zb, gated with this zc
+                self._fresh_pose(arrival)
 
     def _on_path(self, msg: Path) -> None:
         try:
