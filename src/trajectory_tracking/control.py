@@ -179,7 +179,8 @@ def velocity_bounds(v_r: ArrayLike, e_norm: ArrayLike, k: float, m: float, l: fl
     check_l(l)
     vr = np.asarray(v_r, dtype=float)
     en = np.asarray(e_norm, dtype=float)
-    require(bool(np.all(vr >= 0.0)), "v_r", f"must be >= 0 (not NaN), got {v_r!r}")
+    if not bool(np.all(vr >= 0.0)):  # the message only on failure (an array's repr is slow)
+        require(False, "v_r", f"must be >= 0 (not NaN), got {v_r!r}")
     require(not bool(np.any(en < 0.0)), "e_norm", f"must be >= 0, got {e_norm!r}")
     fb = k * np.minimum(m, en)
     return (vr + fb)[()], ((vr + fb) / l)[()]

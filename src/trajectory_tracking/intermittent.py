@@ -72,13 +72,14 @@ def _pos(value: float, name: str) -> None:
 
 def _check_e_norm(e_norm: ArrayLike, name: str) -> None:
     e = np.asarray(e_norm, dtype=float)
-    ok = bool(np.all(np.isfinite(e)) and np.all(e >= 0.0))
-    require(ok, name, f"must be finite and >= 0, got {e_norm!r}")
+    if not bool(np.all(np.isfinite(e)) and np.all(e >= 0.0)):  # the message only on failure: repr is slow
+        require(False, name, f"must be finite and >= 0, got {e_norm!r}")
 
 
 def _check_p_k_open(p_k: ArrayLike) -> FloatArray:
     pk = np.asarray(p_k, dtype=float)
-    require(bool(np.all((pk > 0.0) & (pk < 1.0))), "p_k", f"must be in (0, 1), got {p_k!r}")
+    if not bool(np.all((pk > 0.0) & (pk < 1.0))):
+        require(False, "p_k", f"must be in (0, 1), got {p_k!r}")
     return pk
 
 
@@ -87,7 +88,8 @@ def _check_p(p: float) -> None:
 
 
 def _check_b2(b2: ArrayLike) -> None:
-    require(bool(np.all(np.asarray(b2, dtype=float) >= 0.0)), "b2", f"must be >= 0 (4.15), got {b2!r}")
+    if not bool(np.all(np.asarray(b2, dtype=float) >= 0.0)):
+        require(False, "b2", f"must be >= 0 (4.15), got {b2!r}")
 
 
 def eta1(n_v_max: float, n_w_max: float, l: float) -> float:  # noqa: E741
@@ -172,10 +174,12 @@ def t_final(t_k: ArrayLike, e_k: ArrayLike, p_k: ArrayLike, eta1: float) -> Any:
         ParameterError: ``η₁ ≤ 0``, ``t_k`` not finite, ``‖e(t_k)‖ < 0`` or ``p_k ∉ [0, 1)`` (NaN included).
     """
     _pos(eta1, "eta1")
-    require(bool(np.all(np.isfinite(np.asarray(t_k, dtype=float)))), "t_k", f"must be finite, got {t_k!r}")
+    if not bool(np.all(np.isfinite(np.asarray(t_k, dtype=float)))):
+        require(False, "t_k", f"must be finite, got {t_k!r}")
     _check_e_norm(e_k, "e_k")
     pk = np.asarray(p_k, dtype=float)
-    require(bool(np.all((pk >= 0.0) & (pk < 1.0))), "p_k", f"must be in [0, 1), got {p_k!r}")
+    if not bool(np.all((pk >= 0.0) & (pk < 1.0))):
+        require(False, "p_k", f"must be in [0, 1), got {p_k!r}")
     return (np.asarray(t_k, dtype=float) + np.asarray(p_k, dtype=float) * np.asarray(e_k) / eta1)[()]
 
 
@@ -512,7 +516,8 @@ class IntermittentPolicy:
         """
         tk = np.asarray(t_k, dtype=float)
         ek = np.asarray(e_k_norm, dtype=float)
-        require(bool(np.all(np.isfinite(tk))), "t_k", f"must be finite, got {t_k!r}")
+        if not bool(np.all(np.isfinite(tk))):
+            require(False, "t_k", f"must be finite, got {t_k!r}")
         _check_e_norm(ek, "e_k_norm")
         pm = p_min(self.eta1, self.v_r, self.n_w_max, ek)
         pk = np.asarray(p_k(pm, self.p), dtype=float)

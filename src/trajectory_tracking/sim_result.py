@@ -67,7 +67,8 @@ class SimResult:
             trigger order (per trial, increasing in time).
         extra: controller-specific extras (e.g. ``triggers_needed``, ``theta_e_bound``), and
             ``clipped_trials``, ``clipped`` (``(T, S)`` bool, the samples whose command the clamp
-            changed), ``step_time_s`` (the controller's compute time per step and trial [s]).
+            changed), ``step_time_s`` (the controller's compute time per step and trial [s]),
+            ``pose_drop`` (per group) and ``poses_received`` (``(T,)``, the fresh poses of each trial).
         group_bound_kinds: per group, the kind of its error bound (``""`` for none).
     """
 

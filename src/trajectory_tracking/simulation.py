@@ -407,7 +407,8 @@ def simulate(
     hold = None
     if any(x > 0 for x in drops):  # its own generator: the noise above is drawn as without drops
         drop_rng = np.random.default_rng(None if seed is None else [int(seed), _DROP_STREAM])
-        hold = PoseHold(drop_rng.random((S, T)) >= np.asarray(drops)[group][None, :], h)
+        # drawn per trial ((T, S), row by row): a trial's drops do not depend on how many trials run
+        hold = PoseHold((drop_rng.random((T, S)) >= np.asarray(drops)[group][:, None]).T, h)
     run = ctl.start(setup)
     t_ctl = 0.0
 
@@ -504,6 +505,7 @@ def simulate(
     extra["clipped"] = clipped_s
     extra["step_time_s"] = t_ctl / (S * T)
     extra["pose_drop"] = drops
+    extra["poses_received"] = np.full(T, S) if hold is None else hold.received[1:].sum(axis=0) + 1
     # executed velocities (3.1); a bound that restarts at the triggers ((4.14)) restarts the sum
     allowance = discretisation_allowance(integrator, v_h + nv_h, w_h + nw_h, h, l, restart=trig)
     return SimResult(

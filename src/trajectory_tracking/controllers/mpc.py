@@ -46,49 +46,54 @@ FloatArray = np.ndarray
 HEADING_SCALE_RAD = 0.5
 """Heading error [rad] weighted like ``m`` of position (Bryson's rule)."""
 
-OSQP_SETTINGS = {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7, "polish": True, "max_iter": 20000}
-"""OSQP settings (tight: the QP is small)."""
+OSQP_SETTINGS = {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 20000}
+"""OSQP settings (tight: the QP is small); solution polishing is switched on by its version's name."""
 
 
-def condensed_qp(xr: FloatArray, vr: FloatArray, wr: FloatArray, dt: float, q: Tuple[float, float, float],
+def condensed_qp(th_r: FloatArray, v_r: FloatArray, dt: float, q: Tuple[float, float, float],
                  r: Tuple[float, float]) -> Tuple[FloatArray, FloatArray]:
-    """The condensed QP of the LTV model over the horizon: ``H`` (2N×2N) and ``F`` (2N×3), f = F x̃0.
+    """The condensed QP of the LTV model over the horizon: ``H`` and ``F`` with ``f = F x̃0``.
+
+    Vectorized over leading dimensions (one horizon per step of a run).
 
     Args:
-        xr: reference heading θ_r at the horizon's steps ``0..N−1`` [rad], ``(N,)``.
-        vr: feed-forward ``v_r`` [m/s], ``(N,)``.
-        wr: feed-forward ``w_r`` [rad/s], ``(N,)`` (unused by the linearisation; kept for the box).
+        th_r: reference heading θ_r at the horizon's steps ``0..N−1`` [rad], ``(..., N)``.
+        v_r: feed-forward ``v_r`` [m/s], ``(..., N)``.
         dt: MPC step Δ [s].
-        q: the diagonal of ``Q`` (x, y, θ).
-        r: the diagonal of ``R`` (v, w).
+        q: the diagonal of ``Q`` (x, y, θ), on ``x̃[1..N]``.
+        r: the diagonal of ``R`` (v, w), on ``ũ[0..N−1]``.
 
     Returns:
-        ``(H, F)``: the cost is ``½ ũᵀ H ũ + x̃0ᵀ Fᵀ ũ`` (+ const).
+        ``(H, F)``, ``(..., 2N, 2N)`` and ``(..., 2N, 3)``: the cost is ``½ ũᵀ H ũ + x̃0ᵀ Fᵀ ũ`` (+ const).
     """
-    N = len(xr)
-    A = np.zeros((N, 3, 3))
-    A[:, 0, 0] = A[:, 1, 1] = A[:, 2, 2] = 1.0
-    A[:, 0, 2] = -dt * vr * np.sin(xr)
-    A[:, 1, 2] = dt * vr * np.cos(xr)
-    B = np.zeros((N, 3, 2))
-    B[:, 0, 0] = dt * np.cos(xr)
-    B[:, 1, 0] = dt * np.sin(xr)
-    B[:, 2, 1] = dt
-    Phi = np.zeros((N, 3, 3))  # x̃[i+1] = Phi[i] x̃0 + Σ_j Gam[i, j] ũ[j]
-    Gam = np.zeros((N, N, 3, 2))
-    P = np.eye(3)
+    th_r = np.asarray(th_r, dtype=float)
+    v_r = np.asarray(v_r, dtype=float)
+    lead, N = th_r.shape[:-1], th_r.shape[-1]
+    A = np.zeros((*lead, N, 3, 3))
+    A[..., 0, 0] = A[..., 1, 1] = A[..., 2, 2] = 1.0
+    A[..., 0, 2] = -dt * v_r * np.sin(th_r)
+    A[..., 1, 2] = dt * v_r * np.cos(th_r)
+    B = np.zeros((*lead, N, 3, 2))
+    B[..., 0, 0] = dt * np.cos(th_r)
+    B[..., 1, 0] = dt * np.sin(th_r)
+    B[..., 2, 1] = dt
+    Phi = np.zeros((*lead, N, 3, 3))  # x̃[i+1] = Phi[i] x̃0 + Σ_j Gam[i, j] ũ[j]
+    Gam = np.zeros((*lead, N, 3, N, 2))
+    P = np.broadcast_to(np.eye(3), (*lead, 3, 3))
     for i in range(N):
-        P = A[i] @ P
-        Phi[i] = P
-        Gam[i, i] = B[i]
-        for j in range(i):
-            Gam[i, j] = A[i] @ Gam[i - 1, j]
-    G2 = Gam.transpose(0, 2, 1, 3).reshape(3 * N, 2 * N)
+        P = A[..., i, :, :] @ P
+        Phi[..., i, :, :] = P
+        Gam[..., i, :, i, :] = B[..., i, :, :]
+        if i > 0:  # ũ[j], j < i: through A_i
+            Gam[..., i, :, :i, :] = np.einsum("...ab,...bjc->...ajc", A[..., i, :, :],
+                                              Gam[..., i - 1, :, :i, :])
+    G2 = Gam.reshape(*lead, 3 * N, 2 * N)
     Qd = np.tile(np.asarray(q, dtype=float), N)
     Rd = np.tile(np.asarray(r, dtype=float), N)
-    H = 2.0 * (G2.T * Qd) @ G2 + 2.0 * np.diag(Rd)
-    F = 2.0 * (G2.T * Qd) @ Phi.reshape(3 * N, 3)
-    return 0.5 * (H + H.T), F
+    GtQ = np.swapaxes(G2, -1, -2) * Qd
+    H = 2.0 * GtQ @ G2 + 2.0 * np.diag(Rd)
+    F = 2.0 * GtQ @ Phi.reshape(*lead, 3 * N, 3)
+    return 0.5 * (H + np.swapaxes(H, -1, -2)), F
 
 
 def solve_box_qp(H: FloatArray, f: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
@@ -113,8 +118,10 @@ def solve_box_qp(H: FloatArray, f: FloatArray, lo: FloatArray, hi: FloatArray) -
     P = sparse.kron(sparse.identity(B, format="csc"), sparse.csc_matrix(np.triu(H)), format="csc")
     A = sparse.identity(B * n, format="csc")
     prob = osqp.OSQP()
-    prob.setup(P, f.reshape(-1), A, np.tile(lo, B), np.tile(hi, B), **OSQP_SETTINGS)
-    res = prob.solve()
+    v1 = int(str(getattr(osqp, "__version__", "0")).split(".")[0]) >= 1
+    polish = {"polishing": True} if v1 else {"polish": True}  # renamed in OSQP 1.0
+    prob.setup(P, f.reshape(-1), A, np.tile(lo, B), np.tile(hi, B), **OSQP_SETTINGS, **polish)
+    res = prob.solve(raise_error=False) if v1 else prob.solve()
     x = np.asarray(res.x, dtype=float).reshape(B, n) if res.x is not None else np.full((B, n), np.nan)
     bad = ~np.all(np.isfinite(x), axis=1)
     if bad.any():
@@ -136,28 +143,27 @@ class _Run(ControllerRun):
         self.post = reference_posture(setup.ref, setup.l, reference_heading(setup.ref))
         self.qp_solves = 0
         self.qp_rows = 0
-
-    def _horizon(self, s: int) -> FloatArray:
-        return np.minimum(s + self.stride * np.arange(self.N), self.S - 1)
+        # the horizon of every step: the QP depends on the reference only, the same for all trials
+        idx = np.minimum(np.arange(self.S)[:, None] + self.stride * np.arange(self.N)[None, :], self.S - 1)
+        self.pv, self.pw = self.post.v[idx], self.post.w[idx]
+        self.H, self.F = condensed_qp(self.post.theta[idx], self.pv, self.dt, self.q, self.r)
+        self.K = np.linalg.solve(self.H, self.F)  # H⁻¹ F: the unconstrained minimiser is −K x̃0
 
     def step(self, ref: RefSample, est: Estimate) -> Tuple[FloatArray, FloatArray]:
         s, l, th = ref.s, self.l, est.theta  # noqa: E741
         self.theta_hat = th
-        idx = self._horizon(s)
-        pt, pv, pw = self.post.theta[idx], self.post.v[idx], self.post.w[idx]
-        H, F = condensed_qp(pt, pv, pw, self.dt, self.q, self.r)
+        pv, pw, H, F = self.pv[s], self.pw[s], self.H[s], self.F[s]
         xc, yc = est.xb - l * np.cos(th), est.yb - l * np.sin(th)  # the centroid (2.2)
         x0 = np.stack((xc - self.post.x[s], yc - self.post.y[s], model.wrap_angle(th - self.post.theta[s])),
                       axis=-1)
-        f = np.atleast_2d(x0) @ F.T  # (T, 2N)
         lo = np.empty(2 * self.N)
         hi = np.empty(2 * self.N)
         lo[0::2], hi[0::2] = -self.limits.v_max - pv, self.limits.v_max - pv  # |v_r + ṽ| ≤ v_max
         lo[1::2], hi[1::2] = -self.limits.w_max - pw, self.limits.w_max - pw  # |w_r + w̃| ≤ w_max
-        u = -np.linalg.solve(H, f.T).T  # the unconstrained minimiser
+        u = -np.atleast_2d(x0) @ self.K[s].T  # the unconstrained minimiser −H⁻¹ F x̃0
         out = np.any((u < lo) | (u > hi), axis=1) if not self.always else np.ones(len(u), dtype=bool)
         if out.any():
-            u[out] = solve_box_qp(H, f[out], lo, hi)
+            u[out] = solve_box_qp(H, np.atleast_2d(x0)[out] @ F.T, lo, hi)
             self.qp_solves += 1
             self.qp_rows += int(out.sum())
         v = pv[0] + u[:, 0]
@@ -195,7 +201,7 @@ class Mpc(Controller):
                 "r_w": 1.0 / (w_b * w_b)}
 
     def start(self, setup: RunSetup) -> ControllerRun:
-        """A run (one QP per step over all trials)."""
+        """A run: every step's QP built up front, one OSQP call per step for the trials that need it."""
         return _Run(setup)
 
 
