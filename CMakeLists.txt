@@ -23,6 +23,7 @@ catkin_package(CATKIN_DEPENDS dynamic_reconfigure message_runtime std_msgs)
 # hide the venv's packages from ./rosenv) is generated.
 install(PROGRAMS
   scripts/check_hardware
+  scripts/check_launch_args
   scripts/compare
   scripts/executor
   scripts/experiments

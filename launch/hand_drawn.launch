@@ -107,4 +107,9 @@
     <param name="pose_topic" value="/vrpn_client_node/$(arg base_body)/pose"/>
     <param name="cmd_vel_topic" value="$(eval arg('cmd_vel_topic') if arg('hardware') else 'cmd_vel')"/>
   </node>
+
+  <!-- an unknown name:=value on the command line ends the launch (roslaunch alone ignores it):
+       scripts/check_launch_args, docs/README_graph.md ("Launch arguments") -->
+  <node pkg="trajectory_tracking" type="check_launch_args" name="check_args_hand_drawn" required="true"
+        args="--node $(dirname)/hand_drawn.launch"/>
 </launch>

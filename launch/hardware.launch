@@ -101,4 +101,9 @@
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
         args="-d $(find trajectory_tracking)/rviz/tracking.rviz"/>
+
+  <!-- an unknown name:=value on the command line ends the launch (roslaunch alone ignores it):
+       scripts/check_launch_args, docs/README_graph.md ("Launch arguments") -->
+  <node pkg="trajectory_tracking" type="check_launch_args" name="check_args_hardware" required="true"
+        args="--node $(dirname)/hardware.launch"/>
 </launch>

@@ -46,4 +46,9 @@
               /executor/reference /executor/status /executor/status_json /executor/tick /trajectory
               /tf /tf_static
               $(arg _marker_topics) $(arg _sim_topics) $(arg extra_topics)"/>
+
+  <!-- an unknown name:=value on the command line ends the launch (roslaunch alone ignores it):
+       scripts/check_launch_args, docs/README_graph.md ("Launch arguments") -->
+  <node pkg="trajectory_tracking" type="check_launch_args" name="check_args_record" required="true"
+        args="--node $(dirname)/record.launch"/>
 </launch>

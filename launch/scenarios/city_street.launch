@@ -42,4 +42,9 @@
     <arg name="rviz" value="$(arg rviz)"/>
     <arg name="output_dir" value="$(arg output_dir)"/>
   </include>
+
+  <!-- an unknown name:=value on the command line ends the launch (roslaunch alone ignores it):
+       scripts/check_launch_args, docs/README_graph.md ("Launch arguments") -->
+  <node pkg="trajectory_tracking" type="check_launch_args" name="check_args_city_street" required="true"
+        args="--node $(dirname)/city_street.launch"/>
 </launch>
