@@ -15,6 +15,12 @@ bag time and within ``match_s`` before it), and falls back to the bag time other
 executor's ``reference_rate_hz`` above its ``rate_hz`` (the regression bags are recorded so)
 every running tick is stamped: the replay then uses the executor's own clock readings.
 
+Run control. The accepted ``executor/stop``, ``pause``, ``resume`` and ``start`` calls are
+recorded on ``executor/run_control`` (:func:`run_control_events`); the replay makes each call
+on the executor at its recorded stamp, before the first tick at or after it. A bag without that
+topic (recorded before it existed) infers the start of a ``start_on: service`` run from the
+first reference, as before.
+
 The recorded status (:func:`recorded_status`: the typed ``TrackingStatus``, or an old bag's JSON
 string, through :func:`trajectory_tracking.bagio.status_dicts`) says what the recorded executor
 was doing; :func:`state_agreement` compares it with the replay's states.
@@ -37,6 +43,7 @@ import numpy as np
 from . import bagio
 from .bagio import BagData
 from .executor import Executor, ExecutorParams
+from .run_control import apply_event, event_name
 from .trajectory import Trajectory, load
 
 #: Replay tolerances per mode: the replayed commands may differ from the recorded ones by at
@@ -241,6 +248,15 @@ def recorder_lag_corrector(cmd_t: np.ndarray, ticks: np.ndarray, stamped: np.nda
     return correct
 
 
+def run_control_events(bag: BagData) -> Optional[List[Tuple[float, str]]]:
+    """The recorded run-control calls ``(stamp [s], name)`` in time order; ``None`` without the topic."""
+    ev = bag.get(bagio.RUN_CONTROL)
+    if ev is None or ev.stamp is None or "seq" not in ev.fields:
+        return None
+    named = ((float(s), event_name(int(c))) for s, c in zip(ev.stamp, ev.fields["seq"]))
+    return sorted((s, n) for s, n in named if n is not None)
+
+
 def recorded_status(bag: BagData) -> List[Dict[str, Any]]:
     """The recorded executor's status dictionaries, in bag order, typed or JSON (``bagio.status_dicts``)."""
     return bagio.status_dicts(bag)[1]
@@ -325,7 +341,8 @@ def replay(
     # start_on = service: the recorded run was started by the service between the last tick
     # before the first reference (the first running tick publishes it) and that tick
     start_tick = -1
-    if params.start_on == "service":
+    events = run_control_events(bag)
+    if events is None and params.start_on == "service":
         ref = bag.get(bagio.REFERENCE)
         if ref is not None and ref.stamp is not None:
             hits = np.flatnonzero(np.abs(ticks[:n_ticks] - float(ref.stamp[0])) < 1e-9)
@@ -350,10 +367,16 @@ def replay(
     last_t = -math.inf
     for i in range(n_ticks):
         t = float(ticks[i])
-        while p < len(poses) and poses[p][0] <= t - order_window_s:
-            # a pose kept after the previous tick arrives, for the executor, after that tick
-            feed(ex, poses[p], max(poses[p][0], last_t))
-            p += 1
+        while True:
+            t_ev = events[0][0] if events and events[0][0] <= t else math.inf
+            if p < len(poses) and poses[p][0] <= t - order_window_s and poses[p][0] < t_ev:
+                # a pose kept after the previous tick arrives, for the executor, after that tick
+                feed(ex, poses[p], max(poses[p][0], last_t))
+                p += 1
+            elif events and t_ev < math.inf:  # a recorded run-control call, in time order
+                apply_event(ex, events.pop(0)[1], t_ev)
+            else:
+                break
         amb = []
         q = p
         while q < len(poses) and poses[q][0] < t + order_window_s:

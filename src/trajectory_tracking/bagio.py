@@ -68,6 +68,8 @@ DELIVERED_ZC = "/link/zc/pose"
 REFERENCE = "/executor/reference"
 STATUS = "/executor/status"
 STATUS_JSON = "/executor/status_json"
+RUN_CONTROL = "/executor/run_control"
+"""The executor's accepted stop/pause/resume/start calls (std_msgs/Header; ``run_control.EVENTS``)."""
 TRANSMISSIONS = "/link/transmissions"
 REQUEST = "/link/request"
 
@@ -81,6 +83,7 @@ RECORDED_TOPICS = (
     REFERENCE,
     STATUS,
     STATUS_JSON,
+    RUN_CONTROL,
     TRANSMISSIONS,
     REQUEST,
     ODOM,

@@ -38,7 +38,7 @@ while the reference waited):
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional, Tuple
+from typing import Any, Optional, Tuple
 
 STOPPED = "stopped"
 """The executor's state after ``stop``."""
@@ -55,6 +55,30 @@ IN_PROGRESS = (*IN_RUN, SUSPENDED)
 
 AT_REST = ("waiting", "ready", "finished", STOPPED)
 """States without a run in progress (zero velocity, nothing to pause)."""
+
+
+EVENTS = ("stop", "pause", "resume", "start")
+"""The run-control calls a bag records on ``executor/run_control`` (std_msgs/Header: ``stamp`` the
+executor's clock at the call, ``seq`` the call's code, :func:`event_code`, ``frame_id`` the
+service's name); only accepted calls are published. The bag replay applies them
+(:func:`apply_event`) at their stamps, so a recorded run with stops and pauses replays."""
+
+
+def event_code(name: str) -> int:
+    """The ``seq`` of a run-control event: 1 stop, 2 pause, 3 resume, 4 start."""
+    return EVENTS.index(name) + 1
+
+
+def event_name(code: int) -> Optional[str]:
+    """The event of a code, ``None`` for an unknown one (a newer recorder)."""
+    return EVENTS[code - 1] if 1 <= code <= len(EVENTS) else None
+
+
+def apply_event(executor: Any, name: str, now_s: float) -> Tuple[bool, str]:
+    """Replay the call ``name`` on an :class:`~trajectory_tracking.executor.Executor` at ``now_s`` [s]."""
+    if name == "stop":
+        return executor.stop()
+    return getattr(executor, name)(now_s)
 
 
 @dataclass(frozen=True)

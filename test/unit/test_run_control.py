@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
+from typing import Any, Tuple
 
 import numpy as np
 import pytest
@@ -237,6 +239,9 @@ def test_node_services_publish_zero_at_once_and_the_loop_drops_a_command_compute
     assert ex.state == "running"
     handlers = {}
     monkeypatch.setattr(rospy, "Service", lambda name, _t, h: handlers.setdefault(name, h))
+    events = []
+    monkeypatch.setattr(rospy, "Publisher", lambda name, *_a, **_k: types.SimpleNamespace(
+        publish=lambda m: events.append((name, m.seq, m.stamp.to_sec(), m.frame_id))))
     monkeypatch.setattr(rospy, "get_time", lambda: sim.t)
     sent = []
 
@@ -291,3 +296,71 @@ def test_node_services_publish_zero_at_once_and_the_loop_drops_a_command_compute
     n = len(sent)
     assert handlers["executor/pause"](None).success and sent[n:] == [(0.0, 0.0)]
     assert handlers["executor/resume"](None).success and len(sent) == n + 1
+    # the accepted calls, for the bags (the refused resume is not there)
+    assert [(e[0], e[1], e[3]) for e in events] == [
+        ("executor/run_control", 1, "executor/stop"), ("executor/run_control", 2, "executor/pause"),
+        ("executor/run_control", 3, "executor/resume")]
+    assert events[-1][2] == pytest.approx(sim.t, abs=1e-6)
+
+
+# ---------------------------------------------------------------------- the bag replay
+
+
+def _record_run(tmp_path: Path, events_topic: bool) -> Tuple[Any, Trajectory]:
+    """A simulated run with a pause, a resume, a stop and a start, written as the graph records it."""
+    from trajectory_tracking import bagio
+    from trajectory_tracking.run_control import event_code
+
+    traj = circle(duration=8.0)
+    ex = make(traj=traj)
+    # the poses arrive off the ticks' grid (the link's delay) and no tick falls on a sample of the
+    # trajectory (119.3 Hz): the bag's nanosecond stamps then change no reference segment
+    delay, rate = 0.013, 119.3
+    sim = Sim(ex, start_pose(traj), delay=delay, rate=rate)
+    poses = []
+    on_pose = ex.on_pose
+
+    def recording_on_pose(stamp: float, now: float, zb: Any, theta: Any = None, *a: Any, **kw: Any) -> bool:
+        poses.append((stamp, now, zb, theta))
+        return on_pose(stamp, now, zb, theta, *a, **kw)
+
+    ex.on_pose = recording_on_pose  # type: ignore[method-assign]
+    calls = []
+    sim.run(2.0)
+    for name, then in (("pause", 1.5), ("resume", 2.0), ("stop", 0.5), ("start", 2.0)):
+        t_call = sim.t - 0.3 / rate  # between two ticks, as a service call comes in
+        ok = ex.stop()[0] if name == "stop" else getattr(ex, name)(t_call)[0]
+        assert ok, name
+        calls.append((t_call, name))
+        sim.run(then)
+    lag = 2e-4  # the recorder's receive time after the executor's clock reading
+    path = tmp_path / ("events.bag" if events_topic else "no_events.bag")
+    with bagio.BagWriter(path) as w:
+        for stamp, _now, zb, theta in poses:
+            w.write_pose(bagio.DELIVERED_ZB, stamp + delay, zb[0], zb[1], yaw=theta, stamp=stamp)
+        for t, c in sim.cmds:
+            w.write_twist(bagio.CMD_VEL, t + lag, c.v, c.w)
+            if c.reference is not None:
+                w.write_point(bagio.REFERENCE, t + lag + 1e-6, c.reference[0], c.reference[1], stamp=t)
+        if events_topic:
+            for t_call, name in calls:
+                w.write_header(bagio.RUN_CONTROL, t_call + lag, stamp=t_call, frame_id=f"executor/{name}",
+                               seq=event_code(name))
+    return bagio.read_bag(path), traj
+
+
+def test_replay_applies_the_recorded_stop_pause_resume_and_start(tmp_path: Path) -> None:
+    from trajectory_tracking.bag_replay import replay, run_control_events
+
+    bag, traj = _record_run(tmp_path, events_topic=True)
+    assert [n for _, n in run_control_events(bag) or []] == ["pause", "resume", "stop", "start"]
+    res = replay(bag, {"mode": "closed_loop"}, traj)
+    states = set(res.states)
+    assert {"running", SUSPENDED, STOPPED} <= states
+    dv, dw = np.abs(res.v - res.v_rec), np.abs(res.w - res.w_rec)
+    assert dv.max() < 1e-6 and dw.max() < 1e-5, (dv.max(), dw.max())
+    # the same bag without the events does not replay: the topic is what makes it work
+    bag2, _ = _record_run(tmp_path, events_topic=False)
+    assert run_control_events(bag2) is None
+    res2 = replay(bag2, {"mode": "closed_loop"}, traj)
+    assert np.abs(res2.v - res2.v_rec).max() > 0.01

@@ -24,7 +24,8 @@ Topics:
         command rate, velocity limits, watchdog; :mod:`trajectory_tracking.nodes.diagnostics`).
     service ``executor/start`` (std_srvs/Trigger): start (``start_on: service``) or resume after a
         segment's stop; ``executor/stop``, ``executor/pause``, ``executor/resume`` (std_srvs/Trigger,
-        :mod:`trajectory_tracking.nodes.executor_services`).
+        :mod:`trajectory_tracking.nodes.executor_services`); every accepted call of the four is
+        published on ``executor/run_control`` (std_msgs/Header) for the bags.
     dynamic_reconfigure server ``executor/tuning`` (live tuning of ``k``, ``m``, ``epsilon_m``, ``p``,
         ``pose_timeout_s``, ``heading_source``, applied at a tick boundary:
         :mod:`trajectory_tracking.nodes.executor_reconfigure`).
@@ -201,8 +202,8 @@ class ExecutorNode:
         self.ex.pairing.expect_zc = True  # the first zb poses wait for a zc too (pose_pairing)
         self.sub_traj = rospy.Subscriber(get_param(PARAMS["trajectory_topic"]), Path,
                                          self._on_path, queue_size=1)
-        self.srv = rospy.Service("executor/start", Trigger, self._on_start)
         self.run_srvs = executor_services.advertise(self, lambda: _twist(0.0, 0.0, self.limits))
+        self.srv = rospy.Service("executor/start", Trigger, self._on_start)
         self.sub_beats = [  # dead-link watchdogs: only the signals this mode watches
             rospy.Subscriber(topic, msg_type, self._on_beat, callback_args=name, queue_size=10,
                              tcp_nodelay=True)
@@ -287,8 +288,11 @@ class ExecutorNode:
 
     def _on_start(self, _req: Any) -> TriggerResponse:
         with self.lock:
-            ok, message = self.ex.start(rospy.get_time())
+            now = rospy.get_time()
+            ok, message = self.ex.start(now)
             self.finished_handled = False
+            if ok:
+                self.run_srvs.event("start", now)  # recorded: the bag replay starts there too
         rospy.loginfo("executor: start service: %s", message)
         return TriggerResponse(success=ok, message=message)
 

@@ -22,13 +22,35 @@ from __future__ import annotations
 from typing import Any, Callable, List, Tuple
 
 import rospy
+from std_msgs.msg import Header
 from std_srvs.srv import Trigger, TriggerResponse
+
+from trajectory_tracking.run_control import event_code
 
 SERVICES = ("stop", "pause", "resume")
 """The services, advertised as ``executor/<name>`` (std_srvs/Trigger)."""
 
+EVENT_TOPIC = "executor/run_control"
+"""Every accepted stop, pause, resume and start, for the bags (``run_control.EVENTS``)."""
 
-def advertise(node: Any, zero_twist: Callable[[], Any]) -> List[Any]:
+
+class RunServices:
+    """The advertised services and the event publisher (:data:`EVENT_TOPIC`)."""
+
+    def __init__(self) -> None:
+        self.services: List[Any] = []
+        self.pub_event = rospy.Publisher(EVENT_TOPIC, Header, queue_size=20)
+
+    def event(self, name: str, now_s: float) -> None:
+        """Publish an accepted call ``name`` made at the executor's clock ``now_s`` [s] (never raises)."""
+        try:
+            self.pub_event.publish(Header(seq=event_code(name), stamp=rospy.Time.from_sec(max(0.0, now_s)),
+                                          frame_id=f"executor/{name}"))
+        except rospy.ROSException as exc:  # shutting down: the bag misses it, the call stands
+            rospy.logdebug("executor: %s event not published (%s)", name, exc)
+
+
+def advertise(node: Any, zero_twist: Callable[[], Any]) -> RunServices:
     """Advertise ``executor/stop``, ``executor/pause`` and ``executor/resume`` for ``node``.
 
     Args:
@@ -37,12 +59,15 @@ def advertise(node: Any, zero_twist: Callable[[], Any]) -> List[Any]:
         zero_twist: builds the zero ``cmd_vel`` message (through the node's final clamp).
 
     Returns:
-        The ``rospy.Service`` objects.
+        The services and the event publisher (the node's ``executor/start`` publishes its
+        accepted calls there too).
     """
+    run = RunServices()
 
     def call(name: str, act: Callable[[float], Tuple[bool, str]], zero: bool) -> TriggerResponse:
         with node.lock:
-            ok, message = act(rospy.get_time())
+            now = rospy.get_time()
+            ok, message = act(now)
             node.last_status = -1e9  # the status shows the new state at the next tick
             if ok and zero:
                 with node.pub_lock:
@@ -52,6 +77,8 @@ def advertise(node: Any, zero_twist: Callable[[], Any]) -> List[Any]:
                             node.pub_cmd.publish(zero_twist())
                         except rospy.ROSException as exc:  # shutting down: the hooks publish zero
                             rospy.logdebug("executor: %s: zero not published (%s)", name, exc)
+            if ok:
+                run.event(name, now)  # after the zero
         (rospy.loginfo if ok else rospy.logwarn)("executor: %s service: %s", name, message)
         return TriggerResponse(success=ok, message=message)
 
@@ -60,6 +87,7 @@ def advertise(node: Any, zero_twist: Callable[[], Any]) -> List[Any]:
         "pause": (node.ex.pause, True),
         "resume": (node.ex.resume, False),
     }
-    return [rospy.Service(f"executor/{name}", Trigger,
-                          lambda _req, n=name, a=act, z=zero: call(n, a, z))
-            for name, (act, zero) in actions.items()]
+    run.services = [rospy.Service(f"executor/{name}", Trigger,
+                                  lambda _req, n=name, a=act, z=zero: call(n, a, z))
+                    for name, (act, zero) in actions.items()]
+    return run
