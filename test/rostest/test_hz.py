@@ -4,9 +4,10 @@
 Waits (deadline ~wait_s) for the executor to be tracking (a non-zero cmd_vel), then records
 for ~duration_s and checks, from receipt times: cmd_vel never above ~cmd_hz by more than
 ~cmd_tolerance (fraction), and at ~cmd_hz within ~cmd_tolerance once the ticks that the
-executor's status says a stall of this host dropped (``loop_dropped_ticks``: a stall longer than
-``catchup_s``; shorter ones are caught up within the rate cap) are counted; the raw mocap poses (zb, zc) and the link's
-delivered poses at ~pose_hz within ~pose_tolerance, odom at ~odom_hz within ~odom_tolerance.
+executor's status says a stall of this host dropped (``loop_dropped_ticks``: a stall longer
+than ``catchup_s``; shorter ones are caught up within the rate cap) are counted; the raw
+mocap poses (zb, zc) and the link's delivered poses at ~pose_hz within ~pose_tolerance, odom
+at ~odom_hz within ~odom_tolerance.
 Prints the measured rates and period statistics (MEASURED lines) for the record.
 """
 import sys

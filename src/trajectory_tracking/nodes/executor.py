@@ -223,12 +223,12 @@ class ExecutorNode:
         q = msg.pose.orientation
         with self.lock:
             now = rospy.get_time()
-            gated = self.ex.gate.total
+            gated, accepted = self.ex.gate.total, self.ex.counters.poses_accepted
             ok = self.ex.on_pose(msg.header.stamp.to_sec(), now, (msg.pose.position.x, msg.pose.position.y),
                                  (q.x, q.y, q.z, q.w), frame_id=msg.header.frame_id)
             gated = self.ex.gate.total > gated  # the gate logs its own line (once per episode)
-            if ok and not self.ex.pose_held:  # held: usable once its zc came (_on_zc)
-                self._fresh_pose(arrival)
+            if self.ex.counters.poses_accepted > accepted:  # this one, or the held one it displaced
+                self._fresh_pose(arrival)  # (held: usable once its zc came, _on_zc)
         if not ok and not gated:
             c = self.ex.counters
             rospy.logwarn_throttle(2.0, "executor: pose rejected (stamp %.3f): %d rejected so far"
