@@ -20,7 +20,7 @@ inverse squares of the budget ``min(v_max, ℓ w_max) − v_r,max`` and of ``w_m
 
 from __future__ import annotations
 
-from typing import Dict, Optional, Tuple
+from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
@@ -39,7 +39,7 @@ from trajectory_tracking.controllers.base import (
 from trajectory_tracking.controllers.continuous import tune_feedback
 from trajectory_tracking.sim_reference import reference_heading
 
-__all__ = ["Mpc", "condensed_qp", "solve_box_qp"]
+__all__ = ["BoxQpSolver", "Mpc", "condensed_qp", "solve_box_qp"]
 
 FloatArray = np.ndarray
 
@@ -47,7 +47,7 @@ HEADING_SCALE_RAD = 0.5
 """Heading error [rad] weighted like ``m`` of position (Bryson's rule)."""
 
 OSQP_SETTINGS = {"verbose": False, "eps_abs": 1e-7, "eps_rel": 1e-7, "max_iter": 20000}
-"""OSQP settings (tight: the QP is small); solution polishing is switched on by its version's name."""
+"""OSQP settings (tight: the QP is small; no polishing, which prints even when not verbose)."""
 
 
 def condensed_qp(th_r: FloatArray, v_r: FloatArray, dt: float, q: Tuple[float, float, float],
@@ -96,37 +96,60 @@ def condensed_qp(th_r: FloatArray, v_r: FloatArray, dt: float, q: Tuple[float, f
     return 0.5 * (H + np.swapaxes(H, -1, -2)), F
 
 
-def solve_box_qp(H: FloatArray, f: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
-    """``min ½ uᵀ H u + fᵀ u`` s.t. ``lo ≤ u ≤ hi`` for a batch of ``f`` rows sharing ``H``, by OSQP.
+class BoxQpSolver:
+    """OSQP for ``min ½ uᵀ H u + fᵀ u`` s.t. ``lo ≤ u ≤ hi``, a batch of ``f`` rows sharing ``H``.
 
-    The batch is one block-diagonal problem (one OSQP call). A row the solver leaves non-finite
-    gets its unconstrained minimiser projected on the box (the final clamp keeps it safe).
-
-    Args:
-        H: ``(n, n)`` positive definite.
-        f: ``(B, n)``.
-        lo: ``(n,)``.
-        hi: ``(n,)``.
-
-    Returns:
-        ``(B, n)``.
+    The batch is one block-diagonal problem. One OSQP workspace per batch size, set up once with
+    the full upper triangle of ``H`` as its pattern; later calls only update ``P``'s values,
+    ``q`` and the bounds, and OSQP warm-starts from the previous solution (what a live robot
+    pays per step). A row the solver leaves non-finite gets its unconstrained minimiser
+    projected on the box (the final clamp keeps it safe).
     """
-    import osqp
-    from scipy import sparse
 
-    B, n = f.shape
-    P = sparse.kron(sparse.identity(B, format="csc"), sparse.csc_matrix(np.triu(H)), format="csc")
-    A = sparse.identity(B * n, format="csc")
-    prob = osqp.OSQP()
-    v1 = int(str(getattr(osqp, "__version__", "0")).split(".")[0]) >= 1
-    polish = {"polishing": True} if v1 else {"polish": True}  # renamed in OSQP 1.0
-    prob.setup(P, f.reshape(-1), A, np.tile(lo, B), np.tile(hi, B), **OSQP_SETTINGS, **polish)
-    res = prob.solve(raise_error=False) if v1 else prob.solve()
-    x = np.asarray(res.x, dtype=float).reshape(B, n) if res.x is not None else np.full((B, n), np.nan)
-    bad = ~np.all(np.isfinite(x), axis=1)
-    if bad.any():
-        x[bad] = np.clip(-np.linalg.solve(H, f[bad].T).T, lo, hi)
-    return np.clip(x, lo, hi)
+    def __init__(self) -> None:
+        """No workspace yet."""
+        self._probs: Dict[Tuple[int, int], Any] = {}
+
+    def solve(self, H: FloatArray, f: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
+        """The minimisers, ``(B, n)`` for ``f`` of shape ``(B, n)``, ``H`` ``(n, n)``, bounds ``(n,)``."""
+        import osqp
+        from scipy import sparse
+
+        B, n = f.shape
+        cols, rows = np.triu_indices(n)  # (row <= col): column-major order of the upper triangle
+        order = np.lexsort((cols, rows))
+        r_i, c_i = cols[order], rows[order]  # for column j, rows 0..j
+        px = np.tile(H[r_i, c_i], B)
+        q, lo_b, hi_b = f.reshape(-1), np.tile(lo, B), np.tile(hi, B)
+        prob = self._probs.get((B, n))
+        if prob is None:
+            off = (np.arange(B) * n)[:, None]
+            P = sparse.csc_matrix((px, ((r_i[None, :] + off).ravel(), (c_i[None, :] + off).ravel())),
+                                  shape=(B * n, B * n))
+            prob = osqp.OSQP()
+            prob.setup(P, q, sparse.identity(B * n, format="csc"), lo_b, hi_b, **OSQP_SETTINGS)
+            self._probs[(B, n)] = prob
+        else:
+            prob.update(q=q, l=lo_b, u=hi_b, Px=px)
+        # OSQP >= 1.0 warns unless told not to raise; a failed solve is caught below either way
+        res = prob.solve(raise_error=False) if _osqp_major(osqp) >= 1 else prob.solve()
+        x = np.asarray(res.x, dtype=float).reshape(B, n) if res.x is not None else np.full((B, n), np.nan)
+        bad = ~np.all(np.isfinite(x), axis=1)
+        if bad.any():
+            x[bad] = np.clip(-np.linalg.solve(H, f[bad].T).T, lo, hi)
+        return np.clip(x, lo, hi)
+
+
+def _osqp_major(osqp: Any) -> int:
+    try:
+        return int(str(osqp.__version__).split(".")[0])
+    except (AttributeError, ValueError):
+        return 0
+
+
+def solve_box_qp(H: FloatArray, f: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    """One :class:`BoxQpSolver` solve without a kept workspace (``(B, n)`` minimisers)."""
+    return BoxQpSolver().solve(H, f, lo, hi)
 
 
 class _Run(ControllerRun):
@@ -143,6 +166,7 @@ class _Run(ControllerRun):
         self.post = reference_posture(setup.ref, setup.l, reference_heading(setup.ref))
         self.qp_solves = 0
         self.qp_rows = 0
+        self.qp = BoxQpSolver()
         # the horizon of every step: the QP depends on the reference only, the same for all trials
         idx = np.minimum(np.arange(self.S)[:, None] + self.stride * np.arange(self.N)[None, :], self.S - 1)
         self.pv, self.pw = self.post.v[idx], self.post.w[idx]
@@ -163,7 +187,7 @@ class _Run(ControllerRun):
         u = -np.atleast_2d(x0) @ self.K[s].T  # the unconstrained minimiser −H⁻¹ F x̃0
         out = np.any((u < lo) | (u > hi), axis=1) if not self.always else np.ones(len(u), dtype=bool)
         if out.any():
-            u[out] = solve_box_qp(H, np.atleast_2d(x0)[out] @ F.T, lo, hi)
+            u[out] = self.qp.solve(H, np.atleast_2d(x0)[out] @ F.T, lo, hi)
             self.qp_solves += 1
             self.qp_rows += int(out.sum())
         v = pv[0] + u[:, 0]
