@@ -36,6 +36,7 @@ ROS_MODULES = (
     "std_srvs", "geometry_msgs", "nav_msgs", "visualization_msgs", "tf2_ros", "dynamic_reconfigure",
 )
 
+    "diagnostic_updater", "diagnostic_msgs", "tf2_msgs",
 
 def install_hint(module: str) -> Optional[Tuple[str, str]]:
     """What provides a top-level module and how to install it; None when it is not known.
