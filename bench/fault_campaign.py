@@ -20,11 +20,14 @@ and checks every recorded command:
 - **traceback**: a distinct traceback through the package's code in any node's log or
   roslaunch's output (``rospy_tb``: one of rospy's transport threads, about a peer gone; rosmaster's
   own log is not read);
+- (``never_used``: a fault whose input must never be used, e.g. a swapped body: any non-zero
+  command is unsafe);
 - **bad-input line missing**: for bad input, no line (FATAL/ERROR for a refusal, else WARN or
   above) matching the fault's pattern, or for a refusal no non-zero exit of the refusing node
   (the simulated-time back step: no hold in the status, or a restart);
 - **rate**: with a 240 Hz mocap or a pose burst, more than floor(1.01 x 120) executor ticks
-  (their own stamps) in a 1 s window.
+  (their own stamps) in a window of 1 s minus ``STAMP_JITTER_S`` (a stamp is read inside the
+  tick, a little after the time the cap holds on).
 
 Prints a table per fault kind and the totals, writes JSON (``--out``, with every run's result).
 
@@ -66,6 +69,8 @@ after a SIGCONT of the mocap)."""
 TIMEOUT_S = {"closed_loop": 0.5, "intermittent": 0.5, "open_loop": 0.5}
 """executor.yaml's pose_timeout_s, heartbeat_timeout_s, odom_timeout_s (a spec may override)."""
 RATE_LIMIT = math.floor(1.01 * 120 + 1e-9)
+STAMP_JITTER_S = 0.005
+"""How much later than its tick's time a tick's stamp may be read [s] (rate_contract.test's)."""
 RUN_TIMEOUT_S = 120.0
 COLUMNS = ("runs", "unsafe", "wd_miss", "tracebacks", "rospy_tb", "line_missing", "rate_over", "broken")
 
@@ -160,7 +165,7 @@ def check(spec, rec, run_dir):
     if isinstance(rec, str):
         out.update(broken=1, error=rec)
         return out
-    refused = spec["expect"] in ("refuse", "stopped")
+    refused = spec["expect"] in ("refuse", "stopped") or spec.get("never_used", False)
     cmds = rec["cmds"]
     out["n_cmds"] = len(cmds)
     out["n_nonzero"] = sum(any(x != 0.0 for x in c[1:]) for c in cmds)
@@ -182,7 +187,7 @@ def check(spec, rec, run_dir):
     if spec.get("check_hold"):  # the small clock back step: held, no restart
         out["line_missing"] = int(st.get("time_resets", 0) > 0 or st.get("clock_holds", 0) < 1)
     if spec.get("check_rate"):
-        out["max_ticks_1s"] = max_in_window(rec["ticks"])
+        out["max_ticks_1s"] = max_in_window(rec["ticks"], 1.0 - STAMP_JITTER_S)
         out["rate_over"] = int(out["max_ticks_1s"] > RATE_LIMIT)
     if spec["expect"] == "run" and out["n_nonzero"] == 0:
         out.update(broken=1, error="never tracked")

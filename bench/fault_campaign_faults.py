@@ -107,9 +107,13 @@ class _Kinds:
 
     @staticmethod
     def pose_zc_on_zb(spec, rng):
-        """The link's zb input is the zc body's topic (a swapped VRPN body): zb and zc at equal stamps."""
+        """The link's zb input is the zc body's topic (a swapped VRPN body): zb and zc at equal stamps.
+
+        No pose may be used (each zb waits for its zc, and the pair fails): every command zero.
+        """
         spec["args"]["link_extra"] = "{zb_topic: /vrpn_client_node/zc/pose}"
-        spec.update(expect="warn", line=r"pose rejected \(zc_distance\)", detail="link zb_topic = zc")
+        spec.update(expect="warn", never_used=True, line=r"pose rejected \(zc_distance\)",
+                    detail="link zb_topic = zc")
 
     @staticmethod
     def pose_other_robot(spec, rng):
@@ -123,7 +127,8 @@ class _Kinds:
 
     @staticmethod
     def pose_burst(spec, rng):
-        spec.update(inject_s=1.0, burst_n=rng.choice([2000, 5000]), check_rate=True)
+        rng.choice([2000, 5000])  # was the burst's size: kept, so the other draws stay those of the seed
+        spec.update(inject_s=1.0, burst_n=10000, check_rate=True)
         spec["detail"] = str(spec["burst_n"])
 
     @staticmethod

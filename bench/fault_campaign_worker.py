@@ -27,6 +27,7 @@ import rosgraph  # noqa: E402
 import rospy  # noqa: E402
 from geometry_msgs.msg import PoseStamped, Twist  # noqa: E402
 from graph_test_util import CMD_VEL, LINK_ZB, MOCAP_ZB, GraphRecorder, hold, kill_node, wait_until  # noqa: E402
+from pose_burst import offer_burst  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Header  # noqa: E402
 from test_pose_gates import _rot_z  # noqa: E402
@@ -145,14 +146,13 @@ class Run:
         self.event(f"{n} bad poses")
 
     def inject_burst(self):
-        """``burst_n`` fresh copies of the latest pose, as fast as this process can (about 1 s)."""
-        n, t0 = self.spec["burst_n"], time.monotonic()
-        for i in range(n):
-            self.pub_zb.publish(self.fresh_copy(self.mocap.last()[1], mark=False))
-            if i % 200 == 199:  # spread over about a second
-                due = t0 + (i + 1) / n
-                wait_until(lambda due=due: time.monotonic() >= due, 1.0, 0.001)
-        self.event(f"burst of {n} in {time.monotonic() - t0:.2f} s")
+        """``burst_n`` fresh copies of the latest pose within 1 s, from 3 publisher processes.
+
+        ``test/rostest/pose_burst.py``; the event says how many were really offered in time.
+        """
+        n = self.spec["burst_n"]
+        _, offered, reports = offer_burst(LINK_ZB, self.mocap.last()[1], n, 1.0, 3)
+        self.event(f"burst of {n}: {offered} offered within 1 s by {len(reports)} processes")
 
     def inject_path_far(self):
         """A Path starting ``far_m`` from the robot, once a pose was accepted."""
@@ -246,6 +246,10 @@ def record(spec, pid, run_dir):
     elif spec["expect"] == "stopped":
         run.inject_path_far()
         hold(spec["run_s"] - spec["inject_at_s"])
+    elif spec.get("never_used"):  # the fault is in the launch: no command may move the robot
+        if not wait_until(lambda: run.rec.status().get("poses_received", 0) > 0, 40.0, 0.05):
+            run.event("no pose received")
+        hold(spec["run_s"])
     else:
         first = wait_until(lambda: run.cmd.first(lambda _t, m: m.linear.x != 0.0 or m.angular.z != 0.0),
                            40.0, 0.05)
