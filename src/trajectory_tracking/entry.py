@@ -26,6 +26,8 @@ INSTALL_HINTS: Dict[str, Tuple[str, str]] = {
     "matplotlib": ("matplotlib", "apt-get install python3-matplotlib (or pip install matplotlib)"),
     "pygame": ("pygame", "apt-get install python3-pygame (or pip install pygame)"),
     "yaml": ("PyYAML", "apt-get install python3-yaml (or pip install PyYAML)"),
+    "osqp": ("osqp", "pip install osqp (the MPC baseline's QP solver; it pulls scipy)"),
+    "scipy": ("scipy", "apt-get install python3-scipy (or pip install scipy)"),
     "rosbags": ("rosbags", 'pip install "rosbags>=0.9.11" (Debian 12: in a venv made with '
                 "--system-site-packages; Ubuntu 20.04: rosdep key python3-rosbags-pip)"),
 }
@@ -34,9 +36,9 @@ INSTALL_HINTS: Dict[str, Tuple[str, str]] = {
 ROS_MODULES = (
     "rospy", "rosbag", "roslib", "rosgraph", "roslaunch", "rostopic", "genpy", "std_msgs",
     "std_srvs", "geometry_msgs", "nav_msgs", "visualization_msgs", "tf2_ros", "dynamic_reconfigure",
+    "diagnostic_updater", "diagnostic_msgs", "tf2_msgs",
 )
 
-    "diagnostic_updater", "diagnostic_msgs", "tf2_msgs",
 
 def install_hint(module: str) -> Optional[Tuple[str, str]]:
     """What provides a top-level module and how to install it; None when it is not known.

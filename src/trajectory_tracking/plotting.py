@@ -20,6 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from trajectory_tracking.controllers import registry
 from trajectory_tracking.simulation import ALLOWANCE_FORMULA, INTEGRATOR_NAMES, SimResult
 
 FIG_DPI = 110
@@ -33,6 +34,11 @@ BOUND_STYLE = {"color": "tab:red", "lw": 1.4}
 ALLOWANCE_STYLE = {"color": "tab:red", "alpha": 0.15, "lw": 0}
 EXACT_STYLE = {"color": "tab:red", "lw": 1.4, "ls": "--"}
 PathLike = Union[str, Path]
+
+
+def _triggered(res: SimResult) -> bool:
+    """Whether the run's controller gets the state at triggers (its bound restarts there)."""
+    return registry.get(res.controller).measures.triggers
 
 
 def _rows(res: SimResult, group: Optional[int]) -> np.ndarray:
@@ -77,7 +83,7 @@ def plot_error(ax: Any, res: SimResult, group: Optional[int] = None, color: str 
             plot_exact(ax, res, valid, label=bound_label)
         elif len(valid) and res.bound is not None:
             lab = bound_label or f"bound {res.bound_kind}"
-            if res.controller == "intermittent":  # the bound restarts at each trial's triggers
+            if _triggered(res):  # the bound restarts at each trial's triggers
                 drawn = valid[:1]
                 env = res.bound[valid[0]]
             else:
@@ -128,7 +134,7 @@ def plot_allowance(ax: Any, res: SimResult, rows: np.ndarray, env: np.ndarray,
     assert res.bound is not None
     sel = np.zeros(res.trials, dtype=bool)
     sel[rows] = True
-    if group is not None and res.controller != "intermittent":
+    if group is not None and not _triggered(res):
         sel |= (res.group == group) & res.bound_valid & ~res.bound_exact
     if res.bound_violations(sel, allowance=False) == 0:
         return False
@@ -199,7 +205,7 @@ def plot_run(res: SimResult, path: PathLike, title: str = "", epsilon: Optional[
         elab = lab if len(res.group_labels) > 1 else "simulated $\\|e\\|$"
         plot_error(ax[0, 1], res, gi, color=c, label=elab,
                    epsilon=epsilon if gi == 0 else None,
-                   triggers=res.controller == "intermittent" and gi == 0)
+                   triggers=_triggered(res) and gi == 0)
         plot_velocities(ax[1, 0], ax[1, 1], res, gi, color=c)
     for a in (ax[0, 0], ax[0, 1]):
         a.legend(fontsize=8)

@@ -27,6 +27,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from trajectory_tracking import control, model
 from trajectory_tracking.cli import common
+from trajectory_tracking.controllers import registry
 from trajectory_tracking.errors import TrackingError, require
 from trajectory_tracking.noise import NOISE_MODELS, RELATIVE_TO, NoiseModel
 from trajectory_tracking.progress import Progress
@@ -107,7 +108,7 @@ def _allowance_text(res: SimResult, summ: Sequence[Dict[str, Any]]) -> str:
     x = max(d["allowance"] for d in upper)
     name = INTEGRATOR_NAMES.get(res.integrator, res.integrator)
     formula = ALLOWANCE_FORMULA.get(res.integrator, "")
-    since = "since the last trigger" if res.controller == "intermittent" else "since t = 0"
+    since = "since the last trigger" if registry.get(res.controller).measures.triggers else "since t = 0"
     most = "up to " if len(upper) > 1 and any(d["allowance"] != x for d in upper) else ""
     return (f"the {name} discretisation allowance of {most}{x:.3g} m ({formula} {since}, executed w: "
             f"the integrator's base-point remainder)")
@@ -157,8 +158,8 @@ def format_summary(res: SimResult) -> str:
                      + _allowance_text(res, summ) + "; (N within): crossings of the bound inside it")
     else:
         notes.append("e violations: no error upper bound in force")
-    vkind = {"continuous": "(2.15)", "robust": "(2.15)", "intermittent": "(4.25)"}.get(res.controller)
-    if vkind is None or res.v_bound is None:
+    vkind = registry.get(res.controller).velocity_bound_name
+    if not vkind or res.v_bound is None:
         notes.append("v,w violations: no velocity bound in force")
     else:
         notes.append(f"v,w violations: samples above the velocity bounds {vkind}, which hold at every "
@@ -216,13 +217,14 @@ def run(args: argparse.Namespace) -> Tuple[SimResult, Dict[str, Any]]:
     noise = NoiseModel(a=args.noise_v, b=args.noise_w, model=args.noise_model,
                        relative_to=args.noise_relative_to)
     eps, p = args.epsilon, args.p
-    if args.controller != "robust":
+    ctl = registry.get(args.controller)
+    if ctl.measures.heading != "estimate":
         delay = args.delay if args.delay is not None else args.delay_steps
-        require(not delay, "--delay", f"only the robust controller has a heading delay (got {delay} with "
-                f"--controller {args.controller})")
-    if args.controller == "intermittent":
-        eps = 0.2 if eps is None else eps
-        p = 0.25 if p is None else p
+        require(not delay, "--delay", f"only a controller with the heading estimate (3.6) has a heading delay"
+                f" (got {delay} with --controller {args.controller})")
+    own = {q.name: q.default for q in ctl.parameters if q.own_arg}  # the declared defaults (ε, p)
+    eps = own["epsilon"] if eps is None and "epsilon" in own else eps
+    p = own["p"] if p is None and "p" in own else p
     steps = len(traj) if args.dt is None else int(traj.duration / args.dt + 1e-9) + 1
     with Progress(steps, f"simulate {args.trials} trials",
                   quiet=args.quiet or args.trials < PROGRESS_MIN_TRIALS) as bar:

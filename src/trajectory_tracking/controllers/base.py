@@ -285,6 +285,7 @@ class Controller:
         parameters: the declared parameters.
         measures: what it needs to measure.
         bound_name: the equation of its error bound (``""``: none).
+        velocity_bound_name: the equation bounding its commands (``""``: none).
         a_priori_v: ``"feedback"`` (``|v| ≤ v_r,max + k m`` (2.15), any heading), ``"reference"``
             (``|v| ≤ v_r,max``, open loop) or ``"limits"`` (``|v| ≤ v_max``: it clamps itself):
             the bound command-relative noise gets (3.1).
@@ -297,6 +298,7 @@ class Controller:
     parameters: Tuple[Param, ...] = ()
     measures = Measures(heading="true")
     bound_name = ""
+    velocity_bound_name = ""
     a_priori_v = "feedback"
     needs_limits = False
     baseline = False

@@ -60,6 +60,7 @@ class Continuous(Controller):
     parameters = GAIN_PARAMS
     measures = Measures(heading="true")
     bound_name = "(2.10)/(3.8)"
+    velocity_bound_name = "(2.15)"
     a_priori_v = "feedback"
 
     def tune(self, limits: model.RobotLimits, v_r_max: float, v_r_mean: float) -> Dict[str, float]:

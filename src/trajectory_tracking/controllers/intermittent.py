@@ -117,6 +117,7 @@ class Intermittent(Controller):
     )
     measures = Measures(heading="model", triggers=True)
     bound_name = "(4.14)"
+    velocity_bound_name = "(4.25)"
     a_priori_v = "feedback"
 
     def check(self, setup: RunSetup) -> None:

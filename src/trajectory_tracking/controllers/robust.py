@@ -49,6 +49,7 @@ class Robust(Controller):
     parameters = GAIN_PARAMS
     measures = Measures(heading="estimate")
     bound_name = "(3.8)"
+    velocity_bound_name = "(2.15)"
     a_priori_v = "feedback"
 
     def tune(self, limits: model.RobotLimits, v_r_max: float, v_r_mean: float) -> Dict[str, float]:
