@@ -96,7 +96,6 @@ catchup_margin_us: 1500.0    # [us] > 0; monotonic loop: behind the grid after a
 status_rate_hz: 10.0         # [Hz] > 0; executor/status (std_msgs/String, JSON)
 reference_rate_hz: 30.0      # [Hz] > 0; executor/reference (geometry_msgs/PointStamped)
 marker_rate_hz: 2.0          # [Hz] > 0; executor/markers (visualization_msgs/MarkerArray)
-publish_ticks: true          # publish executor/tick (std_msgs/Header, queue 100) right after every cmd_vel; measured ~30 µs per tick, ~140 µs p50 with a recorder subscribed
 
 # --- diagnostics: /diagnostics (diagnostic_msgs/DiagnosticArray, diagnostic_updater), one status per
 # check named "executor: <check>"; levels and meanings in docs/README_executor.md (Diagnostics)
@@ -108,3 +107,4 @@ diag_pose_rate_error_hz: 4.0 # [Hz] >= 0; "pose rate": fewer than this an ERROR 
 diag_cmd_rate_warn_ratio: 0.95   # [-] in (0, 1]; "command rate": cmd_vel per second below this fraction of rate_hz (or above 2 minus it) is a WARN
 diag_cmd_rate_error_ratio: 0.8   # [-] in (0, 1]; "command rate": below this fraction of rate_hz an ERROR (<= diag_cmd_rate_warn_ratio)
 diag_rate_window_s: 2.0      # [s] > 0; the pose and command rates are counted over the last this many seconds
+publish_ticks: true          # publish executor/tick (std_msgs/Header, queue 100) right after every cmd_vel; measured ~30 µs per tick, ~140 µs p50 with a recorder subscribed

@@ -1594,6 +1594,11 @@ class Executor:
         return val if math.isfinite(val) else None
 
     # ------------------------------------------------------------------ reports
+    @property
+    def last_pose_stamp(self) -> Optional[float]:
+        """Stamp of the latest accepted pose [s] (the diagnostics' pose age), ``None`` before one."""
+        return None if self._pose is None else self._pose.stamp
+
     def status(self, now_s: float) -> Dict[str, Any]:
         """The status dictionary (JSON-able, no NaN): state, error, bound, counts."""
         c = self.counters
@@ -1619,11 +1624,6 @@ class Executor:
             "poses_accepted": c.poses_accepted,
             "poses_used": c.poses_used,
             "rejected_poses": c.rejected,
-    @property
-    def last_pose_stamp(self) -> Optional[float]:
-        """Stamp of the latest accepted pose [s] (the diagnostics' pose age), ``None`` before one."""
-        return None if self._pose is None else self._pose.stamp
-
             "rejected_nonfinite": c.rejected_nonfinite,
             "rejected_out_of_order": c.rejected_out_of_order,
             **{f"rejected_{r}": n for r, n in c.gated.items()},

@@ -176,7 +176,6 @@ EXECUTOR_NODE: Tuple[Param, ...] = (
     _pos("status_rate_hz", 10.0, "Hz"),
     _pos("reference_rate_hz", 30.0, "Hz"),
     _pos("marker_rate_hz", 2.0, "Hz"),
-    _bool("publish_ticks", True),
     _nonneg("diagnostics_rate_hz", 1.0, "Hz"),
     _pos("diag_pose_age_warn_s", _HT.pose_age_warn_s, "s"),
     _pos("diag_pose_age_error_s", _HT.pose_age_error_s, "s"),
@@ -187,6 +186,7 @@ EXECUTOR_NODE: Tuple[Param, ...] = (
     Param("diag_cmd_rate_error_ratio", _HT.cmd_rate_error_ratio, float, _ONE, minimum=0.0, maximum=1.0,
           exclusive_minimum=True),
     _pos("diag_rate_window_s", _HT.rate_window_s, "s"),
+    _bool("publish_ticks", True),
 )
 """The executor node's own parameters (topics, loop, outputs), read by ``get_param``."""
 

@@ -66,8 +66,8 @@ from trajectory_tracking.liveness import WATCHED
 from trajectory_tracking.model import RobotLimits, clamp_command
 from trajectory_tracking.nodes import executor_services
 from trajectory_tracking.nodes.common import check_unknown_params, get_param, is_legal_topic, warn_gains
-from trajectory_tracking.nodes.status_pub import StatusPublisher
 from trajectory_tracking.nodes.diagnostics import start as start_diagnostics
+from trajectory_tracking.nodes.status_pub import StatusPublisher
 from trajectory_tracking.params import EXECUTOR_CONTROL, declared
 from trajectory_tracking.run_control import IN_PROGRESS
 from trajectory_tracking.tick_schedule import TickSchedule, TickScheduleParams
@@ -210,9 +210,9 @@ class ExecutorNode:
             for name, topic, msg_type in (("heartbeat", get_param(PARAMS["heartbeat_topic"]), UInt32),
                                           ("odom", get_param(PARAMS["odom_topic"]), Odometry))
             if topic and name in WATCHED[self.params.mode]]
+        self.diagnostics = start_diagnostics(self, get_param(PARAMS["cmd_vel_topic"]))  # /diagnostics
         rospy.loginfo("executor: mode %s, heading %s, %g Hz, loop %s%s; %s", self.params.mode,
                       self.params.heading_source, self.params.rate_hz, self.loop_kind,
-        self.diagnostics = start_diagnostics(self, get_param(PARAMS["cmd_vel_topic"]))  # /diagnostics
                       " (phase lock)" if self.phase_lock and self.loop_kind == "monotonic" else "",
                       "trajectory " + self.traj_name if self.traj_name
                       else "waiting for a trajectory on the topic")
