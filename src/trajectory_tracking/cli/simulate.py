@@ -234,7 +234,8 @@ def run(args: argparse.Namespace) -> Tuple[SimResult, Dict[str, Any]]:
                        limits=(limits.v_max, limits.w_max), progress=lambda _done: bar.update(),
                        heading_source=args.heading_source)
     info = {"trajectory": str(args.trajectory), "l": l, "v_max": v_max, "w_max": w_max,
-            "km_check": _km_check(args.k, args.m, v_max, w_max, l, float(res.v_r.max())),
+            "km_check": _km_check(args.k, args.m, v_max, w_max, l, float(res.v_r.max()))
+            if "k" in own else "",  # (2.18) is about the gains of (2.8)
             "epsilon": eps, "p": p}
     return res, info
 
@@ -261,7 +262,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
               f"h = {res.params['h']:g} s, {res.steps} steps, {res.trials} trial(s), "
               f"l = {info['l']:g} m, k = {args.k:g}, m = {args.m:g}, noise: {res.params['noise'][0]}")
         print(format_summary(res))
-        print(info["km_check"])
+        if info["km_check"]:
+            print(info["km_check"])
         if args.out is not None:
             print(f"wrote {args.out}")
         if args.plot is not None:
