@@ -25,7 +25,7 @@ import os
 import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from typing import Dict, List, Match, Optional, Sequence, Tuple
+from typing import Dict, Iterator, List, Match, Optional, Sequence, Tuple
 
 PACKAGE = "trajectory_tracking"
 """The package whose ``$(find ...)`` the include paths use."""
@@ -72,7 +72,7 @@ def _parse(path: str) -> ET.Element:
     return ET.parse(path).getroot()
 
 
-def _walk(elem: ET.Element, inside_include: bool = False):
+def _walk(elem: ET.Element, inside_include: bool = False) -> Iterator[Tuple[ET.Element, bool]]:
     """Every element with whether it is inside an ``<include>`` (whose args are passed, not declared)."""
     for child in elem:
         yield child, inside_include

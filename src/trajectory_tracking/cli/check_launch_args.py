@@ -89,9 +89,9 @@ def _resolve(argv: Sequence[str], cwd: str, dirs: Dict[str, str]) -> List[str]:
             if os.path.isfile(p):
                 out.append(p)
         elif pkg in dirs:
-            p = _find_in_package(dirs[pkg], f)
-            if p is not None:
-                out.append(p)
+            found = _find_in_package(dirs[pkg], f)
+            if found is not None:
+                out.append(found)
     return out
 
 
