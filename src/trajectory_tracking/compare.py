@@ -160,7 +160,8 @@ def run_controller(name: str, traj_name: str, cfg: CompareConfig) -> Dict[str, A
     """One controller on one trajectory under every condition: its tuned parameters and rows.
 
     Returns:
-        ``{"controller", "trajectory", "params", "wall_s", "rows": [per condition], "steps"}``;
+        ``{"controller", "trajectory", "params", "wall_s", "cpu_s" (this process' CPU time),
+        "rows": [per condition], "steps"}``;
         a condition the controller cannot run has ``"na"`` (the reason) instead of metrics.
     """
     from trajectory_tracking import trajectory as trajmod
@@ -178,7 +179,7 @@ def run_controller(name: str, traj_name: str, cfg: CompareConfig) -> Dict[str, A
     order = sorted(range(len(conds)), key=lambda i: conds[i].noise_n == 0.0)  # noiseless last (stable)
     conds = [conds[i] for i in order]
     na: Dict[str, str] = {}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     res: Optional[SimResult] = None
     while conds:
         try:
@@ -197,7 +198,7 @@ def run_controller(name: str, traj_name: str, cfg: CompareConfig) -> Dict[str, A
             else:  # the last groups: the others keep their draws
                 na.update({c.label: str(exc) for c in noiseless})
                 conds = [c for c in conds if c.noise_n != 0.0]
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     kind = "triggers" if ctl.measures.triggers else ("stream" if ctl.measures.position else "none")
     by_label: Dict[str, Dict[str, Any]] = {}
     if res is not None:
@@ -213,4 +214,5 @@ def run_controller(name: str, traj_name: str, cfg: CompareConfig) -> Dict[str, A
     if "epsilon" in own:
         params.update(epsilon=cfg.epsilon, p=cfg.p)
     return {"controller": name, "trajectory": traj_name, "params": {**params, **tuned},
-            "baseline": ctl.baseline, "wall_s": wall, "steps": len(ref.t), "h": ref.h, "rows": rows}
+            "baseline": ctl.baseline, "wall_s": wall, "cpu_s": cpu, "steps": len(ref.t), "h": ref.h,
+            "rows": rows}

@@ -181,7 +181,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         results = sorted(done, key=lambda r: key[(r["trajectory"], r["controller"])])
         wall = time.perf_counter() - t0
         args.out_dir.mkdir(parents=True, exist_ok=True)
-        out = {"trials": args.trials, "seed": args.seed, "jobs": args.jobs, "wall_s": wall,
+        cpu = sum(r["cpu_s"] for r in results)
+        out = {"trials": args.trials, "seed": args.seed, "jobs": args.jobs, "wall_s": wall, "cpu_s": cpu,
                "limits": {"v_max": lim.v_max, "w_max": lim.w_max, "l": lim.l}, "epsilon": args.epsilon,
                "p": args.p, "results": results}
         with open(args.out_dir / "compare.json", "w", encoding="utf-8") as fh:
@@ -196,7 +197,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
               f" w_max = {lim.w_max:g} rad/s,"
               f" l = {lim.l:g} m; seed {args.seed}")
         print(format_table(results))
-        print(f"wall time {wall:.1f} s with {args.jobs} job(s); wrote {args.out_dir / 'compare.json'}"
+        print(f"wall time {wall:.1f} s with {args.jobs} job(s), CPU {cpu:.1f} s in the simulations;"
+              f" wrote {args.out_dir / 'compare.json'}"
               + ("" if args.no_plot else f" and {args.out_dir / 'compare.png'}"))
     return 0
 
