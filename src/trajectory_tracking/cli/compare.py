@@ -103,7 +103,7 @@ def format_table(results: Sequence[Dict[str, Any]]) -> str:
     return "\n".join(out + notes + na)
 
 
-def plot_comparison(results: Sequence[Dict[str, Any]], path: Path) -> None:
+def plot_comparison(results: Sequence[Dict[str, Any]], path: Path, trials: int) -> None:
     """Bars of the RMS error per condition and controller, one panel per trajectory (PNG, headless)."""
     import matplotlib
 
@@ -126,7 +126,8 @@ def plot_comparison(results: Sequence[Dict[str, Any]], path: Path) -> None:
         ax.set_xticklabels(conds, fontsize=8)
         ax.set_yscale("log")
         ax.set_ylabel("RMS ‖z_r − z_b‖ [m]")
-        ax.set_title(f"{traj}: {rs[0]['rows'][0].get('trials', '')}")
+        ax.set_title(f"{traj}: RMS error per condition, {trials} seeded trials each (hatched: baselines;"
+                     " a missing bar: n/a)", fontsize=9)
         ax.grid(axis="y", alpha=0.3)
         ax.legend(fontsize=7, ncol=len(rs))
     fig.tight_layout()
@@ -188,7 +189,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         with open(args.out_dir / "compare.json", "w", encoding="utf-8") as fh:
             json.dump(out, fh, indent=1)
         if not args.no_plot:
-            plot_comparison(results, args.out_dir / "compare.png")
+            plot_comparison(results, args.out_dir / "compare.png", args.trials)
     except common.INPUT_ERRORS as exc:
         return common.report(exc)
     if not args.quiet:
