@@ -15,7 +15,9 @@ class Block:
             raise ImportError(f"pure core imported ROS module {name}")
 sys.meta_path.insert(0, Block())
 import trajectory_tracking as tt
-mods = [m.name for m in pkgutil.walk_packages(tt.__path__, "trajectory_tracking.") if ".nodes" not in m.name]
+# Only the modules in src/ (the package's path also extends to the devel space's generated msg/cfg).
+src_pkg = sys.argv[1] + "/trajectory_tracking"
+mods = [m.name for m in pkgutil.walk_packages([src_pkg], "trajectory_tracking.") if ".nodes" not in m.name]
 for m in mods:
     importlib.import_module(m)
 print(f"pure core: {len(mods)} modules import without ROS")
