@@ -49,6 +49,8 @@ OPTIONAL: Dict[str, str] = {
                        "Ubuntu: rosdep / ros-noetic-vrpn-client-ros",
     "turtlebot3_bringup": "runs on the robot (Ubuntu + ROS Noetic), not on this PC",
     "vrpn_client_node": "vrpn_client_ros' node (hardware.launch only)",
+    "rqt_reconfigure": "a Qt GUI not packaged for Debian 12 (Ubuntu: ros-noetic-rqt-reconfigure); "
+                       "dynparam, installed, does the same from the shell",
     "sudo": "only in docs for non-root users of other distributions",
     "rosdep": "the Ubuntu + Noetic route's tool (docs/INSTALL.md), not used by make setup",
     "catkin_make_isolated": "alternative build tool mentioned in docs",
