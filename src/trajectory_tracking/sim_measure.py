@@ -67,39 +67,45 @@ class DelayedHeading:
         self.h = h
         self.l = l
         self.source = source
-        self.rows = np.arange(T)
+        self.rows = np.nonzero(np.asarray(delays) > 0)[0]  # the trials with a delay: the others get θ
         self.T = T
         self.prev: Optional[FloatArray] = None
         self.prev_w: Optional[FloatArray] = None
 
     def estimate(self, s: int, hist: History, th: FloatArray) -> FloatArray:
-        """θ̂ at step ``s`` (3.6) from the buffers up to step ``s − 1``; ``th`` the true heading."""
-        T, h, l, rows_all, dly = self.T, self.h, self.l, self.rows, self.dly  # noqa: E741
-        dead = np.full(T, self.th0) if s == 0 else self.prev + h * self.prev_w  # type: ignore[operator]
+        """θ̂ at step ``s`` (3.6) from the buffers up to step ``s − 1``; ``th`` the true heading.
+
+        Computed for the delayed trials only (element by element, so the same numbers as over all
+        trials); the others get the true heading (no delay: θ_e = 0).
+        """
+        out = th.copy()
+        r = self.rows
+        if len(r) == 0:
+            return out
+        h, l, dly = self.h, self.l, self.dly[r]  # noqa: E741
+        dead = np.full(len(r), self.th0) if s == 0 else self.prev[r] + h * self.prev_w[r]  # type: ignore[index]
         j = s - 1 - dly  # the newest pair (p[j], p[j+1] = p[t - d]) gives θ[j]
         ok = j >= 0
         if ok.any():
             jj = np.where(ok, j, 0)
-            turn = self.wcum[s] - self.wcum[jj, rows_all]
+            turn = self.wcum[s, r] - self.wcum[jj, r]
             if self.source == "centroid_euler":
                 # a centroid Euler-integrated on its own from the same θ and executed (v, w),
                 # (2.1): its chord is h (v + n_v)(cos θ[j], sin θ[j]); atan2(Δy / v, Δx / v)
                 # gives θ[j], turned by π where the noise reversed the commanded v
-                vj = hist.v[jj, rows_all]
-                flip = (vj + hist.nv[jj, rows_all]) * vj < 0.0
-                est = np.where(np.abs(vj) > _TINY,
-                               hist.th[jj, rows_all] + np.where(flip, math.pi, 0.0) + turn, dead)
+                vj = hist.v[jj, r]
+                flip = (vj + hist.nv[jj, r]) * vj < 0.0
+                est = np.where(np.abs(vj) > _TINY, hist.th[jj, r] + np.where(flip, math.pi, 0.0) + turn, dead)
             elif self.source == "centroid":  # the thesis' atan2(Δy_c / v, Δx_c / v)
-                est = robust.estimate_heading(hist.zc[jj, rows_all], hist.zc[jj + 1, rows_all],
-                                              hist.v[jj, rows_all], turn, l=0.0, fallback=dead)
-            else:  # base-point chord, corrected by atan2(ℓ w, v)
-                est = robust.estimate_heading(hist.zb[jj, rows_all], hist.zb[jj + 1, rows_all],
-                                              hist.v[jj, rows_all], turn, w=hist.w[jj, rows_all], l=l,
+                est = robust.estimate_heading(hist.zc[jj, r], hist.zc[jj + 1, r], hist.v[jj, r], turn, l=0.0,
                                               fallback=dead)
-            thh: FloatArray = np.where(ok, est, dead)
+            else:  # base-point chord, corrected by atan2(ℓ w, v)
+                est = robust.estimate_heading(hist.zb[jj, r], hist.zb[jj + 1, r], hist.v[jj, r], turn,
+                                              w=hist.w[jj, r], l=l, fallback=dead)
+            out[r] = np.where(ok, est, dead)
         else:
-            thh = np.asarray(dead)
-        return np.where(dly == 0, th, thh)  # no delay: the true heading, θ_e = 0
+            out[r] = dead
+        return out
 
     def record(self, s: int, theta_hat: FloatArray, w: FloatArray) -> None:
         """The heading used at step ``s`` and the command ``w`` applied over it (after the clamp)."""
