@@ -101,8 +101,9 @@ class LinkNode:
     def publish(self, out: list) -> None:
         """Publish delivered samples, then the transmission count if zb samples were among them.
 
-        After shutdown has closed the publishers (a callback or timer still running then) the
-        samples are dropped quietly; a closed publisher before shutdown is an error.
+        Once shutdown has begun (rospy closes the publishers before ``is_shutdown()`` turns
+        true, so ``is_shutdown_requested()`` is the test) the samples of a callback, timer or the
+        delivery thread still running are dropped quietly; a closed publisher before is an error.
         """
         if not out:
             return
@@ -112,7 +113,7 @@ class LinkNode:
             if any(key == "zb" for key, _ in out):
                 self.count_pub.publish(UInt32(self.core.transmissions))
         except rospy.ROSException:
-            if not rospy.is_shutdown():
+            if not rospy.core.is_shutdown_requested():  # closed while shutting down: not an error
                 raise
 
     def _send_heartbeat(self, now: float) -> None:
@@ -146,7 +147,7 @@ class LinkNode:
         try:
             self.count_pub.publish(UInt32(self.core.transmissions))
         except rospy.ROSException:
-            if not rospy.is_shutdown():
+            if not rospy.core.is_shutdown_requested():  # closed while shutting down: not an error
                 raise
 
     def on_shutdown(self) -> None:
