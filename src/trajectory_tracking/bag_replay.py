@@ -13,7 +13,15 @@ it with that clock reading, so :func:`tick_times` takes, for each ``cmd_vel`` me
 of such a message published by the same tick (the latest stamp no later than the ``cmd_vel``'s
 bag time and within ``match_s`` before it), and falls back to the bag time otherwise. With the
 executor's ``reference_rate_hz`` above its ``rate_hz`` (the regression bags are recorded so)
-every running tick is stamped: the replay then uses the executor's own clock readings.
+every running tick is stamped: the replay then uses the executor's own clock readings. Bags
+recorded since ``executor/tick`` exists (one stamped message per tick, whatever
+``reference_rate_hz``) have every tick's reading: a plain ``sim.launch record:=true`` bag (30 Hz
+reference) then replays as exactly as the regression bags.
+
+Poses. The delivered ``zb`` poses, and the ``zc`` ones for ``two_points`` (the heading) and
+``orientation`` (the node subscribes them too: each ``zb`` waits for the ``zc`` of its frame and
+the pair is gated, :mod:`trajectory_tracking.pose_pairing`; without them the replay would use a
+``zb`` earlier than the executor did, or one it refused).
 
 Run control. The accepted ``executor/stop``, ``pause``, ``resume`` and ``start`` calls are
 recorded on ``executor/run_control`` (:func:`run_control_events`); the replay makes each call
@@ -164,13 +172,48 @@ def _pair_by_order(
     return out, stamped
 
 
+def _pair_latest(
+    cmd_t: np.ndarray, stamps: np.ndarray, max_lag_s: float, zero: Optional[np.ndarray] = None
+) -> Tuple[np.ndarray, np.ndarray]:
+    """Pair each ``cmd_vel`` with the ``executor/tick`` of the tick that sent it.
+
+    The recorder gets the two topics over separate connections, ``executor/tick`` (queue 100)
+    often tens of milliseconds late, and ``cmd_vel`` (queue 1: the latest command when the
+    connection falls behind, older ones dropped) in bursts after a stall of the recorder: so
+    the ``executor/tick`` *receive* times say nothing, only its stamps. A ``cmd_vel`` goes with
+    the latest tick stamped at or before its receipt (the command goes out right after its
+    clock reading); a burst (two ``cmd_vel`` with the same latest tick) takes the ticks before,
+    one each, from its end (one ``cmd_vel`` per tick), unless the later one is a zero (``zero``:
+    which ``cmd_vel`` are zero) that finds no tick left: one of the zeros the node publishes
+    outside its loop, left unstamped. A ``cmd_vel`` more than ``max_lag_s`` after its tick (e.g.
+    after the executor stopped publishing ticks) stays unstamped.
+    """
+    k = np.searchsorted(stamps, cmd_t, side="right") - 1
+    ok = (k >= 0) & (cmd_t - stamps[np.clip(k, 0, None)] <= max_lag_s)
+    for j in range(k.size - 2, -1, -1):
+        if ok[j] and ok[j + 1] and k[j] >= k[j + 1]:
+            if zero is not None and zero[j + 1]:
+                # a zero the node sent outside its loop (the end, a stop or pause call, shutdown:
+                # no tick message): unstamped, rather than pushing the ones before onto older ticks
+                ok[j + 1] = False
+                continue
+            k[j] = k[j + 1] - 1
+            ok[j] = bool(k[j] >= 0 and cmd_t[j] - stamps[k[j]] <= max_lag_s)
+    out = cmd_t.copy()
+    out[ok] = stamps[k[ok]]
+    return out, ok
+
+
 def tick_times(bag: BagData, max_lag_s: float = MAX_LAG_S) -> Tuple[np.ndarray, np.ndarray]:
     """The executor's clock reading of each recorded ``cmd_vel`` (see the module docstring).
 
-    The ``executor/reference`` messages are paired with the ``cmd_vel`` messages in publish
-    order (both go out once per running tick, cmd_vel first); ticks without a reference (before
-    the start, stale poses, pauses) take the stamp of the ``link/request`` of the same tick if
-    there is one within ``max_lag_s`` before, else their bag time.
+    A bag with ``executor/tick`` (one per tick, recorded since the topic exists): each
+    ``cmd_vel`` takes the stamp of its tick (:func:`_pair_latest`). Older bags, and a
+    ``cmd_vel`` no tick message explains: the ``executor/reference`` messages are paired with
+    the ``cmd_vel`` messages in publish order (both go out once per running tick, cmd_vel
+    first); ticks without a reference (before the start, stale poses, pauses) take the stamp of
+    the ``link/request`` of the same tick if there is one within ``max_lag_s`` before, else
+    their bag time.
 
     Returns:
         ``(times, stamped)``: shape (N,) each, N the number of ``cmd_vel`` messages.
@@ -178,9 +221,18 @@ def tick_times(bag: BagData, max_lag_s: float = MAX_LAG_S) -> Tuple[np.ndarray, 
     cmd = bag.require(bagio.CMD_VEL, "the recorded commands")
     t = cmd.t.copy()
     stamped = np.zeros(t.shape, dtype=bool)
+    tick = bag.get(bagio.TICK)
+    if tick is not None and tick.stamp is not None and tick.stamp.size:
+        # executor/tick (bags recorded since the topic): every tick's clock reading
+        t, stamped = _pair_latest(cmd.t, tick.stamp, max_lag_s, (cmd["v"] == 0.0) & (cmd["w"] == 0.0))
     ref = bag.get(bagio.REFERENCE)
-    if ref is not None and ref.stamp is not None:
-        t, stamped = _pair_by_order(cmd.t, ref.stamp, ref.t, max_lag_s)
+    if ref is not None and ref.stamp is not None and ref.stamp.size:
+        # the running ticks executor/reference was published on (every one at reference_rate_hz >
+        # rate_hz, as the regression bags are recorded): published right after their cmd_vel
+        t_ref, s_ref = _pair_by_order(cmd.t, ref.stamp, ref.t, max_lag_s)
+        fill = s_ref & ~stamped
+        t[fill] = t_ref[fill]
+        stamped |= fill
     req = bag.get(bagio.REQUEST)
     if req is not None and req.stamp is not None and not np.all(stamped):
         free = np.flatnonzero(~stamped)
@@ -195,6 +247,14 @@ def tick_times(bag: BagData, max_lag_s: float = MAX_LAG_S) -> Tuple[np.ndarray, 
                 t[j] = c
                 stamped[j] = True
                 taken.add(round(float(c), 9))
+    # stamps from different topics must keep the ticks' order: one that does not is dropped
+    idx = np.flatnonzero(stamped)
+    if idx.size > 1:
+        keep = np.concatenate(([True], np.diff(t[idx]) > 0))
+        while not np.all(keep):
+            stamped[idx[~keep]] = False
+            idx = np.flatnonzero(stamped)
+            keep = np.concatenate(([True], np.diff(t[idx]) > 0))
     # a tick without a stamp (a recorder hiccup dropped or delayed its reference; before the
     # start): its bag time minus the recorder's typical lag, kept between its neighbours
     if np.any(stamped) and not np.all(stamped):
@@ -262,6 +322,15 @@ def recorded_status(bag: BagData) -> List[Dict[str, Any]]:
     return bagio.status_dicts(bag)[1]
 
 
+def recorded_start(bag: BagData) -> Optional[float]:
+    """The recorded executor's first start (``t_start_ros`` of the first status that has one) [s]."""
+    for d in recorded_status(bag):
+        t = d.get("t_start_ros")
+        if t is not None and math.isfinite(float(t)):
+            return float(t)
+    return None
+
+
 def state_agreement(bag: BagData, res: ReplayResult) -> Dict[str, Any]:
     """How often the replay runs when the recorded executor said ``running``.
 
@@ -307,7 +376,7 @@ def replay(
             fields; others are ignored).
         trajectory: the trajectory of the run (name, path, or the object).
         pose_topic: the executor's ``zb`` input.
-        zc_topic: its ``zc`` input (``two_points`` heading only).
+        zc_topic: its ``zc`` input (``two_points``: the heading; ``orientation``: the pose pairing and gates).
         t_max: replay only the ticks up to this bag time [s].
         order_window_s: a pose recorded within this of a tick is *ambiguous*: both orders are
             tried (see the module docstring); 0 feeds every pose at its bag time.
@@ -332,8 +401,11 @@ def replay(
     zb_stamp = zb.stamp
     arrival = recorder_lag_corrector(cmd.t, ticks, stamped)
     poses: List[Tuple[float, int, int]] = [(float(t), 0, i) for i, t in enumerate(arrival(zb.t))]
-    zc = bag.get(zc_topic) if params.heading_source == "two_points" else None
+    # the node feeds zc for two_points (the heading) and orientation (the zb-zc gates, and each zb
+    # waits for its zc: pose_pairing), and subscribes it from the start (expect_zc)
+    zc = bag.get(zc_topic) if params.heading_source in ("two_points", "orientation") else None
     if zc is not None:
+        ex.pairing.expect_zc = True
         poses.extend((float(t), 1, i) for i, t in enumerate(arrival(zc.t)))
     poses.sort()
     n_ticks = len(ticks) if t_max is None else int(np.searchsorted(cmd.t, t_max, side="right"))
@@ -347,6 +419,18 @@ def replay(
         if ref is not None and ref.stamp is not None:
             hits = np.flatnonzero(np.abs(ticks[:n_ticks] - float(ref.stamp[0])) < 1e-9)
             start_tick = int(hits[0]) if hits.size else -1
+    # start_on receipt: the recorded executor started at the first tick after it accepted a pose,
+    # so it accepted none before the tick ahead of its recorded start; what the recorder got earlier
+    # never reached it (not subscribed yet) or was refused (its zc connection not up yet:
+    # zc_unpaired). Fed, those would start the replay a motion-capture period or more early.
+    t_begin = recorded_start(bag) if params.start_on == "receipt" else None
+    if t_begin is not None and not any(n == "start" and t_ev <= t_begin for t_ev, n in events or []):
+        tick_msgs = bag.get(bagio.TICK)
+        known = ticks[:n_ticks] if tick_msgs is None or tick_msgs.stamp is None else \
+            np.concatenate((ticks[:n_ticks], tick_msgs.stamp))
+        before = np.sort(known[known < t_begin - 1e-9])
+        if before.size:  # (started at its first recorded tick: on any pose it had before it)
+            poses = [ev for ev in poses if ev[0] >= float(before[-1]) - order_window_s]
     counts = {"fed": 0, "accepted": 0}
 
     def feed(target: Executor, ev: Tuple[float, int, int], now: float) -> None:

@@ -70,6 +70,8 @@ STATUS = "/executor/status"
 STATUS_JSON = "/executor/status_json"
 RUN_CONTROL = "/executor/run_control"
 """The executor's accepted stop/pause/resume/start calls (std_msgs/Header; ``run_control.EVENTS``)."""
+TICK = "/executor/tick"
+"""The executor's clock reading of every command (std_msgs/Header, published right after its ``cmd_vel``)."""
 TRANSMISSIONS = "/link/transmissions"
 REQUEST = "/link/request"
 
@@ -84,6 +86,7 @@ RECORDED_TOPICS = (
     STATUS,
     STATUS_JSON,
     RUN_CONTROL,
+    TICK,
     TRANSMISSIONS,
     REQUEST,
     ODOM,

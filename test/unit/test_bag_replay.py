@@ -141,3 +141,63 @@ def test_rerecord_metric_comparison_and_launch() -> None:
     text = _launch_text(CASES["intermittent"], Path("/tmp/x.bag"))
     assert '<arg name="mode" value="intermittent"/>' in text and "start_on: service" in text
     assert all(t in text for t in TOPICS) and "--lz4" not in text
+
+
+def _receipt_run(tmp_path: Path, with_status: bool, zc_late_s: float = 0.35) -> Any:
+    """A ``start_on: receipt`` run whose ``zc`` connection comes up ``zc_late_s`` after the ``zb`` one.
+
+    The executor (``orientation`` heading, ``expect_zc`` as the node sets it) holds each early
+    ``zb`` for its ``zc``, then refuses it unpaired (``zc_unpaired``), and starts only at the first
+    tick after a pair agreed; the recorder got every pose. Written as the graph records it:
+    ``cmd_vel`` and ``executor/tick`` per tick, the delivered poses, the status (``t_start_ros``).
+    """
+    from test_executor import Sim, circle, make, start_pose  # test/unit/test_executor.py
+
+    traj = circle(duration=5.0)
+    ex = make(traj=traj)
+    ex.pairing.expect_zc = True
+    delay, rate, lag = 0.013, 119.3, 2e-4
+    sim = Sim(ex, start_pose(traj), delay=delay, rate=rate)
+    t_up = sim.t + zc_late_s
+    zb_rec, zc_rec = [], []
+    on_pose, on_zc = ex.on_pose, ex.on_zc_pose
+
+    def rec_pose(stamp: float, now: float, zb: Any, theta: Any = None, *a: Any, **kw: Any) -> bool:
+        zb_rec.append((stamp, zb, theta))
+        return on_pose(stamp, now, zb, theta, *a, **kw)
+
+    def rec_zc(stamp: float, now: float, zc: Any, *a: Any, **kw: Any) -> bool:
+        zc_rec.append((stamp, zc))
+        return on_zc(stamp, now, zc, *a, **kw) if now >= t_up else True  # not connected yet
+
+    ex.on_pose, ex.on_zc_pose = rec_pose, rec_zc  # type: ignore[method-assign]
+    sim.run(4.0)
+    status = ex.status(sim.t)
+    assert status["rejected_zc_unpaired"] >= 2 and status["t_start_ros"] > t_up, status
+    path = tmp_path / f"receipt_{with_status}.bag"
+    with bagio.BagWriter(path) as w:
+        for stamp, zb, theta in zb_rec:
+            w.write_pose(bagio.DELIVERED_ZB, stamp + delay, zb[0], zb[1], yaw=theta, stamp=stamp)
+        for stamp, zc in zc_rec:
+            w.write_pose(bagio.DELIVERED_ZC, stamp + delay + 1e-5, zc[0], zc[1], stamp=stamp)
+        for t, c in sim.cmds:
+            w.write_twist(bagio.CMD_VEL, t + lag, c.v, c.w)
+            w.write_header(bagio.TICK, t + lag + 1e-6, stamp=t)
+        if with_status:
+            w.write_status(sim.t, status, stamp=sim.t)
+    return bagio.read_bag(path), traj
+
+
+@pytest.mark.parametrize("dv_max,dw_max,dv_p50_without", [(1e-6, 1e-5, 1e-3)])
+def test_receipt_start_replays_when_the_zc_connection_came_late(
+        tmp_path: Path, dv_max: float, dw_max: float, dv_p50_without: float) -> None:
+    """The recorded start (``t_start_ros``) keeps the replay from starting on poses the executor refused."""
+    bag, traj = _receipt_run(tmp_path, with_status=True)
+    res = replay(bag, {"mode": "closed_loop"}, traj)
+    assert res.summary()["stamped_ticks"] == len(res.t)
+    assert res.dv.max() < dv_max and res.dw.max() < dw_max, (res.dv.max(), res.dw.max())
+    # without the recorded start the replay starts on the first recorded zb, a mocap period or more
+    # early: the reference runs that far ahead on every tick (|dv| ~ k v_r 0.1 s = 7e-3 m/s)
+    bag2, _ = _receipt_run(tmp_path, with_status=False)
+    res2 = replay(bag2, {"mode": "closed_loop"}, traj)
+    assert float(np.median(res2.dv)) > dv_p50_without, res2.summary()
