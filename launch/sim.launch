@@ -94,8 +94,15 @@
     <rosparam subst_value="true">$(arg link_extra)</rosparam>
   </node>
 
+  <!-- record:=true: the executor starts once the recorder has subscribed cmd_vel (at most 30 s
+       later), so that the bag holds the run from its start (a receipt start on a pose the bag
+       lacks cannot be replayed: docs/README_bags.md); bash gets $0 = the label, then the node -->
+  <arg if="$(arg record)" name="_executor_prefix"
+       value="bash -c 'let end=SECONDS+30; while [ $SECONDS -lt $end ]; do rostopic info /cmd_vel 2&gt;/dev/null | sed -n &quot;/Subscribers:/,\$p&quot; | grep -q /record_ &amp;&amp; break; sleep 0.2; done; exec &quot;$@&quot;' wait_for_recorder"/>
+  <arg unless="$(arg record)" name="_executor_prefix" value=""/>
+
   <node if="$(arg executor)" pkg="trajectory_tracking" type="executor" name="executor"
-        required="$(arg executor_required)" output="screen">
+        required="$(arg executor_required)" output="screen" launch-prefix="$(arg _executor_prefix)">
     <rosparam command="load" file="$(find trajectory_tracking)/config/burger.yaml"/>
     <rosparam command="load" file="$(find trajectory_tracking)/config/executor.yaml"/>
     <!-- the executor's assumptions follow the simulated channel and robot: worst pose age

@@ -43,7 +43,7 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
 
 import numpy as np
@@ -96,6 +96,8 @@ class ReplayResult:
         ambiguous: ticks with a pose recorded within the order window.
         reordered: of those, ticks where the pose had to go on the other side of the tick
             than its bag time says.
+        notes: why the replay cannot match the recording, when the bag says so (e.g. the
+            recorded run started before the bag's first tick: the start is not in the bag).
     """
 
     t: np.ndarray
@@ -109,6 +111,7 @@ class ReplayResult:
     poses_accepted: int
     ambiguous: int = 0
     reordered: int = 0
+    notes: List[str] = field(default_factory=list)
 
     @property
     def dv(self) -> np.ndarray:
@@ -130,6 +133,7 @@ class ReplayResult:
             "running_ticks": sum(1 for s in self.states if s == "running"),
             "ambiguous_ticks": self.ambiguous,
             "reordered_ticks": self.reordered,
+            "notes": list(self.notes),
         }
         for name, d in (("dv", self.dv), ("dw", self.dw)):
             out[f"{name}_max"] = float(np.max(d)) if d.size else 0.0
@@ -266,7 +270,31 @@ def tick_times(bag: BagData, max_lag_s: float = MAX_LAG_S) -> Tuple[np.ndarray, 
         lo = np.where(pos > 0, t[idx[np.clip(pos - 1, 0, None)]], -np.inf)
         hi = np.where(pos < idx.size, t[idx[np.clip(pos, None, idx.size - 1)]], np.inf)
         t[free] = np.clip(guess, lo + 1e-6, hi - 1e-6)
-    return t, stamped
+    return _fill_on_grid(t, stamped), stamped
+
+
+def _fill_on_grid(t: np.ndarray, stamped: np.ndarray) -> np.ndarray:
+    """Unstamped ticks between two stamped ones that lie a whole number of periods apart: on that grid.
+
+    The executor ticks on a fixed grid (the monotonic loop's phase lock moves it by at most
+    150 µs a period), so ``n - 1`` ticks between two stamped ones ``n`` periods apart fall at
+    the ``n - 1`` even steps between them, far closer than the recorder's receive times say.
+    Elsewhere (a stall and its catch-up) the guesses stay as they are; a tick pulled in by a
+    pose (``pull_in_us``) is off the grid by up to a few milliseconds.
+    """
+    idx = np.flatnonzero(stamped)
+    if idx.size < 2:
+        return t
+    adjacent = np.diff(idx) == 1
+    if not np.any(adjacent):
+        return t
+    period = float(np.median(np.diff(t[idx])[adjacent]))
+    out = t.copy()
+    for a, b in zip(idx[:-1], idx[1:]):
+        n = int(b - a)
+        if n > 1 and period > 0 and abs((t[b] - t[a]) / period - n) < 0.5:
+            out[a + 1 : b] = t[a] + (t[b] - t[a]) * np.arange(1, n) / n
+    return out
 
 
 def recorder_lag_corrector(cmd_t: np.ndarray, ticks: np.ndarray, stamped: np.ndarray) -> Any:
@@ -430,7 +458,23 @@ def replay(
             np.concatenate((ticks[:n_ticks], tick_msgs.stamp))
         before = np.sort(known[known < t_begin - 1e-9])
         if before.size:  # (started at its first recorded tick: on any pose it had before it)
-            poses = [ev for ev in poses if ev[0] >= float(before[-1]) - order_window_s]
+            # a zb held for its zc (pose_pairing) is accepted up to zc_pair_wait_s after its arrival
+            t_gate = float(before[-1]) - order_window_s - (params.zc_pair_wait_s if zc is not None else 0.0)
+            poses = [ev for ev in poses if ev[0] >= t_gate]
+    if t_begin is not None and n_ticks:
+        # the start tick's clock reading is the recorded start (its tick message may be missing:
+        # the recorder's executor/tick connection can come up after its cmd_vel one)
+        j = int(np.argmin(np.abs(ticks[:n_ticks] - t_begin)))
+        if not stamped[j] and abs(float(ticks[j]) - t_begin) < 0.5 / params.rate_hz \
+                and (j == 0 or ticks[j - 1] < t_begin) and (j + 1 >= len(ticks) or ticks[j + 1] > t_begin):
+            ticks, stamped = ticks.copy(), stamped.copy()
+            ticks[j], stamped[j] = t_begin, True
+            ticks = _fill_on_grid(ticks, stamped)
+    notes = []
+    if t_begin is not None and n_ticks and t_begin < float(ticks[0]) - 0.5 / params.rate_hz:
+        notes.append(f"the recorded run started {float(ticks[0]) - t_begin:.3f} s before the bag's first "
+                     "command (the recorder subscribed late): its start, and so its reference time, "
+                     "cannot be replayed")
     counts = {"fed": 0, "accepted": 0}
 
     def feed(target: Executor, ev: Tuple[float, int, int], now: float) -> None:
@@ -516,4 +560,5 @@ def replay(
         poses_accepted=counts["accepted"],
         ambiguous=ambiguous,
         reordered=flipped,
+        notes=notes,
     )
