@@ -454,8 +454,9 @@ def replay(
     t_begin = recorded_start(bag) if params.start_on == "receipt" else None
     if t_begin is not None and not any(n == "start" and t_ev <= t_begin for t_ev, n in events or []):
         tick_msgs = bag.get(bagio.TICK)
-        known = ticks[:n_ticks] if tick_msgs is None or tick_msgs.stamp is None else \
-            np.concatenate((ticks[:n_ticks], tick_msgs.stamp))
+        known = ticks[:n_ticks][stamped[:n_ticks]]  # the executor's own readings, not the guesses
+        if tick_msgs is not None and tick_msgs.stamp is not None:
+            known = np.concatenate((known, tick_msgs.stamp))
         before = np.sort(known[known < t_begin - 1e-9])
         if before.size:  # (started at its first recorded tick: on any pose it had before it)
             # a zb held for its zc (pose_pairing) is accepted up to zc_pair_wait_s after its arrival
@@ -471,10 +472,17 @@ def replay(
             ticks[j], stamped[j] = t_begin, True
             ticks = _fill_on_grid(ticks, stamped)
     notes = []
+    unrecorded: List[float] = []  # ticks of the recorded run before the bag's first cmd_vel
     if t_begin is not None and n_ticks and t_begin < float(ticks[0]) - 0.5 / params.rate_hz:
+        # the run started before the recorder got its first command: the replay starts at the
+        # recorded start too (else its reference runs behind by the difference on every tick), and
+        # ticks at the tick messages before the first command (their commands are not in the bag)
+        tick_msgs = bag.get(bagio.TICK)
+        stamps = np.zeros(0) if tick_msgs is None or tick_msgs.stamp is None else tick_msgs.stamp
+        unrecorded = sorted({t_begin, *(float(x) for x in stamps if t_begin < x < float(ticks[0]) - 1e-9)})
         notes.append(f"the recorded run started {float(ticks[0]) - t_begin:.3f} s before the bag's first "
-                     "command (the recorder subscribed late): its start, and so its reference time, "
-                     "cannot be replayed")
+                     f"command (the recorder subscribed late): replayed from its recorded start, "
+                     f"{len(unrecorded)} tick(s) without a recorded command")
     counts = {"fed": 0, "accepted": 0}
 
     def feed(target: Executor, ev: Tuple[float, int, int], now: float) -> None:
@@ -493,6 +501,12 @@ def replay(
     p = 0
     ambiguous = flipped = 0
     last_t = -math.inf
+    for t in unrecorded:  # (as below, without a recorded command: the poses in their bag order)
+        while p < len(poses) and poses[p][0] <= t:
+            feed(ex, poses[p], max(poses[p][0], last_t))
+            p += 1
+        ex.command(t)
+        last_t = t
     for i in range(n_ticks):
         t = float(ticks[i])
         while True:

@@ -8,9 +8,10 @@ commands must match the recorded ``cmd_vel`` within the tolerances of the commit
 (:data:`trajectory_tracking.bag_replay.TOLERANCES`, as ``test_bag_replay.py``).
 
 What this guards: whatever the executor starts to depend on must be in the bag or in the
-parameters, and the replay must use it; and the bag must hold the run's start. Missed before
-(a fresh ``sim.launch`` bag did not replay; docs/README_bags.md): the executor started before
-the recorder had subscribed (sim.launch record:=true now waits for it), the tick times of a run
+parameters, and the replay must use it. Missed before (a fresh ``sim.launch`` bag did not
+replay; docs/README_bags.md): the executor started before the recorder got its first command
+(the replay now starts at the status' ``t_start_ros``; sim.launch record:=true waits for the
+recorder's subscription), the tick times of a run
 at the default ``reference_rate_hz`` (only executor/tick has them all), and, with
 ``heading_source: orientation``, the ``zc`` stream (each ``zb`` waits for its ``zc``,
 pose_pairing; the first ones are refused until a pair agreed).
@@ -46,8 +47,9 @@ CASES = {
     "intermittent": ["mode:=intermittent"],
 }
 DEFAULT_CASES = "closed_loop_orientation,closed_loop_two_points"
-"""intermittent is not run by default: a fresh 15 s intermittent bag replayed with median |Δv|
-2.4e-2 m/s once (a 6 s and a 45 s one within tolerance); not understood yet."""
+"""intermittent is not run by default: its medians hold (0), but a trigger the replay takes one
+tick off the recorded one breaks max |Δv| (0.05 m/s, one tick) and p99 (4.4e-4 m/s) on some
+runs; not understood yet (``TT_FRESH_REPLAY_CASES=intermittent`` runs it)."""
 SELECTED = [c.strip() for c in os.environ.get("TT_FRESH_REPLAY_CASES", DEFAULT_CASES).split(",") if c.strip()]
 
 ATTEMPTS = int(os.environ.get("TT_FRESH_REPLAY_ATTEMPTS", "2"))
@@ -69,6 +71,7 @@ def _free_port():
 
 
 def _record(tmp: Path, args):
+    tmp.mkdir(parents=True, exist_ok=True)
     ros_home = tmp / "home"
     traj = tmp / "line.csv"
     n = int(TRAJECTORY_S / 0.02)
@@ -113,7 +116,7 @@ def test_a_fresh_recording_replays_to_its_own_commands(case, tmp_path):
         assert s["dv_p50"] <= tol["dv_p50"] and s["dw_p50"] <= tol["dw_p50"], s
         if all(s[k] <= v for k, v in tol.items()):
             break
-    assert not s["notes"], s["notes"]  # the bag holds the run's start (sim.launch waits for the recorder)
+    print(f"MEASURED fresh replay {case}: notes {s['notes']}")  # e.g. the run started before the bag
     # every tick's time from executor/tick, but the zeros the node sends outside its loop (the end)
     assert s["stamped_ticks"] >= s["ticks"] - MAX_UNSTAMPED, f"tick times: {s}"
     assert s["running_ticks"] >= MIN_RUNNING_FRACTION * s["ticks"], s
