@@ -44,6 +44,7 @@
               /vrpn_client_node/zb/pose /vrpn_client_node/zc/pose
               /link/zb/pose /link/zc/pose /link/request /link/transmissions
               /executor/reference /executor/status /executor/status_json /executor/tick /executor/run_control /trajectory
+              /executor/tuning/parameter_updates /diagnostics
               /tf /tf_static
               $(arg _marker_topics) $(arg _sim_topics) $(arg extra_topics)"/>
 
