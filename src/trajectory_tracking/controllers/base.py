@@ -14,7 +14,10 @@ A controller is one module of this package with one :class:`Controller` subclass
 
 The simulator (:func:`trajectory_tracking.simulation.simulate`) knows no controller by name: it
 builds the estimate the controller's :class:`Measures` ask for, calls the step, clamps, integrates,
-and asks the controller for its guarantee.
+and asks the controller for its guarantee. The executor
+(:class:`trajectory_tracking.executor_control.LiveStep`) calls the same step on its one robot
+(``T = 1``), with its age-compensated estimate and, for a ``"model"`` heading, its own model's
+heading (:attr:`Estimate.model_theta`).
 """
 
 from __future__ import annotations
@@ -205,6 +208,10 @@ class Estimate:
         theta: the heading of the controller's heading source [rad] (for ``"model"`` controllers
             the measured heading, to be used at their triggers only).
         received: ``(T,)`` bool, a fresh pose arrived at this step (None: every trial got one).
+        model_theta: the heading of the engine's own noiseless model (4.1), when the engine keeps
+            one (the executor: its prediction from the commands it sent, exact arcs of (2.1));
+            a ``"model"`` controller then uses it instead of integrating its own. None (the
+            simulator): the controller integrates its model in :meth:`ControllerRun.advance`.
     """
 
     xb: FloatArray
@@ -213,6 +220,7 @@ class Estimate:
     ey: FloatArray
     theta: FloatArray
     received: Optional[FloatArray] = None
+    model_theta: Optional[FloatArray] = None
 
 
 @dataclass
@@ -277,7 +285,7 @@ class ControllerRun:
 
 
 class Controller:
-    """A control law as the simulator (and, later, the executor) uses it. Subclass per module.
+    """A control law as the simulator and the executor use it. Subclass per module.
 
     Attributes:
         name: the registry's name.
@@ -342,6 +350,20 @@ class Controller:
     def start(self, setup: RunSetup) -> ControllerRun:
         """A fresh run over ``setup.T`` trials."""
         raise NotImplementedError
+
+    def triggered_command(self, theta_hat: Any, l: float, zr_dot: Any, u: Any) -> Tuple[Any, Any]:  # noqa: E741
+        """A triggered controller's command between its triggers (``measures.triggers``).
+
+        The simulator's step applies it on its grid of triggers; the executor, whose triggers are
+        requested measurements in continuous time, plans ``u`` with the same policy and calls it.
+
+        Args:
+            theta_hat: the model's heading θ̂ [rad] (4.1).
+            l: base-point offset ℓ [m].
+            zr_dot: ``ż_r`` [m/s], ``(2,)``.
+            u: the input planned at the last trigger [m/s], ``(2,)`` (4.7).
+        """
+        raise NotImplementedError(f"{self.name} is not a triggered controller")
 
     def guarantee(self, setup: RunSetup, rec: Record, run: ControllerRun) -> Guarantee:
         """The error and velocity bounds of the run (default: none, with the reason)."""

@@ -14,7 +14,7 @@ pose is dropped is retried at the next step.
 from __future__ import annotations
 
 import math
-from typing import Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -32,12 +32,24 @@ from trajectory_tracking.controllers.base import (
 )
 from trajectory_tracking.errors import ParameterError, require
 
-__all__ = ["PLAN_KEYS", "Intermittent"]
+__all__ = ["PLAN_KEYS", "Intermittent", "triggered_command"]
 
 FloatArray = np.ndarray
 
 PLAN_KEYS = ("trial", "step", "t_k", "e_k", "p_k", "t_f", "b1", "b2", "t_next", "case", "guaranteed")
 """The keys of ``SimResult.plans``."""
+
+
+def triggered_command(theta_hat: Any, l: float, zr_dot: Any, u: Any) -> Tuple[Any, Any]:  # noqa: E741
+    """(4.6), (4.8), corrected: ``[v, w]ᵀ = J(θ̂)⁻¹ (ż_r + u)``, ``u`` inside ``J(θ̂)⁻¹``, vectorized.
+
+    Args:
+        theta_hat: the model's heading θ̂ [rad] (4.1).
+        l: base-point offset ℓ [m].
+        zr_dot: ``ż_r`` [m/s], ``(2,)``.
+        u: the input (4.7) in force [m/s], ``(2,)`` of arrays or floats.
+    """
+    return model.jacobian_inv_apply(theta_hat, l, zr_dot[0] + u[0], zr_dot[1] + u[1])
 
 
 class _Run(ControllerRun):
@@ -94,9 +106,7 @@ class _Run(ControllerRun):
         self.theta_hat = self.mth
         # u on [t_k, t_f] and 0 after (4.7); the step straddling t_f is weighted by its share
         frac = np.clip((self.t_f - r.t[s]) / h, 0.0, 1.0)
-        # (4.6), (4.8), corrected: u inside J(θ̂)⁻¹
-        return model.jacobian_inv_apply(self.mth, l, ref.zr_dot[0] + frac * self.ux,
-                                        ref.zr_dot[1] + frac * self.uy)
+        return triggered_command(self.mth, l, ref.zr_dot, (frac * self.ux, frac * self.uy))
 
     def advance(self, v: FloatArray, w: FloatArray) -> None:
         self.mth = self.mth + self.setup.h * w  # (4.1): θ̂' = w, w held over the step
@@ -132,6 +142,10 @@ class Intermittent(Controller):
                     "the intermittent policy needs n̄_v > 0 or n̄_w > 0 (η₁ > 0 in (4.16))")
         require(not setup.noise_given, "noise_sequences",
                 "the intermittent policy needs a priori noise bounds: give a NoiseModel")
+
+    def triggered_command(self, theta_hat: Any, l: float, zr_dot: Any, u: Any) -> Tuple[Any, Any]:  # noqa: E741
+        """(4.6) between triggers (:func:`triggered_command`)."""
+        return triggered_command(theta_hat, l, zr_dot, u)
 
     def start(self, setup: RunSetup) -> ControllerRun:
         """A run; its first trigger is at ``t = 0``."""

@@ -31,9 +31,10 @@ class _Run(ControllerRun):
         self.mth = np.full(setup.T, setup.th0)  # the heading θ̂ of the noiseless model (4.1)
 
     def step(self, ref: RefSample, est: Estimate) -> Tuple[FloatArray, FloatArray]:
-        self.theta_hat = self.mth
+        th = self.mth if est.model_theta is None else est.model_theta  # the engine's model, if it keeps one
+        self.theta_hat = th
         # J(θ̂)⁻¹ ż_r (2.6), θ̂ from the noiseless model
-        return model.jacobian_inv_apply(self.mth, self.l, ref.zr_dot[0], ref.zr_dot[1])
+        return model.jacobian_inv_apply(th, self.l, ref.zr_dot[0], ref.zr_dot[1])
 
     def advance(self, v: FloatArray, w: FloatArray) -> None:
         self.mth = self.mth + self.h * w  # (4.1): θ̂' = w, w held over the step

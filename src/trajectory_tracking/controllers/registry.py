@@ -19,7 +19,7 @@ from trajectory_tracking.controllers.pure_pursuit import PurePursuit
 from trajectory_tracking.controllers.robust import Robust
 from trajectory_tracking.errors import require
 
-__all__ = ["NAMES", "THESIS", "get", "names"]
+__all__ = ["MODES", "NAMES", "THESIS", "controller_of_mode", "get", "mode_of", "names"]
 
 _REGISTRY: Dict[str, Controller] = {
     c.name: c
@@ -50,3 +50,27 @@ def get(name: str) -> Controller:
     """The controller registered as ``name`` (ParameterError naming the choices otherwise)."""
     require(name in _REGISTRY, "--controller", f"must be one of {', '.join(NAMES)}, got {name!r}")
     return _REGISTRY[name]
+
+
+MODES: Tuple[str, ...] = ("open_loop", "closed_loop", "intermittent")
+"""The executor's modes (its external vocabulary until the launch files take ``controller:=NAME``):
+what the executor does around a controller, from its :class:`~.base.Measures` (:func:`mode_of`)."""
+
+_OF_MODE: Dict[str, str] = {"open_loop": "open_loop", "closed_loop": "robust", "intermittent": "intermittent"}
+
+
+def controller_of_mode(mode: str) -> str:
+    """The controller a mode runs when no ``controller`` is given (``closed_loop``: ``robust``, (3.2))."""
+    require(mode in _OF_MODE, "mode", f"must be one of {', '.join(MODES)}, got {mode!r}")
+    return _OF_MODE[mode]
+
+
+def mode_of(ctl: Controller) -> str:
+    """The executor mode a controller runs in, from what it measures.
+
+    Triggers: ``intermittent`` (poses on request); no position: ``open_loop`` (no poses); else
+    ``closed_loop`` (a pose stream).
+    """
+    if ctl.measures.triggers:
+        return "intermittent"
+    return "closed_loop" if ctl.measures.position else "open_loop"

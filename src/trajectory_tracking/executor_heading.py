@@ -1,0 +1,452 @@
+"""The executor's heading sources and pose intake: poses in, the state the controller is given.
+
+Heading sources (``heading_source``): ``orientation`` (yaw of the ``zb`` body's quaternion),
+``two_points`` (``θ = atan2(y_b − y_c, x_b − x_c)`` from the ``zb`` and ``zc`` bodies with the
+same stamp, Chapter 4 footnote), ``estimate`` ((3.6) from delayed positions only: the direction
+of travel between two consecutive base-point samples, corrected for the base-point offset by
+the commands sent meanwhile (``angle(ż_b) = θ + atan2(ℓ w, v)`` from (2.3)), then propagated
+to now by ``∫ w`` of the commands, which is the ``∫_{t−δ}^{t} w ds`` term of (3.6)).
+
+Age compensation: a pose is the state at its ``header.stamp``, older than *now* by the
+motion-capture and link delays. The executor keeps a short history of the commands it sent,
+``(t_i, v_i, w_i)`` (command ``i`` in force on ``[t_i, t_{i+1})``), and integrates the unicycle
+(2.1) exactly (arcs of constant ``v, w``) from the pose's stamp to now
+(:func:`propagate_unicycle`), so the controller uses the base point predicted for now.
+
+:class:`PoseIntake` is the part of :class:`trajectory_tracking.executor.Executor` that takes the
+poses (validation, the gates, zb/zc pairing, the heading source) and keeps the prediction. No
+ROS import in this module.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass, fields
+from typing import Optional, Sequence, Tuple, Union
+
+from trajectory_tracking.clock_coherence import waiting_reason
+from trajectory_tracking.executor_state import ExecutorState
+from trajectory_tracking.model import wrap_angle
+from trajectory_tracking.pose_pairing import HeldPose
+from trajectory_tracking.robust import estimate_heading
+
+__all__ = [
+    "FUTURE_TOLERANCE_S",
+    "HEADING_SOURCES",
+    "STAMP_TOLERANCE_S",
+    "Heading",
+    "PoseIntake",
+    "mean_command",
+    "propagate_unicycle",
+    "yaw_from_quaternion",
+]
+
+HEADING_SOURCES = ("orientation", "two_points", "estimate")
+"""Values of the ``heading_source`` parameter."""
+
+STAMP_TOLERANCE_S = 1e-3
+"""Two stamps closer than this are the same motion-capture frame (zb and zc pairing) [s]."""
+
+FUTURE_TOLERANCE_S = 0.2
+"""A pose stamped later than now by more than this is rejected (clock mismatch) [s]."""
+
+Heading = Union[float, Sequence[float], None]
+"""A heading: ``θ`` [rad], a quaternion ``(x, y, z, w)``, or ``None``."""
+
+"""A heading: ``θ`` [rad], a quaternion ``(x, y, z, w)``, or ``None``."""
+
+
+
+def yaw_from_quaternion(q: Sequence[float]) -> float:
+    """Yaw ``θ`` [rad] of a quaternion ``(x, y, z, w)`` (rotation about the world z axis).
+
+    Args:
+        q: quaternion ``(x, y, z, w)``, need not be normalised.
+
+    Returns:
+        The yaw in ``[-π, π]``.
+
+    Raises:
+        ValueError: non-finite components or a zero quaternion.
+    """
+    x, y, z, w = (float(c) for c in q)
+    n = x * x + y * y + z * z + w * w
+    if not (math.isfinite(n) and n > 1e-12):
+        raise ValueError(f"invalid quaternion {tuple(q)!r}")
+    return math.atan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z)
+
+
+def _arc(x: float, y: float, th: float, v: float, w: float, dt: float) -> Tuple[float, float, float]:
+    """Exact solution of the unicycle (2.1) for constant ``v, w`` over ``dt`` from ``(x, y, θ)``."""
+    if dt <= 0.0:
+        return x, y, th
+    dth = w * dt
+    if abs(dth) < 1e-9:
+        # second-order expansion of the arc (exact to rounding for straight lines)
+        thm = th + 0.5 * dth
+        return x + v * dt * math.cos(thm), y + v * dt * math.sin(thm), th + dth
+    r = v / w
+    th1 = th + dth
+    return x + r * (math.sin(th1) - math.sin(th)), y - r * (math.cos(th1) - math.cos(th)), th1
+
+
+def propagate_unicycle(
+    state: Tuple[float, float, float],
+    t0: float,
+    t1: float,
+    history: Sequence[Tuple[float, float, float]],
+) -> Tuple[float, float, float]:
+    """Integrate the unicycle (2.1) exactly from ``t0`` to ``t1`` under a command history.
+
+    Command ``i`` of ``history`` (sorted by time) is in force on ``[t_i, t_{i+1})``, the last one
+    until ``t1``; before the first command the robot is taken at rest. This is the executor's
+    age compensation: a pose measured at ``t0`` (its stamp) is predicted at ``t1`` (now) with
+    the commands sent meanwhile.
+
+    Args:
+        state: centroid ``(x, y, θ)`` at ``t0`` [m, m, rad].
+        t0: start time [s].
+        t1: end time [s]; nothing is done when ``t1 <= t0``.
+        history: ``(t_i, v_i, w_i)`` [s, m/s, rad/s], sorted by ``t_i``.
+
+    Returns:
+        The centroid ``(x, y, θ)`` at ``t1`` (``θ`` not wrapped).
+    """
+    x, y, th = state
+    if t1 <= t0:
+        return x, y, th
+    times = [h[0] for h in history]
+    i = bisect.bisect_right(times, t0) - 1  # command in force at t0 (-1: none, at rest)
+    t = t0
+    while t < t1:
+        t_next = times[i + 1] if i + 1 < len(times) else t1
+        t_next = min(t_next, t1)
+        if i >= 0:
+            _, v, w = history[i]
+            x, y, th = _arc(x, y, th, v, w, t_next - t)
+        t = t_next
+        i += 1
+    return x, y, th
+
+
+@dataclass
+class Pose:
+    """An accepted pose: stamp and arrival [s], base point [m], heading [rad] when known, zc [m]."""
+
+    stamp: float
+    arrival: float
+    zb: Tuple[float, float]
+    theta: Optional[float]  # heading at the stamp, when the source gives it
+    zc: Optional[Tuple[float, float]] = None
+
+
+def mean_command(history: Sequence[Tuple[float, float, float]], t0: float, t1: float) -> Tuple[float, float]:
+    """Time-average of the commanded ``(v, w)`` over ``[t0, t1]`` (0 before the first command)."""
+    if t1 <= t0:
+        return 0.0, 0.0
+    times = [h[0] for h in history]
+    i = bisect.bisect_right(times, t0) - 1
+    t = t0
+    sv = sw = 0.0
+    while t < t1:
+        t_next = min(times[i + 1] if i + 1 < len(times) else t1, t1)
+        if i >= 0:
+            sv += history[i][1] * (t_next - t)
+            sw += history[i][2] * (t_next - t)
+        t = t_next
+        i += 1
+    return sv / (t1 - t0), sw / (t1 - t0)
+
+
+
+
+class PoseIntake(ExecutorState):
+    """The pose intake of :class:`~trajectory_tracking.executor.Executor` (a mixin of its state)."""
+
+    def override_last_command(self, t: float, v: float, w: float) -> bool:
+        """Replace the command the executor remembers having sent at ``t`` by ``(v, w)``.
+
+        The command history (``(t_i, v_i, w_i)``, the input of the age compensation (2.1) and of
+        the ``estimate`` heading) normally holds what :meth:`command` returned. When what was
+        actually sent differs, e.g. a bag replay that must continue from the *recorded* command
+        of each tick (:mod:`trajectory_tracking.bag_replay`), this makes the history hold it, so
+        the later predictions integrate the recorded past. Only the latest entry can be
+        replaced: call it right after :meth:`command` for the same ``t``. The value is used as
+        given (no clamp: it is what went out), it must be finite.
+
+        Args:
+            t: the time of the last :meth:`command` [s].
+            v: linear velocity sent at ``t`` [m/s].
+            w: angular velocity sent at ``t`` [rad/s].
+
+        Returns:
+            Whether the entry was replaced; ``False`` (nothing changed) when the latest command
+            in the history is not at ``t`` or ``v``/``w`` is not finite.
+        """
+        if not (math.isfinite(v) and math.isfinite(w)):
+            return False
+        h = self._history
+        if not h or h[-1][0] != t:
+            return False
+        h[-1] = (t, float(v), float(w))
+        return True
+
+    # ------------------------------------------------------------------ inputs
+    def on_beat(self, name: str, now_s: float, seq: Optional[int] = None) -> None:
+        """A ``heartbeat`` (link) or ``odom`` (robot) message received at ``now_s`` [s] (liveness)."""
+        line = self.liveness.beat(name, now_s, seq)
+        if line is not None:
+            self.log.append(line)
+
+    def on_pose(
+        self,
+        stamp_s: float,
+        now_s: float,
+        zb_xy: Sequence[float],
+        quat_or_theta: Heading = None,
+        zc_xy: Optional[Sequence[float]] = None,
+        frame_id: Optional[str] = None,
+    ) -> bool:
+        """A pose of the ``zb`` body arrives (the callback of ``link/zb/pose``).
+
+        Args:
+            stamp_s: the pose's ``header.stamp`` [s].
+            now_s: the clock at arrival [s].
+            zb_xy: measured base point ``(x, y)`` [m].
+            quat_or_theta: heading: ``θ`` [rad] or the quaternion ``(x, y, z, w)``; needed for
+                ``heading_source = orientation`` (the first pose also initialises ``estimate``).
+            zc_xy: the ``zc`` body at the same stamp, if the caller has it (``two_points``);
+                otherwise it is paired with :meth:`on_zc_pose` by stamp.
+            frame_id: the pose's ``header.frame_id``; ``None``: unknown, not checked.
+
+        Returns:
+            Whether the pose was accepted. Rejected: non-finite values, a stamp not after the
+            last accepted one, a stamp in the future, a missing heading, and the pose gates
+            (:class:`trajectory_tracking.gates.PoseGate`: frame, arena, jump, zc distance, heading).
+        """
+        self.counters.poses_received += 1
+        if self._last_now is not None and math.isfinite(now_s) and now_s < self._last_now:
+            # only command() (the loop) decides that the clock jumped; a callback that read the
+            # clock just before a tick is merely late
+            now_s = self._last_now
+        vals = [stamp_s, now_s, *list(zb_xy)]
+        theta: Optional[float] = None
+        try:
+            if quat_or_theta is not None:
+                if isinstance(quat_or_theta, (int, float)):
+                    theta = float(quat_or_theta)
+                    vals.append(theta)
+                else:
+                    q = [float(c) for c in quat_or_theta]
+                    vals.extend(q)
+                    if all(math.isfinite(c) for c in q):
+                        theta = yaw_from_quaternion(q)
+            if zc_xy is not None:
+                vals.extend(float(c) for c in zc_xy)
+            finite = all(math.isfinite(float(v)) for v in vals)
+        except (TypeError, ValueError):
+            finite = False
+        if not finite:
+            self.counters.rejected_nonfinite += 1
+            return False
+        note = self.pose_ages.on_pose(stamp_s, now_s)  # too old on arrival, clock offset
+        if note is not None:
+            self.log.append(note)
+        if self._pose is not None and stamp_s <= self._pose.stamp:
+            self.counters.rejected_out_of_order += 1
+            return False
+        if stamp_s > now_s + FUTURE_TOLERANCE_S:
+            self.counters.rejected_future += 1
+            return False
+        if not self.gate.check_frame(frame_id):
+            return False
+        zb = (float(zb_xy[0]), float(zb_xy[1]))
+        src = self.params.heading_source
+        if src == "orientation" and theta is None:
+            self.counters.rejected_other += 1
+            return False
+        if src == "two_points":
+            zc = (float(zc_xy[0]), float(zc_xy[1])) if zc_xy is not None else self._zc_at(stamp_s)
+            if zc is None:
+                # wait for the zc sample of the same frame
+                self._pending_zb = (stamp_s, now_s, zb, quat_or_theta)
+                return True
+            return self._accept(stamp_s, now_s, zb, math.atan2(zb[1] - zc[1], zb[0] - zc[0]), zc)
+        if src == "estimate":
+            return self._accept(stamp_s, now_s, zb, theta if self._pose is None else None, None)
+        zc = self._zc_at(stamp_s)  # zc: the zb-zc gates; none yet: wait for it (pose_pairing)
+        if zc is None and theta is not None and self.pairing.must_wait(now_s):
+            self._gate_unpaired(self.pairing.hold(HeldPose(stamp_s, now_s, zb, theta)))
+            return True  # held: usable once gated with its zc, or unpaired after zc_pair_wait_s
+        return self._accept(stamp_s, now_s, zb, theta, zc)
+
+    @property
+    def pose_held(self) -> bool:
+        """Whether a ``zb`` is waiting for its ``zc`` (accepted by :meth:`on_pose`, not usable yet)."""
+        return self.pairing.held is not None
+
+    def _gate_unpaired(self, held: Optional[HeldPose]) -> None:
+        if held is not None and (self._pose is None or held.stamp > self._pose.stamp):
+            self._accept(held.stamp, held.now, held.zb, held.theta, None, pair_expected=True)
+
+    def on_zc_pose(self, stamp_s: float, now_s: float, zc_xy: Sequence[float],
+                   frame_id: Optional[str] = None) -> bool:
+        """A pose of the ``zc`` (centroid) body arrives (``link/zc/pose``); used by ``two_points``.
+
+        Returns:
+            Whether the sample was kept (finite).
+        """
+        try:
+            x, y = float(zc_xy[0]), float(zc_xy[1])
+            ok = all(math.isfinite(v) for v in (stamp_s, now_s, x, y))
+        except (TypeError, ValueError, IndexError):
+            ok = False
+        if not ok:
+            self.counters.rejected_nonfinite += 1
+            return False
+        if not self.gate.check_frame(frame_id):
+            return False
+        self._zc.append((float(stamp_s), x, y))
+        if self.params.heading_source == "orientation":
+            self.gate.note_pair(float(stamp_s), (x, y), STAMP_TOLERANCE_S)
+            self.pairing.note_zc(now_s)
+            held = self.pairing.take(float(stamp_s), STAMP_TOLERANCE_S)
+            if held is not None and (self._pose is None or held.stamp > self._pose.stamp):
+                self._accept(held.stamp, held.now, held.zb, held.theta, (x, y), arrival=now_s)
+        pend = self._pending_zb
+        if pend is not None and abs(pend[0] - stamp_s) <= STAMP_TOLERANCE_S:
+            self._pending_zb = None
+            if self._pose is None or pend[0] > self._pose.stamp:
+                zb = pend[2]
+                self._accept(pend[0], now_s, zb, math.atan2(zb[1] - y, zb[0] - x), (x, y), arrival=now_s)
+        return True
+
+    def _zc_at(self, stamp: float) -> Optional[Tuple[float, float]]:
+        for s, x, y in reversed(self._zc):
+            if abs(s - stamp) <= STAMP_TOLERANCE_S:
+                return (x, y)
+        return None
+
+    def _accept(self, stamp: float, now: float, zb: Tuple[float, float], theta: Optional[float],
+                zc: Optional[Tuple[float, float]], arrival: Optional[float] = None,
+                pair_expected: bool = False) -> bool:
+        if not self.gate.check(stamp, zb, theta, zc, pair_expected):  # unpaired: the last pair's verdict
+            return False
+        pose = Pose(stamp=float(stamp), arrival=float(now if arrival is None else arrival), zb=zb,
+                     theta=theta, zc=zc)
+        if self.params.heading_source == "estimate":
+            self._update_estimate(pose)
+            if self._theta_est is None:
+                # no heading yet: keep the sample for the next direction reading, not usable
+                self._prev_pose = pose
+                self.counters.poses_accepted += 1
+                return True
+            pose.theta = self._theta_est[1]
+        self._prev_pose = self._pose
+        self._pose = pose
+        self._pose_fresh = True
+        self.counters.poses_accepted += 1
+        self._note_measured_error(pose)
+        return True
+
+    def _update_estimate(self, pose: Pose) -> None:
+        """Heading estimate (3.6) from consecutive base-point samples and the commands meanwhile."""
+        prev = self._prev_pose if self._pose is None else self._pose
+        p = self.params
+        if self._theta_est is None:
+            if pose.theta is not None:
+                self._theta_est = (pose.stamp, float(pose.theta))
+                return
+            if prev is None:
+                return
+        if prev is None:
+            return
+        hist = list(self._history)
+        # prior: previous estimate propagated with ∫ w of the commands to this stamp
+        if self._theta_est is not None:
+            t_e, th_e = self._theta_est
+            prior = propagate_unicycle((0.0, 0.0, th_e), t_e, pose.stamp, hist)[2]
+        else:
+            prior = None
+        dx, dy = pose.zb[0] - prev.zb[0], pose.zb[1] - prev.zb[1]
+        if math.hypot(dx, dy) >= p.estimate_min_step_m and pose.stamp > prev.stamp:
+            v_bar, w_bar = mean_command(hist, prev.stamp, pose.stamp)
+            if abs(v_bar) > 1e-6 or abs(w_bar) > 1e-6:
+                # (3.6): the chord's direction is the heading at the middle of the interval, to which
+                # the commanded turn from there to this stamp is added
+                mid = 0.5 * (prev.stamp + pose.stamp)
+                w_int = propagate_unicycle((0.0, 0.0, 0.0), mid, pose.stamp, hist)[2]
+                reading = float(estimate_heading(prev.zb, pose.zb, v_bar, w_int, w=w_bar, l=p.l_m))
+                if prior is None:
+                    self._theta_est = (pose.stamp, reading)
+                else:
+                    d = float(wrap_angle(reading - prior))
+                    self._theta_est = (pose.stamp, float(wrap_angle(prior + p.estimate_gain * d)))
+                return
+        if prior is not None:
+            self._theta_est = (pose.stamp, float(prior))
+
+    def _note_measured_error(self, pose: Pose) -> None:
+        """Measured tracking error at the pose's stamp, for the summary (running only)."""
+        if self.trajectory is None or self.state not in ("running",) or not self._tick_t:
+            return
+        tau = self._tau_at(pose.stamp)
+        if tau is None:
+            return
+        zr = self.trajectory.sample(tau)
+        self._meas_errors.append((tau, math.hypot(zr[0] - pose.zb[0], zr[1] - pose.zb[1])))
+
+    def _tau_at(self, t: float) -> Optional[float]:
+        ts, taus = self._tick_t, self._tick_tau
+        if not ts or t < ts[0]:
+            return None
+        i = bisect.bisect_right(ts, t) - 1
+        if i + 1 < len(ts) and taus[i + 1] > taus[i]:
+            return taus[i] + (t - ts[i]) * (taus[i + 1] - taus[i]) / (ts[i + 1] - ts[i])
+        return taus[i] + (t - ts[i] if self.state == "running" and i == len(ts) - 1 else 0.0)
+
+    def _use_pose(self, now: float) -> bool:
+        """Rebuild the prediction from the latest pose (age compensation). True if the pose is new."""
+        pose = self._pose
+        if pose is None or (not self._pose_fresh and self._pred is not None):
+            return False
+        l = self.params.l_m  # noqa: E741
+        th = pose.theta
+        if th is None:
+            th = self._pred[3] if self._pred is not None else 0.0
+        xc, yc = pose.zb[0] - l * math.cos(th), pose.zb[1] - l * math.sin(th)
+        hist = list(self._history)
+        x, y, th1 = propagate_unicycle((xc, yc, th), pose.stamp, now, hist)
+        self._pred = (now, x, y, th1)
+        fresh = self._pose_fresh
+        self._pose_fresh = False
+        if fresh:
+            self.counters.poses_used += 1
+            if self.ctl.measures.triggers:
+                self._awaiting = False
+                self._awaiting_since = None
+                self._request_sent = None
+        return fresh
+
+    def _advance_pred(self, now: float, zero: bool = False) -> None:
+        """Move the prediction to now with the commands sent since it was last moved."""
+        if self._pred is None:
+            return
+        t, x, y, th = self._pred
+        if now <= t:
+            return
+        if zero:
+            self._pred = (now, x, y, th)
+            return
+        h = self._history  # the last few commands (indexing a deque at its end is O(1), a copy is not)
+        x, y, th = propagate_unicycle((x, y, th), t, now, [h[i] for i in range(-min(4, len(h)), 0)])
+        self._pred = (now, x, y, th)
+
+    def _waiting_reason(self) -> str:
+        """Why no pose is usable yet: the counts per reason (clock_coherence.waiting_reason)."""
+        c = self.counters
+        rejections = {f.name: getattr(c, f.name) for f in fields(c) if f.name.startswith("rejected_")}
+        rejections.update({f"rejected_{r}": n for r, n in getattr(c, "gated", {}).items()})
+        return waiting_reason(c.poses_received, rejections, self.pose_ages.too_old, self.pose_ages.last_age,
+                              self.params.pose_timeout_s)
