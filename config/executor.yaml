@@ -13,6 +13,7 @@
 
 # --- what and how
 mode: closed_loop            # open_loop | closed_loop | intermittent; open_loop: the trajectory's velocities; closed_loop: (3.2); intermittent: (4.6)/(4.22) with link/request
+controller: ""               # the registry's controller running the mode (open_loop, continuous, robust, intermittent, kanayama, pure_pursuit, mpc); "": the mode's own (open_loop, robust, intermittent); kanayama, pure_pursuit, mpc (baselines, tuned to the limits) and continuous run in closed_loop
 heading_source: orientation  # orientation | two_points | estimate; heading from the mocap quaternion, from zb and zc, or estimated (3.6)
 start_on: receipt            # receipt | service; receipt: start when the trajectory and a first pose are there; service: on executor/start
 trajectory: ""               # shipped trajectory name or CSV path; "": wait for one on trajectory_topic

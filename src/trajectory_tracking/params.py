@@ -110,6 +110,7 @@ _ONE = DIMENSIONLESS
 
 EXECUTOR_CONTROL: Tuple[Param, ...] = (
     Param("mode", _EP.mode, str, choices=MODES),
+    _str("controller", _EP.controller),  # "" or a registry name: checked by ExecutorParams
     Param("heading_source", _EP.heading_source, str, choices=HEADING_SOURCES),
     Param("start_on", _EP.start_on, str, choices=START_ON),
     _pos("l_m", _EP.l_m, "m"),

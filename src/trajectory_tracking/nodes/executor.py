@@ -211,8 +211,9 @@ class ExecutorNode:
                                           ("odom", get_param(PARAMS["odom_topic"]), Odometry))
             if topic and name in WATCHED[self.params.mode]]
         self.diagnostics = start_diagnostics(self, get_param(PARAMS["cmd_vel_topic"]))  # /diagnostics
-        rospy.loginfo("executor: mode %s, heading %s, %g Hz, loop %s%s; %s", self.params.mode,
-                      self.params.heading_source, self.params.rate_hz, self.loop_kind,
+        rospy.loginfo("executor: mode %s, controller %s, heading %s, %g Hz, loop %s%s; %s", self.params.mode,
+                      self.params.controller_name, self.params.heading_source, self.params.rate_hz,
+                      self.loop_kind,
                       " (phase lock)" if self.phase_lock and self.loop_kind == "monotonic" else "",
                       "trajectory " + self.traj_name if self.traj_name
                       else "waiting for a trajectory on the topic")

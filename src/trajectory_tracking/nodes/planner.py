@@ -55,6 +55,7 @@ from nav_msgs.msg import Path
 from std_msgs.msg import UInt32
 from std_srvs.srv import Trigger
 
+from trajectory_tracking.controllers import registry
 from trajectory_tracking.errors import ParameterError, TrackingError
 from trajectory_tracking.model import RobotLimits
 from trajectory_tracking.nodes.common import check_unknown_params, get_param
@@ -130,6 +131,8 @@ class RosBackend:
     def __init__(self, mode: str, pose_topic: str, send_wait_s: float = 3.0, stop_repeats: int = 5,
                  settle_s: float = 0.3, cmd_vel_topic: str = "cmd_vel", stop_service: str = "") -> None:
         self.mode = mode
+        # each transmission is a trigger when the mode's controller is triggered (its Measures)
+        self._triggered = registry.get(registry.controller_of_mode(mode)).measures.triggers
         self.stop_service = stop_service
         self.settle_s = settle_s
         self.send_wait_s = send_wait_s
@@ -191,7 +194,7 @@ class RosBackend:
     def _on_tx(self, msg: UInt32) -> None:
         with self.lock:
             if self._link_tx is not None and msg.data > self._link_tx and self._base is not None \
-                    and self._was_running and self.mode == "intermittent":
+                    and self._was_running and self._triggered:
                 self._triggers.append(self._base)
             self._link_tx = int(msg.data)
 
