@@ -11,6 +11,8 @@ requested measurements in continuous time in the executor (the same (4.6) in bet
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -112,3 +114,13 @@ def test_controller_parameter_checked() -> None:
     with pytest.raises(ParameterError, match="controller"):
         ExecutorParams(mode="intermittent", controller="kanayama").validate()
     assert math.isfinite(H)
+
+
+def test_no_branch_on_a_controller_name() -> None:
+    """The executor's modules and the nodes ask the controller's Measures, never its name."""
+    src = Path(__file__).resolve().parents[2] / "src" / "trajectory_tracking"
+    files = sorted(src.glob("executor*.py")) + sorted((src / "nodes").glob("*.py"))
+    pat = re.compile(r"\b(mode|controller) ==")
+    hits = [f"{f.name}:{i}" for f in files
+            for i, line in enumerate(f.read_text(encoding="utf-8").splitlines(), 1) if pat.search(line)]
+    assert len(files) > 6 and not hits, hits
