@@ -168,6 +168,13 @@ class LiveControl(ExecutorState):
             if fatal:
                 self.fail(why)
             raise TrajectoryError(why)
+        try:  # the controller's run on this trajectory (its sampled reference, tuned parameters)
+            live = LiveStep(self.ctl, self.params, k, m, trajectory)
+        except (TrackingError, ImportError) as exc:
+            msg = f"controller {self.ctl.name}: {type(exc).__name__}: {exc}"
+            if fatal:
+                self.fail(msg)
+            raise ParameterError(msg) from exc
         self.trajectory, self._traj_fatal = trajectory, fatal
         self.k, self.m = k, m
         self.log.append(note)
@@ -179,7 +186,7 @@ class LiveControl(ExecutorState):
         self._ref_v = trajectory.velocity().tolist()
         self._ref_i = 0
         self._policy = self._make_policy(v_r_max) if self.ctl.measures.triggers else None
-        self._live = LiveStep(self.ctl, self.params, k, m, trajectory)
+        self._live = live
         if self.state in ("waiting", "finished", "ready", STOPPED):
             self.state = "waiting"
             self.reason = "waiting for a first pose"
@@ -206,7 +213,6 @@ class LiveControl(ExecutorState):
                 self.trajectory = None
                 self.state, self.reason = "waiting", f"waiting for trajectory ({why})"
         return False
-
 
     def _make_policy(self, v_r_max: float) -> Any:
         """The intermittent communication policy (4.18)/(4.22) of :mod:`trajectory_tracking.intermittent`."""
