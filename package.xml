@@ -46,6 +46,8 @@
   <!-- Python packages (rosdep keys of python.yaml). rosbags is on PyPI only: key
        python3-rosbags-pip (pip install rosbags; pip picks 0.9.x on Python 3.8, whose last
        release for 3.8/3.9 is 0.9.x, and >= 0.10 on Python >= 3.10). -->
+  <!-- numpy at build time too: the dynamic_reconfigure generator runs cfg/Executor.cfg, which imports the core -->
+  <build_depend condition="$ROS_PYTHON_VERSION == 3">python3-numpy</build_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-numpy</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-matplotlib</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-pygame</exec_depend>
