@@ -53,6 +53,14 @@
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-pygame</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-yaml</exec_depend>
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-rosbags-pip</exec_depend>
+  <!-- The MPC baseline (controllers/mpc.py) solves its QP with OSQP, which needs scipy's sparse
+       matrices: python3-scipy is a python.yaml key (Ubuntu's package). OSQP has no rosdep key:
+       rosdistro's rosdep/python.yaml (and base.yaml) hold no osqp entry, neither an apt one nor
+       a pip one (no python3-osqp-pip; checked on the 2026-08-22 snapshot), and an unknown key would
+       make `rosdep install` fail for the whole package. It comes from PyPI (requirements.txt:
+       `python3 -m pip install osqp`, docs/INSTALL.md); without it the mpc controller alone cannot
+       start (its ImportError), the other controllers run. -->
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-scipy</exec_depend>
   <!-- Only launch/hardware.launch needs these: vrpn_client_ros (released for Noetic; not packaged
        for Debian 12, where the sim route runs without it: sim.launch never names it, and
        `roslaunch-check launch/hardware.launch` fails there until it is built from source) and
