@@ -7,7 +7,7 @@ limits by (2.18). Its guarantee: without noise the exact error (2.10), with nois
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple, Type
 
 import numpy as np
 
@@ -24,7 +24,7 @@ from trajectory_tracking.controllers.base import (
     RunSetup,
 )
 
-__all__ = ["Continuous", "feedback_guarantee", "robust_bound"]
+__all__ = ["Continuous", "FeedbackRun", "feedback_guarantee", "robust_bound"]
 
 FloatArray = np.ndarray
 
@@ -41,19 +41,37 @@ def tune_feedback(limits: model.RobotLimits, v_r_max: float) -> Dict[str, float]
     return {"k": k, "m": m}
 
 
-class _Run(ControllerRun):
+class FeedbackRun(ControllerRun):
+    """A run of ``J(θ)⁻¹ (ż_r + K(e))`` (2.7) on the estimate's heading (the exact one here).
+
+    :class:`~trajectory_tracking.controllers.robust.Robust`'s run is this one with the law (3.2)
+    on ``θ̂`` (3.6) and the heading it used recorded (``records_heading``).
+    """
+
+    records_heading = False
+    """Keep the heading of the last step in ``theta_hat`` (the simulator records it)."""
+
     def __init__(self, setup: RunSetup) -> None:
         self.l, self.k, self.m = setup.l, setup.k, setup.m
 
+    def law(self, theta: Any, zr_dot: Any, e: Any) -> Tuple[Any, Any]:
+        """(2.7), exact state."""
+        return control.continuous_control(theta, self.l, zr_dot, e, self.k, self.m)
+
     def step(self, ref: RefSample, est: Estimate) -> Tuple[FloatArray, FloatArray]:
-        # (2.7), exact state
-        v, w = control.continuous_control(est.theta, self.l, ref.zr_dot, np.stack((est.ex, est.ey), axis=-1),
-                                          self.k, self.m)
+        """The law on the estimate's heading and the error ``z_r − z_b``."""
+        if self.records_heading:
+            self.theta_hat = est.theta
+        v, w = self.law(est.theta, ref.zr_dot, np.stack((est.ex, est.ey), axis=-1))
         return v, w
 
 
 class Continuous(Controller):
-    """(2.7) with the exact state (the thesis' Chapter 2)."""
+    """(2.7) with the exact state (the thesis' Chapter 2).
+
+    :class:`~trajectory_tracking.controllers.robust.Robust` is this controller with the heading
+    estimate: its run (``run_type``) and its guarantee's two choices below differ.
+    """
 
     name = "continuous"
     title = "(2.7) exact state"
@@ -62,18 +80,24 @@ class Continuous(Controller):
     bound_name = "(2.10)/(3.8)"
     velocity_bound_name = "(2.15)"
     a_priori_v = "feedback"
+    run_type: Type[FeedbackRun] = FeedbackRun
+    exact_when_noiseless = True
+    """A noiseless group gets the exact error (2.10) (the exact state), not the tube (3.8)."""
+    estimate_delays = False
+    """The tube's heading error (3.3) over the estimate's window (setup.delays); False: none."""
 
     def tune(self, limits: model.RobotLimits, v_r_max: float, v_r_mean: float) -> Dict[str, float]:
         """(2.18)."""
         return tune_feedback(limits, v_r_max)
 
     def start(self, setup: RunSetup) -> ControllerRun:
-        """A run of (2.7)."""
-        return _Run(setup)
+        """A run of the law (``run_type``)."""
+        return self.run_type(setup)
 
     def guarantee(self, setup: RunSetup, rec: Record, run: ControllerRun) -> Guarantee:
-        """(2.15); (2.10) without noise, (3.8) with it."""
-        return feedback_guarantee(setup, rec, exact_when_noiseless=True, delays=None)
+        """(2.15); (2.10) without noise (``exact_when_noiseless``), (3.8) with it."""
+        return feedback_guarantee(setup, rec, exact_when_noiseless=self.exact_when_noiseless,
+                                  delays=setup.delays if self.estimate_delays else None)
 
 
 def robust_bound(e0: float, k: float, m: float, l: float, v_r_max: float, n_v_bar: float,  # noqa: E741
