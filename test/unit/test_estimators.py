@@ -1,0 +1,202 @@
+"""The estimators (estimators/): interface, registry, the EKF's consistency, delays, gate, drops."""
+
+from __future__ import annotations
+
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+import pytest
+
+from trajectory_tracking.errors import ParameterError
+from trajectory_tracking.estimators import registry
+from trajectory_tracking.estimators.base import EstimatorSetup, Measurement, arc_step, base_point
+
+L = 0.0476
+H = 0.02
+NEES_TRIALS = 400
+NEES_STEPS = 300
+NEES_QUANTILE_Z = 3.0  # the mean NEES within ±3 σ of its chi-square law (per checked time)
+CHECK_EVERY = 25
+OUTLIER_M = 0.5
+
+
+def _world(T: int, S: int, seed: int, n_v: float, n_w: float, sigma_m: float
+           ) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A unicycle driven by a curvy command with uniform actuation noise (3.1), exact arcs.
+
+    Returns the commands v, w ``(S,)``, the true poses ``(S, T, 3)`` and the measured base points
+    ``(S, T, 2)`` (Gaussian noise ``sigma_m``) and the measured yaw ``(S, T)``.
+    """
+    rng = np.random.default_rng(seed)
+    t = np.arange(S) * H
+    v = 0.15 + 0.05 * np.sin(0.7 * t)
+    w = 1.2 * np.sin(0.9 * t)
+    pose = np.zeros((S, T, 3))
+    x, y, th = np.zeros(T), np.zeros(T), np.zeros(T)
+    for s in range(S):
+        pose[s] = np.stack((x, y, th), axis=-1)
+        nv = rng.uniform(-n_v, n_v, T)
+        nw = rng.uniform(-n_w, n_w, T)
+        x, y, th = arc_step(x, y, th, v[s] + nv, w[s] + nw, H)
+    zb = base_point(pose, L) + rng.normal(0.0, sigma_m, (S, T, 2)) if sigma_m > 0 else base_point(pose, L)
+    yaw = pose[..., 2] + (rng.normal(0.0, 0.01, (S, T)))
+    return v, w, pose, zb, yaw
+
+
+def _start(name: str, T: int, pose0: np.ndarray, n_v: float = 0.01, n_w: float = 0.2,
+           params: Optional[Dict[str, float]] = None):  # type: ignore[no-untyped-def]
+    est = registry.get(name)
+    p = est.resolve(params)
+    return est.start(EstimatorSetup(T=T, l=L, pose0=pose0, t0=0.0, n_v_bar=np.full(T, n_v),
+                                    n_w_bar=np.full(T, n_w), params=p))
+
+
+EKF_EXACT = {"sigma_v_floor_mps": 0.0, "sigma_w_floor_radps": 0.0, "sigma_position_m": 0.002,
+             "sigma0_position_m": 1e-4, "sigma0_heading_rad": 1e-4}
+
+
+def test_registry_lists_every_estimator_once_and_names_the_choices() -> None:
+    assert registry.NAMES == ("orientation", "two_points", "estimate", "ekf")
+    with pytest.raises(ParameterError, match="ekf"):
+        registry.get("kalman")
+    with pytest.raises(ParameterError, match="gate_probability"):
+        registry.get("ekf").resolve({"gate_probability": 2.0})
+    with pytest.raises(ParameterError, match="no parameter"):
+        registry.get("orientation").resolve({"gain": 1.0})
+
+
+def test_ekf_is_consistent_nees_within_chi_square_bounds() -> None:
+    n_v, n_w, sig = 0.01, 0.3, 0.002
+    v, w, pose, zb, _ = _world(NEES_TRIALS, NEES_STEPS, 1, n_v, n_w, sig)
+    run = _start("ekf", NEES_TRIALS, pose[0], n_v, n_w, EKF_EXACT)
+    means: List[float] = []
+    for s in range(NEES_STEPS):
+        t = s * H
+        if s > 0:
+            run.update(t, Measurement(zb=zb[s]))
+        mean, cov = run.query(t)
+        assert cov is not None
+        if s > 0 and s % CHECK_EVERY == 0:
+            e = pose[s] - mean
+            e[:, 2] = np.angle(np.exp(1j * e[:, 2]))
+            nees = np.einsum("ti,ti->t", e, np.linalg.solve(cov, e[..., None])[..., 0])
+            means.append(float(nees.mean()))
+        run.command(t, v[s], w[s])
+    # mean of N chi-square(3) variables: mean 3, standard deviation sqrt(6 / N)
+    sd = np.sqrt(6.0 / NEES_TRIALS)
+    assert all(abs(m - 3.0) <= NEES_QUANTILE_Z * sd for m in means), means
+
+
+def _feed(run, v, w, zb, order: List[Tuple[int, int]], S: int):  # type: ignore[no-untyped-def]
+    """Run the steps; ``order``: (arrival step, sample step) pairs."""
+    by_arrival: Dict[int, List[int]] = {}
+    for a, k in order:
+        by_arrival.setdefault(a, []).append(k)
+    for s in range(S):
+        t = s * H
+        for k in by_arrival.get(s, []):
+            run.update(k * H, Measurement(zb=zb[k]))
+        run.command(t, v[s], w[s])
+    return run.query(S * H)
+
+
+def test_a_late_sample_fused_at_its_stamp_equals_the_in_order_result() -> None:
+    S = 60
+    v, w, pose, zb, _ = _world(3, S, 2, 0.01, 0.3, 0.002)
+    in_order = [(k, k) for k in range(1, S)]
+    late = [(k, k) for k in range(1, S) if k != 20] + [(27, 20)]  # sample 20 arrives after 21..26
+    a_mean, a_cov = _feed(_start("ekf", 3, pose[0]), v, w, zb, in_order, S)
+    b_mean, b_cov = _feed(_start("ekf", 3, pose[0]), v, w, zb, late, S)
+    np.testing.assert_allclose(b_mean, a_mean, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b_cov, a_cov, rtol=0, atol=1e-15)
+    # fused as if fresh (at the arrival step) instead: a different filter
+    fresh = [(k, k) for k in range(1, S) if k != 20]
+    run = _start("ekf", 3, pose[0])
+    c_mean, _ = _feed(run, v, w, zb, fresh, S)
+    assert np.abs(c_mean - a_mean).max() > 1e-9
+
+
+def test_a_sample_older_than_the_history_is_counted_not_used() -> None:
+    S = 200
+    v, w, pose, zb, _ = _world(2, S, 3, 0.01, 0.3, 0.002)
+    run = _start("ekf", 2, pose[0], params={"history_s": 1.0})
+    _feed(run, v, w, zb, [(k, k) for k in range(1, S)], S)
+    before = run.query(S * H)
+    run.update(0.5 * H * 10, Measurement(zb=zb[5]))
+    assert list(run.counters["too_old"]) == [1, 1]
+    np.testing.assert_array_equal(run.query(S * H)[0], before[0])
+
+
+def test_the_gate_rejects_an_outlier_and_counts_it() -> None:
+    S = 80
+    v, w, pose, zb, _ = _world(2, S, 4, 0.01, 0.3, 0.002)
+    bad = zb.copy()
+    bad[40, 0, 0] += OUTLIER_M  # trial 0's sample 40 off by half a metre
+    ref = _start("ekf", 2, pose[0])
+    order = [(k, k) for k in range(1, S) if k != 40]
+    r_mean, _ = _feed(ref, v, w, zb, order, S)
+    run = _start("ekf", 2, pose[0])
+    m, _ = _feed(run, v, w, bad, [(k, k) for k in range(1, S)], S)
+    assert list(run.counters["rejected_gate"]) == [1, 0]
+    np.testing.assert_allclose(m[0], r_mean[0], atol=1e-12)  # as if it never came
+    assert run.counters["fused"][0] == S - 2 and run.counters["fused"][1] == S - 1
+
+
+def test_drops_count_and_widen_the_covariance() -> None:
+    S = 50
+    v, w, pose, zb, _ = _world(2, S, 5, 0.01, 0.3, 0.002)
+    run = _start("ekf", 2, pose[0])
+    for s in range(S):
+        t = s * H
+        if s > 0:
+            run.update(t, Measurement(zb=zb[s], mask=np.array([True, s < 30])))
+        run.command(t, v[s], w[s])
+    _, cov = run.query(S * H)
+    assert cov is not None
+    assert run.counters["dropped"][1] == S - 30 and run.counters["dropped"][0] == 0
+    assert cov[1, 2, 2] > cov[0, 2, 2] and np.trace(cov[1, :2, :2]) > 3 * np.trace(cov[0, :2, :2])
+
+
+@pytest.mark.parametrize("name", registry.NAMES)
+def test_vectorized_equals_the_per_trial_loop(name: str) -> None:
+    T, S = 4, 70
+    v, w, pose, zb, yaw = _world(T, S, 6, 0.01, 0.3, 0.002)
+    zc = pose[..., :2] + np.random.default_rng(7).normal(0.0, 0.001, (S, T, 2))
+    mask = np.random.default_rng(8).random((S, T)) > 0.3
+
+    def go(rows: slice):  # type: ignore[no-untyped-def]
+        n = rows.stop - rows.start
+        run = _start(name, n, pose[0, rows])
+        out = []
+        for s in range(S):
+            t = s * H
+            if s >= 3:  # three steps late
+                k = s - 3
+                meas = Measurement(zb=zb[k, rows], yaw=yaw[k, rows], zc=zc[k, rows], mask=mask[k, rows])
+                run.update(k * H, meas)
+            out.append(run.query(t)[0])
+            run.command(t, v[s], w[s])
+        return np.stack(out)
+
+    together = go(slice(0, T))
+    alone = np.concatenate([go(slice(i, i + 1)) for i in range(T)], axis=1)
+    np.testing.assert_allclose(together, alone, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", registry.NAMES)
+def test_every_estimator_tracks_a_noiseless_robot_through_a_delay(name: str) -> None:
+    T, S, d = 1, 150, 10
+    v, w, pose, zb, _ = _world(T, S, 9, 0.0, 0.0, 0.0)
+    yaw = pose[..., 2]
+    run = _start(name, T, pose[0], 0.0, 0.0)
+    worst = 0.0
+    for s in range(S):
+        t = s * H
+        if s >= d:
+            k = s - d
+            run.update(k * H, Measurement(zb=zb[k], yaw=yaw[k], zc=pose[k, :, :2]))
+        mean, _ = run.query(t)
+        if s > 3 * d:
+            worst = max(worst, float(np.abs(mean - pose[s]).max()))
+        run.command(t, v[s], w[s])
+    assert worst < (2e-3 if name == "estimate" else 1e-6), worst
