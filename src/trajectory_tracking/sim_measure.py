@@ -9,7 +9,9 @@ The offline simulator (:func:`trajectory_tracking.simulation.simulate`) builds, 
 - heading ``"estimate"``: the estimate (3.6) from delayed position samples
   (:class:`DelayedHeading`), the true heading when the delay is 0;
 - pose drops: a dropped pose leaves the controller with the last received base point (held) and
-  that pose's heading dead-reckoned with the commanded ``w`` (:class:`PoseHold`).
+  that pose's heading dead-reckoned with the commanded ``w`` (:class:`PoseHold`);
+- a late requested measurement (a triggered controller, ``request_delay_s`` of ``simulate``): the
+  pose measured ``d`` steps before the step it is applied at (:func:`delayed_pose`).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import numpy as np
 
 from trajectory_tracking import robust
 
-__all__ = ["HEADING_SOURCES", "DelayedHeading", "History", "PoseHold"]
+__all__ = ["HEADING_SOURCES", "DelayedHeading", "History", "PoseHold", "delayed_pose"]
 
 HEADING_SOURCES = ("centroid", "centroid_euler", "base")
 """Positions the heading estimate (3.6) differences (``heading_source`` of ``simulate``)."""
@@ -143,3 +145,14 @@ class PoseHold:
     def advance(self, w: FloatArray) -> None:
         """Dead-reckon the held heading with the commanded ``w`` over the step."""
         self.th = self.th + self.h * w
+
+
+def delayed_pose(s: int, hist: History, delays: FloatArray) -> Tuple[FloatArray, FloatArray, FloatArray]:
+    """The pose ``(x_b, y_b, θ)`` measured at step ``s − d`` (per trial ``d`` = ``delays``), applied at ``s``.
+
+    Before the start (``s − d < 0``) the robot stood still at its start pose (no command, no
+    noise), so the pose of step 0 is the one measured then.
+    """
+    j = np.maximum(s - np.asarray(delays, dtype=int), 0)
+    cols = np.arange(len(j))
+    return hist.zb[j, cols, 0], hist.zb[j, cols, 1], hist.th[j, cols]

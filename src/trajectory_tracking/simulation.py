@@ -117,7 +117,7 @@ from trajectory_tracking.sim_integrators import (
     integrate_step,
     step_remainder_bound,
 )
-from trajectory_tracking.sim_measure import HEADING_SOURCES, DelayedHeading, History, PoseHold
+from trajectory_tracking.sim_measure import HEADING_SOURCES, DelayedHeading, History, PoseHold, delayed_pose
 from trajectory_tracking.sim_reference import UNIFORM_TOL, Reference, make_reference, reference_heading
 from trajectory_tracking.sim_result import BOUND_TOL, SimResult
 
@@ -218,6 +218,7 @@ def simulate(
     noise_sequences: Optional[Tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = None,
     controller_params: Optional[Dict[str, float]] = None,
     pose_drop: Union[float, Sequence[float]] = 0.0,
+    request_delay_s: Union[float, Sequence[float]] = 0.0,
 ) -> SimResult:
     """Simulate ``trials`` runs of a controller on a trajectory (vectorized over trials).
 
@@ -279,6 +280,10 @@ def simulate(
             controller holds the last received base point and dead-reckons that pose's heading
             with the commanded ``w`` (an intermittent trigger is retried at the next step). The
             first pose always arrives. Drawn from its own generator (the noise stays the same).
+        request_delay_s: a triggered controller's measurement delay [s] (rounded to steps), or
+            one per group: the pose applied at a trigger step was measured that many steps
+            before (:func:`~trajectory_tracking.sim_measure.delayed_pose`); the controller knows
+            the delay (``RunSetup.request_delays``). Other controllers ignore it.
 
     Returns:
         The :class:`SimResult`.
@@ -314,10 +319,17 @@ def simulate(
     drops = [float(x) for x in (_as_groups(pose_drop, "pose_drop") or [0.0])]
     for x in drops:
         require(math.isfinite(x) and 0.0 <= x < 1.0, "pose_drop", f"must be in [0, 1), got {x!r}")
-    G = max(len(noises), len(delays), len(drops))
+    rdl = _as_groups(request_delay_s, "request_delay_s") or [0.0]
+    for d in rdl:
+        require(math.isfinite(float(d)) and float(d) >= 0, "request_delay_s", f"must be >= 0 s, got {d!r}")
+    req_delays = [round(float(d) / h) for d in rdl]
+    G = max(len(noises), len(delays), len(drops), len(req_delays))
     require(len(noises) in (1, G) and len(delays) in (1, G), "noise/delay",
             f"per-group sequences must have the same length, got {len(noises)} and {len(delays)}")
     require(len(drops) in (1, G), "pose_drop", f"needs 1 or {G} values (one per group), got {len(drops)}")
+    require(len(req_delays) in (1, G), "request_delay_s",
+            f"needs 1 or {G} values (one per group), got {len(req_delays)}")
+    req_delays = req_delays * G if len(req_delays) == 1 else req_delays
     noises = noises * G if len(noises) == 1 else noises
     delays = delays * G if len(delays) == 1 else delays
     drops = drops * G if len(drops) == 1 else drops
@@ -332,7 +344,7 @@ def simulate(
     setup = RunSetup(ref=ref, l=l, k=k, m=m, h=h, trials=trials, group=group, delays=delays, noises=noises,
                      n_v_bar=[], n_w_bar=[], v_r_max=v_r_max, th0=0.0, epsilon=epsilon, p=p,
                      noise_given=noise_sequences is not None, per_trial_e0=start_offsets is not None,
-                     params=ctl.resolve(controller_params))
+                     params=ctl.resolve(controller_params), request_delays=req_delays)
     ctl.check(setup)
     require(heading_source in HEADING_SOURCES, "heading_source",
             f"must be one of {', '.join(HEADING_SOURCES)}, got {heading_source!r}")
@@ -409,6 +421,7 @@ def simulate(
         drop_rng = np.random.default_rng(None if seed is None else [int(seed), _DROP_STREAM])
         # drawn per trial ((T, S), row by row): a trial's drops do not depend on how many trials run
         hold = PoseHold((drop_rng.random((T, S)) >= np.asarray(drops)[group][:, None]).T, h)
+    req_rows = np.asarray(req_delays)[group] if ctl.measures.triggers and any(req_delays) else None
     run = ctl.start(setup)
     t_ctl = 0.0
 
@@ -427,8 +440,11 @@ def simulate(
 
         th_m = estimator.estimate(s, hist, th) if estimator is not None else th
         est = Estimate(xb=xb, yb=yb, ex=ex, ey=ey, theta=th_m)
+        if req_rows is not None:  # the requested measurement arrives late (measured at s − d)
+            dxb, dyb, th_m = delayed_pose(s, hist, req_rows)
+            est = Estimate(xb=dxb, yb=dyb, ex=zr[s, 0] - dxb, ey=zr[s, 1] - dyb, theta=th_m)
         if hold is not None:
-            mxb, myb, mth, got = hold.measure(s, xb, yb, th_m)
+            mxb, myb, mth, got = hold.measure(s, est.xb, est.yb, th_m)
             est = Estimate(xb=mxb, yb=myb, ex=zr[s, 0] - mxb, ey=zr[s, 1] - myb, theta=mth, received=got)
         t0 = time.perf_counter()
         v, w = run.step(RefSample(s=s, t=float(ref.t[s]), zr=zr[s], zr_dot=zrd[s], ref=ref), est)

@@ -139,6 +139,8 @@ class RunSetup:
         p: margin p (intermittent).
         noise_given: the noise came as explicit sequences (the bounds are the executed ones).
         per_trial_e0: the trials start from their own offsets (each its own ‖e(0)‖).
+        request_delays: per group, the age [steps] of a triggered controller's requested
+            measurement when applied (empty: none).
     """
 
     ref: Any
@@ -160,6 +162,7 @@ class RunSetup:
     p: Optional[float] = None
     noise_given: bool = False
     per_trial_e0: bool = False
+    request_delays: List[int] = field(default_factory=list)
 
     @property
     def T(self) -> int:

@@ -1,0 +1,203 @@
+"""The intermittent policy under a known measurement-delay bound Δ: (D.1)-(D.9) of docs/THEORY.md.
+
+Formulas reduce to Chapter 4's at Δ = 0; Monte Carlo (Experiment 7's noise levels, late
+measurements) shows the extended bound (D.3)/(D.4) is never crossed and ‖e‖ ≤ ε after the
+extended count (D.9), while Chapter 4's (4.14) under the same delays is crossed.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Dict, List, Tuple
+
+import numpy as np
+import pytest
+
+from trajectory_tracking import trajectory as trajmod
+from trajectory_tracking.errors import ParameterError
+from trajectory_tracking.experiments.exp67 import EXP7_L_M, EXP7_LEVELS, exp7_initial_offsets
+from trajectory_tracking.intermittent import (
+    IntermittentPolicy,
+    TriggerPlan,
+    b_coefficients,
+    guaranteed_decrease,
+)
+from trajectory_tracking.intermittent_delay import (
+    DelayedPolicy,
+    delayed_bound,
+    delayed_decrease,
+    drift_at_application,
+)
+from trajectory_tracking.noise import NoiseModel
+from trajectory_tracking.simulation import simulate
+
+TRIALS = 200
+SEED = 7
+TOL = 1e-9  # euler_base: no integrator remainder, float rounding only
+EXP7_P = 0.0
+# (actual delay [s], bound Δ [s]); the lane change's step is 0.08 s: 0.2 s -> 2 steps (0.16 s)
+DELAYS = ((0.2, 0.2), (0.08, 0.1), (0.4, 0.4))
+
+# Experiment 6's policy for the formula checks
+L, V_R, N_V, N_W, EPS, P = 0.3, 1.0, 0.1, 0.1 / 0.3, 0.2, 0.25
+
+
+def base_policy(**kw: float) -> IntermittentPolicy:
+    args = {"l": L, "n_v_max": N_V, "n_w_max": N_W, "epsilon": EPS, "p": P, "v_r": V_R}
+    args.update(kw)
+    return IntermittentPolicy(**args)
+
+
+def test_drift_is_eta1_delta_plus_heading_term() -> None:
+    eta = base_policy().eta1
+    assert drift_at_application(eta, 0.0, V_R, N_W, 3.0) == 0.0
+    assert drift_at_application(eta, 0.2, V_R, N_W, 0.5) == pytest.approx(eta * 0.2 + 1.5 * N_W * 0.02)
+
+
+@pytest.mark.parametrize("p_k_", [0.1, 0.4, 0.9])
+def test_reduces_to_chapter4_at_zero_delay(p_k_: float) -> None:
+    eta = base_policy().eta1
+    b1, b2 = b_coefficients(eta, p_k_, V_R, N_W)
+    e_k, t_k = 0.7, 2.0
+    t_f = t_k + p_k_ * e_k / eta
+    tp = TriggerPlan(t_k=t_k, e_k=e_k, p_k=p_k_, t_f=t_f, b1=b1, b2=b2, t_next=t_f, case=1,
+                     guaranteed_next_error=0.0, eta1=eta)
+    t = np.linspace(t_k, t_k + 3.0 * (t_f - t_k), 301)
+    np.testing.assert_allclose(delayed_bound(t - t_k, t_f - t_k, e_k, 0.0, b1, b2, eta, 0.0), tp.e_upper(t),
+                               rtol=1e-12, atol=1e-15)  # (D.3)/(D.4) -> (4.14)
+    assert delayed_decrease(eta, p_k_, V_R, N_W, 0.0, 0.0) == pytest.approx(
+        guaranteed_decrease(eta, p_k_, V_R, N_W), rel=1e-12)  # (D.8) -> (4.20)
+
+
+def test_decrease_falls_with_p_and_with_delay() -> None:
+    eta = base_policy().eta1
+    ps = np.linspace(0.05, 0.6, 40)
+    dec = np.asarray(delayed_decrease(eta, ps, V_R, N_W, 0.05, 0.0))
+    assert np.all(np.diff(dec[np.isfinite(dec)]) < 0)  # (D.8) decreasing in p_k: Lemma 9's argument holds
+    d = [float(delayed_decrease(eta, 0.3, V_R, N_W, dl, drift_at_application(eta, dl, V_R, N_W, eta / 0.3)))
+         for dl in (0.0, 0.01, 0.02, 0.04)]
+    assert d == sorted(d, reverse=True)
+
+
+def test_count_tends_to_lemma9_as_delay_vanishes() -> None:
+    base = base_policy()
+    n9 = base.triggers_needed(1.0)
+    counts = [DelayedPolicy(base, dl).triggers_needed(1.0) for dl in (1e-9, 1e-3, 5e-3)]
+    assert counts[0] == n9
+    assert counts == sorted(counts)
+
+
+def test_rejects_a_delay_that_eats_epsilon() -> None:
+    pol = DelayedPolicy(base_policy(), 0.5)
+    with pytest.raises(ParameterError, match="delay_bound_s"):
+        pol.triggers_needed(1.0)
+    with pytest.raises(ParameterError, match="n_w_max"):
+        DelayedPolicy(base_policy(n_w_max=0.0, p=0.2), 0.1)
+    with pytest.raises(ParameterError, match="delay_bound_s"):
+        DelayedPolicy(base_policy(), 0.0)
+
+
+def test_plan_bound_at_application_and_rule() -> None:
+    pol = DelayedPolicy(base_policy(), 0.02)
+    for e_hat in (0.05, 0.15, 0.6, 2.0):
+        pl = pol.plan(1.0, e_hat, 0.3)
+        xi = e_hat + float(pl.drift0)
+        assert float(pl.e_upper(1.0)) == pytest.approx(xi)  # (D.3) at t_k: ‖ê‖ + D
+        assert pl.t_k <= pl.t_next <= pl.t_f + 1e-12 or pl.case == 2
+        d_next = float(pol.drift(max(0.3, pol.eta1 / float(pl.p_k))))
+        if pl.case == 2:  # (D.7): the next application starts within ε
+            assert float(pl.guaranteed_next_error) <= EPS - 2.0 * d_next + 1e-12
+        t = np.linspace(1.0, float(pl.t_next), 200)
+        assert float(np.max(pl.e_upper(t))) <= max(xi, float(pl.guaranteed_next_error)) + 1e-12
+
+
+# ---------------------------------------------------------------------------------------------- MC
+_TRAJ: Dict[str, Any] = {}
+
+
+def lane_change() -> Any:
+    if "t" not in _TRAJ:
+        _TRAJ["t"] = trajmod.load("lane_change")
+    return _TRAJ["t"]
+
+
+def run(level: int, e0: float, delay_s: float, bound_s: float) -> Any:
+    eps, nv, nw = EXP7_LEVELS[level]
+    traj = lane_change()
+    return simulate(traj, "intermittent", l=EXP7_L_M, noise=NoiseModel(a=nv, b=nw, relative_to="absolute"),
+                    epsilon=eps, p=EXP7_P, trials=TRIALS, seed=SEED + level, integrator="euler_base",
+                    start_offsets=exp7_initial_offsets(traj, TRIALS, e0), request_delay_s=delay_s,
+                    controller_params={"delay_bound_s": bound_s})
+
+
+def after_eps(res: Any, eps: float, needed: int) -> Tuple[List[int], float, float]:
+    """Per trial the Case-1 triggers before ξ ≤ ε, the largest ‖e‖ after it and after t_N."""
+    P = res.plans
+    counts: List[int] = []
+    worst_inv, worst_n = 0.0, 0.0
+    for i in range(res.e_norm.shape[0]):
+        sel = np.nonzero(P["trial"] == i)[0]
+        xi = P["e_k"][sel] + P["drift0"][sel]
+        inside = np.nonzero(xi <= eps)[0]
+        if len(inside):
+            counts.append(int(inside[0]))
+            worst_inv = max(worst_inv, float(res.e_norm[i, int(P["step"][sel[inside[0]]]):].max()) - eps)
+        steps = np.nonzero(res.trigger[i])[0]
+        if len(steps) > needed:
+            worst_n = max(worst_n, float(res.e_norm[i, steps[needed]:].max()) - eps)
+    return counts, worst_inv, worst_n
+
+
+@pytest.mark.parametrize("level", range(len(EXP7_LEVELS)))
+@pytest.mark.parametrize("delay_s,bound_s", DELAYS)
+@pytest.mark.parametrize("start", ["exp7", "outside"])
+def test_extended_bound_never_crossed_and_eps_after_n(level: int, delay_s: float, bound_s: float,
+                                                      start: str) -> None:
+    eps = EXP7_LEVELS[level][0]
+    e0 = 0.002 if start == "exp7" else eps + 1.0  # Experiment 7's offset, or one needing Case 1
+    res = run(level, e0, delay_s, bound_s)
+    assert res.bound is not None and bool(res.bound_valid.all())
+    margin = float((res.bound - res.e_norm).min())
+    crossings = int((res.e_norm > res.bound + TOL).sum())
+    needed = res.extra["triggers_needed"][0]
+    counts, worst_inv, worst_n = after_eps(res, eps, needed if needed is not None else 10**9)
+    print(f"MEASURED delayed intermittent level {level + 1} e0={e0:g} delay={delay_s:g}s Δ={bound_s:g}s: "
+          f"crossings {crossings}, min margin {margin:.3g} m, N^Δ={needed}, case-1 triggers to ξ<=ε max "
+          f"{max(counts) if counts else None}, triggers mean {res.trigger.sum(axis=1).mean():.2f}, "
+          f"max ‖e‖-ε after ξ<=ε {worst_inv:.3g} m, after t_N {worst_n:.3g} m")
+    assert crossings == 0 and margin >= -TOL
+    assert worst_inv <= TOL and worst_n <= TOL  # ‖e‖ <= ε once ξ <= ε, and after t_N
+    if needed is None:  # (D.8) gives no decrease: only the bound (D.3)/(D.4) is claimed
+        assert bound_s > 0.2, "the link's 0.2 s delay must keep the count (D.9)"
+        return
+    assert len(counts) == TRIALS and max(counts) <= needed  # (D.9) bounds the count
+
+
+@pytest.mark.parametrize("level", range(len(EXP7_LEVELS)))
+def test_chapter4_bound_is_crossed_under_a_real_delay(level: int) -> None:
+    """Same runs with delay_bound_s = 0 (Chapter 4's (4.14)) under the link's 0.2 s delay."""
+    eps = EXP7_LEVELS[level][0]
+    res0 = run(level, eps + 1.0, 0.2, 0.0)
+    resd = run(level, eps + 1.0, 0.2, 0.2)
+    c0 = int((res0.e_norm > res0.bound + TOL).sum())
+    trials0 = int((res0.e_norm > res0.bound + TOL).any(axis=1).sum())
+    cd = int((resd.e_norm > resd.bound + TOL).sum())
+    print(f"MEASURED chapter-4 policy under 0.2 s delay, level {level + 1}: (4.14) crossed at {c0} samples"
+          f" in {trials0}/{TRIALS} trials, worst excess {float((res0.e_norm - res0.bound).max()):.3g} m; "
+          f"extended (D.3): {cd} crossings, triggers mean {res0.trigger.sum(axis=1).mean():.2f} -> "
+          f"{resd.trigger.sum(axis=1).mean():.2f}")
+    assert c0 > 0 and cd == 0
+
+
+def test_zero_delay_bound_is_chapter4_bitwise() -> None:
+    eps, nv, nw = EXP7_LEVELS[1]
+    kw: Dict[str, Any] = dict(l=EXP7_L_M, noise=NoiseModel(a=nv, b=nw, relative_to="absolute"), epsilon=eps,
+                              p=EXP7_P, trials=20, seed=3,
+                              start_offsets=exp7_initial_offsets(lane_change(), 20, 1.0))
+    a = simulate(lane_change(), "intermittent", **kw)
+    b = simulate(lane_change(), "intermittent", controller_params={"delay_bound_s": 0.0}, request_delay_s=0.0,
+                 **kw)
+    for name in ("e_norm", "v", "w", "bound", "trigger"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert set(a.plans) == set(b.plans)
+    assert math.isfinite(float(a.bound.max()))
