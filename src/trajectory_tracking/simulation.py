@@ -109,6 +109,7 @@ from trajectory_tracking.controllers import registry
 from trajectory_tracking.controllers.base import Estimate, Record, RefSample, RunSetup
 from trajectory_tracking.errors import require
 from trajectory_tracking.noise import NO_NOISE, NoiseModel
+from trajectory_tracking.sim_estimator import EstimatorFeed
 from trajectory_tracking.sim_integrators import (
     ALLOWANCE_FORMULA,
     INTEGRATOR_NAMES,
@@ -217,6 +218,8 @@ def simulate(
     start_offsets: Optional[FloatArray] = None,
     noise_sequences: Optional[Tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = None,
     controller_params: Optional[Dict[str, float]] = None,
+    pose_estimator: Optional[str] = None,
+    pose_estimator_params: Optional[Dict[str, float]] = None,
     pose_drop: Union[float, Sequence[float]] = 0.0,
     request_delay_s: Union[float, Sequence[float]] = 0.0,
 ) -> SimResult:
@@ -276,6 +279,15 @@ def simulate(
         controller_params: the controller's declared parameters (``Controller.parameters``)
             other than ``k``, ``m``, ``epsilon``, ``p`` (this function's own); unset ones take
             their defaults.
+        pose_estimator: a registered estimator (:mod:`trajectory_tracking.estimators.registry`),
+            or None (the default: the heading source the controller's ``measures`` ask for, as
+            above). With one, the whole pose is measured ``delay`` late and dropped with
+            ``pose_drop``, and the controller is given the estimator's pose
+            (:class:`~trajectory_tracking.sim_estimator.EstimatorFeed`); ``extra`` gets
+            ``theta_est`` ``(T, S)`` [rad], ``theta_est_var`` (NaN without a covariance),
+            ``est_position_error`` [m] and ``estimator_counters``.
+        pose_estimator_params: its declared parameters (unset: defaults; an EKF's
+            ``noise_step_s`` defaults to the step).
         pose_drop: probability [-] in ``[0, 1)`` that a pose is lost, or one per group: the
             controller holds the last received base point and dead-reckons that pose's heading
             with the commanded ``w`` (an intermittent trigger is retried at the next step). The
@@ -424,6 +436,12 @@ def simulate(
     req_rows = np.asarray(req_delays)[group] if ctl.measures.triggers and any(req_delays) else None
     run = ctl.start(setup)
     t_ctl = 0.0
+    feed = None
+    if pose_estimator is not None:
+        feed = EstimatorFeed(pose_estimator, pose_estimator_params, S, T, np.asarray(delays)[group],
+                             np.column_stack((xc, yc, th)), h, l, np.asarray(n_v_bar)[group],
+                             np.asarray(n_w_bar)[group], None if hold is None else hold.received)
+        estimator = None  # the estimator's heading, not (3.6) from the buffers
 
     for s in range(S):
         cs, sn = np.cos(th), np.sin(th)
@@ -446,6 +464,9 @@ def simulate(
         if hold is not None:
             mxb, myb, mth, got = hold.measure(s, est.xb, est.yb, th_m)
             est = Estimate(xb=mxb, yb=myb, ex=zr[s, 0] - mxb, ey=zr[s, 1] - myb, theta=mth, received=got)
+        if feed is not None:
+            mxb, myb, mth, got = feed.measure(s, hist)
+            est = Estimate(xb=mxb, yb=myb, ex=zr[s, 0] - mxb, ey=zr[s, 1] - myb, theta=mth, received=got)
         t0 = time.perf_counter()
         v, w = run.step(RefSample(s=s, t=float(ref.t[s]), zr=zr[s], zr_dot=zrd[s], ref=ref), est)
         t_ctl += time.perf_counter() - t0
@@ -463,6 +484,8 @@ def simulate(
             v, w = np.asarray(vc, dtype=float), np.asarray(wc, dtype=float)
         if estimator is not None:
             estimator.record(s, est.theta, w)
+        if feed is not None:
+            feed.command(s, v, w)
         hist.v[s] = v
         hist.w[s] = w
         # executed velocities (3.1)
@@ -522,6 +545,10 @@ def simulate(
     extra["step_time_s"] = t_ctl / (S * T)
     extra["pose_drop"] = drops
     extra["poses_received"] = np.full(T, S) if hold is None else hold.received[1:].sum(axis=0) + 1
+    if feed is not None:
+        extra.update(theta_est=feed.theta.T, theta_est_var=feed.var_theta.T,
+                     est_position_error=feed.pos_err.T, estimator_counters=feed.counters(),
+                     estimator=feed.est.name, estimator_params=dict(feed.params))
     # executed velocities (3.1); a bound that restarts at the triggers ((4.14)) restarts the sum
     allowance = discretisation_allowance(integrator, v_h + nv_h, w_h + nw_h, h, l, restart=trig)
     return SimResult(

@@ -200,3 +200,41 @@ def test_every_estimator_tracks_a_noiseless_robot_through_a_delay(name: str) -> 
             worst = max(worst, float(np.abs(mean - pose[s]).max()))
         run.command(t, v[s], w[s])
     assert worst < (2e-3 if name == "estimate" else 1e-6), worst
+
+
+SIM_TRIALS = 20
+SIM_HEADING_RMS_RAD = 0.2  # every estimator under delay 0.3 s and 30 % drops, n = 1 (generous)
+
+
+def _sim(est: Optional[str], **kw):  # type: ignore[no-untyped-def]
+    from trajectory_tracking import model
+    from trajectory_tracking import trajectory as tm
+    from trajectory_tracking.noise import NoiseModel
+    from trajectory_tracking.simulation import simulate
+
+    b = model.BURGER
+    nz = NoiseModel(a=0.2 * 0.22 / 5, b=1.0, relative_to="absolute")
+    return simulate(tm.load("circle_tb3"), "robust", l=b.l, k=1.0, m=0.06, noise=nz, trials=SIM_TRIALS,
+                    seed=3, limits=(b.v_max, b.w_max), clamp=True, pose_estimator=est, **kw)
+
+
+def test_simulate_without_an_estimator_is_unchanged_and_has_no_estimator_extras() -> None:
+    a = _sim(None, delay_s=0.1, pose_drop=0.3)
+    assert "theta_est" not in a.extra
+
+
+@pytest.mark.parametrize("name", registry.NAMES)
+def test_simulate_feeds_every_estimator_late_dropped_poses(name: str) -> None:
+    r = _sim(name, delay_s=[0.0, 0.3], pose_drop=[0.0, 0.3])
+    th = r.extra["theta_est"]
+    assert th.shape == r.theta.shape and np.all(np.isfinite(th))
+    err = np.angle(np.exp(1j * (r.theta - th)))
+    assert float(np.sqrt(np.mean(err[r.group == 1] ** 2))) < SIM_HEADING_RMS_RAD
+    c = r.extra["estimator_counters"]
+    assert int(c["fused"][r.group == 0].min()) > 0
+    if name == "ekf":
+        late = r.group == 1
+        assert int(c["dropped"][late].sum()) > 0 and int(c["dropped"][~late].sum()) == 0
+        assert np.all(np.isfinite(r.extra["theta_est_var"]))
+    if name in ("orientation", "two_points"):  # no delay, no drop: the measured heading itself
+        np.testing.assert_allclose(th[r.group == 0], r.theta[r.group == 0], atol=1e-12)

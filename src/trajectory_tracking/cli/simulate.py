@@ -8,6 +8,13 @@ Examples::
         --noise-v 0.1 --noise-w 0.5 --noise-relative-to command --delay-steps 4 --trials 1000
     simulate --trajectory circle --controller intermittent --dt 0.005 --epsilon 0.2 --p 0.25 \\
         --noise-v 0.1 --noise-w 0.1 --noise-relative-to reference --out run.csv
+    simulate --trajectory circle_tb3 --controller robust --k 2 --m 0.05 --noise-v 0.01 --noise-w 1 \
+        --delay 0.3 --drop 0.3 --estimator ekf --trials 200
+
+``--estimator NAME`` (a registered estimator: orientation, two_points, estimate, ekf): the whole
+pose is measured ``--delay`` late and lost with probability ``--drop``, and the controller is given
+the estimator's pose; the summary adds the heading error ``θ − θ̂`` and the estimator's counts.
+Without it the controller's own heading source is used, as before.
 
 Defaults: ``--l`` 0.3 m, ``--v-max`` 1.5 m/s, ``--w-max`` 5 rad/s (the thesis' Experiment 1 scale);
 for a trajectory whose name ends in ``_tb3`` the TurtleBot3 Burger: ``--l`` 0.0476 m, ``--v-max``
@@ -28,7 +35,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 from trajectory_tracking import control, model
 from trajectory_tracking.cli import common
 from trajectory_tracking.controllers import registry
-from trajectory_tracking.errors import TrackingError, require
+from trajectory_tracking.errors import ParameterError, TrackingError, require
 from trajectory_tracking.noise import NOISE_MODELS, RELATIVE_TO, NoiseModel
 from trajectory_tracking.progress import Progress
 from trajectory_tracking.simulation import (
@@ -83,6 +90,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--heading-source", choices=("centroid", "base"), default="centroid",
                    help="positions the robust heading estimate (3.6) differences (default: centroid, "
                         "the thesis')")
+    p.add_argument("--estimator", default=None, metavar="NAME",
+                   help="pose estimator (registry name; default: the controller's heading source)")
+    p.add_argument("--estimator-param", action="append", default=[], metavar="NAME=VALUE",
+                   help="an estimator parameter (repeatable), e.g. use_yaw=1")
+    p.add_argument("--drop", type=float, default=0.0, help="probability [-] in [0, 1) that a pose is lost")
     p.add_argument("--epsilon", type=float, default=None,
                    help="target radius ε [m] (intermittent, default 0.2)")
     p.add_argument("--p", type=float, default=None,
@@ -203,6 +215,43 @@ def _km_check(k: float, m: float, v_max: float, w_max: float, l: float, v_r_max:
     return (f"(2.18): m k = {m * k:g} vs min(v_max, l w_max) - v_r,max = {km:g} m/s: {verdict}")
 
 
+def _estimator_params(args: argparse.Namespace) -> Optional[Dict[str, float]]:
+    """``--estimator-param NAME=VALUE`` as a dictionary (ParameterError on a malformed one)."""
+    if args.estimator is not None:
+        from trajectory_tracking.estimators import registry as est_registry
+
+        est_registry.get(args.estimator)
+    out: Dict[str, float] = {}
+    for item in args.estimator_param:
+        name, sep, value = str(item).partition("=")
+        require(bool(sep) and bool(name.strip()), "--estimator-param", f"needs NAME=VALUE, got {item!r}")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise ParameterError(f"--estimator-param: {name.strip()} must be a number,"
+                                 f" got {value!r}") from None
+    require(not out or args.estimator is not None, "--estimator-param", "needs --estimator")
+    return out or None
+
+
+def format_estimator(res: SimResult) -> str:
+    """One line per group on the estimator: heading error RMS / max [rad], position error, counts."""
+    import numpy as np
+
+    th = res.extra["theta_est"]
+    err = np.abs(np.angle(np.exp(1j * (res.theta - th))))
+    lines = [f"estimator {res.extra['estimator']}: heading error |θ − θ̂| [rad], base-point error [m]"]
+    counts = res.extra["estimator_counters"]
+    for gi, label in enumerate(res.group_labels):
+        rows = res.group == gi
+        e = err[rows]
+        pe = res.extra["est_position_error"][rows]
+        c = ", ".join(f"{k} {int(v[rows].sum())}" for k, v in counts.items())
+        lines.append(f"  {label}: heading RMS {np.sqrt(np.mean(e ** 2)):.4g} max {e.max():.4g};"
+                     f" position RMS {np.sqrt(np.mean(pe ** 2)):.4g} max {pe.max():.4g}; {c}")
+    return "\n".join(lines)
+
+
 def run(args: argparse.Namespace) -> Tuple[SimResult, Dict[str, Any]]:
     """Run the simulation described by parsed arguments (raises TrackingError on bad input)."""
     from trajectory_tracking import trajectory as trajmod
@@ -218,7 +267,7 @@ def run(args: argparse.Namespace) -> Tuple[SimResult, Dict[str, Any]]:
                        relative_to=args.noise_relative_to)
     eps, p = args.epsilon, args.p
     ctl = registry.get(args.controller)
-    if ctl.measures.heading != "estimate":
+    if ctl.measures.heading != "estimate" and args.estimator is None:
         delay = args.delay if args.delay is not None else args.delay_steps
         require(not delay, "--delay", f"only a controller with the heading estimate (3.6) has a heading delay"
                 f" (got {delay} with --controller {args.controller})")
@@ -232,7 +281,8 @@ def run(args: argparse.Namespace) -> Tuple[SimResult, Dict[str, Any]]:
                        noise=noise, delay_steps=args.delay_steps, delay_s=args.delay, epsilon=eps, p=p,
                        trials=args.trials, seed=args.seed, integrator=args.integrator,
                        limits=(limits.v_max, limits.w_max), progress=lambda _done: bar.update(),
-                       heading_source=args.heading_source)
+                       heading_source=args.heading_source, pose_drop=args.drop,
+                       pose_estimator=args.estimator, pose_estimator_params=_estimator_params(args))
     info = {"trajectory": str(args.trajectory), "l": l, "v_max": v_max, "w_max": w_max,
             "km_check": _km_check(args.k, args.m, v_max, w_max, l, float(res.v_r.max()))
             if "k" in own else "",  # (2.18) is about the gains of (2.8)
@@ -262,6 +312,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
               f"h = {res.params['h']:g} s, {res.steps} steps, {res.trials} trial(s), "
               f"l = {info['l']:g} m, k = {args.k:g}, m = {args.m:g}, noise: {res.params['noise'][0]}")
         print(format_summary(res))
+        if "theta_est" in res.extra:
+            print(format_estimator(res))
         if info["km_check"]:
             print(info["km_check"])
         if args.out is not None:
