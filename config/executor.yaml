@@ -41,6 +41,7 @@ epsilon_m: 0.05              # [m] > 0; tolerance ε: after t_N the error stays 
 p: 0.25                      # [-] in [0, 1); margin p: p_k = min(p_min + p, 0.99) (Experiment 6: 0.25)
 request_retry_s: 0.3         # [s] > 0; re-send an unanswered link/request after this long
 request_lead_s: 0.0          # [s] >= 0; send the request this long before the trigger time
+delay_bound_s: 0.0           # [s] >= 0; known bound Δ on a requested measurement's age when applied: the delayed policy (D.1)-(D.9) (THEORY 4.1); 0: Chapter 4's policy
 
 # --- timing and safety
 rate_hz: 120.0               # [Hz] > 0; cmd_vel rate (the thesis' hardware rate)

@@ -34,6 +34,7 @@ from trajectory_tracking.executor_record import jsonable
 from trajectory_tracking.executor_state import ExecutorState
 from trajectory_tracking.gates import start_refusal
 from trajectory_tracking.intermittent import IntermittentPolicy, optimal_u
+from trajectory_tracking.intermittent_delay import DelayedPolicy
 from trajectory_tracking.noise import NoiseModel
 from trajectory_tracking.robust import RobustBound, heading_error_bound
 from trajectory_tracking.run_control import IN_PROGRESS, STOPPED
@@ -123,6 +124,7 @@ class Plan:
     t_f: float
     e_hat_k: Tuple[float, float]
     plan: Any = None  # the policy's TriggerPlan
+    u_seen: float = 0.0  # the largest ‖u‖ (4.7) planned in this run so far [m/s]: ū of (D.1)
 
 
 class LiveControl(ExecutorState):
@@ -217,10 +219,11 @@ class LiveControl(ExecutorState):
     def _make_policy(self, v_r_max: float) -> Any:
         """The intermittent communication policy (4.18)/(4.22) of :mod:`trajectory_tracking.intermittent`."""
         p = self.params
-        return IntermittentPolicy(
+        base = IntermittentPolicy(
             epsilon=p.epsilon_m, p=p.p, l=p.l_m, n_v_max=p.noise_v_max_mps, n_w_max=p.noise_w_max_radps,
             v_r=max(v_r_max, 1e-6),
         )
+        return DelayedPolicy(base, p.delay_bound_s) if p.delay_bound_s > 0.0 else base
 
     def apply_tuning(self, changes: Mapping[str, Any], now_s: float) -> Tuple[bool, str]:
         """A live change (dynamic_reconfigure), applied between two commands; refused: nothing changes.
@@ -356,22 +359,31 @@ class LiveControl(ExecutorState):
         e_k = math.hypot(*e_hat)
         self.counters.triggers += 1
         pol = self._policy
-        plan = pol.plan(now, e_k) if pol is not None else None
+        u_seen = self._plan.u_seen if self._plan is not None else 0.0  # ū of (D.1)
+        plan: Any
+        if isinstance(pol, DelayedPolicy):  # (D.3)-(D.7): the pose was propagated to now (age compensation)
+            plan = pol.plan(now, e_k, u_seen)
+            xi = e_k + float(plan.drift0)  # ξ_k ≥ ‖e(t_k)‖
+        else:
+            plan = pol.plan(now, e_k) if pol is not None else None
+            xi = e_k
         t_next = float(getattr(plan, "t_next", now + 0.1))
         t_f = float(getattr(plan, "t_f", now))
         if not (math.isfinite(t_next) and t_next > now):
             t_next = now + self.params.request_retry_s  # never a request storm
         if not (math.isfinite(t_f) and t_f >= now):
             t_f = now
-        if self._lemma9_n is None and pol is not None:
+        if t_f > now:
+            u_seen = max(u_seen, e_k / (t_f - now))  # ‖u‖ of (4.7), the running maximum
+        if self._lemma9_n is None and self._plan is None and pol is not None:  # the run's first trigger
             try:
-                self._lemma9_n = int(pol.triggers_needed(e_k))  # Lemma 9 from the first measurement
+                self._lemma9_n = int(pol.triggers_needed(xi))  # Lemma 9 ((D.9)) from the first measurement
             except TrackingError:
                 self._lemma9_n = None
-        if e_k <= self.params.epsilon_m and self._eps_reached_t is None:  # case 2 of the policy
+        if xi <= self.params.epsilon_m and self._eps_reached_t is None:  # case 2 of the policy
             self._eps_reached_t = now
             self._triggers_to_eps = self.counters.triggers
-        self._plan = Plan(t_k=now, t_next=t_next, t_f=t_f, e_hat_k=e_hat, plan=plan)
+        self._plan = Plan(t_k=now, t_next=t_next, t_f=t_f, e_hat_k=e_hat, plan=plan, u_seen=u_seen)
 
     def _optimal_u(self, now: float) -> Tuple[float, float]:
         """(4.7): ``u = ê(t_k) / (t_f − t_k)`` on ``[t_k, t_f]``, 0 after."""

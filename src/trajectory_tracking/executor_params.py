@@ -125,6 +125,8 @@ class ExecutorParams:
         request_retry_s: intermittent mode: re-send a request unanswered for this long [s], ``> 0``.
         request_lead_s: intermittent mode: request this long before the trigger time [s], ``>= 0``
             (the sample then arrives about at the trigger).
+        delay_bound_s: intermittent mode: known bound ``Δ`` [s] on a requested measurement's age
+            when applied, for the delayed policy (D.1)-(D.9), ``>= 0``; ``0``: Chapter 4's policy.
         estimate_gain: ``estimate`` heading: weight of a new direction-of-travel reading, in ``(0, 1]``.
         estimate_min_step_m: ``estimate`` heading: smallest base-point displacement between two
             samples that gives a direction reading [m], ``> 0``.
@@ -171,6 +173,7 @@ class ExecutorParams:
     segment_pause_s: float = 1.0
     request_retry_s: float = 0.3
     request_lead_s: float = 0.0
+    delay_bound_s: float = 0.0
     estimate_gain: float = 0.5
     estimate_min_step_m: float = 0.004
     history_s: float = 3.0
@@ -272,6 +275,8 @@ class ExecutorParams:
                 f"must be > 0, got {self.request_retry_s!r}")
         require(_finite(self.request_lead_s) and self.request_lead_s >= 0, "request_lead_s",
                 f"must be >= 0, got {self.request_lead_s!r}")
+        require(_finite(self.delay_bound_s) and self.delay_bound_s >= 0, "delay_bound_s",
+                f"must be >= 0, got {self.delay_bound_s!r}")
         require(_finite(self.estimate_gain) and 0 < self.estimate_gain <= 1, "estimate_gain",
                 f"must be in (0, 1], got {self.estimate_gain!r}")
         require(_finite(self.estimate_min_step_m) and self.estimate_min_step_m > 0, "estimate_min_step_m",

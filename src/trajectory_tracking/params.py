@@ -148,6 +148,7 @@ EXECUTOR_CONTROL: Tuple[Param, ...] = (
     _nonneg("segment_pause_s", _EP.segment_pause_s, "s"),
     _pos("request_retry_s", _EP.request_retry_s, "s"),
     _nonneg("request_lead_s", _EP.request_lead_s, "s"),
+    _nonneg("delay_bound_s", _EP.delay_bound_s, "s"),
     Param("estimate_gain", _EP.estimate_gain, float, _ONE, minimum=0.0, maximum=1.0, exclusive_minimum=True),
     _pos("estimate_min_step_m", _EP.estimate_min_step_m, "m"),
     _pos("history_s", _EP.history_s, "s"),

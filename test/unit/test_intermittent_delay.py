@@ -201,3 +201,56 @@ def test_zero_delay_bound_is_chapter4_bitwise() -> None:
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert set(a.plans) == set(b.plans)
     assert math.isfinite(float(a.bound.max()))
+
+
+# ---------------------------------------------------------------------------------------- executor
+EX_EPS = 0.03  # [m]: with p = 0 and these noise bounds (D.8) gives a decrease under Δ = 0.21 s (D.9)
+
+def executor_run(bound_s: float, link_delay: float = 0.2) -> Tuple[Any, List[Tuple[float, Any, float]]]:
+    """The executor on a circle, a link delaying each requested sample by ``link_delay`` (request lead
+    the same); per tick ``(t, command, true ‖e‖)``."""
+    from test_executor import RATE, Sim, circle, make, start_pose
+
+    traj = circle(duration=30.0)
+    ex = make("intermittent", traj=traj, epsilon_m=EX_EPS, p=0.0, request_lead_s=link_delay,
+              noise_v_max_mps=0.005, noise_w_max_radps=0.05, delay_s=link_delay + 0.02,
+              pose_timeout_s=link_delay + 0.3, delay_bound_s=bound_s)
+    sim = Sim(ex, start_pose(traj, dx=0.1), delay=link_delay, mocap_hz=RATE, on_request=True,
+              noise=(0.004, 0.04))
+    rows: List[Tuple[float, Any, float]] = []
+    command = ex.command
+
+    def recorded(t: float) -> Any:
+        c = command(t)
+        if c.reference is not None:
+            zb = sim.zb()
+            rows.append((t, c, math.hypot(c.reference[0] - zb[0], c.reference[1] - zb[1])))
+        return c
+
+    ex.command = recorded  # type: ignore[method-assign]
+    sim.run(31.0, until_state="finished")
+    return ex, rows
+
+
+def test_executor_delayed_policy_bound_holds_where_chapter4_is_crossed() -> None:
+    """The executor's live bound under a 0.2 s link delay: (D.3)/(D.4) holds on the true error
+    at every tick and ‖e‖ ≤ ε after t_N; Chapter 4's (4.14) in the same setup is crossed."""
+    out = {}
+    for bound_s in (0.0, 0.2 + 1.0 / 120.0 + 1e-3):
+        ex, rows = executor_run(bound_s)
+        st = ex.status(rows[-1][0])
+        t_first = min(t for t, c, _ in rows if c.bound is not None)
+        cross = [(t, e - c.bound) for t, c, e in rows if c.bound is not None and e > c.bound + 1e-9]
+        t_n = st["eps_reached_t_ros"]
+        after = max((e for t, c, e in rows if t_n is not None and t >= t_n), default=None)
+        out[bound_s] = (len(cross), max((x for _, x in cross), default=0.0), st["triggers"], st["lemma9_N"],
+                        st["triggers_to_eps"], after, t_first)
+        print(f"MEASURED executor Δ={bound_s:.4g}s link 0.2 s: (bound) crossed at {len(cross)} ticks "
+              f"(worst {out[bound_s][1]:.3g} m), triggers {st['triggers']}, N {st['lemma9_N']}, "
+              f"triggers to eps {st['triggers_to_eps']}, max true ‖e‖ after t_N {after}")
+        assert ex.counters.stale_events == 0 and ex.counters.limit_violations == 0
+    (c0, *_), (cd, _, _, n_d, k_d, after_d, _) = out[0.0], out[max(out)]
+    assert c0 > 0  # Chapter 4's (4.14) does not bound the true error under the delay
+    assert cd == 0
+    assert n_d is not None and k_d is not None and k_d <= n_d
+    assert after_d is not None and after_d <= EX_EPS
