@@ -9,6 +9,7 @@ beside the ROS graph to tell the graph's own timing from the host's.
 
     python3 bench/host_freeze_probe.py --duration 30             # prints a table
     python3 bench/host_freeze_probe.py --duration 60 --json out.json
+    (SIGTERM ends it early, with the table or JSON of the time it ran)
 
 Measured on this project's 2-core VM (2026-12): 40-90 gaps over 20 ms a minute, up to 150 ms,
 clustered at two fixed phases of the wall-clock second 0.5 s apart, idle or loaded, with the
@@ -20,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -38,13 +40,22 @@ def set_fifo(priority: int = 50) -> bool:
         return False
 
 
+_STOP = False
+"""Set by SIGTERM: the probe ends early and reports what it saw (``--duration`` is an upper bound)."""
+
+
+def _on_term(_sig: int, _frame: object) -> None:
+    global _STOP
+    _STOP = True
+
+
 def probe(duration_s: float, sleep_s: float = SLEEP_S,
           gap_min_s: float = GAP_MIN_S) -> List[Tuple[float, float]]:
     """Gaps (start, end) [s, time.monotonic()] longer than ``gap_min_s`` over ``duration_s``."""
     gaps: List[Tuple[float, float]] = []
     t_end = time.monotonic() + duration_s
     last = time.monotonic()
-    while last < t_end:
+    while last < t_end and not _STOP:
         time.sleep(sleep_s)
         now = time.monotonic()
         if now - last > gap_min_s:
@@ -68,8 +79,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--json", type=Path, help="write the gaps and the summary there")
     args = ap.parse_args(argv)
     fifo = set_fifo()
+    signal.signal(signal.SIGTERM, _on_term)
+    t0 = time.monotonic()
     gaps = probe(args.duration)
-    s = summary(gaps, args.duration)
+    s = summary(gaps, min(args.duration, time.monotonic() - t0))
     s["sched_fifo"] = fifo
     s["sleep_s"] = SLEEP_S  # a gap is a freeze plus at most this sleep
     if args.json:

@@ -107,8 +107,20 @@ class BoxQpSolver:
     """
 
     def __init__(self) -> None:
-        """No workspace yet."""
+        """No workspace yet; OSQP and scipy's sparse matrices imported now, when there are.
+
+        The import costs 0.2-0.3 s on the development machine: paid when the run is made (the
+        executor: at the trajectory's installation), not in the first step that needs a solve,
+        which would be a 120 Hz tick stalled for that long (measured in the executor loop
+        benchmark, ``bench/bench_loop.py``). Without OSQP the run still starts, and a solve fails
+        as before.
+        """
         self._probs: Dict[Tuple[int, int], Any] = {}
+        try:
+            import osqp  # noqa: F401
+            from scipy import sparse  # noqa: F401
+        except ImportError:
+            pass
 
     def solve(self, H: FloatArray, f: FloatArray, lo: FloatArray, hi: FloatArray) -> FloatArray:
         """The minimisers, ``(B, n)`` for ``f`` of shape ``(B, n)``, ``H`` ``(n, n)``, bounds ``(n,)``."""
