@@ -9,6 +9,7 @@ from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
+from trajectory_tracking.estimators.base import Measurement
 from trajectory_tracking.sim_measure import History
 
 __all__ = ["EstimatorFeed"]
@@ -25,11 +26,16 @@ class EstimatorFeed:
     per distinct delay (its stamps are one time for all its trials). What the controller is given
     is the estimator's pose at ``s`` (its base point (2.2) and heading), recorded with the
     heading's variance where the estimator has a covariance.
+
+    Motion-capture noise (``pose_noise``: ``σ_p`` [m], ``σ_yaw`` [rad]): Gaussian, independent on
+    each body's position and on the yaw, drawn per frame for all trials at once from
+    ``noise_rng`` (so a trial's draws depend on how many trials run; none when both are 0).
     """
 
     def __init__(self, name: str, params: Optional[Dict[str, float]], S: int, T: int, delays: FloatArray,
                  pose0: FloatArray, h: float, l: float, n_v_bar: FloatArray, n_w_bar: FloatArray,  # noqa: E741
-                 received: Optional[FloatArray]) -> None:
+                 received: Optional[FloatArray], pose_noise: Tuple[float, float] = (0.0, 0.0),
+                 noise_rng: Optional[np.random.Generator] = None) -> None:
         """Start one run per distinct delay; ``received`` ``(S, T)`` bool (None: no drops)."""
         from trajectory_tracking.estimators import registry as est_registry
         from trajectory_tracking.estimators.base import EstimatorSetup
@@ -50,6 +56,11 @@ class EstimatorFeed:
             setup = EstimatorSetup(T=len(rows), l=l, pose0=pose0[rows], t0=0.0, n_v_bar=n_v_bar[rows],
                                    n_w_bar=n_w_bar[rows], params=resolved)
             self.parts.append((d, rows, self.est.start(setup)))
+        self.sigma_p, self.sigma_yaw = float(pose_noise[0]), float(pose_noise[1])
+        self.noisy = self.sigma_p > 0 or self.sigma_yaw > 0
+        self.rng = noise_rng if noise_rng is not None else np.random.default_rng()
+        if self.noisy:  # the frames as measured, (S, T, 5): zb, zc, yaw (filled as the run goes)
+            self.frames = np.empty((S, T, 5))
         self.theta = np.empty((S, T))
         self.var_theta = np.full((S, T), np.nan)
         self.pos_err = np.empty((S, T))
@@ -57,13 +68,24 @@ class EstimatorFeed:
     def measure(self, s: int, hist: History) -> Tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """The estimate ``(x_b, y_b, θ̂, received)`` at step ``s`` (the buffers up to step ``s``)."""
         T = hist.zb.shape[1]
+        if self.noisy:
+            f = self.frames[s]
+            f[:, 0:2] = hist.zb[s] + self.sigma_p * self.rng.standard_normal((T, 2))
+            f[:, 2:4] = hist.zc[s] + self.sigma_p * self.rng.standard_normal((T, 2))
+            f[:, 4] = hist.th[s] + self.sigma_yaw * self.rng.standard_normal(T)
         xb, yb, th = np.empty(T), np.empty(T), np.empty(T)
         got = np.zeros(T, dtype=bool)
         for d, rows, run in self.parts:
             k = s - d
             if k >= 1:
                 mask = None if self.received is None else self.received[k, rows]
-                run.update(k * self.h, _meas(hist, k, rows, mask))
+                if self.noisy:
+                    f = self.frames[k, rows]
+                    meas = Measurement(zb=f[:, 0:2], zc=f[:, 2:4], yaw=f[:, 4], mask=mask)
+                else:
+                    meas = Measurement(zb=hist.zb[k, rows], yaw=hist.th[k, rows], zc=hist.zc[k, rows],
+                                       mask=mask)
+                run.update(k * self.h, meas)
                 got[rows] = True if mask is None else mask
             mean, cov = run.query(s * self.h)
             xb[rows] = mean[:, 0] + self.l * np.cos(mean[:, 2])
@@ -87,9 +109,3 @@ class EstimatorFeed:
             for k, c in run.counters.items():
                 out.setdefault(k, np.zeros(len(self.dly), dtype=int))[rows] = c
         return out
-
-
-def _meas(hist: History, k: int, rows: FloatArray, mask: Optional[FloatArray]) -> Any:
-    from trajectory_tracking.estimators.base import Measurement
-
-    return Measurement(zb=hist.zb[k, rows], yaw=hist.th[k, rows], zc=hist.zc[k, rows], mask=mask)

@@ -149,6 +149,9 @@ FloatArray = np.ndarray
 _DROP_STREAM = 0xD509
 """Second word of the pose-drop generator's seed (its own stream: the noise draws stay the same)."""
 
+_MOCAP_STREAM = 0x30CA
+"""Second word of the motion-capture noise generator's seed (``pose_noise``)."""
+
 
 # ----------------------------------------------------------------------------------------------
 # parameter handling
@@ -220,6 +223,7 @@ def simulate(
     controller_params: Optional[Dict[str, float]] = None,
     pose_estimator: Optional[str] = None,
     pose_estimator_params: Optional[Dict[str, float]] = None,
+    pose_noise: Tuple[float, float] = (0.0, 0.0),
     pose_drop: Union[float, Sequence[float]] = 0.0,
     request_delay_s: Union[float, Sequence[float]] = 0.0,
 ) -> SimResult:
@@ -288,6 +292,8 @@ def simulate(
             ``est_position_error`` [m] and ``estimator_counters``.
         pose_estimator_params: its declared parameters (unset: defaults; an EKF's
             ``noise_step_s`` defaults to the step).
+        pose_noise: with ``pose_estimator``, the motion capture's Gaussian noise
+            ``(σ_position [m], σ_yaw [rad])`` on each frame (its own generator).
         pose_drop: probability [-] in ``[0, 1)`` that a pose is lost, or one per group: the
             controller holds the last received base point and dead-reckons that pose's heading
             with the commanded ``w`` (an intermittent trigger is retried at the next step). The
@@ -440,7 +446,9 @@ def simulate(
     if pose_estimator is not None:
         feed = EstimatorFeed(pose_estimator, pose_estimator_params, S, T, np.asarray(delays)[group],
                              np.column_stack((xc, yc, th)), h, l, np.asarray(n_v_bar)[group],
-                             np.asarray(n_w_bar)[group], None if hold is None else hold.received)
+                             np.asarray(n_w_bar)[group], None if hold is None else hold.received,
+                             pose_noise=pose_noise, noise_rng=np.random.default_rng(
+                                 None if seed is None else [int(seed), _MOCAP_STREAM]))
         estimator = None  # the estimator's heading, not (3.6) from the buffers
 
     for s in range(S):

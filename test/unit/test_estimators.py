@@ -132,10 +132,11 @@ def test_the_gate_rejects_an_outlier_and_counts_it() -> None:
     v, w, pose, zb, _ = _world(2, S, 4, 0.01, 0.3, 0.002)
     bad = zb.copy()
     bad[40, 0, 0] += OUTLIER_M  # trial 0's sample 40 off by half a metre
-    ref = _start("ekf", 2, pose[0])
+    sig = {"sigma_position_m": 0.002}  # the world's
+    ref = _start("ekf", 2, pose[0], params=sig)
     order = [(k, k) for k in range(1, S) if k != 40]
     r_mean, _ = _feed(ref, v, w, zb, order, S)
-    run = _start("ekf", 2, pose[0])
+    run = _start("ekf", 2, pose[0], params=sig)
     m, _ = _feed(run, v, w, bad, [(k, k) for k in range(1, S)], S)
     assert list(run.counters["rejected_gate"]) == [1, 0]
     np.testing.assert_allclose(m[0], r_mean[0], atol=1e-12)  # as if it never came
@@ -238,3 +239,33 @@ def test_simulate_feeds_every_estimator_late_dropped_poses(name: str) -> None:
         assert np.all(np.isfinite(r.extra["theta_est_var"]))
     if name in ("orientation", "two_points"):  # no delay, no drop: the measured heading itself
         np.testing.assert_allclose(th[r.group == 0], r.theta[r.group == 0], atol=1e-12)
+
+
+def test_compare_estimators_cells_and_specs() -> None:
+    from trajectory_tracking import model
+    from trajectory_tracking.estimator_compare import Cell, cells, parse_spec, run_estimator
+
+    assert len(cells()) == 36  # Experiment 4's 3 noise levels x 4 delays x 3 drops
+    spec = parse_spec("ekf:use_yaw=1:gate_probability=0.99")
+    assert spec == ("ekf", {"use_yaw": 1.0, "gate_probability": 0.99})
+    with pytest.raises(ParameterError):
+        parse_spec("ekf:use_yaw")
+    few = [Cell(1.0, 0.0, 0.0), Cell(1.0, 0.3, 0.3)]
+    r = run_estimator("ekf", "circle_tb3", 1.0, few, 4, 0, model.BURGER)
+    assert [row["cell"] for row in r["rows"]] == [c.label for c in few]
+    for row in r["rows"]:
+        assert 0.0 < row["heading_rms"] <= row["heading_max"] < 0.5
+        assert 0.0 < row["rms"] <= row["max"] < 0.05
+        assert 0.0 <= row["heading_within_assumption"] <= 1.0
+
+
+def test_compare_estimators_tables() -> None:
+    from trajectory_tracking.cli.compare_estimators import format_table, markdown_tables
+
+    row = {"cell": "n=1 delay 0s drop 0%", "noise_n": 1.0, "delay_s": 0.0, "drop": 0.0,
+           "heading_rms": 0.004, "heading_max": 0.02, "rms": 0.001, "max": 0.003,
+           "heading_within_assumption": 0.5, "rejected_gate": 2}
+    res = [{"trajectory": "circle_tb3", "spec": "ekf", "noise_n": 1.0, "rows": [row]}]
+    assert "ekf" in format_table(res)
+    md = markdown_tables(res)
+    assert "| ekf | 4.0 (20) / 1.00 (3.0) |" in md

@@ -36,6 +36,7 @@ _COST = {"mpc": 5.0, "intermittent": 3.0, "robust": 2.0, "kanayama": 2.0, "pure_
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``compare``."""
+    from trajectory_tracking.cli.compare_estimators import DEFAULT_SPECS
     from trajectory_tracking.compare import DEFAULT_TRAJECTORIES
     from trajectory_tracking.controllers import registry
 
@@ -45,6 +46,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated shipped names or CSV files")
     p.add_argument("--controllers", default=",".join(registry.NAMES),
                    help=f"comma-separated, from: {', '.join(registry.NAMES)} (default all)")
+    p.add_argument("--estimators", nargs="?", default=None, metavar="SPECS", const=DEFAULT_SPECS,
+                   help="compare the pose estimators instead (NAME or NAME:PARAM=VALUE:..., comma-separated;"
+                        " alone: all, and the EKF with the yaw): trajectory circle_tb3 unless --trajectories")
     p.add_argument("--trials", type=int, default=20, help="seeded trials per condition (default 20)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
@@ -149,9 +153,16 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     # share the cores
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    from trajectory_tracking.compare import DEFAULT_TRAJECTORIES
     args = common.parse_args(build_parser(), argv)
     if args is None:
         return common.EXIT_BAD_INPUT
+    if args.estimators is not None:
+        from trajectory_tracking.cli import compare_estimators
+
+        if args.trajectories == ",".join(DEFAULT_TRAJECTORIES):
+            args.trajectories = "circle_tb3"
+        return compare_estimators.run(args)
     from trajectory_tracking import model
     from trajectory_tracking.compare import CompareConfig
     from trajectory_tracking.controllers import registry

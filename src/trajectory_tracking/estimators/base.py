@@ -30,8 +30,9 @@ import numpy as np
 from trajectory_tracking.controllers.base import Param
 from trajectory_tracking.errors import require
 
-__all__ = ["CommandLog", "Estimator", "EstimatorRun", "EstimatorSetup", "Measurement", "Param", "PoseTrack",
-           "Takes", "arc_step", "base_point", "centroid"]
+__all__ = ["Arcs", "CommandLog", "Estimator", "EstimatorRun", "EstimatorSetup", "Measurement", "Param",
+           "PoseTrack",
+           "Takes", "arc_step", "arcs", "base_point", "centroid"]
 
 FloatArray = np.ndarray
 
@@ -138,10 +139,50 @@ class CommandLog:
 
     def propagate(self, pose: FloatArray, t0: float, t1: float) -> FloatArray:
         """Centroid poses ``(T, 3)`` at ``t0`` moved to ``t1`` by exact arcs (2.1) of the commands."""
-        x, y, th = pose[:, 0], pose[:, 1], pose[:, 2]
-        for dt, v, w in self.segments(t0, t1):
-            x, y, th = arc_step(x, y, th, v, w, dt)
-        return np.stack((x, y, th), axis=-1)
+        segs = self.segments(t0, t1)
+        return pose if not segs else arcs(pose, segs).end
+
+
+@dataclass
+class Arcs:
+    """Consecutive arcs (2.1) from a pose: per interval ``i`` ``(n, T)`` arrays.
+
+    Attributes:
+        end: the pose ``(T, 3)`` after the last arc.
+        x: the centroid x after each arc [m].
+        y: the centroid y after each arc [m].
+        cos_mid: ``cos`` of each arc's mid heading (its chord's direction).
+        sin_mid: ``sin`` of it.
+        dt: each interval's length [s], ``(n, 1)``.
+    """
+
+    end: FloatArray
+    x: FloatArray
+    y: FloatArray
+    cos_mid: FloatArray
+    sin_mid: FloatArray
+    dt: FloatArray
+
+
+def arcs(pose: FloatArray, segs: List[Tuple[float, FloatArray, FloatArray]]) -> Arcs:
+    """The arcs of :meth:`CommandLog.segments` from ``pose`` ``(T, 3)``, all at once (cumulative sums).
+
+    The same chords as :func:`arc_step` (length ``v dt sinc(w dt / 2)`` along the mid-arc heading).
+    """
+    dt = np.array([sg[0] for sg in segs])[:, None]
+    v = np.stack([sg[1] for sg in segs])
+    w = np.stack([sg[2] for sg in segs])
+    half = 0.5 * w * dt
+    small = np.abs(half) < _TINY_TURN
+    sinc = np.where(small, 1.0 - half * half / 6.0, np.sin(half) / np.where(small, 1.0, half))
+    turn = np.cumsum(2.0 * half, axis=0)
+    thm = pose[:, 2] + turn - half
+    chord = v * dt * sinc
+    c, s = np.cos(thm), np.sin(thm)
+    px = pose[:, 0] + np.cumsum(chord * c, axis=0)
+    py = pose[:, 1] + np.cumsum(chord * s, axis=0)
+    end = np.stack((px[-1], py[-1], pose[:, 2] + turn[-1]), axis=-1)
+    return Arcs(end=end, x=px, y=py, cos_mid=c, sin_mid=s, dt=dt)
 
 
 class PoseTrack:

@@ -53,7 +53,7 @@ from trajectory_tracking.estimators.base import (
     Measurement,
     Param,
     Takes,
-    arc_step,
+    arcs,
 )
 from trajectory_tracking.estimators.orientation import HISTORY
 
@@ -130,28 +130,44 @@ class EkfRun(EstimatorRun):
 
     # ------------------------------------------------------------------ filter
     def _predict(self, x: FloatArray, P: FloatArray, t0: float, t1: float) -> Tuple[FloatArray, FloatArray]:
-        """Mean and covariance moved from ``t0`` to ``t1`` by the input's arcs (2.1)."""
-        for dt, v, w in self._input().segments(t0, t1):
-            xs, ys, th = x[:, 0], x[:, 1], x[:, 2]
-            x1, y1, th1 = arc_step(xs, ys, th, v, w, dt)
-            dx, dy = x1 - xs, y1 - ys
-            # P ← F P Fᵀ with F = I + a e₃ᵀ, a = (−Δy, Δx, 0): columns then rows
-            Pc = P.copy()
-            Pc[:, :, 0] += Pc[:, :, 2] * (-dy)[:, None]
-            Pc[:, :, 1] += Pc[:, :, 2] * dx[:, None]
-            Pc[:, 0, :] += Pc[:, 2, :] * (-dy)[:, None]
-            Pc[:, 1, :] += Pc[:, 2, :] * dx[:, None]
-            thm = th + 0.5 * dt * w
-            c, s = np.cos(thm), np.sin(thm)
-            qv = self.qv * (dt * self.noise_step)
-            Pc[:, 0, 0] += qv * c * c
-            Pc[:, 0, 1] += qv * c * s
-            Pc[:, 1, 0] += qv * c * s
-            Pc[:, 1, 1] += qv * s * s
-            Pc[:, 2, 2] += self.qw * (dt * self.noise_step)
-            x = np.stack((x1, y1, th1), axis=-1)
-            P = Pc
-        return x, P
+        """Mean and covariance moved from ``t0`` to ``t1`` by the input's arcs (2.1).
+
+        All the intervals at once, without a loop over them: the arcs' Jacobians
+        ``F_i = I + a_i e₃ᵀ`` (``a_i = (−Δy_i, Δx_i, 0)``) compose to ``I + (Σ a_i) e₃ᵀ``, so
+        ``P ← F P Fᵀ + Σ_i F_{i→} Q_i F_{i→}ᵀ`` with ``F_{i→}`` the arcs after interval ``i``,
+        which leaves the noise on ``v`` as it is and turns the noise on ``θ`` into
+        ``(−(y₁ − y_i), x₁ − x_i, 1)`` (``(x_i, y_i)`` the centroid after interval ``i``).
+        """
+        segs = self._input().segments(t0, t1)
+        if not segs:
+            return x, P
+        arc = arcs(x, segs)
+        x1 = arc.end
+        DX, DY = x1[:, 0] - x[:, 0], x1[:, 1] - x[:, 1]
+        c, s, dt = arc.cos_mid, arc.sin_mid, arc.dt
+        Pc = P.copy()  # F P Fᵀ, F = I + (−ΔY, ΔX, 0) e₃ᵀ: columns then rows
+        Pc[:, :, 0] += Pc[:, :, 2] * (-DY)[:, None]
+        Pc[:, :, 1] += Pc[:, :, 2] * DX[:, None]
+        Pc[:, 0, :] += Pc[:, 2, :] * (-DY)[:, None]
+        Pc[:, 1, :] += Pc[:, 2, :] * DX[:, None]
+        qv = self.qv * (dt * self.noise_step)  # (n, T)
+        qw = self.qw * (dt * self.noise_step)
+        ax, ay = -(x1[:, 1] - arc.y), x1[:, 0] - arc.x  # the heading noise of interval i seen at t1
+        sxx = np.sum(qv * c * c + qw * ax * ax, axis=0)
+        sxy = np.sum(qv * c * s + qw * ax * ay, axis=0)
+        syy = np.sum(qv * s * s + qw * ay * ay, axis=0)
+        sxt = np.sum(qw * ax, axis=0)
+        syt = np.sum(qw * ay, axis=0)
+        Pc[:, 0, 0] += sxx
+        Pc[:, 0, 1] += sxy
+        Pc[:, 1, 0] += sxy
+        Pc[:, 1, 1] += syy
+        Pc[:, 0, 2] += sxt
+        Pc[:, 2, 0] += sxt
+        Pc[:, 1, 2] += syt
+        Pc[:, 2, 1] += syt
+        Pc[:, 2, 2] += np.sum(qw, axis=0)
+        return x1, Pc
 
     def _model(self, x: FloatArray, meas: Measurement) -> Tuple[FloatArray, FloatArray]:
         """Innovation ``(T, m)`` and ``H`` ``(T, m, 3)`` of a sample at the state ``x``."""
@@ -240,9 +256,9 @@ class Ekf(Estimator):
     covariance = True
     parameters = (
         HISTORY,
-        Param("sigma_position_m", "m", 0.002, 0.0, 1.0, "motion-capture position noise (1 σ)",
+        Param("sigma_position_m", "m", 0.001, 0.0, 1.0, "motion-capture position noise (1 σ)",
               low_open=True),
-        Param("sigma_yaw_rad", "rad", 0.02, 0.0, 3.2, "motion-capture yaw noise (1 σ; use_yaw)",
+        Param("sigma_yaw_rad", "rad", 0.01, 0.0, 3.2, "motion-capture yaw noise (1 σ; use_yaw)",
               low_open=True),
         Param("sigma0_position_m", "m", 0.01, 0.0, 10.0, "prior position uncertainty (1 σ)", low_open=True),
         Param("sigma0_heading_rad", "rad", 0.1, 0.0, 3.2, "prior heading uncertainty (1 σ)", low_open=True),
