@@ -364,6 +364,11 @@ class LiveControl(ExecutorState):
         if isinstance(pol, DelayedPolicy):  # (D.3)-(D.7): the pose was propagated to now (age compensation)
             plan = pol.plan(now, e_k, u_seen)
             xi = e_k + float(plan.drift0)  # ξ_k ≥ ‖e(t_k)‖
+            age = now - self._pose.stamp if self._pose is not None else 0.0
+            if age > pol.delay_bound_s and not getattr(self, "_delay_bound_warned", False):
+                self._delay_bound_warned = True  # once per executor: the log is not a stream
+                self.log.append(f"WARNING a requested pose was {age:.3f} s old when used, more than "
+                                f"delay_bound_s = {pol.delay_bound_s:g} s: the bound (D.3) does not cover it")
         else:
             plan = pol.plan(now, e_k) if pol is not None else None
             xi = e_k

@@ -254,3 +254,11 @@ def test_executor_delayed_policy_bound_holds_where_chapter4_is_crossed() -> None
     assert cd == 0
     assert n_d is not None and k_d is not None and k_d <= n_d
     assert after_d is not None and after_d <= EX_EPS
+
+
+def test_executor_warns_once_when_a_pose_is_older_than_the_bound() -> None:
+    ex, _ = executor_run(0.1)  # the link delays by 0.2 s: the bound does not cover it
+    warnings = [line for line in ex.log if "delay_bound_s" in line and "WARNING" in line]
+    assert len(warnings) == 1 and "more than delay_bound_s = 0.1 s" in warnings[0]
+    ex, _ = executor_run(0.2 + 1.0 / 120.0 + 1e-3)
+    assert not [line for line in ex.log if "WARNING" in line and "delay_bound_s" in line]
