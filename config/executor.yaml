@@ -74,6 +74,9 @@ zc_pair_wait_s: 0.01         # [s] >= 0; heading_source orientation with a zc st
 estimate_gain: 0.5           # [-] in (0, 1]; weight of each new direction-of-travel reading
 estimate_min_step_m: 0.004   # [m] > 0; smallest base-point displacement between two samples giving a reading
 
+# --- pose estimator
+estimator: ""                # "": the heading source alone; or a registered estimator (orientation, two_points, estimate, ekf) fed the accepted poses and the commands, whose pose predicted to now the controller gets (ekf: positions only, late samples fused at their stamp, Mahalanobis gate)
+
 # --- topics and frames
 trajectory_topic: trajectory # non-empty; nav_msgs/Path (poses' header.stamp = sample times), used when trajectory is "" or not running
 zb_topic: link/zb/pose       # non-empty; delivered base-point poses (geometry_msgs/PoseStamped)

@@ -7,6 +7,12 @@ of travel between two consecutive base-point samples, corrected for the base-poi
 the commands sent meanwhile (``angle(ż_b) = θ + atan2(ℓ w, v)`` from (2.3)), then propagated
 to now by ``∫ w`` of the commands, which is the ``∫_{t−δ}^{t} w ds`` term of (3.6)).
 
+Estimator (``estimator``, :mod:`trajectory_tracking.estimators`): with a registry name, every
+accepted pose (its base point, the heading source's heading, the ``zc`` of its frame) and every
+command sent go to that estimator too (``T = 1``), and the controller's pose predicted to now is
+the estimator's query (e.g. the EKF's mean, its covariance in :attr:`PoseIntake.estimate_cov`);
+``""`` (the default) leaves the heading source alone, as before.
+
 Age compensation: a pose is the state at its ``header.stamp``, older than *now* by the
 motion-capture and link delays. The executor keeps a short history of the commands it sent,
 ``(t_i, v_i, w_i)`` (command ``i`` in force on ``[t_i, t_{i+1})``), and integrates the unicycle
@@ -23,9 +29,12 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass, fields
-from typing import Optional, Sequence, Tuple, Union
+from typing import Any, Optional, Sequence, Tuple, Union
+
+import numpy as np
 
 from trajectory_tracking.clock_coherence import waiting_reason
+from trajectory_tracking.errors import require
 from trajectory_tracking.executor_state import ExecutorState
 from trajectory_tracking.model import wrap_angle
 from trajectory_tracking.pose_pairing import HeldPose
@@ -37,6 +46,7 @@ __all__ = [
     "STAMP_TOLERANCE_S",
     "Heading",
     "PoseIntake",
+    "check_estimator",
     "mean_command",
     "propagate_unicycle",
     "yaw_from_quaternion",
@@ -56,6 +66,16 @@ Heading = Union[float, Sequence[float], None]
 
 """A heading: ``θ`` [rad], a quaternion ``(x, y, z, w)``, or ``None``."""
 
+
+
+def check_estimator(name: str) -> None:
+    """The ``estimator`` parameter: ``""`` or a registered estimator (ParameterError naming the choices)."""
+    if name:
+        from trajectory_tracking.estimators import registry as est_registry
+
+        require(name in est_registry.NAMES, "estimator",
+                f"must be empty (the heading source alone) or one of {', '.join(est_registry.NAMES)},"
+                f" got {name!r}")
 
 
 def yaw_from_quaternion(q: Sequence[float]) -> float:
@@ -346,6 +366,7 @@ class PoseIntake(ExecutorState):
         self._prev_pose = self._pose
         self._pose = pose
         self._pose_fresh = True
+        self._estimator_update(pose)
         self.counters.poses_accepted += 1
         self._note_measured_error(pose)
         return True
@@ -418,6 +439,9 @@ class PoseIntake(ExecutorState):
         xc, yc = pose.zb[0] - l * math.cos(th), pose.zb[1] - l * math.sin(th)
         hist = list(self._history)
         x, y, th1 = propagate_unicycle((xc, yc, th), pose.stamp, now, hist)
+        est = self._estimator_query(now)
+        if est is not None:
+            x, y, th1 = est
         self._pred = (now, x, y, th1)
         fresh = self._pose_fresh
         self._pose_fresh = False
@@ -442,6 +466,71 @@ class PoseIntake(ExecutorState):
         h = self._history  # the last few commands (indexing a deque at its end is O(1), a copy is not)
         x, y, th = propagate_unicycle((x, y, th), t, now, [h[i] for i in range(-min(4, len(h)), 0)])
         self._pred = (now, x, y, th)
+
+    # ------------------------------------------------------------------ estimator
+    estimate_cov: Optional[Any] = None
+    """The estimator's covariance ``(3, 3)`` of (x, y, θ) at the last pose used (None: none)."""
+    _est_run: Any = None  # the estimator's run (T = 1), started at the first pose with a heading
+    _est_fed = -math.inf  # the time of the last command given to it
+
+    def _estimator_update(self, pose: Pose) -> None:
+        """Give an accepted pose to the ``estimator`` (started at the first pose with a heading)."""
+        name = self.params.estimator
+        if not name:
+            return
+        run = self._est_run
+        th = pose.theta
+        if run is None:
+            if th is None:
+                return
+            from trajectory_tracking.estimators import registry as est_registry
+            from trajectory_tracking.estimators.base import EstimatorSetup
+
+            p = self.params
+            est = est_registry.get(name)
+            l = p.l_m  # noqa: E741
+            pose0 = np.array([[pose.zb[0] - l * math.cos(th), pose.zb[1] - l * math.sin(th), float(th)]])
+            self._est_run = est.start(EstimatorSetup(
+                T=1, l=l, pose0=pose0, t0=pose.stamp, n_v_bar=np.array([p.noise_v_max_mps]),
+                n_w_bar=np.array([p.noise_w_max_radps]), params=est.resolve(None)))
+            self._est_fed = -math.inf
+            return
+        from trajectory_tracking.estimators.base import Measurement
+
+        if not self._estimator_commands(run):
+            return
+        run.update(pose.stamp, Measurement(zb=np.array([pose.zb]), yaw=None if th is None else np.array([th]),
+                                           zc=None if pose.zc is None else np.array([pose.zc])))
+
+    def _estimator_commands(self, run: Any) -> bool:
+        """Give the estimator the commands sent since the last ones (False: the clock went back)."""
+        h = self._history
+        if h and h[-1][0] < self._est_fed:
+            self._est_run = None  # a clock reset: the estimator restarts at the next pose
+            return False
+        new = []
+        for t, v, w in reversed(h):
+            if t <= self._est_fed:
+                break
+            new.append((t, v, w))
+        for t, v, w in reversed(new):
+            run.command(t, v, w)
+            self._est_fed = t
+        return True
+
+    def _estimator_query(self, now: float) -> Optional[Tuple[float, float, float]]:
+        """The estimator's centroid pose at ``now`` (None: no estimator, or not started)."""
+        run = self._est_run
+        if run is None or not self._estimator_commands(run):
+            return None
+        mean, cov = run.query(now)
+        x, y, th = (float(c) for c in mean[0])
+        if not all(math.isfinite(c) for c in (x, y, th)):
+            self.log.append("estimator: a non-finite estimate; restarted at the next pose")
+            self._est_run = None
+            return None
+        self.estimate_cov = None if cov is None else cov[0]
+        return x, y, th
 
     def _waiting_reason(self) -> str:
         """Why no pose is usable yet: the counts per reason (clock_coherence.waiting_reason)."""

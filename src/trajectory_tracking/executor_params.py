@@ -18,7 +18,12 @@ from typing import Any, Dict, Mapping, Optional
 from trajectory_tracking.clock_coherence import check_delay_coherence
 from trajectory_tracking.controllers import registry
 from trajectory_tracking.errors import require
-from trajectory_tracking.executor_heading import FUTURE_TOLERANCE_S, HEADING_SOURCES, STAMP_TOLERANCE_S
+from trajectory_tracking.executor_heading import (
+    FUTURE_TOLERANCE_S,
+    HEADING_SOURCES,
+    STAMP_TOLERANCE_S,
+    check_estimator,
+)
 from trajectory_tracking.gates import validate_gates
 from trajectory_tracking.model import RobotLimits
 from trajectory_tracking.run_control import STOPPED, SUSPENDED
@@ -128,6 +133,9 @@ class ExecutorParams:
         delay_bound_s: intermittent mode: known bound ``Δ`` [s] on a requested measurement's age
             when applied, for the delayed policy (D.1)-(D.9), ``>= 0``; ``0``: Chapter 4's policy.
         estimate_gain: ``estimate`` heading: weight of a new direction-of-travel reading, in ``(0, 1]``.
+        estimator: ``""`` (the heading source alone, as before) or a registered estimator
+            (:mod:`trajectory_tracking.estimators.registry`, e.g. ``ekf``) fed the accepted poses
+            and the commands sent; the controller then gets its pose predicted to now.
         estimate_min_step_m: ``estimate`` heading: smallest base-point displacement between two
             samples that gives a direction reading [m], ``> 0``.
         history_s: length of the command history kept for age compensation [s], ``> pose_timeout_s``
@@ -176,6 +184,7 @@ class ExecutorParams:
     delay_bound_s: float = 0.0
     estimate_gain: float = 0.5
     estimate_min_step_m: float = 0.004
+    estimator: str = ""
     history_s: float = 3.0
 
     @classmethod
@@ -229,6 +238,7 @@ class ExecutorParams:
         require(fits == self.mode, "controller", f"{self.controller} runs in mode {fits}, not {self.mode}")
         require(self.heading_source in HEADING_SOURCES, "heading_source",
                 f"must be one of {', '.join(HEADING_SOURCES)}, got {self.heading_source!r}")
+        check_estimator(self.estimator)
         require(self.start_on in START_ON, "start_on",
                 f"must be one of {', '.join(START_ON)}, got {self.start_on!r}")
         require(_finite(self.l_m) and self.l_m > 0, "l_m",

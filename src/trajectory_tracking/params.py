@@ -151,6 +151,7 @@ EXECUTOR_CONTROL: Tuple[Param, ...] = (
     _nonneg("delay_bound_s", _EP.delay_bound_s, "s"),
     Param("estimate_gain", _EP.estimate_gain, float, _ONE, minimum=0.0, maximum=1.0, exclusive_minimum=True),
     _pos("estimate_min_step_m", _EP.estimate_min_step_m, "m"),
+    _str("estimator", _EP.estimator),  # "" or an estimator's registry name: checked by ExecutorParams
     _pos("history_s", _EP.history_s, "s"),
 )
 """The executor's control parameters: validated by ``ExecutorParams.from_mapping``, defaults from it."""

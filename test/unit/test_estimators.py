@@ -269,3 +269,46 @@ def test_compare_estimators_tables() -> None:
     assert "ekf" in format_table(res)
     md = markdown_tables(res)
     assert "| ekf | 4.0 (20) / 1.00 (3.0) |" in md
+
+
+EXEC_FINAL_ERROR_M = 0.01
+
+
+def _exec_run(est: str):  # type: ignore[no-untyped-def]
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_executor import Sim, circle, make, start_pose
+
+    traj = circle(duration=20.0)
+    ex = make(traj=traj, estimator=est, noise_v_max_mps=0.01, noise_w_max_radps=0.05)
+    sim = Sim(ex, start_pose(traj, dx=0.03, dth=0.1), delay=0.05, noise=(0.005, 0.03), mocap_hz=60)
+    sim.run(25.0, until_state="finished")
+    return ex, sim, traj
+
+
+def test_executor_estimator_orientation_gives_the_heading_sources_commands() -> None:
+    _, a, _ = _exec_run("")
+    ex, b, _ = _exec_run("orientation")
+    va = np.array([(c.v, c.w) for _, c in a.cmds])
+    vb = np.array([(c.v, c.w) for _, c in b.cmds])
+    assert va.shape == vb.shape
+    np.testing.assert_allclose(vb, va, atol=1e-9)
+    assert ex.estimate_cov is None
+
+
+def test_executor_runs_the_ekf_with_its_covariance() -> None:
+    ex, sim, traj = _exec_run("ekf")
+    assert ex.state == "finished"
+    zr, zb = traj.xy[-1], sim.zb()
+    assert np.hypot(zr[0] - zb[0], zr[1] - zb[1]) < EXEC_FINAL_ERROR_M
+    assert ex.estimate_cov is not None and np.all(np.linalg.eigvalsh(ex.estimate_cov) > 0)
+    assert int(ex._est_run.counters["fused"][0]) > 1000
+
+
+def test_executor_estimator_parameter_names_the_choices() -> None:
+    from trajectory_tracking.executor_params import ExecutorParams
+
+    with pytest.raises(ParameterError, match=r"estimator.*ekf"):
+        ExecutorParams.from_mapping({"estimator": "kalman"})
