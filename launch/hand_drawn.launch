@@ -17,6 +17,7 @@
   <arg name="hardware" default="false" doc="true: real TurtleBot3 + OptiTrack (hardware.launch) instead of the simulator"/>
   <arg name="mode" default="closed_loop" doc="closed_loop | intermittent | open_loop"/>
   <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
+  <arg name="estimator" default="" doc="empty: the heading source alone; or a pose estimator (orientation | two_points | estimate | ekf)"/>
   <!-- Fixed gains by default, so that the speed cap depends on where the drawing starts
        (v_r <= min(v_max, l w_max) - k min(m, e0), (2.15)); empty k and m: tuned by (2.18) per trajectory. -->
   <arg name="k" default="1.0" doc="gain k [1/s] of (2.8) for the executor and the preview; empty: tuned by (2.18)"/>
@@ -57,6 +58,7 @@
     <arg name="trajectory" value=""/>
     <arg name="mode" value="$(arg mode)"/>
     <arg name="heading_source" value="$(arg heading_source)"/>
+    <arg name="estimator" value="$(arg estimator)"/>
     <arg name="noise_v" value="$(arg noise_v)"/>
     <arg name="noise_w" value="$(arg noise_w)"/>
     <arg name="delay" value="$(arg delay)"/>
@@ -76,6 +78,7 @@
     <arg name="trajectory" value=""/>
     <arg name="mode" value="$(arg mode)"/>
     <arg name="heading_source" value="$(arg heading_source)"/>
+    <arg name="estimator" value="$(arg estimator)"/>
     <arg name="server" value="$(arg server)"/>
     <arg name="vrpn" value="$(arg vrpn)"/>
     <arg name="base_body" value="$(arg base_body)"/>

@@ -24,6 +24,7 @@
   <arg name="trajectory" default="circle_tb3" doc="shipped trajectory name or CSV path"/>
   <arg name="mode" default="closed_loop" doc="closed_loop | intermittent (open_loop is refused)"/>
   <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
+  <arg name="estimator" default="" doc="empty: the heading source alone; or a pose estimator (orientation | two_points | estimate | ekf)"/>
   <arg name="pose_timeout" default="" doc="no fresh pose for this long -> zero velocity [s]; empty: config/executor.yaml's pose_timeout_s"/>
   <arg name="assumed_delay" default="0.15" doc="executor's worst pose age for its guarantees [s] (network + 10 Hz)"/>
   <arg name="delay" default="0.0" doc="extra delay added by the link, on top of the real network [s]"/>
@@ -77,6 +78,7 @@
       trajectory: "$(arg trajectory)"
       mode: "$(arg mode)"
       heading_source: "$(arg heading_source)"
+      estimator: "$(arg estimator)"
       output_dir: "$(arg output_dir)"
       delay_s: $(arg _assumed_delay)
     </rosparam>

@@ -14,6 +14,7 @@
   <arg name="trajectory" default="circle_tb3" doc="shipped trajectory name or CSV path"/>
   <arg name="mode" default="closed_loop" doc="open_loop | closed_loop | intermittent"/>
   <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
+  <arg name="estimator" default="" doc="empty: the heading source alone; or a pose estimator (orientation | two_points | estimate | ekf)"/>
   <arg name="pose_timeout" default="" doc="executor watchdog: no fresh pose for this long -> zero velocity [s]; empty: config/executor.yaml's pose_timeout_s"/>
   <arg name="output_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking')" doc="executor's run summary / figure directory (default: $ROS_HOME/trajectory_tracking, ROS_HOME defaulting to ~/.ros)"/>
   <!-- robot start: base point at the trajectory's start plus these offsets -->
@@ -112,6 +113,7 @@
       trajectory: "$(arg trajectory)"
       mode: "$(arg mode)"
       heading_source: "$(arg heading_source)"
+      estimator: "$(arg estimator)"
       output_dir: "$(arg output_dir)"
       delay_s: $(arg _assumed_delay)
       link_delay_s: $(arg delay)

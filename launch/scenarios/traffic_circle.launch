@@ -9,6 +9,7 @@
 <launch>
   <arg name="mode" default="closed_loop" doc="open_loop | closed_loop | intermittent"/>
   <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
+  <arg name="estimator" default="" doc="empty: the heading source alone; or a pose estimator (orientation | two_points | estimate | ekf)"/>
   <arg name="start_dx" default="-0.05"/>
   <arg name="start_dy" default="-0.12"/>
   <arg name="start_dtheta" default="0.3"/>
@@ -27,6 +28,7 @@
     <arg name="trajectory" value="traffic_circle_tb3"/>
     <arg name="mode" value="$(arg mode)"/>
     <arg name="heading_source" value="$(arg heading_source)"/>
+    <arg name="estimator" value="$(arg estimator)"/>
     <arg name="start_dx" value="$(arg start_dx)"/>
     <arg name="start_dy" value="$(arg start_dy)"/>
     <arg name="start_dtheta" value="$(arg start_dtheta)"/>
