@@ -20,6 +20,7 @@ from trajectory_tracking.intermittent import (
     IntermittentPolicy,
     TriggerPlan,
     b_coefficients,
+    e_upper,
     guaranteed_decrease,
 )
 from trajectory_tracking.intermittent_delay import (
@@ -69,6 +70,37 @@ def test_reduces_to_chapter4_at_zero_delay(p_k_: float) -> None:
         guaranteed_decrease(eta, p_k_, V_R, N_W), rel=1e-12)  # (D.8) -> (4.20)
 
 
+@pytest.mark.parametrize("dl", [0.01, 0.05])
+def test_bound_is_4_14_plus_drift_and_carried_heading_error(dl: float) -> None:
+    """(D.3) = (4.14) with ‖ê‖ + D + 2 b₂ Δ τ on [t_k, t_f]; (D.4) = η₁ τ + b₂ τ² + D + 2 b₂ Δ τ after."""
+    pol = DelayedPolicy(base_policy(), dl)
+    pl = pol.plan(0.0, 0.8, 0.2)
+    span = float(pl.t_f)
+    tau = np.linspace(0.0, 3.0 * span, 401)
+    d0, b1, b2 = float(pl.drift0), float(pl.b1), float(pl.b2)
+    ch4 = np.where(tau <= span, e_upper(tau, 0.0, 0.8, b1, b2), pol.eta1 * tau + b2 * tau * tau)
+    np.testing.assert_allclose(pl.e_upper(tau), ch4 + d0 + 2.0 * b2 * dl * tau, rtol=1e-12, atol=1e-15)
+
+
+def test_case1_is_the_minimiser_and_every_case1_p_k_is_under_p_bar() -> None:
+    base = base_policy()
+    pol = DelayedPolicy(base, 0.03)
+    xi0 = 1.0
+    u_bar = pol.u_max(xi0)
+    d_bar = float(pol.drift(u_bar))
+    p_bar = pol.p_bar(xi0)
+    for e_hat in np.linspace(EPS - 3.0 * d_bar + 1e-6, xi0, 60):
+        pl = pol.plan(0.0, float(e_hat), u_bar)
+        xi = float(e_hat) + float(pl.drift0)
+        if xi > EPS - 2.0 * d_bar:  # (D.5): case 1 wherever ξ is outside ε_Δ
+            assert pl.case == 1
+            assert float(pl.p_k) <= p_bar + 1e-12  # (D.9): p̄_Δ bounds every Case-1 p_k
+            grid = np.linspace(0.0, float(pl.t_f), 2001)
+            assert float(pl.guaranteed_next_error) <= float(np.min(pl.e_upper(grid))) + 1e-12  # the minimiser
+            dec = xi - float(pl.guaranteed_next_error) - 2.0 * d_bar
+            assert dec >= pol.decrease(xi0) - 1e-12  # (D.8) at p̄_Δ bounds each decrease
+
+
 def test_decrease_falls_with_p_and_with_delay() -> None:
     eta = base_policy().eta1
     ps = np.linspace(0.05, 0.6, 40)
@@ -97,16 +129,19 @@ def test_rejects_a_delay_that_eats_epsilon() -> None:
         DelayedPolicy(base_policy(), 0.0)
 
 
-def test_plan_bound_at_application_and_rule() -> None:
+@pytest.mark.parametrize("u_window", [0.0, 0.3])
+def test_plan_bound_at_application_and_rule(u_window: float) -> None:
     pol = DelayedPolicy(base_policy(), 0.02)
     for e_hat in (0.05, 0.15, 0.6, 2.0):
-        pl = pol.plan(1.0, e_hat, 0.3)
+        pl = pol.plan(1.0, e_hat, u_window)
         xi = e_hat + float(pl.drift0)
         assert float(pl.e_upper(1.0)) == pytest.approx(xi)  # (D.3) at t_k: ‖ê‖ + D
         assert pl.t_k <= pl.t_next <= pl.t_f + 1e-12 or pl.case == 2
-        d_next = float(pol.drift(max(0.3, pol.eta1 / float(pl.p_k))))
-        if pl.case == 2:  # (D.7): the next application starts within ε
-            assert float(pl.guaranteed_next_error) <= EPS - 2.0 * d_next + 1e-12
+        d_next = float(pol.drift(max(u_window, pol.eta1 / float(pl.p_k))))  # D̄: this plan's ‖u‖ too
+        if pl.case == 2:  # (D.6)/(D.7): the latest time the bound is within ε − 2 D̄
+            assert float(pl.guaranteed_next_error) == pytest.approx(EPS - 2.0 * d_next, rel=1e-9)
+            later = np.linspace(float(pl.t_next) + 1e-6, float(pl.t_next) + 5.0, 50)
+            assert bool(np.all(pl.e_upper(later) > EPS - 2.0 * d_next))
         t = np.linspace(1.0, float(pl.t_next), 200)
         assert float(np.max(pl.e_upper(t))) <= max(xi, float(pl.guaranteed_next_error)) + 1e-12
 
@@ -187,6 +222,21 @@ def test_chapter4_bound_is_crossed_under_a_real_delay(level: int) -> None:
           f"extended (D.3): {cd} crossings, triggers mean {res0.trigger.sum(axis=1).mean():.2f} -> "
           f"{resd.trigger.sum(axis=1).mean():.2f}")
     assert c0 > 0 and cd == 0
+
+
+def test_drift_at_each_application_uses_the_largest_u_planned_before() -> None:
+    """(D.1) at trigger k with ū = max ‖u_j‖ (j < k), ‖u_j‖ = ‖ê(t_j)‖ / (t_f − t_j) (4.7)."""
+    res = run(3, 2.5, 0.2, 0.2)
+    P = res.plans
+    eps, nv, nw = EXP7_LEVELS[3]
+    base = IntermittentPolicy(l=EXP7_L_M, n_v_max=nv, n_w_max=nw, epsilon=eps, p=EXP7_P, v_r=float(res.v_r.max()))
+    pol = DelayedPolicy(base, 0.2)
+    for i in range(5):
+        sel = np.nonzero(P["trial"] == i)[0]
+        span = P["t_f"][sel] - P["t_k"][sel]
+        u = np.where(span > 0, P["e_k"][sel] / np.where(span > 0, span, 1.0), 0.0)
+        u_before = np.concatenate(([0.0], np.maximum.accumulate(u)[:-1]))
+        np.testing.assert_allclose(P["drift0"][sel], pol.drift(u_before), rtol=1e-9)
 
 
 def test_zero_delay_bound_is_chapter4_bitwise() -> None:
