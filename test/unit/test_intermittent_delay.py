@@ -229,7 +229,8 @@ def test_drift_at_each_application_uses_the_largest_u_planned_before() -> None:
     res = run(3, 2.5, 0.2, 0.2)
     P = res.plans
     eps, nv, nw = EXP7_LEVELS[3]
-    base = IntermittentPolicy(l=EXP7_L_M, n_v_max=nv, n_w_max=nw, epsilon=eps, p=EXP7_P, v_r=float(res.v_r.max()))
+    base = IntermittentPolicy(l=EXP7_L_M, n_v_max=nv, n_w_max=nw, epsilon=eps, p=EXP7_P,
+                              v_r=float(res.v_r.max()))
     pol = DelayedPolicy(base, 0.2)
     for i in range(5):
         sel = np.nonzero(P["trial"] == i)[0]
