@@ -68,14 +68,20 @@ Heading = Union[float, Sequence[float], None]
 
 
 
-def check_estimator(name: str) -> None:
-    """The ``estimator`` parameter: ``""`` or a registered estimator (ParameterError naming the choices)."""
+def check_estimator(name: str, heading_source: str = "orientation") -> None:
+    """The ``estimator`` parameter: ``""`` or a registered estimator (ParameterError naming the choices).
+
+    One that needs the ``zc`` body with every pose needs ``heading_source: two_points`` (the one that
+    pairs them).
+    """
     if name:
         from trajectory_tracking.estimators import registry as est_registry
 
         require(name in est_registry.NAMES, "estimator",
                 f"must be empty (the heading source alone) or one of {', '.join(est_registry.NAMES)},"
                 f" got {name!r}")
+        require(not est_registry.get(name).takes.zc or heading_source == "two_points", "estimator",
+                f"{name} needs the zc body with every pose: give heading_source two_points")
 
 
 def yaw_from_quaternion(q: Sequence[float]) -> float:
@@ -499,8 +505,13 @@ class PoseIntake(ExecutorState):
 
         if not self._estimator_commands(run):
             return
-        run.update(pose.stamp, Measurement(zb=np.array([pose.zb]), yaw=None if th is None else np.array([th]),
-                                           zc=None if pose.zc is None else np.array([pose.zc])))
+        try:
+            yaw = None if th is None else np.array([th])
+            run.update(pose.stamp, Measurement(zb=np.array([pose.zb]), yaw=yaw,
+                                               zc=None if pose.zc is None else np.array([pose.zc])))
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            self.log.append(f"estimator {name}: {exc}; restarted at the next pose")
+            self._est_run = None
 
     def _estimator_commands(self, run: Any) -> bool:
         """Give the estimator the commands sent since the last ones (False: the clock went back)."""

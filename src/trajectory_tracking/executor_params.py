@@ -238,7 +238,7 @@ class ExecutorParams:
         require(fits == self.mode, "controller", f"{self.controller} runs in mode {fits}, not {self.mode}")
         require(self.heading_source in HEADING_SOURCES, "heading_source",
                 f"must be one of {', '.join(HEADING_SOURCES)}, got {self.heading_source!r}")
-        check_estimator(self.estimator)
+        check_estimator(self.estimator, self.heading_source)
         require(self.start_on in START_ON, "start_on",
                 f"must be one of {', '.join(START_ON)}, got {self.start_on!r}")
         require(_finite(self.l_m) and self.l_m > 0, "l_m",
