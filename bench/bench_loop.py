@@ -6,11 +6,15 @@ What the executor node does at each tick, without ROS: the pose of the tick arri
 (``Executor.command``: the watchdog, the reference lookup, the registry controller's step, the
 clamp). The robot is a unicycle integrated with the commands (so the loop is closed and the
 MPC's box becomes active where the limits bind), its base point started 5 cm off the reference
-of ``circle_tb3``. Each tick is timed with ``time.perf_counter`` (pose + command, and the
-command alone); the table gives median, p99 and max [ms] and the p99's share of the 8.33 ms
-period. ``host_freeze_probe.py`` runs beside the whole benchmark (SCHED_FIFO when allowed): a
-tick longer than a period on this machine is usually a freeze of the host, which the probe's
-gaps show (its floor).
+of ``circle_tb3``. The ticks are paced on a 120 Hz grid of absolute deadlines, as in the node
+(``--back-to-back``: one after the other, the cost with warm caches). Each tick is timed with
+``time.perf_counter`` (pose + command, and the command alone); the table gives median, p99 and
+max [ms] and the p99's share of the 8.33 ms period, the ticks longer than a period and how many
+of those met a freeze of the host: ``host_freeze_probe.py`` runs beside the whole benchmark
+(SCHED_FIFO when allowed), and a tick overlapping one of its gaps was stretched by the machine.
+The MPC also runs with OSQP at every tick (``always_osqp = 1``, a live robot's worst case);
+"install" is the executor's construction with the trajectory (the controller's run is made
+there: every MPC step's QP, OSQP's import).
 
     ./rosenv python bench/bench_loop.py                 # every controller, 30 s of circle_tb3 each
     ./rosenv python bench/bench_loop.py --duration 10 --controller mpc --json out.json
@@ -47,6 +51,7 @@ CASES: List[Tuple[str, str, Dict[str, float]]] = [
     ("closed_loop", "pure_pursuit", {}),
     ("closed_loop", "mpc", {}),
     ("closed_loop", "mpc", {"always_osqp": 1}),  # OSQP at every tick: a live robot's worst case
+    ("intermittent", "intermittent", {}),  # a pose only at the tick after a request (the link's answer)
     ("open_loop", "open_loop", {}),
 ]
 OFFSET_M = 0.05
@@ -56,7 +61,7 @@ T0 = 1000.0
 
 
 def run_case(mode: str, name: str, overrides: Dict[str, float], duration_s: float,
-             traj: Any) -> Dict[str, Any]:
+             traj: Any, paced: bool = True) -> Dict[str, Any]:
     """Per-tick times [s] of one executor run: the tick (pose + command) and the command alone.
 
     Also the trajectory's installation (the executor's construction: the controller's run is
@@ -83,14 +88,14 @@ def run_case(mode: str, name: str, overrides: Dict[str, float], duration_s: floa
         t_install = time.perf_counter()
         ex = Executor(params, traj)
         t_install = time.perf_counter() - t_install
-        out = _ticks(ex, mode, duration_s, traj, h)
+        out = _ticks(ex, mode, duration_s, traj, h, paced)
     finally:
         del ctl.tune  # the instance's override: the class's method again
         mpc.BoxQpSolver.solve = solve0  # type: ignore[method-assign]
     return {**out, "install": t_install, "osqp_calls": solves[0]}
 
 
-def _ticks(ex: Executor, mode: str, duration_s: float, traj: Any, h: float) -> Dict[str, Any]:
+def _ticks(ex: Executor, mode: str, duration_s: float, traj: Any, h: float, paced: bool) -> Dict[str, Any]:
     """Run the executor tick by tick on a unicycle driven by its commands."""
     lim = model.BURGER
     zr0 = traj.sample(np.array([traj.t[0]]))[0]
@@ -105,22 +110,34 @@ def _ticks(ex: Executor, mode: str, duration_s: float, traj: Any, h: float) -> D
     mono = np.empty(n)  # each tick's start on the probe's clock (time.monotonic)
     tracking = 0
     perf = time.perf_counter
+    triggered = bool(ex.ctl.measures.triggers)
+    pose_due = True
+    poses = 0
+    t_grid = time.monotonic()
     for s in range(n):
         now = T0 + s * h
+        if paced:  # the node's loop: each tick at its own time on a 120 Hz grid (absolute deadlines)
+            delay = t_grid + s * h - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
         zb = (x + lim.l * math.cos(th), y + lim.l * math.sin(th))
         mono[s] = time.monotonic()
         t0 = perf()
-        ex.on_pose(now, now, zb, th)
-        ex.on_beat("odom", now)  # open loop's liveness input (the others ignore it)
+        if pose_due:
+            ex.on_pose(now, now, zb, th)
+            poses += 1
+        ex.on_beat("odom", now)  # open loop's liveness input
+        ex.on_beat("heartbeat", now)  # the link's, for triggers (each mode watches its own)
         t1 = perf()
         c = ex.command(now)
         t2 = perf()
+        pose_due = not triggered or bool(c.request)  # triggers: the measurement answers the request
         tick[s], cmd_only[s] = t2 - t0, t2 - t1
         tracking += c.reason == "tracking"
         x += c.v * math.cos(th) * h  # the unicycle, Euler over the tick
         y += c.v * math.sin(th) * h
         th += c.w * h
-    return {"tick": tick, "command": cmd_only, "mono": mono, "ticks": n, "tracking": tracking}
+    return {"tick": tick, "command": cmd_only, "mono": mono, "ticks": n, "tracking": tracking, "poses": poses}
 
 
 def _stats(a: np.ndarray) -> Tuple[float, float, float]:
@@ -134,6 +151,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--controller", action="append", help="only these (repeatable); default: every case")
     ap.add_argument("--json", type=Path, help="write the figures there")
     ap.add_argument("--no-probe", action="store_true", help="without host_freeze_probe.py beside")
+    ap.add_argument("--back-to-back", action="store_true",
+                    help="the ticks one after the other (the pure cost, warm caches), not paced at 120 Hz")
     args = ap.parse_args(argv)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     cases = [c for c in CASES if not args.controller or c[1] in args.controller]
@@ -154,7 +173,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     t_start = time.monotonic()
     for mode, name, over in cases:
         label = name + "".join(f", {k} = {v:g}" for k, v in over.items())
-        runs.append((mode, label, run_case(mode, name, over, args.duration, traj)))
+        runs.append((mode, label, run_case(mode, name, over, args.duration, traj, not args.back_to_back)))
     elapsed = time.monotonic() - t_start
     load = os.getloadavg()[0]
     freeze: Dict[str, Any] = {}
@@ -180,21 +199,21 @@ def main(argv: Optional[List[str]] = None) -> int:
         over = r["tick"] > 1.0 / RATE_HZ
         calm = r["tick"][~met] if (~met).any() else r["tick"]
         rows.append({"mode": mode, "controller": name, "ticks": r["ticks"], "tracking": r["tracking"],
+                     "poses": r["poses"],
                      "install_ms": 1e3 * r["install"], "osqp_calls": r["osqp_calls"],
                      "tick_ms": tk, "command_ms": cm, "p99_share": tk[1] / period_ms,
                      "over_period": int(over.sum()), "over_period_in_freeze": int((over & met).sum()),
                      "met_freeze": int(met.sum()),
                      "tick_p99_no_freeze_ms": 1e3 * float(np.percentile(calm, 99))})
-    print(f"bench_loop: {len(cases)} controllers x {args.duration:g} s of circle_tb3 at {RATE_HZ:g} Hz, "
-          f"{elapsed:.1f} s, load average {load:.1f}")
-    print("| controller (mode) | ticks (tracking) | tick p50 / p99 / max [ms] | command alone p50 / p99 / "
-          "max [ms] | tick p99 / 8.33 ms | ticks over 8.33 ms (meeting a freeze) | tick p99 meeting no "
-          "freeze [ms] "
-          "| OSQP calls | install [ms] |")
+    print(f"bench_loop: {len(cases)} controllers x {args.duration:g} s of circle_tb3 at {RATE_HZ:g} Hz "
+          f"({'back to back' if args.back_to_back else 'paced'}), {elapsed:.1f} s, load average {load:.1f}")
+    print("| controller (mode) | ticks (tracking, poses) | tick p50 / p99 / max [ms] | command alone "
+          "p50 / p99 / max [ms] | tick p99 / 8.33 ms | ticks over 8.33 ms (meeting a freeze) "
+          "| tick p99 meeting no freeze [ms] | OSQP calls | install [ms] |")
     print("|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         tk, cm = r["tick_ms"], r["command_ms"]
-        print(f"| {r['controller']} ({r['mode']}) | {r['ticks']} ({r['tracking']}) | "
+        print(f"| {r['controller']} ({r['mode']}) | {r['ticks']} ({r['tracking']}, {r['poses']}) | "
               f"{tk[0]:.3f} / {tk[1]:.3f} / {tk[2]:.1f} | {cm[0]:.3f} / {cm[1]:.3f} / {cm[2]:.1f} | "
               f"{100 * r['p99_share']:.1f} % | {r['over_period']} ({r['over_period_in_freeze']}) | "
               f"{r['tick_p99_no_freeze_ms']:.3f} | {r['osqp_calls'] if 'mpc' in r['controller'] else '—'} | "
