@@ -21,6 +21,10 @@ ROSDEP_KEY = {
     "rosbags": "python3-rosbags-pip",
     "scipy": "python3-scipy",
     "osqp": None,
+    # the Monte Carlo sweep's (python.yaml, 2026-08-22 snapshot: python3-tqdm only)
+    "tqdm": "python3-tqdm",
+    "dask": None,
+    "pyarrow": None,
 }
 
 
@@ -38,7 +42,9 @@ def test_every_requirement_has_its_rosdep_key_or_a_reason() -> None:
     deps = {e.text.strip() for e in ET.fromstring(text) if e.tag.endswith("depend") and e.text}
     comments = " ".join(re.findall(r"<!--(.*?)-->", text, flags=re.S)).lower()
     reqs = _requirements()
-    assert reqs <= set(ROSDEP_KEY), f"a requirement without its rosdep mapping here: {reqs - set(ROSDEP_KEY)}"
+    missing = sorted(reqs - set(ROSDEP_KEY))
+    assert not missing, (f"requirements without their rosdep key in ROSDEP_KEY here (look it up in "
+                         f"rosdistro's rosdep/python.yaml): {missing}")
     for name in sorted(reqs):
         key = ROSDEP_KEY[name]
         if key is None:
