@@ -112,7 +112,8 @@ def cell_metrics(res: Any, gi: int) -> Dict[str, Any]:
 
 def run_estimator(spec: str, traj_name: str, noise_n: float, cfg_cells: Sequence[Cell], trials: int,
                   seed: int, limits: model.RobotLimits, controller: str = "robust",
-                  dt: Optional[float] = None) -> Dict[str, Any]:
+                  dt: Optional[float] = None,
+                  pose_noise: Tuple[float, float] = MOCAP_NOISE) -> Dict[str, Any]:
     """One estimator on one trajectory at one noise level, every cell of it (one simulate call).
 
     Returns:
@@ -135,13 +136,13 @@ def run_estimator(spec: str, traj_name: str, noise_n: float, cfg_cells: Sequence
                    delay_s=[c.delay_s for c in mine], pose_drop=[c.drop for c in mine], trials=trials,
                    seed=seed, limits=(limits.v_max, limits.w_max), clamp=True, controller_params=tuned,
                    group_labels=[c.label for c in mine], pose_estimator=name,
-                   pose_estimator_params=params or None, pose_noise=MOCAP_NOISE)
+                   pose_estimator_params=params or None, pose_noise=pose_noise)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     rows = []
     for gi, c in enumerate(mine):
         rows.append({"cell": c.label, "noise_n": c.noise_n, "delay_s": c.delay_s, "drop": c.drop,
                      **cell_metrics(res, gi)})
     return {"estimator": name, "spec": spec, "trajectory": traj_name, "noise_n": noise_n,
-            "controller": controller,
+            "controller": controller, "pose_noise": list(pose_noise),
             "k": k, "m": m, "wall_s": wall, "cpu_s": cpu,
             "us_per_step_trial": 1e6 * cpu / (len(ref.t) * len(mine) * trials), "rows": rows}

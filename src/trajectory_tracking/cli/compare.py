@@ -49,6 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--estimators", nargs="?", default=None, metavar="SPECS", const=DEFAULT_SPECS,
                    help="compare the pose estimators instead (NAME or NAME:PARAM=VALUE:..., comma-separated;"
                         " alone: all, and the EKF with the yaw): trajectory circle_tb3 unless --trajectories")
+    p.add_argument("--mocap-noise", default="0.001,0.01", metavar="SIGMA_M,SIGMA_RAD",
+                   help="--estimators: the motion capture's Gaussian noise on positions and yaw (0.001,0.01)")
     p.add_argument("--trials", type=int, default=20, help="seeded trials per condition (default 20)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),

@@ -29,8 +29,8 @@ DEFAULT_SPECS = "orientation,two_points,estimate,ekf,ekf:use_yaw=1"
 def _work(task: Tuple[Any, ...]) -> Dict[str, Any]:
     from trajectory_tracking.estimator_compare import run_estimator
 
-    spec, traj, n, cells, trials, seed, lim = task
-    return run_estimator(spec, traj, n, cells, trials, seed, lim)
+    spec, traj, n, cells, trials, seed, lim, noise = task
+    return run_estimator(spec, traj, n, cells, trials, seed, lim, pose_noise=noise)
 
 
 def _by_spec(results: Sequence[Dict[str, Any]]) -> Dict[Tuple[str, str], List[Dict[str, Any]]]:
@@ -81,6 +81,20 @@ def markdown_tables(results: Sequence[Dict[str, Any]]) -> str:
     return "\n".join(parts)
 
 
+def _mocap_noise(text: str) -> Tuple[float, float]:
+    """``--mocap-noise SIGMA_M,SIGMA_RAD`` (ParameterError on a malformed one)."""
+    from trajectory_tracking.errors import ParameterError
+
+    try:
+        a, b = (float(x) for x in text.split(","))
+    except ValueError:
+        raise ParameterError(f"--mocap-noise: needs SIGMA_M,SIGMA_RAD (two numbers >= 0),"
+                             f" got {text!r}") from None
+    if not (a >= 0 and b >= 0):
+        raise ParameterError(f"--mocap-noise: needs two numbers >= 0, got {text!r}")
+    return a, b
+
+
 def run(args: Any) -> int:
     """``compare --estimators``: ``args`` from :func:`trajectory_tracking.cli.compare.build_parser`."""
     from trajectory_tracking import model
@@ -102,7 +116,8 @@ def run(args: Any) -> int:
                                 w_max=b.w_max if args.w_max is None else args.w_max,
                                 l=b.l if args.l is None else args.l)
         cs = cells()
-        tasks = [(sp, t, n, cs, args.trials, args.seed, lim)
+        noise = _mocap_noise(args.mocap_noise)
+        tasks = [(sp, t, n, cs, args.trials, args.seed, lim, noise)
                  for t in trajs for sp in specs for n in NOISE_LEVELS]
         tasks.sort(key=lambda x: -(3.0 if x[0].startswith("ekf") else 1.0))  # the slow ones first
         if args.jobs == 1:
@@ -124,7 +139,8 @@ def run(args: Any) -> int:
         return common.report(exc)
     if not args.quiet:
         print(f"compare --estimators: {len(specs)} estimators x {len(trajs)} trajectories x {len(cs)}"
-              f" cells x {args.trials} trials; controller {results[0]['controller']}; seed {args.seed}")
+              f" cells x {args.trials} trials; controller {results[0]['controller']}; seed {args.seed};"
+              f" motion-capture noise {noise[0]:g} m, {noise[1]:g} rad")
         print(format_table(results))
         print(f"wall time {wall:.1f} s with {args.jobs} job(s), CPU {cpu:.1f} s in the simulations;"
               f" wrote {args.out_dir / 'compare_estimators.json'} and"
