@@ -281,6 +281,8 @@ class PoseIntake(ExecutorState):
             self.log.append(note)
         if self._pose is not None and stamp_s <= self._pose.stamp:
             self.counters.rejected_out_of_order += 1
+            if stamp_s < self._pose.stamp and self._est_run is not None and self.gate.check_frame(frame_id):
+                self._estimator_late(stamp_s, zb_xy, theta, zc_xy)
             return False
         if stamp_s > now_s + FUTURE_TOLERANCE_S:
             self.counters.rejected_future += 1
@@ -511,6 +513,37 @@ class PoseIntake(ExecutorState):
                                                zc=None if pose.zc is None else np.array([pose.zc])))
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
             self.log.append(f"estimator {name}: {exc}; restarted at the next pose")
+            self._est_run = None
+
+    def _estimator_late(self, stamp: float, zb_xy: Sequence[float], theta: Optional[float],
+                        zc_xy: Optional[Sequence[float]]) -> None:
+        """A pose older than the newest accepted one: the estimator fuses it at its stamp.
+
+        The pose intake refuses it (``rejected_out_of_order``: the heading source's pose stays the
+        newest); an estimator with a history (the EKF) puts it in its place and re-propagates,
+        its own gate judging it (its counters say what it did). The heading is the pose's own
+        (the quaternion's yaw, or ``atan2(z_b − z_c)`` of its frame's ``zc``), or none.
+        """
+        from trajectory_tracking.estimators import registry as est_registry
+        from trajectory_tracking.estimators.base import Measurement
+
+        zc = (float(zc_xy[0]), float(zc_xy[1])) if zc_xy is not None else self._zc_at(stamp)
+        zb = (float(zb_xy[0]), float(zb_xy[1]))
+        if self.params.heading_source == "two_points":
+            theta = None if zc is None else math.atan2(zb[1] - zc[1], zb[0] - zc[0])
+        elif self.params.heading_source == "estimate":
+            theta = None  # (3.6) reads consecutive poses only
+        takes = est_registry.get(self.params.estimator).takes
+        if (takes.yaw and theta is None) or (takes.zc and zc is None):
+            return
+        if not self._estimator_commands(self._est_run):
+            return
+        yaw = None if theta is None else np.array([theta])
+        try:
+            self._est_run.update(stamp, Measurement(zb=np.array([zb]), yaw=yaw,
+                                                    zc=None if zc is None else np.array([zc])))
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            self.log.append(f"estimator {self.params.estimator}: {exc}; restarted at the next pose")
             self._est_run = None
 
     def _estimator_commands(self, run: Any) -> bool:

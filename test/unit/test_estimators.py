@@ -312,3 +312,33 @@ def test_executor_estimator_parameter_names_the_choices() -> None:
 
     with pytest.raises(ParameterError, match=r"estimator.*ekf"):
         ExecutorParams.from_mapping({"estimator": "kalman"})
+
+
+def test_executor_gives_an_out_of_order_pose_to_the_ekf_at_its_stamp() -> None:
+    import sys
+    from pathlib import Path
+
+    from trajectory_tracking.executor import Executor
+    from trajectory_tracking.executor_params import ExecutorParams
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_executor import circle
+
+    traj = circle(duration=5.0)
+    ex = Executor(ExecutorParams.from_mapping({"estimator": "ekf"}), traj)
+    x0, y0 = float(traj.xy[0][0]), float(traj.xy[0][1])
+    t = 1000.0
+    for i in range(60):
+        t = 1000.0 + i / 120.0
+        if i % 2 == 0 and i != 30:
+            ex.on_pose(t - 0.05, t, (x0, y0), 0.0)
+        if i == 34:  # the pose of tick 30 comes after the one of tick 32
+            ex.on_pose(1000.0 + 30 / 120.0 - 0.05, t, (x0, y0), 0.0)
+        ex.command(t)
+    assert ex.counters.rejected_out_of_order == 1
+    run = ex._est_run
+    assert run is not None
+    # the first pose starts it; every other accepted one and the late one are fused or gated
+    seen = int(run.counters["fused"][0] + run.counters["rejected_gate"][0])
+    assert seen == ex.counters.poses_accepted
+    assert ex.counters.internal_errors == 0
