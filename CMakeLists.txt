@@ -37,6 +37,7 @@ install(PROGRAMS
   scripts/rerecord_bags
   scripts/robot_sim
   scripts/simulate
+  scripts/sweep
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 install(DIRECTORY config launch rviz trajectories

@@ -121,6 +121,7 @@ from trajectory_tracking.sim_integrators import (
 from trajectory_tracking.sim_measure import HEADING_SOURCES, DelayedHeading, History, PoseHold, delayed_pose
 from trajectory_tracking.sim_reference import UNIFORM_TOL, Reference, make_reference, reference_heading
 from trajectory_tracking.sim_result import BOUND_TOL, SimResult
+from trajectory_tracking.trial_streams import TrialStreams
 
 __all__ = [
     "ALLOWANCE_FORMULA",
@@ -226,6 +227,7 @@ def simulate(
     pose_noise: Tuple[float, float] = (0.0, 0.0),
     pose_drop: Union[float, Sequence[float]] = 0.0,
     request_delay_s: Union[float, Sequence[float]] = 0.0,
+    streams: Optional[TrialStreams] = None,
 ) -> SimResult:
     """Simulate ``trials`` runs of a controller on a trajectory (vectorized over trials).
 
@@ -302,6 +304,9 @@ def simulate(
             one per group: the pose applied at a trigger step was measured that many steps
             before (:func:`~trajectory_tracking.sim_measure.delayed_pose`); the controller knows
             the delay (``RunSetup.request_delays``). Other controllers ignore it.
+        streams: per-trial random streams (:class:`~trajectory_tracking.trial_streams.TrialStreams`)
+            instead of ``seed``'s generator for the noise and the drops: trial ``j`` of each group
+            draws what trial ``streams.first + j`` of a longer run draws (chunked Monte Carlo).
 
     Returns:
         The :class:`SimResult`.
@@ -395,7 +400,7 @@ def simulate(
             n_v_bar.append(0.0)
             n_w_bar.append(0.0)
             continue
-        xi_v, xi_w = nz.unit(rng, trials, S, h)
+        xi_v, xi_w = nz.unit(rng, trials, S, h) if streams is None else streams.unit(gi, nz, trials, S, h)
         a_v, a_w = nz.scale(xi_v, xi_w, ref.v_r, l)
         if nz.relative_to == "command":
             nv_mul[:, rows], nw_mul[:, rows] = a_v.T, a_w.T
@@ -438,12 +443,16 @@ def simulate(
     if any(x > 0 for x in drops):  # its own generator: the noise above is drawn as without drops
         drop_rng = np.random.default_rng(None if seed is None else [int(seed), _DROP_STREAM])
         # drawn per trial ((T, S), row by row): a trial's drops do not depend on how many trials run
-        hold = PoseHold((drop_rng.random((T, S)) >= np.asarray(drops)[group][:, None]).T, h)
+        u_drop = drop_rng.random((T, S)) if streams is None else \
+            np.concatenate([streams.drops(gi, trials, S) for gi in range(G)])
+        hold = PoseHold((u_drop >= np.asarray(drops)[group][:, None]).T, h)
     req_rows = np.asarray(req_delays)[group] if ctl.measures.triggers and any(req_delays) else None
     run = ctl.start(setup)
     t_ctl = 0.0
     feed = None
     if pose_estimator is not None:
+        require(streams is None or not any(pose_noise), "streams",
+                "the motion-capture noise has no per-trial stream")
         feed = EstimatorFeed(pose_estimator, pose_estimator_params, S, T, np.asarray(delays)[group],
                              np.column_stack((xc, yc, th)), h, l, np.asarray(n_v_bar)[group],
                              np.asarray(n_w_bar)[group], None if hold is None else hold.received,

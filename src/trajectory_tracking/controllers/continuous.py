@@ -154,9 +154,12 @@ def feedback_guarantee(setup: RunSetup, rec: Record, exact_when_noiseless: bool,
             kind = "(2.10)"
         else:
             kind = "(3.8)"
-            for e0_i in np.unique(e0s[rows]):
-                b, why = robust_bound(float(e0_i), k, m, l, setup.v_r_max, setup.n_v_bar[gi],
-                                      setup.n_w_bar[gi], theta_e_max, tt)
+            # the constants of (3.8) do not depend on e(0): built once a group
+            rb = robust.RobustBound(k=k, m=m, l=l, v_r_max=setup.v_r_max, n_v_max=setup.n_v_bar[gi],
+                                    n_w_max=setup.n_w_bar[gi], theta_e_max=theta_e_max)
+            for e0_i in (np.unique(e0s[rows]) if rb.exists else e0s[rows][:1]):
+                why = rb.reason_for(float(e0_i))
+                b = None if why is not None else np.asarray(rb.bound(tt, float(e0_i)), dtype=float)
                 sel = rows & (e0s == e0_i)
                 if b is None:
                     reasons[gi] = reasons[gi] or why

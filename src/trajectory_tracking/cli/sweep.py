@@ -1,0 +1,144 @@
+r"""``sweep``: streaming Monte Carlo over a grid or list of conditions, on Dask; Experiment 4's tubes.
+
+Examples::
+
+    sweep --grid k=1,2,4 --grid noise=0.5,1,1.5 --trials 2000 --out sweep_k_noise --plot max_p99_m
+    sweep --points points.json --trials 10000 --scheduler tcp://HOST:8786 --out big
+    sweep --experiment4-tubes --trials 100000 --out tubes
+
+A point sets any of ``trajectory controller l k m dt epsilon p noise noise_v noise_w delay
+request_delay_s drop e0 integrator`` over the base condition (Experiment 4's level 4, see
+:data:`trajectory_tracking.sweep.BASE`); other names are the controller's declared parameters.
+``--out DIR`` gets ``sweep.csv`` (one row a point, appended as each finishes: an interrupted sweep
+run again skips the points already there), ``sweep.parquet`` (with pyarrow) and a figure per
+``--plot`` metric (a heatmap over the first two ``--grid`` axes, a line over one).
+
+``--experiment4-tubes``: Experiment 4's four levels, ``--trials`` each, streamed; writes
+``exp4_tubes.png`` (the 0.99 and 0.999 tubes with their 95 % bounds beside (3.8)) and
+``exp4_tubes.md`` (how much tighter, per level).
+
+Dask: without ``--scheduler`` a LocalCluster of ``--workers`` processes (default: the cores);
+``--no-dask`` (or Dask not installed) runs in this process. Exit status 0, 2 on a bad parameter.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence
+
+from trajectory_tracking.errors import TrackingError, require
+
+
+def _values(text: str) -> List[Any]:
+    out: List[Any] = []
+    for s in text.split(","):
+        s = s.strip()
+        try:
+            out.append(int(s))
+        except ValueError:
+            try:
+                out.append(float(s))
+            except ValueError:
+                out.append(s)
+    return out
+
+
+def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
+    """The command line."""
+    ap = argparse.ArgumentParser(prog="sweep", description=__doc__.split("\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--grid", action="append", default=[], metavar="NAME=V1,V2,...",
+                    help="a swept axis (repeatable: the grid is their product)")
+    ap.add_argument("--points", type=Path, help="a JSON list of points (dicts) instead of --grid")
+    ap.add_argument("--trials", type=int, default=2000, help="trials a point [-]")
+    ap.add_argument("--seed", type=int, default=2024,
+                    help="the sweep's seed (each point's: from it and the point)")
+    ap.add_argument("--chunk", type=int, default=None, help="trials a chunk (default: ~100 MB of arrays)")
+    ap.add_argument("--out", type=Path, default=Path("sweep_out"), help="output folder")
+    ap.add_argument("--scheduler", default=None, help="a Dask scheduler address, e.g. tcp://HOST:8786")
+    ap.add_argument("--workers", type=int, default=None,
+                    help="LocalCluster worker processes (default: cores)")
+    ap.add_argument("--no-dask", action="store_true", help="run every point in this process")
+    ap.add_argument("--plot", action="append", default=[], metavar="METRIC", help="a column to draw")
+    ap.add_argument("--experiment4-tubes", action="store_true", help="Experiment 4's probabilistic tubes")
+    ap.add_argument("--quiet", action="store_true", help="no progress bar")
+    return ap.parse_args(argv)
+
+
+def experiment4_tubes(args: argparse.Namespace) -> int:
+    """Experiment 4's tubes: the figure and the table of how much tighter, per level."""
+    from trajectory_tracking import tubes
+
+    levels = tubes.experiment_4_tubes(args.trials, args.seed, args.chunk, progress=not args.quiet)
+    labels = [f"level {i + 1}" for i in range(len(levels))]
+    png = args.out / "exp4_tubes.png"
+    tubes.plot_tubes(levels, labels, str(png),
+                     title="Experiment 4: probabilistic tubes of ‖e(t)‖ beside (3.8)")
+    lines = ["| level | trials | bound | p | q_p max [m] | U_p max (95 %, all t) [m] | worst case max [m] |"
+             " max / U_p max | median over t |", "|---|---|---|---|---|---|---|---|---|"]
+    for lab, st in zip(labels, levels):
+        for p in tubes.PROBABILITIES:
+            tb = tubes.tube(st, p)
+            tg = tubes.tightness(st, tb)
+            has = st.bound_max is not None and tg["bound_max_m"] > 0
+            kind = st.bound_kind if has else "none: " + (st.bound_reason or "no noise")
+            lines.append(f"| {lab} | {st.n:,} | {kind}"
+                         f" | {p:g} | {float(tb['quantile'].max()):.3f} | {tg['tube_max_m']:.3f} |"
+                         f" {_fmt(has, tg['bound_max_m'])} | {_fmt(has, tg['ratio_of_max'], '{:.0f}x')} |"
+                         f" {_fmt(has, tg['ratio_median'], '{:.0f}x')} |")
+    text = "\n".join(lines) + "\n"
+    (args.out / "exp4_tubes.md").write_text(text)
+    print(text)
+    print(f"wrote {png}")
+    return 0
+
+
+def _fmt(has: bool, x: float, fmt: str = "{:.3f}") -> str:
+    return fmt.format(x) if has and math.isfinite(x) else "—"
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    """Run the sweep (or Experiment 4's tubes); the exit status."""
+    args = parse_args(argv)
+    try:
+        args.out.mkdir(parents=True, exist_ok=True)
+        if args.experiment4_tubes:
+            return experiment4_tubes(args)
+        from trajectory_tracking import sweep
+
+        axes: Dict[str, Sequence[Any]] = {}
+        for g in args.grid:
+            name, sep, vals = g.partition("=")
+            require(bool(sep) and bool(name) and bool(vals), "--grid", f"needs NAME=V1,V2,..., got {g!r}")
+            axes[name.strip()] = _values(vals)
+        require(bool(axes) != (args.points is not None), "--grid/--points", "give --grid axes or --points")
+        if args.points is not None:
+            points = json.loads(args.points.read_text())
+            require(isinstance(points, list) and all(isinstance(p, dict) for p in points), "--points",
+                    f"{args.points} must hold a JSON list of objects")
+        else:
+            points = sweep.grid(axes)
+        client = None if args.no_dask else sweep.make_client(args.scheduler, args.workers)
+        if client is None and not args.no_dask:
+            print("sweep: Dask is not installed: the points run in this process", file=sys.stderr)
+        try:
+            rows = sweep.run_sweep(points, args.trials, args.seed, args.out / "sweep.csv", chunk=args.chunk,
+                                   client=client, progress=not args.quiet)
+        finally:
+            if client is not None:
+                cluster = getattr(client, "cluster", None)  # the embedded LocalCluster, not a remote one
+                client.close()
+                if cluster is not None:
+                    cluster.close()
+        for metric in args.plot:
+            path = args.out / f"sweep_{metric}.png"
+            sweep.plot_metric(rows, list(axes) or ["point"], metric, path)
+            print(f"wrote {path}")
+        return 0
+    except (TrackingError, OSError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2

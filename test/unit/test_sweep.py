@@ -1,0 +1,75 @@
+"""The sweep (sweep.py, cli/sweep.py): seeding per point, resuming, and the same numbers on Dask."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from trajectory_tracking import sweep
+from trajectory_tracking.cli import sweep as cli_sweep
+
+TRIALS = 60
+"""Trials a point in these tests [-]."""
+
+POINTS = sweep.grid({"k": [1.0, 2.0], "noise": [0.5, 1.5]})
+"""A 2 x 2 grid over Experiment 4's level-4 condition."""
+
+DASK_WORKERS = 2
+"""Workers of the LocalCluster the equivalence test starts."""
+
+
+def _numbers(rows):
+    """The rows keyed by point, without the timing columns (NaN as text, so that it equals itself)."""
+    return {r["point"]: {k: ("nan" if v != v else v) for k, v in r.items() if k not in sweep.TIMING_COLUMNS}
+            for r in rows}
+
+
+def test_point_seed_depends_only_on_seed_and_point():
+    p = {"k": 2.0, "noise": 0.5}
+    assert sweep.point_seed(1, p) == sweep.point_seed(1, {"noise": 0.5, "k": 2.0})
+    assert sweep.point_seed(1, p) != sweep.point_seed(2, p)
+    assert sweep.point_seed(1, p) != sweep.point_seed(1, {"k": 2.0, "noise": 1.0})
+
+
+def test_sweep_resumes_without_redoing_finished_points(tmp_path: Path, monkeypatch):
+    table = tmp_path / "sweep.csv"
+    first = sweep.run_sweep(POINTS[:2], TRIALS, 7, table, say=lambda s: None, progress=False)
+    assert len(first) == 2
+    ran = []
+    real = sweep.run_point
+    monkeypatch.setattr(sweep, "run_point", lambda p, *a: ran.append(p) or real(p, *a))
+    rows = sweep.run_sweep(POINTS, TRIALS, 7, table, say=lambda s: None, progress=False)
+    assert ran == POINTS[2:]
+    assert len(rows) == len(POINTS)
+    alone = sweep.run_sweep(POINTS[1:2], TRIALS, 7, tmp_path / "alone.csv", say=lambda s: None,
+                            progress=False)
+    assert _numbers(alone)[alone[0]["point"]] == _numbers(rows)[alone[0]["point"]]  # a point re-run alone
+
+
+def test_sweep_on_a_local_dask_cluster_gives_the_local_numbers(tmp_path: Path):
+    pytest.importorskip("dask.distributed")
+    local = sweep.run_sweep(POINTS, TRIALS, 3, tmp_path / "local.csv", say=lambda s: None, progress=False)
+    client = sweep.make_client(None, DASK_WORKERS)
+    try:
+        assert len(client.scheduler_info()["workers"]) == DASK_WORKERS
+        dask_rows = sweep.run_sweep(POINTS, TRIALS, 3, tmp_path / "dask.csv", client=client,
+                                    say=lambda s: None, progress=False)
+    finally:
+        cluster = client.cluster
+        client.close()
+        cluster.close()
+    assert _numbers(dask_rows) == _numbers(local)
+
+
+def test_cli_writes_the_table_and_a_heatmap(tmp_path: Path):
+    rc = cli_sweep.main(["--grid", "k=1,2", "--grid", "delay=0,4", "--trials", "30", "--out", str(tmp_path),
+                         "--no-dask", "--plot", "max_p99_m", "--quiet"])
+    assert rc == 0
+    assert len(sweep.read_table(tmp_path / "sweep.csv")) == 4
+    assert (tmp_path / "sweep_max_p99_m.png").stat().st_size > 0
+
+
+def test_cli_bad_grid_is_one_error(tmp_path: Path, capsys):
+    assert cli_sweep.main(["--grid", "k", "--out", str(tmp_path), "--no-dask"]) == 2
+    assert "--grid" in capsys.readouterr().err
