@@ -24,9 +24,11 @@ What accumulates:
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections import deque
 from dataclasses import dataclass, field
-from typing import Any, Callable, Dict, List, Optional, Tuple
+from typing import Any, Callable, Deque, Dict, Iterator, List, Optional, Tuple
 
 import numpy as np
 
@@ -241,25 +243,56 @@ def run_chunk(traj: Any, controller: str, first: int, n: int, seed: int, e0_m: f
 
 def run(traj: Any, controller: str, *, trials: int, seed: int, chunk: Optional[int] = None, e0_m: float = 0.0,
         progress: bool = True, label: str = "monte carlo",
-        on_chunk: Optional[Callable[[MonteCarloStats], None]] = None, **sim_kwargs: Any) -> MonteCarloStats:
+        on_chunk: Optional[Callable[[MonteCarloStats], None]] = None, client: Any = None,
+        **sim_kwargs: Any) -> MonteCarloStats:
     """``trials`` trials of one condition in chunks of ``chunk`` (default :func:`default_chunk`), in order.
 
     ``sim_kwargs`` go to :func:`~trajectory_tracking.simulation.simulate` (``l``, ``k``, ``noise``, ...);
-    a progress bar counts the trials on a terminal (``progress``).
+    a progress bar counts the trials on a terminal (``progress``). ``client``: a Dask client whose
+    workers run the chunks (a few in flight a worker); they are merged in chunk order, so the
+    result is the one of the serial run.
     """
     if chunk is None:
         steps = len(make_reference(traj, sim_kwargs.get("dt")).t)
         chunk = default_chunk(steps)
     total: Optional[MonteCarloStats] = None
+    parts = chunks(trials, chunk)
     with progress_bar(trials, label, enabled=progress) as bar:
-        for first, n in chunks(trials, chunk):
-            st = run_chunk(traj, controller, first, n, seed, e0_m, sim_kwargs)
+        for st in _chunk_results(parts, client, traj, controller, seed, e0_m, sim_kwargs):
             total = st if total is None else total.merge(st)
-            bar.update(n)
+            bar.update(st.n)
             if on_chunk is not None:
                 on_chunk(total)
     assert total is not None
     return total
+
+
+IN_FLIGHT_PER_WORKER = 2
+"""Chunks submitted ahead a Dask worker (bounds the results held before their merge)."""
+
+
+def _chunk_results(parts: List[Tuple[int, int]], client: Any, traj: Any, controller: str, seed: int,
+                   e0_m: float, sim_kwargs: Dict[str, Any]) -> Iterator[MonteCarloStats]:
+    """Each chunk's statistics, in chunk order (in this process, or on ``client``'s workers)."""
+    if client is None:
+        for first, n in parts:
+            yield run_chunk(traj, controller, first, n, seed, e0_m, sim_kwargs)
+        return
+    window = IN_FLIGHT_PER_WORKER * max(1, len(client.scheduler_info()["workers"]))
+    traj_f = client.scatter(traj, broadcast=True)
+
+    def submit(part: Tuple[int, int]) -> Any:
+        return client.submit(run_chunk, traj_f, controller, part[0], part[1], seed, e0_m, sim_kwargs,
+                             pure=False)
+
+    todo = iter(parts)
+    pending: Deque[Any] = deque(submit(part) for part in itertools.islice(todo, window))
+    while pending:
+        st = pending.popleft().result()
+        nxt = next(todo, None)
+        if nxt is not None:
+            pending.append(submit(nxt))
+        yield st
 
 
 def progress_bar(total: int, label: str, enabled: bool = True) -> Any:

@@ -139,3 +139,22 @@ def test_streaming_runs_the_intermittent_controller_and_counts_transmissions():
     assert a.bound_kind and a.bound_max is not None
     assert 0 < a.transmissions == b.transmissions and a.violations == b.violations
     assert np.array_equal(a.e_hist, b.e_hist)
+
+
+def test_chunks_on_a_local_dask_cluster_give_the_serial_result(lane):
+    pytest.importorskip("dask.distributed")
+    from trajectory_tracking import sweep
+
+    kw = _exp4(3)
+    ref = mc.run(lane, "robust", trials=TRIALS, seed=4, chunk=50, e0_m=0.6, progress=False, **kw)
+    client = sweep.make_client(None, 2)
+    try:
+        st = mc.run(lane, "robust", trials=TRIALS, seed=4, chunk=50, e0_m=0.6, progress=False, client=client,
+                    **kw)
+    finally:
+        cluster = client.cluster
+        client.close()
+        cluster.close()
+    assert np.array_equal(st.e_hist, ref.e_hist)
+    for a, b in zip(st.summary_row().values(), ref.summary_row().values()):  # merged in the same order
+        assert a == b or (a != a and b != b)
