@@ -90,14 +90,14 @@ def main(argv: Optional[List[str]] = None) -> int:
     rows = []
     print(f"bench_estimators: {args.duration:g} s of circle_tb3 at {RATE_HZ:g} Hz, poses {args.delay:g} s"
           f" old, load {os.getloadavg()[0]:.1f}")
-    print(f"{'estimator':16s} {'median ms':>10s} {'p99 ms':>8s} {'max ms':>8s} {'p99/period':>11s}"
+    print(f"{'estimator':18s} {'median ms':>10s} {'p99 ms':>8s} {'max ms':>8s} {'p99/period':>11s}"
           f" {'RMS e mm':>9s}")
-    for name in ("", *est_registry.NAMES):
+    for name in ("", *est_registry.NAMES, "ekf:use_yaw=1"):
         r = run_case(name, args.duration, args.delay, traj)
         t = 1e3 * r["tick"]
         med, p99, mx = float(np.median(t)), float(np.percentile(t, 99)), float(t.max())
         label = name or "(heading source)"
-        print(f"{label:16s} {med:10.3f} {p99:8.3f} {mx:8.3f} {100 * p99 / period_ms:10.1f}%"
+        print(f"{label:18s} {med:10.3f} {p99:8.3f} {mx:8.3f} {100 * p99 / period_ms:10.1f}%"
               f" {1e3 * r['rms_error_m']:9.2f}")
         rows.append({"estimator": label, "median_ms": med, "p99_ms": p99, "max_ms": mx, "ticks": r["ticks"],
                      "rms_error_m": r["rms_error_m"], "internal_errors": r["internal_errors"]})

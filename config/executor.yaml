@@ -75,7 +75,7 @@ estimate_gain: 0.5           # [-] in (0, 1]; weight of each new direction-of-tr
 estimate_min_step_m: 0.004   # [m] > 0; smallest base-point displacement between two samples giving a reading
 
 # --- pose estimator
-estimator: ""                # "": the heading source alone; or a registered estimator (orientation, two_points, estimate, ekf) fed the accepted poses and the commands, whose pose predicted to now the controller gets (ekf: positions only, late samples fused at their stamp, Mahalanobis gate)
+estimator: ""                # "": the heading source alone; or a registered estimator NAME or NAME:PARAM=VALUE:... (orientation, two_points, estimate, ekf; e.g. ekf:use_yaw=1) fed the accepted poses and the commands, whose pose predicted to now the controller gets (ekf: positions only unless use_yaw=1, late poses fused at their stamps, Mahalanobis gate; docs/README_estimators.md)
 
 # --- topics and frames
 trajectory_topic: trajectory # non-empty; nav_msgs/Path (poses' header.stamp = sample times), used when trajectory is "" or not running

@@ -32,8 +32,7 @@ from trajectory_tracking.compare import Condition as _Condition
 from trajectory_tracking.compare import _noise
 from trajectory_tracking.controllers import registry
 from trajectory_tracking.controllers.base import reference_posture
-from trajectory_tracking.errors import require
-from trajectory_tracking.estimators import registry as est_registry
+from trajectory_tracking.estimators.registry import parse_spec
 from trajectory_tracking.sim_reference import make_reference, reference_heading
 from trajectory_tracking.simulation import simulate
 
@@ -71,22 +70,6 @@ def cells(noise: Sequence[float] = NOISE_LEVELS, delays: Sequence[float] = DELAY
           drops: Sequence[float] = DROPS) -> List[Cell]:
     """Every (noise, delay, drop) cell, noise outermost."""
     return [Cell(n, d, p) for n in noise for d in delays for p in drops]
-
-
-def parse_spec(spec: str) -> Tuple[str, Dict[str, float]]:
-    """``NAME`` or ``NAME:PARAM=VALUE:...`` -> (registry name, parameters), checked (ParameterError)."""
-    name, _, rest = spec.partition(":")
-    est = est_registry.get(name.strip())
-    params: Dict[str, float] = {}
-    for item in filter(None, (x.strip() for x in rest.split(":"))):
-        k, sep, v = item.partition("=")
-        require(bool(sep), "--estimators", f"{spec!r}: a parameter needs NAME=VALUE, got {item!r}")
-        try:
-            params[k.strip()] = float(v)
-        except ValueError:
-            require(False, "--estimators", f"{spec!r}: {k.strip()} must be a number, got {v!r}")
-    est.resolve(params)
-    return est.name, params
 
 
 def cell_metrics(res: Any, gi: int) -> Dict[str, Any]:

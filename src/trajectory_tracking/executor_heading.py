@@ -69,7 +69,9 @@ Heading = Union[float, Sequence[float], None]
 
 
 def check_estimator(name: str, heading_source: str = "orientation") -> None:
-    """The ``estimator`` parameter: ``""`` or a registered estimator (ParameterError naming the choices).
+    """The ``estimator`` parameter: ``""`` or ``NAME[:PARAM=VALUE:...]`` of a registered estimator.
+
+    ParameterError naming the choices, or the parameter and its range.
 
     One that needs the ``zc`` body with every pose needs ``heading_source: two_points`` (the one that
     pairs them).
@@ -77,11 +79,13 @@ def check_estimator(name: str, heading_source: str = "orientation") -> None:
     if name:
         from trajectory_tracking.estimators import registry as est_registry
 
-        require(name in est_registry.NAMES, "estimator",
-                f"must be empty (the heading source alone) or one of {', '.join(est_registry.NAMES)},"
-                f" got {name!r}")
-        require(not est_registry.get(name).takes.zc or heading_source == "two_points", "estimator",
-                f"{name} needs the zc body with every pose: give heading_source two_points")
+        base = name.partition(":")[0].strip()
+        require(base in est_registry.NAMES, "estimator",
+                f"must be empty (the heading source alone) or one of {', '.join(est_registry.NAMES)}"
+                f" (NAME or NAME:PARAM=VALUE:...), got {name!r}")
+        est_registry.parse_spec(name)  # its parameters: names and ranges
+        require(not est_registry.get(base).takes.zc or heading_source == "two_points", "estimator",
+                f"{base} needs the zc body with every pose: give heading_source two_points")
 
 
 def yaw_from_quaternion(q: Sequence[float]) -> float:
@@ -495,12 +499,13 @@ class PoseIntake(ExecutorState):
             from trajectory_tracking.estimators.base import EstimatorSetup
 
             p = self.params
-            est = est_registry.get(name)
+            base, given = est_registry.parse_spec(name)
+            est = est_registry.get(base)
             l = p.l_m  # noqa: E741
             pose0 = np.array([[pose.zb[0] - l * math.cos(th), pose.zb[1] - l * math.sin(th), float(th)]])
             self._est_run = est.start(EstimatorSetup(
                 T=1, l=l, pose0=pose0, t0=pose.stamp, n_v_bar=np.array([p.noise_v_max_mps]),
-                n_w_bar=np.array([p.noise_w_max_radps]), params=est.resolve(None)))
+                n_w_bar=np.array([p.noise_w_max_radps]), params=est.resolve(given)))
             self._est_fed = -math.inf
             return
         from trajectory_tracking.estimators.base import Measurement
@@ -522,7 +527,8 @@ class PoseIntake(ExecutorState):
         The pose intake refuses it (``rejected_out_of_order``: the heading source's pose stays the
         newest); an estimator with a history (the EKF) puts it in its place and re-propagates,
         its own gate judging it (its counters say what it did). The heading is the pose's own
-        (the quaternion's yaw, or ``atan2(z_b − z_c)`` of its frame's ``zc``), or none.
+        (the quaternion's yaw, or ``atan2(z_b − z_c)`` of its frame's ``zc``); one without (the
+        ``estimate`` heading source reads consecutive poses only) is not used.
         """
         from trajectory_tracking.estimators import registry as est_registry
         from trajectory_tracking.estimators.base import Measurement
@@ -533,8 +539,8 @@ class PoseIntake(ExecutorState):
             theta = None if zc is None else math.atan2(zb[1] - zc[1], zb[0] - zc[0])
         elif self.params.heading_source == "estimate":
             theta = None  # (3.6) reads consecutive poses only
-        takes = est_registry.get(self.params.estimator).takes
-        if (takes.yaw and theta is None) or (takes.zc and zc is None):
+        takes = est_registry.get(self.params.estimator.partition(":")[0].strip()).takes
+        if theta is None or (takes.zc and zc is None):
             return
         if not self._estimator_commands(self._est_run):
             return

@@ -134,8 +134,9 @@ class ExecutorParams:
             when applied, for the delayed policy (D.1)-(D.9), ``>= 0``; ``0``: Chapter 4's policy.
         estimate_gain: ``estimate`` heading: weight of a new direction-of-travel reading, in ``(0, 1]``.
         estimator: ``""`` (the heading source alone, as before) or a registered estimator
-            (:mod:`trajectory_tracking.estimators.registry`, e.g. ``ekf``) fed the accepted poses
-            and the commands sent; the controller then gets its pose predicted to now.
+            (:mod:`trajectory_tracking.estimators.registry`, e.g. ``ekf``, with parameters
+            ``ekf:use_yaw=1:sigma_yaw_rad=0.005``) fed the accepted poses and the commands sent;
+            the controller then gets its pose predicted to now.
         estimate_min_step_m: ``estimate`` heading: smallest base-point displacement between two
             samples that gives a direction reading [m], ``> 0``.
         history_s: length of the command history kept for age compensation [s], ``> pose_timeout_s``

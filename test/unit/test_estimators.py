@@ -307,11 +307,22 @@ def test_executor_runs_the_ekf_with_its_covariance() -> None:
     assert int(ex._est_run.counters["fused"][0]) > 1000
 
 
+def test_executor_runs_the_ekf_with_the_yaw_given_as_a_spec() -> None:
+    ex, sim, traj = _exec_run("ekf:use_yaw=1:sigma_yaw_rad=0.005")
+    assert ex.state == "finished" and ex._est_run.use_yaw
+    zr, zb = traj.xy[-1], sim.zb()
+    assert np.hypot(zr[0] - zb[0], zr[1] - zb[1]) < EXEC_FINAL_ERROR_M
+
+
 def test_executor_estimator_parameter_names_the_choices() -> None:
     from trajectory_tracking.executor_params import ExecutorParams
 
     with pytest.raises(ParameterError, match=r"estimator.*ekf"):
         ExecutorParams.from_mapping({"estimator": "kalman"})
+    with pytest.raises(ParameterError, match="gate_probability"):
+        ExecutorParams.from_mapping({"estimator": "ekf:gate_probability=3"})
+    with pytest.raises(ParameterError, match="two_points"):
+        ExecutorParams.from_mapping({"estimator": "two_points"})  # needs heading_source two_points
 
 
 def test_executor_gives_an_out_of_order_pose_to_the_ekf_at_its_stamp() -> None:

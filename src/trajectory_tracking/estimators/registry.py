@@ -16,7 +16,7 @@ from trajectory_tracking.estimators.ekf import Ekf
 from trajectory_tracking.estimators.orientation import Orientation
 from trajectory_tracking.estimators.two_points import TwoPoints
 
-__all__ = ["NAMES", "get", "names"]
+__all__ = ["NAMES", "get", "names", "parse_spec"]
 
 _REGISTRY: Dict[str, Estimator] = {
     e.name: e for e in (Orientation(), TwoPoints(), DelayedDifference(), Ekf())
@@ -35,3 +35,19 @@ def get(name: str) -> Estimator:
     """The estimator registered as ``name`` (ParameterError naming the choices otherwise)."""
     require(name in _REGISTRY, "--estimator", f"must be one of {', '.join(NAMES)}, got {name!r}")
     return _REGISTRY[name]
+
+
+def parse_spec(spec: str) -> Tuple[str, Dict[str, float]]:
+    """``NAME`` or ``NAME:PARAM=VALUE:...`` -> (registry name, parameters), checked (ParameterError)."""
+    name, _, rest = spec.partition(":")
+    est = get(name.strip())
+    params: Dict[str, float] = {}
+    for item in filter(None, (x.strip() for x in rest.split(":"))):
+        k, sep, v = item.partition("=")
+        require(bool(sep), "estimator", f"{spec!r}: a parameter needs NAME=VALUE, got {item!r}")
+        try:
+            params[k.strip()] = float(v)
+        except ValueError:
+            require(False, "estimator", f"{spec!r}: {k.strip()} must be a number, got {v!r}")
+    est.resolve(params)
+    return est.name, params
