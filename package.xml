@@ -61,6 +61,11 @@
        `python3 -m pip install osqp`, docs/INSTALL.md); without it the mpc controller alone cannot
        start (its ImportError), the other controllers run. -->
   <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-scipy</exec_depend>
+  <!-- The Monte Carlo sweep (montecarlo.py, sweep.py): tqdm draws its progress bar (python3-tqdm,
+       a python.yaml key). dask and pyarrow have no rosdep key (python.yaml has neither, checked
+       on the same snapshot): they come from PyPI (requirements.txt, Python >= 3.9 only); without
+       them the sweep runs in one process and writes CSV instead of Parquet. -->
+  <exec_depend condition="$ROS_PYTHON_VERSION == 3">python3-tqdm</exec_depend>
   <!-- Only launch/hardware.launch needs these: vrpn_client_ros (released for Noetic; not packaged
        for Debian 12, where the sim route runs without it: sim.launch never names it, and
        `roslaunch-check launch/hardware.launch` fails there until it is built from source) and
