@@ -353,3 +353,11 @@ def test_executor_gives_an_out_of_order_pose_to_the_ekf_at_its_stamp() -> None:
     seen = int(run.counters["fused"][0] + run.counters["rejected_gate"][0])
     assert seen == ex.counters.poses_accepted
     assert ex.counters.internal_errors == 0
+
+
+@pytest.mark.parametrize("dof,quantile", [(2, 13.815510557964274), (3, 16.26623619623813),
+                                          (4, 18.46682695290317), (5, 20.515005652432873)])
+def test_the_gate_is_the_chi_square_quantile(dof: int, quantile: float) -> None:
+    from trajectory_tracking.estimators.ekf import gate_threshold
+
+    assert gate_threshold(0.999, dof) == pytest.approx(quantile, rel=1e-9)

@@ -62,13 +62,37 @@ __all__ = ["Ekf", "EkfRun", "gate_threshold"]
 FloatArray = np.ndarray
 
 
+def _chi2_cdf(x: float, dof: int) -> float:
+    """The chi-square CDF: the regularized lower gamma ``P(dof/2, x/2)`` by its series."""
+    if x <= 0.0:
+        return 0.0
+    a, z = 0.5 * dof, 0.5 * x
+    term = math.exp(a * math.log(z) - z - math.lgamma(a + 1.0))
+    total = term
+    n = 1
+    while term > 1e-17 * total and n < 10000:
+        term *= z / (a + n)
+        total += term
+        n += 1
+    return min(1.0, total)
+
+
 def gate_threshold(probability: float, dof: int) -> float:
-    """Chi-square quantile of ``probability`` with ``dof`` degrees of freedom (the gate on ``νᵀ S⁻¹ ν``)."""
+    """Chi-square quantile of ``probability`` with ``dof`` degrees of freedom (the gate on ``νᵀ S⁻¹ ν``).
+
+    Closed form for 2 degrees of freedom, else bisection on the CDF (standard library only: no
+    SciPy import in the executor's loop).
+    """
     if dof == 2:
         return -2.0 * math.log(1.0 - probability)
-    from scipy.stats import chi2
-
-    return float(chi2.ppf(probability, dof))
+    lo, hi = 0.0, 10.0 * dof + 100.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if _chi2_cdf(mid, dof) < probability:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
 
 
 class EkfRun(EstimatorRun):
