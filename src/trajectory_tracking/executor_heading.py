@@ -507,6 +507,7 @@ class PoseIntake(ExecutorState):
                 T=1, l=l, pose0=pose0, t0=pose.stamp, n_v_bar=np.array([p.noise_v_max_mps]),
                 n_w_bar=np.array([p.noise_w_max_radps]), params=est.resolve(given)))
             self._est_fed = -math.inf
+            self.log.append(f"estimator {name}: started at the pose of {pose.stamp:.3f} s")
             return
         from trajectory_tracking.estimators.base import Measurement
 
