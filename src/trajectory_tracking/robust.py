@@ -453,7 +453,10 @@ class RobustBound:
         asym2 = self.c2 / self.c4
         if e0_norm <= self.m:
             start2 = e0_norm**2
-            return np.asarray(np.sqrt(np.maximum((start2 - asym2) * np.exp(-self.c4 * ta) + asym2, 0.0)))
+            # (start2 − asym2) e^{−c4 t} + asym2 written without the cancellation of a small ‖e(0)‖²
+            # against a large asym2 (which put the bound at t = 0 up to 1e-9 m below ‖e(0)‖)
+            ex = np.exp(-self.c4 * ta)
+            return np.asarray(np.sqrt(np.maximum(start2 * ex - asym2 * np.expm1(-self.c4 * ta), 0.0)))
         a = self.c3 / self.gamma
         first = (e0_norm**2 - a) * np.exp(self.gamma * np.minimum(ta, t_star)) + a
         second = (self.m**2 - asym2) * np.exp(-self.c4 * np.maximum(ta - t_star, 0.0)) + asym2
