@@ -29,7 +29,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass, fields
-from typing import Any, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -484,6 +484,26 @@ class PoseIntake(ExecutorState):
     """The estimator's covariance ``(3, 3)`` of (x, y, θ) at the last pose used (None: none)."""
     _est_run: Any = None  # the estimator's run (T = 1), started at the first pose with a heading
     _est_fed = -math.inf  # the time of the last command given to it
+
+    def estimator_status(self) -> Dict[str, Any]:
+        """The estimator's part of the status (``{}`` without one).
+
+        ``estimator`` (the parameter), ``estimator_running``, the 1-σ of the covariance at the
+        last pose used (``estimate_sigma_x_m``, ``estimate_sigma_y_m``, ``estimate_sigma_theta_rad``;
+        None without a covariance) and the estimator's counters as ``estimator_<name>``
+        (``fused``, ``rejected_gate``, ``too_old``, ``dropped``, ``not_news``).
+        """
+        if not self.params.estimator:
+            return {}
+        run = self._est_run
+        cov = self.estimate_cov if run is not None else None
+        sig = [None] * 3 if cov is None else [math.sqrt(max(float(cov[i, i]), 0.0)) for i in range(3)]
+        out: Dict[str, Any] = {"estimator": self.params.estimator, "estimator_running": run is not None,
+                               "estimate_sigma_x_m": sig[0], "estimate_sigma_y_m": sig[1],
+                               "estimate_sigma_theta_rad": sig[2]}
+        if run is not None:
+            out.update({f"estimator_{k}": int(v[0]) for k, v in run.counters.items()})
+        return out
 
     def _estimator_update(self, pose: Pose) -> None:
         """Give an accepted pose to the ``estimator`` (started at the first pose with a heading)."""

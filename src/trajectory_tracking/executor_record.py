@@ -215,6 +215,7 @@ class RunRecord(ExecutorState):
             "saturated": self._last_saturated,
         }
         st.update(self.liveness.status())
+        st.update(self.estimator_status())  # empty without an estimator
         st = jsonable(st)
         st.update(self.pose_ages.status())  # poses_too_old, last_pose_age_s, clock_offset_s
         st.update(self._status_params)  # constant part (STATUS_PARAMS), built once in __init__

@@ -296,6 +296,8 @@ def test_executor_estimator_orientation_gives_the_heading_sources_commands() -> 
     assert va.shape == vb.shape
     np.testing.assert_allclose(vb, va, atol=1e-9)
     assert ex.estimate_cov is None
+    assert "estimator" not in _exec_run("")[0].status(0.0)  # no estimator: the status as before
+    assert ex.status(b.t)["estimate_sigma_x_m"] is None  # no covariance
 
 
 def test_executor_runs_the_ekf_with_its_covariance() -> None:
@@ -305,6 +307,9 @@ def test_executor_runs_the_ekf_with_its_covariance() -> None:
     assert np.hypot(zr[0] - zb[0], zr[1] - zb[1]) < EXEC_FINAL_ERROR_M
     assert ex.estimate_cov is not None and np.all(np.linalg.eigvalsh(ex.estimate_cov) > 0)
     assert int(ex._est_run.counters["fused"][0]) > 1000
+    st = ex.status(sim.t)
+    assert st["estimator"] == "ekf" and st["estimator_running"] and st["estimator_fused"] > 1000
+    assert 0.0 < st["estimate_sigma_theta_rad"] < 0.2 and 0.0 < st["estimate_sigma_x_m"] < 0.01
 
 
 def test_executor_runs_the_ekf_with_the_yaw_given_as_a_spec() -> None:
