@@ -36,9 +36,13 @@ BASE: Dict[str, Any] = {"trajectory": "lane_change", "controller": "robust", "l"
 command (3.1); ``delay`` δ [steps]; ``drop`` [-]; ``e0`` the lateral ``e(0)`` amplitude [m])."""
 
 POINT_KEYS = ("trajectory", "controller", "l", "k", "m", "dt", "epsilon", "p", "noise", "noise_v", "noise_w",
-              "delay", "request_delay_s", "drop", "e0", "integrator")
+              "delay", "request_delay_s", "drop", "e0", "integrator", "estimator")
 """Condition parameters a point may set; ``noise_v``/``noise_w`` [m/s, rad/s] (absolute) replace
-``noise`` when given."""
+``noise`` when given; ``estimator`` a registered pose estimator (``simulate``'s ``pose_estimator``),
+whose parameters are named ``estimator.NAME``."""
+
+ESTIMATOR_PREFIX = "estimator."
+"""Prefix of a point's estimator parameters."""
 
 METRIC_TUBES = (0.99, 0.999)
 """Probabilities whose tube (its largest upper confidence bound over the run) each row gets."""
@@ -71,7 +75,9 @@ def condition(point: Dict[str, Any]) -> Tuple[Any, str, float, Dict[str, Any]]:
 
     c = dict(BASE)
     c.update(point)
-    ctl_params = {k: float(v) for k, v in c.items() if k not in POINT_KEYS}
+    est_params = {k[len(ESTIMATOR_PREFIX):]: float(v) for k, v in c.items() if k.startswith(ESTIMATOR_PREFIX)}
+    ctl_params = {k: float(v) for k, v in c.items()
+                  if k not in POINT_KEYS and not k.startswith(ESTIMATOR_PREFIX)}
     if "noise_v" in point or "noise_w" in point:
         nz = NoiseModel(a=float(c.get("noise_v", 0.0)), b=float(c.get("noise_w", 0.0)))
     else:
@@ -84,6 +90,11 @@ def condition(point: Dict[str, Any]) -> Tuple[Any, str, float, Dict[str, Any]]:
             kw[name] = float(c[name])
     if ctl_params:
         kw["controller_params"] = ctl_params
+    if c.get("estimator"):
+        kw["pose_estimator"] = str(c["estimator"])
+        kw["pose_estimator_params"] = est_params
+    else:
+        require(not est_params, "estimator", f"parameters {sorted(est_params)} without an estimator")
     return trajectory.load(str(c["trajectory"])), str(c["controller"]), float(c["e0"]), kw
 
 

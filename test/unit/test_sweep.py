@@ -73,3 +73,11 @@ def test_cli_writes_the_table_and_a_heatmap(tmp_path: Path):
 def test_cli_bad_grid_is_one_error(tmp_path: Path, capsys):
     assert cli_sweep.main(["--grid", "k", "--out", str(tmp_path), "--no-dask"]) == 2
     assert "--grid" in capsys.readouterr().err
+
+
+def test_a_point_sets_an_estimator_and_controller_parameters():
+    kw = sweep.condition({"estimator": "ekf", "estimator.use_yaw": 1, "k": 1.5, "delay": 4})[3]
+    assert kw["pose_estimator"] == "ekf" and kw["pose_estimator_params"] == {"use_yaw": 1.0}
+    assert kw["k"] == 1.5 and kw["delay_steps"] == 4 and "controller_params" not in kw
+    row = sweep.run_point({"estimator": "orientation", "delay": 4}, 20, 1)
+    assert row["trials"] == 20 and row["max_mean_m"] > 0

@@ -7,8 +7,9 @@ Examples::
     sweep --experiment4-tubes --trials 100000 --out tubes
 
 A point sets any of ``trajectory controller l k m dt epsilon p noise noise_v noise_w delay
-request_delay_s drop e0 integrator`` over the base condition (Experiment 4's level 4, see
-:data:`trajectory_tracking.sweep.BASE`); other names are the controller's declared parameters.
+request_delay_s drop e0 integrator estimator`` over the base condition (Experiment 4's level 4,
+see :data:`trajectory_tracking.sweep.BASE`); ``estimator.NAME`` an estimator parameter; other
+names are the controller's declared parameters.
 ``--out DIR`` gets ``sweep.csv`` (one row a point, appended as each finishes: an interrupted sweep
 run again skips the points already there), ``sweep.parquet`` (with pyarrow) and a figure per
 ``--plot`` metric (a heatmap over the first two ``--grid`` axes, a line over one).
@@ -29,6 +30,8 @@ import math
 import sys
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
+
+import numpy as np
 
 from trajectory_tracking.errors import TrackingError, require
 
@@ -78,16 +81,23 @@ def experiment4_tubes(args: argparse.Namespace) -> int:
     png = args.out / "exp4_tubes.png"
     tubes.plot_tubes(levels, labels, str(png),
                      title="Experiment 4: probabilistic tubes of ‖e(t)‖ beside (3.8)")
-    lines = ["| level | trials | bound | p | q_p max [m] | U_p max (95 %, all t) [m] | worst case max [m] |"
-             " max / U_p max | median over t |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| level | trials | worst case | p | U_p max over t [m] | U_p median over t [m] |"
+             " worst case max [m] | max / U_p max | median over t of bound / U_p |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for lab, st in zip(labels, levels):
         for p in tubes.PROBABILITIES:
             tb = tubes.tube(st, p)
             tg = tubes.tightness(st, tb)
             has = st.bound_max is not None and tg["bound_max_m"] > 0
-            kind = st.bound_kind if has else "none: " + (st.bound_reason or "no noise")
-            lines.append(f"| {lab} | {st.n:,} | {kind}"
-                         f" | {p:g} | {float(tb['quantile'].max()):.3f} | {tg['tube_max_m']:.3f} |"
+            if has:
+                kind = st.bound_kind
+            elif st.bound_max is not None:
+                kind = f"{st.bound_kind} = 0 (no noise, e(0) = 0)"
+            else:
+                kind = "none: " + st.bound_reason.split(":")[0]
+            kind = kind.replace("|", "\\|")  # a Markdown cell
+            lines.append(f"| {lab} | {st.n:,} | {kind} | {p:g} | {tg['tube_max_m']:.3f} |"
+                         f" {float(np.median(tb['upper'])):.3f} |"
                          f" {_fmt(has, tg['bound_max_m'])} | {_fmt(has, tg['ratio_of_max'], '{:.0f}x')} |"
                          f" {_fmt(has, tg['ratio_median'], '{:.0f}x')} |")
     text = "\n".join(lines) + "\n"
