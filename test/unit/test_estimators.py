@@ -366,3 +366,14 @@ def test_the_gate_is_the_chi_square_quantile(dof: int, quantile: float) -> None:
     from trajectory_tracking.estimators.ekf import gate_threshold
 
     assert gate_threshold(0.999, dof) == pytest.approx(quantile, rel=1e-9)
+
+
+def test_the_covariance_ellipse_has_the_axes_and_angle_of_the_covariance() -> None:
+    from trajectory_tracking.estimators.base import covariance_ellipse
+
+    ang = 0.4
+    R = np.array([[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]])
+    cov = R @ np.diag([4e-4, 1e-4]) @ R.T
+    a, b, th = covariance_ellipse(cov, 3.0)
+    assert a == pytest.approx(0.06) and b == pytest.approx(0.03)
+    assert np.angle(np.exp(2j * (th - ang))) == pytest.approx(0.0, abs=1e-9)  # an axis: modulo π

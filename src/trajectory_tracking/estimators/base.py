@@ -32,7 +32,7 @@ from trajectory_tracking.errors import require
 
 __all__ = ["Arcs", "CommandLog", "Estimator", "EstimatorRun", "EstimatorSetup", "Measurement", "Param",
            "PoseTrack",
-           "Takes", "arc_step", "arcs", "base_point", "centroid"]
+           "Takes", "arc_step", "arcs", "base_point", "centroid", "covariance_ellipse"]
 
 FloatArray = np.ndarray
 
@@ -66,6 +66,21 @@ def base_point(mean: FloatArray, l: float) -> FloatArray:  # noqa: E741
 def centroid(zb: FloatArray, th: FloatArray, l: float) -> FloatArray:  # noqa: E741
     """The centroid ``(..., 2)`` of base points ``zb`` with headings ``th`` (2.2)."""
     return np.stack((zb[..., 0] - l * np.cos(th), zb[..., 1] - l * np.sin(th)), axis=-1)
+
+
+def covariance_ellipse(cov_xy: Any, n_sigma: float = 3.0) -> Tuple[float, float, float]:
+    """The ``n_sigma`` ellipse of a 2×2 position covariance: semi-axes [m] (major first), angle [rad].
+
+    The axes are ``n_sigma √λ`` of the eigenvalues ``λ`` (clipped at 0), the angle that of the
+    major axis' eigenvector from the x axis (an RViz marker's yaw).
+    """
+    c = np.asarray(cov_xy, dtype=float)[:2, :2]
+    c = 0.5 * (c + c.T)
+    lam, vec = np.linalg.eigh(c)
+    lam = np.maximum(lam, 0.0)
+    major = vec[:, 1]
+    return (float(n_sigma * np.sqrt(lam[1])), float(n_sigma * np.sqrt(lam[0])),
+            float(np.arctan2(major[1], major[0])))
 
 
 class CommandLog:

@@ -383,7 +383,10 @@ class ExecutorNode:
         self.pub_status.publish_status(self.status_dict(now), now, self.frame_id)
 
     def publish_markers(self, now: float, cmd: Any) -> None:
-        """Reference path (once per trajectory), reference point, robot, error-bound circle."""
+        """Reference path (once per trajectory), reference point, robot, error-bound circle.
+
+        With an estimator that has a covariance, also its 3-σ position ellipse (``estimate_3sigma``).
+        """
         arr = MarkerArray()
         stamp = rospy.Time.from_sec(now)
         traj = self.ex.trajectory
@@ -428,6 +431,16 @@ class ExecutorNode:
             r.pose.orientation.z, r.pose.orientation.w = math.sin(th / 2), math.cos(th / 2)
             r.scale.x, r.scale.y, r.scale.z = 0.1, 0.02, 0.02
             arr.markers.append(r)
+            cov = getattr(self.ex, "estimate_cov", None)  # the estimator's, when it has one
+            if cov is not None:
+                from trajectory_tracking.estimators.base import covariance_ellipse
+
+                a, b_, ang = covariance_ellipse(cov, 3.0)
+                u = marker(4, Marker.CYLINDER, "estimate_3sigma", (0.8, 0.1, 0.8, 0.35))
+                u.pose.position.x, u.pose.position.y = xc, yc
+                u.pose.orientation.z, u.pose.orientation.w = math.sin(ang / 2), math.cos(ang / 2)
+                u.scale.x, u.scale.y, u.scale.z = 2.0 * min(a, 10.0), 2.0 * min(b_, 10.0), 0.003
+                arr.markers.append(u)
         if arr.markers:
             self.pub_markers.publish(arr)
 
