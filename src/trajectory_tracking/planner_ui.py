@@ -89,9 +89,6 @@ class RobotState:
         mode: executor mode (``closed_loop``, ``intermittent``, ``open_loop``).
         trigger_xy: where the robot was at each trigger since the last poll (intermittent mode),
             when the backend sees them; None: the window marks each ``transmissions`` increment.
-        estimate_sigma_m: the executor's estimator's position uncertainty, the larger 1-σ of x
-            and y [m] (status ``estimate_sigma_x_m``, ``_y_m``), or None (no covariance).
-        estimate_sigma_theta_rad: its heading 1-σ [rad], or None.
     """
 
     base_xy: Optional[Tuple[float, float]] = None
@@ -107,8 +104,6 @@ class RobotState:
     message: str = ""
     mode: str = "closed_loop"
     trigger_xy: Optional[List[Tuple[float, float]]] = None
-    estimate_sigma_m: Optional[float] = None
-    estimate_sigma_theta_rad: Optional[float] = None
 
 
 class Backend(Protocol):
@@ -743,9 +738,6 @@ class PlannerApp:
                 lines.append((f"error {st.e_norm * 100:.2f} cm", TEXT))
             if st.bound is not None and math.isfinite(st.bound):
                 lines.append((f"bound {st.bound * 100:.2f} cm", BOUND))
-            if st.estimate_sigma_m is not None and st.estimate_sigma_theta_rad is not None:
-                lines.append((f"estimate 3σ {3e3 * st.estimate_sigma_m:.1f} mm,"
-                              f" {3e3 * st.estimate_sigma_theta_rad:.0f} mrad", TEXT))
             lines.append((f"transmissions {st.transmissions - self._tx0}", TEXT))
         if self.summary is not None and self.phase != "running":
             lines.append(("last run:", TEXT))

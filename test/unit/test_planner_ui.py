@@ -309,16 +309,3 @@ def test_offline_cli_opens_and_quits():
 
     assert main(["--offline", "--max-frames", "3", "--arena-width", "2", "--mode", "intermittent"]) == 0
     assert main(["--offline", "--max-frames", "2", "--load", "city_street_tb3", "--arena-width", "2"]) == 0
-
-
-def test_the_estimators_uncertainty_is_shown_while_running():
-    be = FakeBackend(base=(0.0, 0.0))
-    app = make_app(be)
-    shown = []
-    app._text = lambda lines, *a, **k: shown.extend(t for t, _ in lines) or 0  # type: ignore[method-assign]
-    app.phase = "running"
-    be.state.state = "running"
-    be.state.estimate_sigma_m, be.state.estimate_sigma_theta_rad = 0.0004, 0.006
-    app.state = be.poll()
-    app._draw_panel()
-    assert "estimate 3σ 1.2 mm, 18 mrad" in shown

@@ -251,8 +251,6 @@ class RosBackend:
                 e_norm=_f(st.get("e_norm")), bound=_f(st.get("bound")), transmissions=int(tx),
                 run_id=self._run_id, summary=dict(self._summary) if self._summary else None,
                 message=self._message, mode=str(st.get("mode", self.mode)),
-                estimate_sigma_m=_sigma_xy(st),
-                estimate_sigma_theta_rad=_f(st.get("estimate_sigma_theta_rad")),
             )
         rs.trigger_xy = trig
         return rs
@@ -316,12 +314,6 @@ def _f(x: Any) -> Optional[float]:
     if isinstance(x, bool) or not isinstance(x, (int, float)):
         return None
     return float(x) if math.isfinite(float(x)) else None
-
-
-def _sigma_xy(st: Dict[str, Any]) -> Optional[float]:
-    """The larger of the estimator's 1-σ in x and y [m] from the status, or None."""
-    sx, sy = _f(st.get("estimate_sigma_x_m")), _f(st.get("estimate_sigma_y_m"))
-    return None if sx is None or sy is None else max(sx, sy)
 
 
 def _read_config() -> Tuple[Any, str, float, int, str]:
