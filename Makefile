@@ -43,7 +43,7 @@ $(VENV)/.stamp: requirements.txt requirements-dev.txt
 
 venv: apt $(VENV)/.stamp
 
-$(WS)/.stamp: CMakeLists.txt package.xml setup.py $(VENV)/.stamp
+$(WS)/.stamp: CMakeLists.txt package.xml setup.py $(wildcard $(ROOT)/msg/*.msg) $(wildcard $(ROOT)/cfg/*.cfg) $(VENV)/.stamp
 	@echo "setup: catkin workspace $(WS)"
 	@$(MAKE) --no-print-directory links
 	@cd $(WS) && . /opt/ros/noetic/setup.bash 2>/dev/null; \

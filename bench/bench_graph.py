@@ -23,7 +23,7 @@ port), waits until the executor tracks, then measures for ``--duration`` seconds
 Targets: rate 120 Hz within 0.5 %, jitter p99 < 2 ms, latency p99 < 5 ms.
 
     ./rosenv python bench/bench_graph.py                    # 60 s, figure_eight_tb3
-    ./rosenv python bench/bench_graph.py --duration 20 --launch-arg mode:=intermittent
+    ./rosenv python bench/bench_graph.py --duration 20 --launch-arg controller:=intermittent
 """
 
 from __future__ import annotations

@@ -9,6 +9,10 @@ The injections themselves run inside the graph run (``fault_campaign_worker.py``
 """
 import random
 
+from trajectory_tracking.controllers import registry
+
+# the campaign's classes of runs (a pose stream, triggers, open loop), each run by the controller
+# the executor's former mode of that name ran (the launch argument is the controller)
 MODES = ("closed_loop", "intermittent", "open_loop")
 CL = ("closed_loop",)
 CL_INT = ("closed_loop", "intermittent")
@@ -84,7 +88,8 @@ def draw(seed, index):
     names = sorted(KINDS)
     kind = names[index % len(names)] if index >= 0 else rng.choice(names)
     mode = rng.choice(KINDS[kind])
-    spec = {"index": index, "seed": seed, "kind": kind, "mode": mode, "args": {"mode": mode},
+    spec = {"index": index, "seed": seed, "kind": kind, "mode": mode,
+            "args": {"controller": registry.controller_of_old_mode(mode)},
             "expect": "run", "line": None, "node": "executor", "inject_at_s": rng.uniform(1.0, 2.0),
             "run_s": rng.uniform(4.5, 6.0), "params": {}, "detail": "", "rng": rng.randrange(1 << 30)}
     spec["args"]["seed"] = rng.randrange(1000)

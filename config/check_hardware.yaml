@@ -6,4 +6,4 @@
 
 vrpn: true          # whether this launch starts vrpn_client_ros (then it must be installed and server set)
 server: ""          # VRPN server host (Motive's machine); required when vrpn is true
-mode: closed_loop   # the executor's mode; only closed_loop and intermittent are allowed on the robot
+controller: robust  # open_loop | continuous | robust | intermittent | kanayama | pure_pursuit | mpc; the executor's controller; only one that measures the position is allowed on the robot (not open_loop)

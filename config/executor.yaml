@@ -7,13 +7,12 @@
 #   [unit]: SI unit of a number, [-] dimensionless; none for strings and booleans.
 #   range: > a, >= a, in (a, b], a | b | c (choices), non-empty (strings); none: any value.
 #   A commented-out line is an optional parameter without default: unset has the meaning given.
-# sim.launch / hardware.launch load this file, then set trajectory, mode, heading_source,
+# sim.launch / hardware.launch load this file, then set trajectory, controller, heading_source,
 # output_dir and the assumptions delay_s, noise_*_max_mps from their args (pose_timeout_s only
 # when their pose_timeout arg is given).
 
 # --- what and how
-mode: closed_loop            # open_loop | closed_loop | intermittent; open_loop: the trajectory's velocities; closed_loop: (3.2); intermittent: (4.6)/(4.22) with link/request
-controller: ""               # the registry's controller running the mode (open_loop, continuous, robust, intermittent, kanayama, pure_pursuit, mpc); "": the mode's own (open_loop, robust, intermittent); kanayama, pure_pursuit, mpc (baselines, tuned to the limits) and continuous run in closed_loop
+controller: robust           # open_loop | continuous | robust | intermittent | kanayama | pure_pursuit | mpc; the registry's controller; its Measures decide the rest: open_loop: the trajectory's velocities, no pose, odometry watched; robust: (3.2), continuous (2.7) and the baselines (tuned to the limits): a pose stream; intermittent: (4.6)/(4.22), poses on link/request at its triggers, heartbeat watched. (The former mode param is refused: closed_loop -> robust, intermittent -> intermittent, open_loop -> open_loop)
 heading_source: orientation  # orientation | two_points | estimate; heading from the mocap quaternion, from zb and zc, or estimated (3.6)
 start_on: receipt            # receipt | service; receipt: start when the trajectory and a first pose are there; service: on executor/start
 trajectory: ""               # shipped trajectory name or CSV path; "": wait for one on trajectory_topic

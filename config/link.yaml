@@ -5,7 +5,8 @@
 # Publishes link/zb/pose, link/zc/pose (original header stamps), link/heartbeat and link/transmissions.
 # Line format: name: default   # [unit] range; meaning   ([-]: dimensionless)
 
-mode: stream              # stream | on_request; sim.launch derives it from the executor's mode (intermittent -> on_request); stream: every sample, delayed, maybe dropped; on_request: the latest sample only when a std_msgs/Header arrives on link/request
+mode: auto                # auto | stream | on_request; auto: the mode the controller needs (on_request when its Measures trigger, else stream); stream: every sample, delayed, maybe dropped; on_request: the latest sample only when a std_msgs/Header arrives on link/request
+controller: robust        # open_loop | continuous | robust | intermittent | kanayama | pure_pursuit | mpc; the executor's controller (the launch files pass the same), which mode auto resolves from
 delay_s: 0.0              # [s] >= 0; fixed delay δ
 jitter_s: 0.0             # [s] >= 0; extra delay, uniform in [0, jitter_s] (order is preserved)
 drop_probability: 0.0     # [-] in [0, 1]; loss probability per message (stream) or per reply (on_request)

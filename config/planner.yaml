@@ -27,7 +27,7 @@ ds_m: 0.005               # [m] > 0; arc-length spacing of the trajectory sample
 # trajectory by (2.18), mirrored by the preview. Setting k or m here changes only the preview:
 # set them on the executor too (hand_drawn.launch's args k, m do both).
 executor_ns: /executor    # namespace of the executor's private parameters
-# mode: closed_loop       # open_loop | closed_loop | intermittent; the executor's mode, for the display; unset: executor_ns/mode, else closed_loop
+# controller: robust      # open_loop | continuous | robust | intermittent | kanayama | pure_pursuit | mpc; the executor's controller, for the display (triggers shown when its Measures trigger); unset: executor_ns/controller, else robust
 # k: 1.0                  # [1/s] > 0; preview gain k of (2.8); unset (or ""): executor_ns/k
 # m: 0.05                 # [m] >= 0; preview saturation m of (2.8); unset (or ""): executor_ns/m
 

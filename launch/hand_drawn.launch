@@ -4,7 +4,7 @@
   or on a real TurtleBot3 + OptiTrack (hardware:=true).
 
     roslaunch trajectory_tracking hand_drawn.launch
-    roslaunch trajectory_tracking hand_drawn.launch mode:=intermittent
+    roslaunch trajectory_tracking hand_drawn.launch controller:=intermittent
     roslaunch trajectory_tracking hand_drawn.launch arena_width:=3 arena_height:=2 load:=city_street_tb3
     roslaunch trajectory_tracking hand_drawn.launch hardware:=true server:=192.168.1.2
 
@@ -15,7 +15,7 @@
 -->
 <launch>
   <arg name="hardware" default="false" doc="true: real TurtleBot3 + OptiTrack (hardware.launch) instead of the simulator"/>
-  <arg name="mode" default="closed_loop" doc="closed_loop | intermittent | open_loop"/>
+  <arg name="controller" default="robust" doc="the executor's controller, a registry name (config/executor.yaml lists them)"/>
   <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
   <!-- Fixed gains by default, so that the speed cap depends on where the drawing starts
        (v_r <= min(v_max, l w_max) - k min(m, e0), (2.15)); empty k and m: tuned by (2.18) per trajectory. -->
@@ -55,7 +55,7 @@
 
   <include unless="$(arg hardware)" file="$(find trajectory_tracking)/launch/sim.launch">
     <arg name="trajectory" value=""/>
-    <arg name="mode" value="$(arg mode)"/>
+    <arg name="controller" value="$(arg controller)"/>
     <arg name="heading_source" value="$(arg heading_source)"/>
     <arg name="noise_v" value="$(arg noise_v)"/>
     <arg name="noise_w" value="$(arg noise_w)"/>
@@ -74,7 +74,7 @@
 
   <include if="$(arg hardware)" file="$(find trajectory_tracking)/launch/hardware.launch">
     <arg name="trajectory" value=""/>
-    <arg name="mode" value="$(arg mode)"/>
+    <arg name="controller" value="$(arg controller)"/>
     <arg name="heading_source" value="$(arg heading_source)"/>
     <arg name="server" value="$(arg server)"/>
     <arg name="vrpn" value="$(arg vrpn)"/>
@@ -99,7 +99,7 @@
     <param name="arena_x_min_m" value="$(arg arena_x_min)"/>
     <param name="arena_y_min_m" value="$(arg arena_y_min)"/>
     <param name="speed_mps" value="$(arg speed)"/>
-    <param name="mode" value="$(arg mode)"/>
+    <param name="controller" value="$(arg controller)"/>
     <param name="load_file" value="$(arg load)"/>
     <param name="load_at_start" value="$(eval arg('load') != '')"/>
     <param name="k" value="$(arg k)"/>

@@ -11,7 +11,7 @@
   $(arg centroid_body) (on the centroid; needed by heading_source:=two_points).
 
   check_hardware runs first (required): if vrpn_client_ros is not installed, the server is
-  missing or the mode is open_loop, it prints what to do and the launch stops. If
+  missing or the controller measures no position (open_loop), it prints what to do and the launch stops. If
   vrpn_client_ros runs on another machine of the same master, pass vrpn:=false.
   The executor's exit at the end of the trajectory ends the launch (it publishes zero first).
 -->
@@ -22,15 +22,15 @@
   <arg name="base_body" default="zb" doc="Motive rigid body at the base point"/>
   <arg name="centroid_body" default="zc" doc="Motive rigid body at the centroid"/>
   <arg name="trajectory" default="circle_tb3" doc="shipped trajectory name or CSV path"/>
-  <arg name="mode" default="closed_loop" doc="closed_loop | intermittent (open_loop is refused)"/>
+  <arg name="controller" default="robust" doc="the executor's controller, a registry name (config/executor.yaml lists them; open_loop is refused)"/>
   <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
   <arg name="pose_timeout" default="" doc="no fresh pose for this long -> zero velocity [s]; empty: config/executor.yaml's pose_timeout_s"/>
   <arg name="assumed_delay" default="0.15" doc="executor's worst pose age for its guarantees [s] (network + 10 Hz)"/>
   <arg name="delay" default="0.0" doc="extra delay added by the link, on top of the real network [s]"/>
   <arg name="jitter" default="0.0" doc="extra link jitter [s]"/>
   <arg name="drop" default="0.0" doc="extra link drop probability"/>
-  <arg name="link_mode" default="$(eval 'on_request' if arg('mode') == 'intermittent' else 'stream')"
-       doc="stream | on_request; derived from mode"/>
+  <arg name="link_mode" default="auto"
+       doc="auto | stream | on_request; auto: the link asks the registry what the controller needs"/>
   <arg name="cmd_vel_topic" default="/cmd_vel" doc="where the robot listens (e.g. /tb3_0/cmd_vel)"/>
   <arg name="output_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking/hardware')" doc="executor's run outputs (default: $ROS_HOME/trajectory_tracking/hardware, ROS_HOME defaulting to ~/.ros)"/>
   <arg name="executor_extra" default="{}" doc="YAML dict of extra executor private params, e.g. {k: 1.0}"/>
@@ -44,7 +44,7 @@
     <rosparam command="load" file="$(find trajectory_tracking)/config/check_hardware.yaml"/>
     <param name="vrpn" value="$(arg vrpn)"/>
     <param name="server" value="$(arg server)"/>
-    <param name="mode" value="$(arg mode)"/>
+    <param name="controller" value="$(arg controller)"/>
   </node>
 
   <!-- vrpn_client_ros: /vrpn_client_node/<body>/pose (geometry_msgs/PoseStamped, frame world) -->
@@ -63,6 +63,7 @@
   <node pkg="trajectory_tracking" type="link" name="link" output="screen">
     <rosparam command="load" file="$(find trajectory_tracking)/config/link.yaml"/>
     <param name="mode" value="$(arg link_mode)"/>
+    <param name="controller" value="$(arg controller)"/>
     <param name="delay_s" value="$(arg delay)"/>
     <param name="jitter_s" value="$(arg jitter)"/>
     <param name="drop_probability" value="$(arg drop)"/>
@@ -75,7 +76,7 @@
     <rosparam command="load" file="$(find trajectory_tracking)/config/executor.yaml"/>
     <rosparam subst_value="true">
       trajectory: "$(arg trajectory)"
-      mode: "$(arg mode)"
+      controller: "$(arg controller)"
       heading_source: "$(arg heading_source)"
       output_dir: "$(arg output_dir)"
       delay_s: $(arg _assumed_delay)

@@ -20,7 +20,7 @@
   <arg name="rate" default="1.0" doc="playback speed factor"/>
   <arg name="start" default="0.0" doc="start this many seconds into the bag"/>
   <arg name="loop" default="false" doc="play the bag again and again"/>
-  <arg name="mode" default="closed_loop" doc="executor mode shown by the planner (the bag does not say)"/>
+  <arg name="controller" default="robust" doc="the executor's controller shown by the planner (triggers drawn when it triggers; the bag does not say)"/>
   <arg name="play_args" default="" doc="more rosbag play options, e.g. --topics /cmd_vel /odom"/>
 
   <arg name="_loop_flag" value="$(eval '-l' if arg('loop') else '')"/>
@@ -33,7 +33,7 @@
         args="--clock --hz=200 -r $(arg rate) -s $(arg start) $(arg _loop_flag) $(arg bag) $(arg play_args)"/>
 
   <node if="$(arg planner)" pkg="trajectory_tracking" type="planner" name="planner" output="screen" required="true">
-    <param name="mode" value="$(arg mode)"/>
+    <param name="controller" value="$(arg controller)"/>
   </node>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" required="$(arg _rviz_required)"

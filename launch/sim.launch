@@ -5,14 +5,14 @@
   the trajectory ends: the executor is required, exits, and roslaunch shuts the graph down
   (the executor prints the summary).
 
-    roslaunch trajectory_tracking sim.launch                        # circle_tb3, closed loop
-    roslaunch trajectory_tracking sim.launch mode:=intermittent     # link becomes on_request
+    roslaunch trajectory_tracking sim.launch                            # circle_tb3, robust (3.2)
+    roslaunch trajectory_tracking sim.launch controller:=intermittent   # link becomes on_request
     roslaunch trajectory_tracking sim.launch trajectory:=lane_change_tb3 delay:=0.2 drop:=0.1
 -->
 <launch>
   <!-- what to track and how -->
   <arg name="trajectory" default="circle_tb3" doc="shipped trajectory name or CSV path"/>
-  <arg name="mode" default="closed_loop" doc="open_loop | closed_loop | intermittent"/>
+  <arg name="controller" default="robust" doc="the executor's controller, a registry name (config/executor.yaml lists them)"/>
   <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
   <arg name="pose_timeout" default="" doc="executor watchdog: no fresh pose for this long -> zero velocity [s]; empty: config/executor.yaml's pose_timeout_s"/>
   <arg name="output_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking')" doc="executor's run summary / figure directory (default: $ROS_HOME/trajectory_tracking, ROS_HOME defaulting to ~/.ros)"/>
@@ -31,8 +31,8 @@
   <arg name="delay" default="0.0" doc="link delay [s]"/>
   <arg name="jitter" default="0.0" doc="link jitter: extra delay uniform in [0, jitter] [s]"/>
   <arg name="drop" default="0.0" doc="link drop probability"/>
-  <arg name="link_mode" default="$(eval 'on_request' if arg('mode') == 'intermittent' else 'stream')"
-       doc="stream | on_request; derived from mode (intermittent -> on_request)"/>
+  <arg name="link_mode" default="auto"
+       doc="auto | stream | on_request; auto: the link asks the registry what the controller needs (on_request when it triggers its measurements)"/>
   <!-- extras -->
   <arg name="record" default="false" doc="record a bag in bag_dir (launch/record.launch)"/>
   <arg name="bag_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking')" doc="directory of the bags when record:=true (default: $ROS_HOME/trajectory_tracking, ROS_HOME defaulting to ~/.ros)"/>
@@ -86,6 +86,7 @@
     <rosparam command="load" file="$(find trajectory_tracking)/config/link.yaml"/>
     <rosparam subst_value="true">
       mode: "$(arg link_mode)"
+      controller: "$(arg controller)"
       delay_s: $(arg delay)
       jitter_s: $(arg jitter)
       drop_probability: $(arg drop)
@@ -110,7 +111,7 @@
          robot's (executor.yaml's values when those are larger) -->
     <rosparam subst_value="true">
       trajectory: "$(arg trajectory)"
-      mode: "$(arg mode)"
+      controller: "$(arg controller)"
       heading_source: "$(arg heading_source)"
       output_dir: "$(arg output_dir)"
       delay_s: $(arg _assumed_delay)

@@ -9,7 +9,7 @@ std_msgs/Header header          # stamp: ROS time of the status; frame_id: the w
 # -- state
 string state                    # waiting ready running paused stale_pose suspended stopped finished error
 string reason
-string mode                     # open_loop closed_loop intermittent
+string controller               # the registry name: open_loop continuous robust intermittent kanayama pure_pursuit mpc
 string heading_source           # orientation two_points estimate
 
 # -- tracking

@@ -14,7 +14,7 @@ echo "make run: results in $out/run"
 rm -f "$out/run/summary.json" "$out/run/run.png" "$out/run/run.csv"
 log="$out/run/roslaunch.log"
 set -o pipefail
-roslaunch -p "$port" trajectory_tracking sim.launch trajectory:=circle_tb3 mode:=closed_loop \
+roslaunch -p "$port" trajectory_tracking sim.launch trajectory:=circle_tb3 controller:=robust \
   output_dir:="$out/run" "$@" 2>&1 | tee "$log"
 echo
 # roslaunch exits 0 when a required node dies: a node's failure is read from its log and the

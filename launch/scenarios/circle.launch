@@ -4,10 +4,10 @@
   Simulated TurtleBot3 Burger (launch/sim.launch) on the shipped trajectory circle_tb3, starting with
   the base point offset by (0.1, 0.0) m from the trajectory's start and the heading -1.0472 rad off
   its initial direction. Every other sim.launch argument can be passed through:
-    roslaunch trajectory_tracking circle.launch mode:=intermittent rviz:=true
+    roslaunch trajectory_tracking circle.launch controller:=intermittent rviz:=true
 -->
 <launch>
-  <arg name="mode" default="closed_loop" doc="open_loop | closed_loop | intermittent"/>
+  <arg name="controller" default="robust" doc="the executor's controller, a registry name (config/executor.yaml lists them)"/>
   <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
   <arg name="start_dx" default="0.1"/>
   <arg name="start_dy" default="0.0"/>
@@ -25,7 +25,7 @@
   <arg name="output_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking/circle')" doc="executor's run outputs (default: $ROS_HOME/trajectory_tracking/circle)"/>
   <include file="$(find trajectory_tracking)/launch/sim.launch">
     <arg name="trajectory" value="circle_tb3"/>
-    <arg name="mode" value="$(arg mode)"/>
+    <arg name="controller" value="$(arg controller)"/>
     <arg name="heading_source" value="$(arg heading_source)"/>
     <arg name="start_dx" value="$(arg start_dx)"/>
     <arg name="start_dy" value="$(arg start_dy)"/>

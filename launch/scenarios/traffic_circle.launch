@@ -4,10 +4,10 @@
   Simulated TurtleBot3 Burger (launch/sim.launch) on the shipped trajectory traffic_circle_tb3, starting with
   the base point offset by (-0.05, -0.12) m from the trajectory's start and the heading 0.3 rad off
   its initial direction. Every other sim.launch argument can be passed through:
-    roslaunch trajectory_tracking traffic_circle.launch mode:=intermittent rviz:=true
+    roslaunch trajectory_tracking traffic_circle.launch controller:=intermittent rviz:=true
 -->
 <launch>
-  <arg name="mode" default="closed_loop" doc="open_loop | closed_loop | intermittent"/>
+  <arg name="controller" default="robust" doc="the executor's controller, a registry name (config/executor.yaml lists them)"/>
   <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
   <arg name="start_dx" default="-0.05"/>
   <arg name="start_dy" default="-0.12"/>
@@ -25,7 +25,7 @@
   <arg name="output_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking/traffic_circle')" doc="executor's run outputs (default: $ROS_HOME/trajectory_tracking/traffic_circle)"/>
   <include file="$(find trajectory_tracking)/launch/sim.launch">
     <arg name="trajectory" value="traffic_circle_tb3"/>
-    <arg name="mode" value="$(arg mode)"/>
+    <arg name="controller" value="$(arg controller)"/>
     <arg name="heading_source" value="$(arg heading_source)"/>
     <arg name="start_dx" value="$(arg start_dx)"/>
     <arg name="start_dy" value="$(arg start_dy)"/>

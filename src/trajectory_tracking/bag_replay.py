@@ -8,7 +8,7 @@ at each recorded tick, and returns the replayed commands next to the recorded on
 
 Tick times. ``cmd_vel`` (geometry_msgs/Twist) carries no stamp, and its bag time is the
 recorder's receive time, a fraction of a millisecond after the executor's clock reading. Each
-tick that publishes ``executor/reference`` (or, in intermittent mode, ``link/request``) stamps
+tick that publishes ``executor/reference`` (or, for a triggered controller, ``link/request``) stamps
 it with that clock reading, so :func:`tick_times` takes, for each ``cmd_vel`` message, the stamp
 of such a message published by the same tick (the latest stamp no later than the ``cmd_vel``'s
 bag time and within ``match_s`` before it), and falls back to the bag time otherwise. With the
@@ -50,21 +50,23 @@ import numpy as np
 
 from . import bagio
 from .bagio import BagData
+from .controllers import registry
 from .executor import Executor, ExecutorParams
+from .executor_params import refuse_old_mode
 from .run_control import apply_event, event_name
 from .trajectory import Trajectory, load
 
-#: Replay tolerances per mode: the replayed commands may differ from the recorded ones by at
-#: most these (see the module docstring for the one source of difference).
+#: Replay tolerances per controller (registry name): the replayed commands may differ from the
+#: recorded ones by at most these (see the module docstring for the one source of difference).
 TOLERANCES: Dict[str, Dict[str, float]] = {
     # p50: a tick whose time and inputs are in the bag reproduces the recorded command to float
     # rounding (measured 0; 1e-6 leaves room for another libm/numpy, and a 1 % change of k
     # already moves the median by ~5e-5 m/s); p99: the ticks next to an ambiguous pose order
     # or an unrecorded tick time (measured 2e-10 m/s, 3e-7 rad/s; 3e-4 rad/s in a loaded run);
     # max: a tick whose time is not in the bag at all (a recorder or executor stall on the
-    # 2-core machine; measured 2e-3 m/s, 1.8e-2 rad/s); the same for both modes
-    mode: {"dv_p50": 1e-6, "dw_p50": 1e-6, "dv_p99": 1e-5, "dw_p99": 1e-3, "dv_max": 5e-3, "dw_max": 5e-2}
-    for mode in ("closed_loop", "intermittent")
+    # 2-core machine; measured 2e-3 m/s, 1.8e-2 rad/s, robust and intermittent); the same for all
+    name: {"dv_p50": 1e-6, "dw_p50": 1e-6, "dv_p99": 1e-5, "dw_p99": 1e-3, "dv_max": 5e-3, "dw_max": 5e-2}
+    for name in registry.NAMES
 }
 
 #: A ``cmd_vel`` message and the request of the same tick are at most this far apart [s].
@@ -367,7 +369,7 @@ def state_agreement(bag: BagData, res: ReplayResult) -> Dict[str, Any]:
 
     Returns:
         ``running_statuses`` (how many), ``replay_running_fraction`` (of those, the replay
-        running too; NaN without any) and ``modes`` (the statuses' modes).
+        running too; NaN without any) and ``controllers`` (the statuses' controllers).
     """
     st = recorded_status(bag)
     running_t = np.array([float(d["ros_time"]) for d in st
@@ -377,10 +379,11 @@ def state_agreement(bag: BagData, res: ReplayResult) -> Dict[str, Any]:
         idx = np.clip(np.searchsorted(res.t, running_t) - 1, 0, len(res.t) - 1)
         frac = float(np.mean([res.states[i] == "running" for i in idx]))
     return {"running_statuses": int(running_t.size), "replay_running_fraction": frac,
-            "modes": sorted({str(d.get("mode")) for d in st})}
+            "controllers": sorted({str(d.get("controller")) for d in st})}
 
 
 def _params(config: Mapping[str, Any]) -> ExecutorParams:
+    refuse_old_mode(config)  # a recording's parameters name the controller, not the former mode
     values = {k: v for k, v in config.items() if k in ExecutorParams.__dataclass_fields__}
     return ExecutorParams.from_mapping(values)
 

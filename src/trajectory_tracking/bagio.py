@@ -621,6 +621,10 @@ def status_dicts(bag: BagData) -> Tuple[np.ndarray, List[Dict[str, Any]]]:
     typed message leaves out; typed values win unless not available). An old bag
     (``std_msgs/String`` of JSON on ``/executor/status``): its JSON dictionaries. Neither: empty.
 
+    A status recorded before the ``controller`` field (it had ``mode``: ``closed_loop``,
+    ``intermittent``, ``open_loop``) gets the ``controller`` that mode ran, here and only here
+    (:func:`trajectory_tracking.controllers.registry.controller_of_old_mode`).
+
     Args:
         bag: from :func:`read_bag` with ``/executor/status`` (and ``/executor/status_json``).
     """
@@ -633,10 +637,21 @@ def status_dicts(bag: BagData) -> Tuple[np.ndarray, List[Dict[str, Any]]]:
             i = bisect.bisect_right(times, float(t) + STATUS_JSON_MATCH_S) - 1
             base = js[i] if i >= 0 else (js[0] if js else {})
             out.append({**base, **{k: v for k, v in rec.items() if v is not None or k not in base}})
-        return np.asarray(st.t, dtype=float), out
+        return np.asarray(st.t, dtype=float), _with_controller(out)
     if st is not None and st.text:
-        return _json_dicts(st)
-    return js_t, js
+        t, dicts = _json_dicts(st)
+        return t, _with_controller(dicts)
+    return js_t, _with_controller(js)
+
+
+def _with_controller(dicts: List[Dict[str, Any]]) -> List[Dict[str, Any]]:
+    """Each status with its ``controller``: an old status' ``mode`` mapped (in place)."""
+    from trajectory_tracking.controllers import registry
+
+    for d in dicts:
+        if not d.get("controller") and isinstance(d.get("mode"), str):
+            d["controller"] = registry.controller_of_old_mode(d["mode"]) or d["mode"]
+    return dicts
 
 
 def _json_dicts(st: Optional[TopicData]) -> Tuple[np.ndarray, List[Dict[str, Any]]]:

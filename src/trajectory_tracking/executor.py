@@ -2,18 +2,18 @@
 
 :class:`Executor` turns delivered poses and the clock into velocity commands, and the bag-replay
 tests drive it with recorded poses and no ROS. The control law is the registry's controller
-(:mod:`trajectory_tracking.controllers.registry`; ``controller``, else the one of ``mode``), its
+(:mod:`trajectory_tracking.controllers.registry`, the ``controller`` parameter), its
 step the one the simulator calls (:class:`trajectory_tracking.executor_control.LiveStep`). What the
 executor does around it follows the controller's declared
 :class:`~trajectory_tracking.controllers.base.Measures`, never its name:
 
-- no position (``open_loop``): no feedback. The executor integrates its own noiseless model (4.1)
+- no position (e.g. ``open_loop``): no feedback. The executor integrates its own noiseless model (4.1)
   from the start pose; the controller gets that model's heading (the thesis' open-loop scripts).
-- a pose stream (``closed_loop``: the robust law (3.2) by default, or a baseline): the controller
+- a pose stream (the robust law (3.2) by default, ``continuous``, or a baseline): the controller
   gets the *predicted* base point and heading (age compensation,
   :mod:`trajectory_tracking.executor_heading`); the bound in force is (3.8)
   (:class:`trajectory_tracking.robust.RobustBound`) for a controller whose bound is that tube.
-- triggers (``intermittent``): (4.6)/(4.7) with the communication policy (4.18)/(4.22): a
+- triggers (e.g. ``intermittent``): (4.6)/(4.7) with the communication policy (4.18)/(4.22): a
   measurement is *requested* (the node publishes ``link/request``) only at the policy's trigger
   times; between triggers the executor runs the noiseless model (4.1) from the last measured
   state; the bound in force is ``e_upper`` (4.14).
@@ -65,7 +65,6 @@ from trajectory_tracking.executor_heading import (
 )
 from trajectory_tracking.executor_params import (
     BACKWARDS_TOLERANCE_S,
-    MODES,
     START_ON,
     STATES,
     STATUS_PARAMS,
@@ -76,6 +75,7 @@ from trajectory_tracking.executor_record import (
     Command,
     Counters,
     RollingStats,
+    RunOutputs,
     RunRecord,
     jsonable,
     to_json,
@@ -90,7 +90,6 @@ from trajectory_tracking.trajectory import Trajectory
 
 __all__ = [
     "HEADING_SOURCES",
-    "MODES",
     "RECORD_COLUMNS",
     "START_ON",
     "STATES",
@@ -99,6 +98,7 @@ __all__ = [
     "Executor",
     "ExecutorParams",
     "RollingStats",
+    "RunOutputs",
     "propagate_unicycle",
     "to_json",
     "write_run_outputs",
@@ -161,7 +161,7 @@ class Executor(PoseIntake, LiveControl, RunRecord):
         self.log.append(f"delays: a pose is used up to delay_s = {params.delay_s:g} s old and stale after"
                         f" pose_timeout_s = {params.pose_timeout_s:g} s;"
                         f" link_delay_s = {params.link_delay_s:g} s")
-        self.liveness = Liveness(params.mode, params.heartbeat_timeout_s, params.odom_timeout_s)
+        self.liveness = Liveness(self.ctl.measures, params.heartbeat_timeout_s, params.odom_timeout_s)
         self.run = RunControl()  # the stop / pause / resume services (stop, pause, resume)
         self._reset_state()
         if trajectory is not None:
@@ -488,7 +488,7 @@ class Executor(PoseIntake, LiveControl, RunRecord):
         self._e0 = float(math.hypot(traj.xy[0][0] - zb[0], traj.xy[0][1] - zb[1]))
         self._bound_t0 = now
         self._bound_obj = self._make_bound(self._e0) if has_tube(self.ctl) else None
-        self.log.append(f"start: mode {p.mode}, controller {p.controller_name}, heading {p.heading_source},"
+        self.log.append(f"start: controller {p.controller_name}, heading {p.heading_source},"
                         f" ‖e(0)‖ = {self._e0:.4f} m, "
                         f"{traj.duration:.2f} s, {len(self._seg_ends)} segment(s)")
         if self.ctl.measures.triggers:
@@ -501,7 +501,7 @@ class Executor(PoseIntake, LiveControl, RunRecord):
         """The one watchdog rule: zero while the input the controller depends on is too old.
 
         The input is the one its Measures name (module docstring): the link heartbeat and the
-        odometry (:mod:`trajectory_tracking.liveness`, what the mode watches: open loop's only
+        odometry (:mod:`trajectory_tracking.liveness`, what the controller watches: open loop's only
         input), the last pose of a stream, the requested measurement of a triggered controller.
         Returns the zero command while stale (τ frozen), ``None`` while fresh (tracking resumes).
         """
@@ -550,7 +550,7 @@ class Executor(PoseIntake, LiveControl, RunRecord):
         return None
 
     def _stop_dead_link(self, now: float, why: str) -> Command:
-        """Zero while a watched signal is dead; intermittent mode then resumes on a fresh measurement."""
+        """Zero while a watched signal is dead; a triggered controller then resumes on a fresh measurement."""
         self.state, self.reason = "stale_pose", why
         if self.ctl.measures.triggers and not self._awaiting:
             self._awaiting, self._awaiting_since, self._request_sent = True, now, None

@@ -1,7 +1,7 @@
 """The executor's control law: a registry controller's step on the one robot, and its guarantees live.
 
 :class:`LiveStep` runs the :meth:`~trajectory_tracking.controllers.base.ControllerRun.step` of the
-controller in force (``ExecutorParams.controller``, else the mode's own) on ``T = 1`` trials: the
+controller in force (``ExecutorParams.controller``) on ``T = 1`` trials: the
 same function :func:`trajectory_tracking.simulation.simulate` calls over its Monte Carlo trials,
 given the executor's reference at the trajectory time ``τ`` and its estimate (the age-compensated
 base point and heading; for a controller whose heading is its own noiseless model (4.1), the

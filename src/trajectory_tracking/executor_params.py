@@ -1,12 +1,10 @@
-"""The executor's parameters and constants: :class:`ExecutorParams` (validation), the modes, states.
+"""The executor's parameters and constants: :class:`ExecutorParams` (validation), the states.
 
-``mode`` (``open_loop`` | ``closed_loop`` | ``intermittent``) is the executor's external
-vocabulary; ``controller`` chooses the registry's controller
-(:mod:`trajectory_tracking.controllers.registry`) that runs it: empty, the mode's own
-(:func:`~trajectory_tracking.controllers.registry.controller_of_mode`); otherwise any registered
-controller whose :class:`~trajectory_tracking.controllers.base.Measures` fit the mode
-(:func:`~trajectory_tracking.controllers.registry.mode_of`), e.g. a baseline in ``closed_loop``.
-No ROS import in this module.
+``controller`` is a name of the registry (:mod:`trajectory_tracking.controllers.registry`,
+default ``robust``, (3.2)); what the executor does around it (a pose stream, poses requested at
+its triggers, or none and the odometry watched) follows the controller's
+:class:`~trajectory_tracking.controllers.base.Measures`, never its name. The former ``mode``
+parameter is refused with the renaming (:func:`refuse_old_mode`). No ROS import in this module.
 """
 
 from __future__ import annotations
@@ -17,7 +15,7 @@ from typing import Any, Dict, Mapping, Optional
 
 from trajectory_tracking.clock_coherence import check_delay_coherence
 from trajectory_tracking.controllers import registry
-from trajectory_tracking.errors import require
+from trajectory_tracking.errors import ParameterError, require
 from trajectory_tracking.executor_heading import FUTURE_TOLERANCE_S, HEADING_SOURCES, STAMP_TOLERANCE_S
 from trajectory_tracking.gates import validate_gates
 from trajectory_tracking.model import RobotLimits
@@ -25,18 +23,16 @@ from trajectory_tracking.run_control import STOPPED, SUSPENDED
 
 __all__ = [
     "BACKWARDS_TOLERANCE_S",
+    "FORMER_PARAMS",
     "FUTURE_TOLERANCE_S",
     "MAX_RECORDS",
-    "MODES",
     "STAMP_TOLERANCE_S",
     "START_ON",
     "STATES",
     "STATUS_PARAMS",
     "ExecutorParams",
+    "refuse_old_mode",
 ]
-
-MODES = registry.MODES
-"""Values of the ``mode`` parameter."""
 
 START_ON = ("receipt", "service")
 """Values of the ``start_on`` parameter: start when trajectory and first pose are there, or on the service."""
@@ -55,12 +51,28 @@ MAX_RECORDS = 250_000
 """Rows of the run record kept (about 35 min at 120 Hz); older rows are not dropped, new ones are."""
 
 
-STATUS_PARAMS = ("mode", "epsilon_m", "v_max_mps", "w_max_radps", "l_m", "p", "noise_v_max_mps",
+STATUS_PARAMS = ("controller", "epsilon_m", "v_max_mps", "w_max_radps", "l_m", "p", "noise_v_max_mps",
                  "noise_w_max_radps", "delay_s")
 """Parameters copied into every :meth:`Executor.status` (constant for an executor): with ``k``
 and ``m`` (the gains in force) what a report needs to check (2.15), (3.8), (4.14) and (4.25)
 from a bag alone."""
 
+
+
+FORMER_PARAMS = ("mode",)
+"""Parameters the executor had and refuses now, naming their replacement (:func:`refuse_old_mode`)."""
+
+
+def refuse_old_mode(values: Mapping[str, Any]) -> None:
+    """Refuse the former ``mode`` parameter with the renaming (the robot stays stopped).
+
+    Raises:
+        ParameterError: ``~mode was renamed to ~controller (closed_loop -> robust, ...)``.
+    """
+    if "mode" in values:
+        new = registry.controller_of_old_mode(str(values["mode"])) or "NAME"
+        raise ParameterError(f"~mode was renamed to ~controller ({registry.old_mode_hint()}): got mode"
+                             f" {values['mode']!r}, set controller: {new}")
 
 
 def _finite(x: Optional[float]) -> bool:
@@ -72,10 +84,9 @@ class ExecutorParams:
     """Every parameter of the executor, with units and defaults (the node's private parameters).
 
     Attributes:
-        mode: ``open_loop`` | ``closed_loop`` | ``intermittent``.
-        controller: the registry's controller that runs the mode; ``""``: the mode's own
-            (``open_loop``, ``robust``, ``intermittent``); a baseline (``kanayama``,
-            ``pure_pursuit``, ``mpc``) runs in ``closed_loop``.
+        controller: the registry's controller (``open_loop``, ``continuous``, ``robust``,
+            ``intermittent``, ``kanayama``, ``pure_pursuit``, ``mpc``); its Measures decide
+            whether poses are streamed, requested at its triggers, or not used (open loop).
         heading_source: ``orientation`` | ``two_points`` | ``estimate``.
         start_on: ``receipt`` (start when the trajectory and a first pose are there) | ``service``.
         l_m: base-point offset ``ℓ`` [m] (2.2), ``> 0``.
@@ -132,8 +143,7 @@ class ExecutorParams:
             plus one period (a pose of any usable age must find the command in force at its stamp).
     """
 
-    mode: str = "closed_loop"
-    controller: str = ""
+    controller: str = "robust"
     heading_source: str = "orientation"
     start_on: str = "receipt"
     l_m: float = 0.0476
@@ -218,12 +228,8 @@ class ExecutorParams:
         Raises:
             ParameterError: ``"<name>: <what is wrong>"`` for the first bad parameter.
         """
-        require(self.mode in MODES, "mode", f"must be one of {', '.join(MODES)}, got {self.mode!r}")
-        names = ", ".join(registry.NAMES)
-        require(self.controller in ("", *registry.NAMES), "controller",
-                f"must be empty (the mode's own) or one of {names}, got {self.controller!r}")
-        fits = registry.mode_of(self.controller_obj)
-        require(fits == self.mode, "controller", f"{self.controller} runs in mode {fits}, not {self.mode}")
+        require(self.controller in registry.NAMES, "controller",
+                f"must be one of {', '.join(registry.NAMES)}, got {self.controller!r}")
         require(self.heading_source in HEADING_SOURCES, "heading_source",
                 f"must be one of {', '.join(HEADING_SOURCES)}, got {self.heading_source!r}")
         require(self.start_on in START_ON, "start_on",
@@ -250,9 +256,9 @@ class ExecutorParams:
                 f"must be >= 0, got {self.noise_w_max_radps!r}")
         if self.controller_obj.measures.triggers:
             require(self.noise_v_max_mps > 0 or self.noise_w_max_radps > 0, "noise_v_max_mps",
-                    "intermittent mode needs a noise bound > 0 (η₁ = sqrt(n̄_v² + ℓ² n̄_w²) > 0 in (4.16))")
+                    f"{self.controller} needs a noise bound > 0 (η₁ = sqrt(n̄_v² + ℓ² n̄_w²) > 0 in (4.16))")
             require(self.noise_w_max_radps > 0, "noise_w_max_radps",
-                    "intermittent mode needs n̄_w > 0 (b₂ of (4.15) must be > 0 for (4.18))")
+                    f"{self.controller} needs n̄_w > 0 (b₂ of (4.15) must be > 0 for (4.18))")
         require(_finite(self.delay_s) and self.delay_s >= 0, "delay_s", f"must be >= 0, got {self.delay_s!r}")
         require(_finite(self.rate_hz) and self.rate_hz > 0, "rate_hz", f"must be > 0, got {self.rate_hz!r}")
         require(_finite(self.pose_timeout_s) and self.pose_timeout_s > 0, "pose_timeout_s",
@@ -285,8 +291,8 @@ class ExecutorParams:
 
     @property
     def controller_name(self) -> str:
-        """The registry's name of the controller in force (``controller``, else the mode's own)."""
-        return self.controller or registry.controller_of_mode(self.mode)
+        """The registry's name of the controller in force."""
+        return self.controller
 
     @property
     def controller_obj(self) -> Any:

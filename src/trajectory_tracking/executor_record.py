@@ -19,8 +19,8 @@ import numpy as np
 from trajectory_tracking.executor_params import MAX_RECORDS
 from trajectory_tracking.executor_state import ExecutorState
 
-__all__ = ["RECORD_COLUMNS", "Command", "Counters", "RollingStats", "RunRecord", "jsonable", "to_json",
-           "write_run_outputs"]
+__all__ = ["RECORD_COLUMNS", "Command", "Counters", "RollingStats", "RunOutputs", "RunRecord", "jsonable",
+           "to_json", "write_run_outputs"]
 
 RECORD_COLUMNS = ("t", "ros_time", "ref_x", "ref_y", "meas_x", "meas_y", "est_x", "est_y",
                   "v", "w", "e_norm", "bound", "trigger")
@@ -174,7 +174,7 @@ class RunRecord(ExecutorState):
             "state": self.state,
             "reason": self.reason,
             "error": self.error,
-            "mode": self.params.mode,
+            "controller": self.params.controller_name,
             "heading_source": self.params.heading_source,
             "t": self._tau,
             "t_start_ros": self._start_time,
@@ -239,7 +239,6 @@ class RunRecord(ExecutorState):
         out: Dict[str, Any] = {
             "state": self.state,
             "error": self.error,
-            "mode": self.params.mode,
             "controller": self.params.controller_name,
             "heading_source": self.params.heading_source,
             "trajectory": self.trajectory.source if self.trajectory is not None else None,
@@ -297,12 +296,49 @@ def to_json(d: Mapping[str, Any]) -> str:
 
 
 
+@dataclass
+class RunOutputs:
+    """What :func:`write_run_outputs` writes, copied from an executor (:meth:`of`).
+
+    The node copies it under its lock (a few milliseconds: the rows are shared, not copied) and
+    writes the files after releasing it, so that the command loop keeps running meanwhile.
+
+    Attributes:
+        records: the run record's rows (:data:`RECORD_COLUMNS`).
+        summary: :meth:`RunRecord.summary` at the copy.
+        parameters: :meth:`RunRecord.params_dict`.
+        controller: the registry name of the controller in force.
+        triggers: whether it triggers its measurements (ε drawn in the figure).
+        epsilon_m: ``ε`` [m] (4.22).
+        reference_xy: the reference's samples ``(N, 2)`` [m], None without a trajectory.
+        meas_errors: ``(τ, ‖z_r − z_b‖)`` of the accepted poses.
+    """
+
+    records: List[Tuple[float, ...]]
+    summary: Dict[str, Any]
+    parameters: Dict[str, Any]
+    controller: str
+    triggers: bool
+    epsilon_m: float
+    reference_xy: Optional[np.ndarray]
+    meas_errors: List[Tuple[float, float]]
+
+    @classmethod
+    def of(cls, ex: Any) -> RunOutputs:
+        """A copy of the executor ``ex``'s run (call it under the lock that guards ``ex``)."""
+        return cls(records=list(ex.records), summary=dict(ex.summary()), parameters=ex.params_dict(),
+                   controller=ex.params.controller_name, triggers=bool(ex.ctl.measures.triggers),
+                   epsilon_m=float(ex.params.epsilon_m),
+                   reference_xy=None if ex.trajectory is None else ex.trajectory.xy,
+                   meas_errors=list(ex._meas_errors))
+
+
 def write_run_outputs(ex: Any, output_dir: str, extra: Optional[Mapping[str, Any]] = None,
                       figure: bool = True) -> Dict[str, str]:
     """Write ``run.csv``, ``summary.json`` and (headless matplotlib) ``run.png`` of a run.
 
     Args:
-        ex: the executor after (or during) a run.
+        ex: the executor after (or during) a run, or a :class:`RunOutputs` copied from it.
         output_dir: directory, created if missing.
         extra: more summary fields (e.g. the node's timing statistics); override the executor's.
         figure: also draw the figure (path vs reference; error vs time with the bound).
@@ -312,33 +348,35 @@ def write_run_outputs(ex: Any, output_dir: str, extra: Optional[Mapping[str, Any
     """
     import os
 
+    run = ex if isinstance(ex, RunOutputs) else RunOutputs.of(ex)
+
     os.makedirs(output_dir, exist_ok=True)
     paths: Dict[str, str] = {}
     csv_path = os.path.join(output_dir, "run.csv")
     with open(csv_path, "w", encoding="utf-8") as fh:
         fh.write(",".join(RECORD_COLUMNS) + "\n")
-        for row in ex.records:
+        for row in run.records:
             fh.write(",".join("" if not math.isfinite(v) else f"{v:.6f}" for v in row) + "\n")
     paths["csv"] = csv_path
-    summary = dict(ex.summary())
+    summary = dict(run.summary)
     if extra:
         summary.update(extra)
-    summary["parameters"] = ex.params_dict()
+    summary["parameters"] = run.parameters
     sum_path = os.path.join(output_dir, "summary.json")
     with open(sum_path, "w", encoding="utf-8") as fh:
         json.dump(_jsonable_deep(summary), fh, indent=2, allow_nan=False)
         fh.write("\n")
     paths["summary"] = sum_path
-    if figure and ex.records:
+    if figure and run.records:
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        a = np.array(ex.records, dtype=float)
+        a = np.array(run.records, dtype=float)
         fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.5))
-        if ex.trajectory is not None:
-            ax1.plot(ex.trajectory.xy[:, 0], ex.trajectory.xy[:, 1], "--", color="tab:blue", lw=1,
+        if run.reference_xy is not None:
+            ax1.plot(run.reference_xy[:, 0], run.reference_xy[:, 1], "--", color="tab:blue", lw=1,
                      label="reference")
         ax1.plot(a[:, 4], a[:, 5], ".", color="tab:red", ms=2, label="measured base point")
         ax1.plot(a[:, 6], a[:, 7], "-", color="tab:green", lw=1, label="controller's estimate")
@@ -349,17 +387,17 @@ def write_run_outputs(ex: Any, output_dir: str, extra: Optional[Mapping[str, Any
         ax1.set_xlabel("x [m]")
         ax1.set_ylabel("y [m]")
         ax1.legend(loc="best", fontsize=8)
-        ax1.set_title(f"{ex.params.controller_name}: path vs reference")
+        ax1.set_title(f"{run.controller}: path vs reference")
         t = a[:, 1] - a[0, 1]
         ax2.plot(t, a[:, 10], color="tab:green", lw=1, label="‖e‖ (controller)")
-        if ex._meas_errors:
-            me = np.array(ex._meas_errors)
+        if run.meas_errors:
+            me = np.array(run.meas_errors)
             t_meas = np.interp(me[:, 0], a[:, 0], t)
             ax2.plot(t_meas, me[:, 1], ".", color="tab:red", ms=2, label="‖e‖ measured")
         if np.any(np.isfinite(a[:, 11])):
             ax2.plot(t, a[:, 11], color="tab:orange", lw=1, label="bound")
-        if ex.ctl.measures.triggers:
-            ax2.axhline(ex.params.epsilon_m, color="gray", ls=":", label="ε")
+        if run.triggers:
+            ax2.axhline(run.epsilon_m, color="gray", ls=":", label="ε")
         ax2.set_xlabel("t [s]")
         ax2.set_ylabel("error [m]")
         ax2.legend(loc="best", fontsize=8)

@@ -6,11 +6,12 @@ parameters (``diag_*`` in ``config/executor.yaml``), held here in :class:`Health
 
 The checks (:func:`evaluate`):
 
-- ``pose age``: now − stamp of the latest accepted pose. Closed loop: WARN above
-  ``pose_age_warn_s``, ERROR above ``pose_age_error_s``. Intermittent mode (poses only on
-  request) and open loop (no feedback): OK, not applicable.
-- ``pose rate``: accepted poses per second over ``rate_window_s``. Closed loop: WARN below
-  ``pose_rate_warn_hz``, ERROR below ``pose_rate_error_hz``; intermittent and open loop: OK.
+- ``pose age``: now − stamp of the latest accepted pose. A pose stream (a controller that
+  measures the position and does not trigger its measurements): WARN above ``pose_age_warn_s``,
+  ERROR above ``pose_age_error_s``. Triggers (poses only on request) and open loop (no
+  feedback): OK, not applicable.
+- ``pose rate``: accepted poses per second over ``rate_window_s``. A pose stream: WARN below
+  ``pose_rate_warn_hz``, ERROR below ``pose_rate_error_hz``; triggers and open loop: OK.
 - ``command rate``: ``cmd_vel`` per second over ``rate_window_s`` against ``rate_hz``: ERROR
   below ``cmd_rate_error_ratio`` of it, WARN below ``cmd_rate_warn_ratio`` or above
   ``2 − cmd_rate_warn_ratio`` of it (the loop publishes in every state, zeros included).
@@ -98,7 +99,9 @@ class HealthInputs:
 
     Attributes:
         now_s: the clock the pose stamps are on (ROS time) [s].
-        mode: ``open_loop`` | ``closed_loop`` | ``intermittent``.
+        controller: the executor's controller (a registry name, for the messages).
+        streamed: whether that controller gets a pose stream (its ``Measures``: the position,
+            no triggers); the pose checks apply only then.
         state: the executor's state.
         reason: why it is in that state (may be empty).
         pose_stamp_s: stamp of the latest accepted pose [s], ``None`` before the first.
@@ -113,7 +116,7 @@ class HealthInputs:
     """
 
     now_s: float
-    mode: str
+    controller: str
     state: str
     reason: str = ""
     pose_stamp_s: Optional[float] = None
@@ -125,6 +128,7 @@ class HealthInputs:
     commands: int = 0
     allow_limits_above_robot: bool = False
     liveness: Mapping[str, str] = field(default_factory=dict)
+    streamed: bool = True
 
 
 @dataclass(frozen=True)
@@ -182,8 +186,9 @@ def pose_age_check(inp: HealthInputs, th: HealthThresholds) -> Check:
     age = None if inp.pose_stamp_s is None else inp.now_s - inp.pose_stamp_s
     values = (("age_s", _fmt(age, "s")), ("warn_above_s", f"{th.pose_age_warn_s:g}"),
               ("error_above_s", f"{th.pose_age_error_s:g}"), ("state", inp.state))
-    if inp.mode != "closed_loop":
-        return Check("pose age", OK, f"{inp.mode}: poses are not streamed (last {_fmt(age, 's')})", values)
+    if not inp.streamed:
+        return Check("pose age", OK, f"{inp.controller}: poses are not streamed (last {_fmt(age, 's')})",
+                     values)
     if age is None:
         return Check("pose age", _cap(ERROR, inp.state), "no pose accepted yet", values)
     if age > th.pose_age_error_s:
@@ -200,8 +205,9 @@ def pose_rate_check(inp: HealthInputs, th: HealthThresholds) -> Check:
     r = inp.pose_rate_hz
     values = (("rate_hz", _fmt(r, "Hz", 2)), ("warn_below_hz", f"{th.pose_rate_warn_hz:g}"),
               ("error_below_hz", f"{th.pose_rate_error_hz:g}"), ("window_s", f"{th.rate_window_s:g}"))
-    if inp.mode != "closed_loop":
-        return Check("pose rate", OK, f"{inp.mode}: poses are not streamed ({_fmt(r, 'Hz', 2)})", values)
+    if not inp.streamed:
+        return Check("pose rate", OK, f"{inp.controller}: poses are not streamed ({_fmt(r, 'Hz', 2)})",
+                     values)
     if r is None:
         return Check("pose rate", _cap(WARN, inp.state), "not measured yet", values)
     if r < th.pose_rate_error_hz:

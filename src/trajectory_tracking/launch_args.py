@@ -11,7 +11,9 @@ This module (pure: XML and strings) gives both checks without running anything:
   file does not declare, each with a suggestion (a close name, or the included file that declares
   it without the top-level one forwarding it);
 - :func:`include_errors`: every ``<include>`` of a file (conditional ones too) passing an argument
-  the included file does not declare, recursively.
+  the included file does not declare, recursively;
+- :func:`value_errors`: a ``controller:=NAME`` that the controller registry does not know (one
+  line naming the registered ones, :mod:`trajectory_tracking.controllers.registry`).
 
 ``scripts/check_launch_args`` uses them: as a node of every user-facing launch file it reads
 the command line of the ``roslaunch`` that started it and ends the launch on an unknown argument
@@ -208,6 +210,11 @@ def unknown_cli_args(paths: Sequence[str], argv: Sequence[str],
         if name in decls:
             out.append((name, f"{name} is fixed by the file (value=), not an argument to set"))
             continue
+        if name == "mode" and "controller" in settable:
+            from trajectory_tracking.controllers import registry
+
+            out.append((name, f"mode was renamed to controller ({registry.old_mode_hint()})"))
+            continue
         close = difflib.get_close_matches(name, settable, n=3, cutoff=0.6)
         below = sorted({f for p in paths for f in _declared_below(p, name, package_dirs)})
         hint = []
@@ -259,6 +266,20 @@ def names_file(argv: Sequence[str], path: str, cwd: str, package: str = PACKAGE)
         elif os.path.realpath(os.path.join(cwd, f)) == real:
             return True
     return False
+
+
+def value_errors(argv: Sequence[str]) -> List[str]:
+    """The command line's argument values that are wrong whatever the file: an unknown controller.
+
+    Returns:
+        One line per bad value, e.g. ``controller:=pid: unknown controller; one of open_loop, ...``.
+    """
+    from trajectory_tracking.controllers import registry
+
+    name = cli_args(argv).get("controller")
+    if name is None or name in registry.NAMES:
+        return []
+    return [f"controller:={name}: unknown controller; one of {', '.join(registry.NAMES)}"]
 
 
 def format_unknown(path: str, unknown: List[Tuple[str, str]], argv: Sequence[str]) -> str:

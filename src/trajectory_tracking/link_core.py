@@ -39,6 +39,30 @@ from trajectory_tracking.errors import require
 MODES = ("stream", "on_request")
 """Link modes."""
 
+MODE_CHOICES = ("auto", *MODES)
+"""Values of the link node's ``~mode``: ``auto`` is the mode the executor's controller needs
+(:func:`resolve_mode`)."""
+
+
+def resolve_mode(mode: str, controller: str) -> str:
+    """The link mode for ``~mode`` and the executor's ``~controller`` (a registry name).
+
+    ``auto``: ``on_request`` when the controller triggers its measurements (its ``Measures``,
+    :func:`trajectory_tracking.controllers.registry.link_mode_of`), else ``stream``; ``stream``
+    or ``on_request``: as given (e.g. a stream into a triggered executor, to test it).
+
+    Raises:
+        ParameterError: an unknown mode or controller, naming the parameter.
+    """
+    require(mode in MODE_CHOICES, "~mode", f"must be one of {', '.join(MODE_CHOICES)}, got {mode!r}")
+    if mode != "auto":
+        return mode
+    from trajectory_tracking.controllers import registry
+
+    require(controller in registry.NAMES, "~controller",
+            f"must be one of {', '.join(registry.NAMES)}, got {controller!r}")
+    return registry.link_mode_of(controller)
+
 
 @dataclass
 class LinkStats:

@@ -1,14 +1,16 @@
 """Dead-link watchdogs: is a periodic signal still arriving? (pure, no ROS).
 
-A mode whose commands do not depend on a steady stream of poses cannot see a dead link from
+A controller whose commands do not depend on a steady stream of poses cannot see a dead link from
 the poses alone: the intermittent executor asks for a measurement only at its trigger times
 (seconds apart), the open-loop executor uses no pose after its start. Each watches a small
-periodic signal instead (:data:`WATCHED`):
+periodic signal instead (:func:`watched`, from the controller's
+:class:`~trajectory_tracking.controllers.base.Measures`):
 
-- ``heartbeat`` (intermittent): the link's ``link/heartbeat`` (std_msgs/UInt32, a sequence
-  number, ``heartbeat_rate_hz``), sent through the same delay/drop model as the poses, so a dead
-  link (or a dead link node) silences it too;
-- ``odom`` (open loop): the robot's odometry; silent when the robot (or the link to it) is down.
+- ``heartbeat`` (a controller that triggers its measurements): the link's ``link/heartbeat``
+  (std_msgs/UInt32, a sequence number, ``heartbeat_rate_hz``), sent through the same
+  delay/drop model as the poses, so a dead link (or a dead link node) silences it too;
+- ``odom`` (a controller that measures no position: open loop): the robot's odometry; silent
+  when the robot (or the link to it) is down.
 
 The rule of one signal (:class:`Watchdog`):
 
@@ -17,27 +19,31 @@ The rule of one signal (:class:`Watchdog`):
 - *dead* as soon as the last message is older than ``timeout_s`` (strictly: ``now − last >
   timeout_s``; at exactly ``timeout_s`` it is still alive);
 - *alive* again at the first message after a death (the executor may ask for more before it
-  moves: in intermittent mode a fresh measurement, see ``docs/README_executor.md``);
+  moves: with triggers a fresh measurement, see ``docs/README_executor.md``);
 - a clock jump (:meth:`Liveness.disarm`) makes it unarmed again.
 
-Closed loop needs none of these: every pose is its heartbeat (``pose_timeout_s``).
+A pose stream needs none of these: every pose is its heartbeat (``pose_timeout_s``).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
-WATCHED: Dict[str, Tuple[str, ...]] = {
-    "open_loop": ("odom",),
-    "closed_loop": (),
-    "intermittent": ("heartbeat",),
-}
-"""The signals each executor mode watches."""
+
+def watched(measures: Any) -> Tuple[str, ...]:
+    """The signals a controller's run watches, from its ``Measures``.
+
+    ``heartbeat`` when it triggers its measurements, ``odom`` when it measures no position,
+    none for a pose stream.
+    """
+    if measures.triggers:
+        return ("heartbeat",)
+    return () if measures.position else ("odom",)
 
 STATES = ("off", "unarmed", "alive", "dead")
-"""States of a watchdog: ``off`` (not watched in this mode), ``unarmed`` (no message yet),
+"""States of a watchdog: ``off`` (not watched for this controller), ``unarmed`` (no message yet),
 ``alive``, ``dead``."""
 
 
@@ -120,16 +126,16 @@ class Watchdog:
 
 
 class Liveness:
-    """The watchdogs of one executor mode (:data:`WATCHED`).
+    """The watchdogs of one controller's run (:func:`watched`).
 
     Args:
-        mode: the executor's mode.
+        measures: the controller's ``Measures`` (what it measures decides what is watched).
         heartbeat_timeout_s: timeout of the link heartbeat [s], ``> 0``.
         odom_timeout_s: timeout of the robot's odometry [s], ``> 0``.
     """
 
-    def __init__(self, mode: str, heartbeat_timeout_s: float, odom_timeout_s: float) -> None:
-        self.watched = WATCHED.get(mode, ())
+    def __init__(self, measures: Any, heartbeat_timeout_s: float, odom_timeout_s: float) -> None:
+        self.watched = watched(measures)
         self.dogs: Dict[str, Watchdog] = {
             "heartbeat": Watchdog("heartbeat", "heartbeat_timeout_s", heartbeat_timeout_s),
             "odom": Watchdog("odom", "odom_timeout_s", odom_timeout_s),

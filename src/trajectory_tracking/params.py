@@ -22,9 +22,10 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any, Dict, Optional, Tuple
 
-from trajectory_tracking.executor import HEADING_SOURCES, MODES, START_ON, ExecutorParams
+from trajectory_tracking.controllers import registry
+from trajectory_tracking.executor import HEADING_SOURCES, START_ON, ExecutorParams
 from trajectory_tracking.health import HealthThresholds
-from trajectory_tracking.link_core import MODES as LINK_MODES
+from trajectory_tracking.link_core import MODE_CHOICES as LINK_MODE_CHOICES
 from trajectory_tracking.model import BURGER
 
 DIMENSIONLESS = "-"
@@ -109,8 +110,7 @@ _HT = HealthThresholds()
 _ONE = DIMENSIONLESS
 
 EXECUTOR_CONTROL: Tuple[Param, ...] = (
-    Param("mode", _EP.mode, str, choices=MODES),
-    _str("controller", _EP.controller),  # "" or a registry name: checked by ExecutorParams
+    Param("controller", _EP.controller, str, choices=registry.NAMES),
     Param("heading_source", _EP.heading_source, str, choices=HEADING_SOURCES),
     Param("start_on", _EP.start_on, str, choices=START_ON),
     _pos("l_m", _EP.l_m, "m"),
@@ -237,7 +237,8 @@ MOCAP_SIM: Tuple[Param, ...] = (
 )
 
 LINK: Tuple[Param, ...] = (
-    Param("mode", "stream", str, choices=LINK_MODES),
+    Param("mode", "auto", str, choices=LINK_MODE_CHOICES),
+    Param("controller", "robust", str, choices=registry.NAMES),
     _nonneg("delay_s", 0.0, "s"),
     _nonneg("jitter_s", 0.0, "s"),
     Param("drop_probability", 0.0, float, _ONE, minimum=0.0, maximum=1.0),
@@ -262,7 +263,7 @@ PLANNER: Tuple[Param, ...] = (
     _pos("speed_min_mps", 0.005, "m/s"),
     _pos("ds_m", 0.005, "m"),
     _str("executor_ns", "/executor"),
-    Param("mode", None, str, choices=MODES),
+    Param("controller", None, str, choices=registry.NAMES),
     _pos("k", None, "1/s"),
     _nonneg("m", None, "m"),
     _str("pose_topic", "/vrpn_client_node/zb/pose", allow_empty=False),
@@ -278,7 +279,7 @@ PLANNER: Tuple[Param, ...] = (
 CHECK_HARDWARE: Tuple[Param, ...] = (
     _bool("vrpn", True),
     _str("server", ""),
-    _str("mode", _EP.mode),
+    Param("controller", _EP.controller, str, choices=registry.NAMES),
 )
 
 NODES: Dict[str, Tuple[Param, ...]] = {

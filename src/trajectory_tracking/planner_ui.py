@@ -28,6 +28,7 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 import numpy as np
 import pygame
 
+from trajectory_tracking.controllers import registry
 from trajectory_tracking.errors import TrackingError
 from trajectory_tracking.gates import start_refusal
 from trajectory_tracking.model import BURGER, RobotLimits
@@ -86,8 +87,8 @@ class RobotState:
         run_id: increases with each run the backend started (lets the app ignore stale states).
         summary: the executor's own end-of-run figures, if it publishes them.
         message: a line from the backend (errors, warnings), shown in the window.
-        mode: executor mode (``closed_loop``, ``intermittent``, ``open_loop``).
-        trigger_xy: where the robot was at each trigger since the last poll (intermittent mode),
+        controller: the executor's controller (a registry name).
+        trigger_xy: where the robot was at each trigger since the last poll (a triggered controller),
             when the backend sees them; None: the window marks each ``transmissions`` increment.
     """
 
@@ -102,7 +103,7 @@ class RobotState:
     run_id: int = 0
     summary: Optional[Dict[str, Any]] = None
     message: str = ""
-    mode: str = "closed_loop"
+    controller: str = "robust"
     trigger_xy: Optional[List[Tuple[float, float]]] = None
 
 
@@ -152,7 +153,8 @@ class PlannerConfig:
         min_length_m: shortest accepted drawn path [m].
         gains: ``k``, ``m`` of (2.8), fixed or tuned (2.18).
         limits: the robot's limits and ``ℓ``.
-        mode: executor mode, for the display (triggers shown in ``intermittent``).
+        controller: the executor's controller, for the display (triggers shown when its
+            ``Measures`` trigger).
         load_file: trajectory file for ``l`` / ``--load``.
         save_dir: directory ``s`` writes to.
         screenshot_path: file ``p`` (or SIGUSR1) writes.
@@ -175,7 +177,7 @@ class PlannerConfig:
     min_length_m: float = 0.05
     gains: Gains = field(default_factory=lambda: Gains(k=1.0, m=0.05))
     limits: RobotLimits = BURGER
-    mode: str = "closed_loop"
+    controller: str = "robust"
     load_file: str = ""
     save_dir: str = "."
     screenshot_path: str = "planner.png"
@@ -226,7 +228,7 @@ class PlannerApp:
         self.preview: Optional[BoundPreview] = None
         self.speed_note = ""
         self.message = ""
-        self.state = RobotState(mode=self.cfg.mode)
+        self.state = RobotState(controller=self.cfg.controller)
         self.trail: List[Tuple[float, float]] = []
         self.triggers: List[Tuple[float, float]] = []
         self.err_t: List[float] = []
@@ -522,7 +524,8 @@ class PlannerApp:
         if self._seen_running:
             if st.trigger_xy is not None:
                 self.triggers.extend(st.trigger_xy)
-            elif st.transmissions > self._last_tx and st.mode == "intermittent" and st.base_xy is not None:
+            elif (st.transmissions > self._last_tx and registry.triggers(st.controller)
+                  and st.base_xy is not None):
                 self.triggers.append(st.base_xy)
             if st.e_norm is not None and st.t is not None and math.isfinite(st.e_norm):
                 if not self.err_t or st.t > self.err_t[-1]:
@@ -631,7 +634,7 @@ class PlannerApp:
         return (self.phase, st.state, pk(st.base_xy), None if st.theta is None else round(st.theta, 2),
                 pk(st.ref_xy), None if st.t is None else round(st.t, 1),
                 None if st.e_norm is None else round(st.e_norm, 4),
-                None if st.bound is None else round(st.bound, 4), st.transmissions, st.message, st.mode,
+                None if st.bound is None else round(st.bound, 4), st.transmissions, st.message, st.controller,
                 len(self.drawn), len(self.trail), len(self.triggers), len(self.segments), self.seg_index,
                 len(self.last_paths),
                 self.speed, self.speed_note, self.message, id(self.traj), id(self.preview), id(self.summary))
@@ -702,7 +705,7 @@ class PlannerApp:
         lim = self.cfg.limits
         lines: List[Tuple[str, Tuple[int, int, int]]] = [
             ("trajectory_tracking planner", TEXT),
-            (f"mode {st.mode}   executor: {st.state}", TEXT),
+            (f"controller {st.controller}   executor: {st.state}", TEXT),
             (f"limits v {lim.v_max:.2f} m/s, w {lim.w_max:.2f} rad/s, l {lim.l * 100:.2f} cm", TEXT),
         ]
         g = self.cfg.gains

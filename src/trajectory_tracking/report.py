@@ -11,7 +11,7 @@ What the report measures (every time is the bag's, in seconds from the bag start
 * **RMS, max, final error**; **fraction of time within ε**, time-weighted (each sample holds
   until the next one).
 * **Bound**: the bound the executor states in force (``bound`` of ``/executor/status``: (3.8)
-  in closed loop, ``e_upper`` (4.14) in intermittent mode), held between status messages.
+  for a pose stream, ``e_upper`` (4.14) for a triggered controller), held between status messages.
   A *bound violation* is a sample whose error exceeds the bound in force by more than
   ``bound_tolerance_m`` (default 5 mm: the measured error carries the motion-capture noise
   and the status is published at a lower rate than the poses).
@@ -23,7 +23,8 @@ What the report measures (every time is the bag's, in seconds from the bag start
   status messages), ``k``, ``m`` from the status; a command breaks it by more than
   :data:`VELOCITY_BOUND_SLACK` (2 mm/s, the sampling of those inputs). They hold whatever
   the heading estimate, because ``‖J(θ̂)⁻¹ u‖`` is at most ``‖u‖`` and ``‖u‖/ℓ``; they are the continuous law's
-  bounds, checked in ``closed_loop`` and ``open_loop``. In ``intermittent`` mode the bounds are
+  bounds, checked for every controller that does not trigger its measurements. For one that does
+  (the ``controller`` of the status asked through the registry: its ``Measures``) the bounds are
   (4.25) (Lemma 11, :func:`trajectory_tracking.intermittent.velocity_bounds`):
   ``|v| ≤ v_r + η₁/p̄``, ``|w| ≤ (v_r + η₁/p̄)/ℓ``, ``η₁ = sqrt(n̄_v² + ℓ² n̄_w²)``: the input
   (4.7) has ``‖u‖ = ‖e(t_k)‖/(t_f − t_k) = η₁/p_k`` (4.16) on ``[t_k, t_f]`` and 0 after, so
@@ -40,7 +41,7 @@ What the report measures (every time is the bag's, in seconds from the bag start
 
 Parameters: the caller's (:class:`ReportParams`) when given, else the status' (the executor
 publishes ``epsilon_m``, ``v_max_mps``, ``w_max_radps``, ``l_m``, ``k``, ``m``, ``p``,
-``noise_v_max_mps``, ``noise_w_max_radps``, ``delay_s``, ``mode`` in every status), else, for
+``noise_v_max_mps``, ``noise_w_max_radps``, ``delay_s``, ``controller`` in every status), else, for
 bags recorded before the status carried them, the defaults :data:`DEFAULTS` (TurtleBot3 Burger
 and the executor's ε default) with a note; without the noise bounds and ``p`` (4.25) is not
 checked.
@@ -59,6 +60,7 @@ import numpy as np
 
 from . import bagio
 from .bagio import BagData, BagDataError
+from .controllers import registry
 from .errors import TrackingError
 from .intermittent import P_CAP, eta1, velocity_bounds
 
@@ -259,7 +261,8 @@ def analyse(bag: BagData, params: Optional[ReportParams] = None) -> Report:
     w_max = _param("w_max_radps", p.w_max_radps, statuses, notes)
     l_m = _param("l_m", p.l_m, statuses, notes)
     rate_nominal = _param("rate_hz", p.rate_hz, statuses, notes)
-    mode = _last_value(statuses, "mode")
+    controller = _last_value(statuses, "controller")
+    triggered = registry.triggers(str(controller or ""))  # its Measures: (4.25), not (2.15)
 
     # -- error at the pose samples
     rt = ref.time
@@ -326,7 +329,7 @@ def analyse(bag: BagData, params: Optional[ReportParams] = None) -> Report:
         m = _last_value(statuses, "m")
         law = ""
         eta = p_bar = k_f = m_f = math.nan
-        if mode == "intermittent":
+        if triggered:
             n_v = _known("noise_v_max_mps", p.noise_v_max_mps, statuses)
             n_w = _known("noise_w_max_radps", p.noise_w_max_radps, statuses)
             pp = _known("p", p.p, statuses)
@@ -335,7 +338,7 @@ def analyse(bag: BagData, params: Optional[ReportParams] = None) -> Report:
             vb.update(noise)
             if n_v is None or n_w is None or pp is None:
                 vb["reason"] = (
-                    f"intermittent mode: (4.25) needs {', '.join(missing)}, not in /executor/status"
+                    f"{controller}: (4.25) needs {', '.join(missing)}, not in /executor/status"
                     " (a bag recorded before the status carried them) nor given"
                 )
             else:
@@ -345,7 +348,7 @@ def analyse(bag: BagData, params: Optional[ReportParams] = None) -> Report:
                     velocity_bounds(0.0, l_m, eta, p_bar)  # raises for p̄ ∉ (0, 1)
                     law = "(4.25)"
                 except TrackingError as exc:
-                    vb["reason"] = f"intermittent mode: (4.25) does not exist for these parameters: {exc}"
+                    vb["reason"] = f"{controller}: (4.25) does not exist for these parameters: {exc}"
         elif not (isinstance(k, (int, float)) and isinstance(m, (int, float))):
             vb["reason"] = "no k, m in /executor/status"
         else:
@@ -408,7 +411,7 @@ def analyse(bag: BagData, params: Optional[ReportParams] = None) -> Report:
 
     metrics: Dict[str, Any] = {
         "bag": os.path.basename(bag.path),
-        "mode": mode,
+        "controller": controller,
         "duration_s": float(bag.duration),
         "tracked_s": run_s,
         "error_source": f"{pose.topic} against {bagio.REFERENCE}",
@@ -639,7 +642,7 @@ def write_figures(report: Report, out_dir: PathLike, title: str = "") -> List[Pa
     _axes_triggers(fig.add_subplot(gs[2, 0]), s)
     head = title or m["bag"]
     fig.suptitle(
-        f"{head}: mode {m['mode'] or '?'}, RMS {m['rms_error_m'] * 100:.2f} cm, "
+        f"{head}: controller {m['controller'] or '?'}, RMS {m['rms_error_m'] * 100:.2f} cm, "
         f"max {m['max_error_m'] * 100:.2f} cm, final {m['final_error_m'] * 100:.2f} cm, "
         f"transmissions {m['transmissions']}",
         fontsize=10,

@@ -28,6 +28,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
 
+from trajectory_tracking.controllers import registry
+
 MSG_TYPE = "trajectory_tracking/msg/TrackingStatus"
 """The message's ROS type, ``rosbags``' spelling (ROS 1: ``trajectory_tracking/TrackingStatus``)."""
 
@@ -62,7 +64,7 @@ def _s(name: str) -> StatusField:
 
 
 FIELDS: Tuple[StatusField, ...] = (
-    _s("state"), _s("reason"), _s("mode"), _s("heading_source"),
+    _s("state"), _s("reason"), _s("controller"), _s("heading_source"),
     _f("t"), _f("t_start", "t_start_ros"), _u("segment"), _f("e_norm"), _f("bound"), _f("e_upper"),
     _f("k"), _f("m"),
     _f("v"), _f("w"), StatusField("saturated", "bool", "saturated"),
@@ -103,9 +105,9 @@ def _count(value: Any) -> int:
 def message_values(status: Mapping[str, Any]) -> Dict[str, Any]:
     """The message's field values for a status dictionary (see the module docstring).
 
-    ``e_upper`` is the ``bound`` in ``intermittent`` mode (the bound in force there is (4.14)),
-    NaN otherwise, unless the dictionary has its own ``e_upper``; ``reason`` falls back on
-    ``error`` (the error state's message).
+    ``e_upper`` is the ``bound`` for a controller that triggers its measurements (the bound in
+    force there is (4.14)), NaN otherwise, unless the dictionary has its own ``e_upper``;
+    ``reason`` falls back on ``error`` (the error state's message).
 
     Args:
         status: :meth:`trajectory_tracking.executor.Executor.status` and the node's keys.
@@ -114,7 +116,7 @@ def message_values(status: Mapping[str, Any]) -> Dict[str, Any]:
         Field name -> value (``str``, ``float``, ``int`` or ``bool``).
     """
     src = dict(status)
-    if src.get("e_upper") is None and src.get("mode") == "intermittent":
+    if src.get("e_upper") is None and registry.triggers(str(src.get("controller") or "")):
         src["e_upper"] = src.get("bound")
     if not src.get("reason") and src.get("error"):
         src["reason"] = src["error"]
@@ -151,7 +153,9 @@ def fill(msg: Any, status: Mapping[str, Any]) -> Any:
 def to_status(msg: Any) -> Dict[str, Any]:
     """A ``TrackingStatus`` object as a status dictionary (the status' keys; NaN -> ``None``).
 
-    Also ``e_upper`` and, when the message has a header, ``ros_time`` (its stamp [s]).
+    Also ``e_upper``, an old message's ``mode`` (a status from before ``controller``: the reader,
+    :func:`trajectory_tracking.bagio.status_dicts`, maps it) and, when the message has a header,
+    ``ros_time`` (its stamp [s]).
 
     Args:
         msg: a message object (genpy, ``rosbags``, or an attribute holder).
@@ -171,6 +175,9 @@ def to_status(msg: Any) -> Dict[str, Any]:
             out[f.key] = bool(v)
         else:
             out[f.key] = "" if v is None else str(v)
+    old_mode = getattr(msg, "mode", None)
+    if isinstance(old_mode, str) and not out.get("controller"):
+        out["mode"] = old_mode
     header = getattr(msg, "header", None)
     stamp = getattr(header, "stamp", None)
     if stamp is not None:

@@ -3,7 +3,7 @@
 :func:`plot_status` draws ``e_norm`` and ``bound`` of ``/executor/status`` (the typed
 ``TrackingStatus``, or an old bag's JSON status: :func:`trajectory_tracking.bagio.status_dicts`)
 against the time since the run started. It mirrors the thesis' error-versus-bound figures:
-Fig. 3.2 (closed loop: ``‖e‖`` inside the bound (3.8)) and, in intermittent mode, Figs. 4.2 and
+Fig. 3.2 (closed loop: ``‖e‖`` inside the bound (3.8)) and, for a triggered controller, Figs. 4.2 and
 4.3 (``‖e‖`` under ``e_upper`` (4.14)). ``report BAG --plot-status PNG`` writes it; headless
 (matplotlib's Agg backend).
 """
@@ -19,6 +19,7 @@ import numpy as np
 
 from . import bagio
 from .bagio import BagData
+from .controllers import registry
 from .errors import TrackingError
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -41,7 +42,7 @@ def status_series(bag: BagData) -> Dict[str, Any]:
 
     Returns:
         ``t`` [s] (status stamp minus the first status of a run in progress), ``e_norm``,
-        ``bound`` [m] (NaN: not available), ``mode`` and ``source`` (the status' type).
+        ``bound`` [m] (NaN: not available), ``controller`` and ``source`` (the status' type).
 
     Raises:
         TrackingError: no status, or no status of a run in progress.
@@ -54,8 +55,8 @@ def status_series(bag: BagData) -> Dict[str, Any]:
     if not rows:
         raise TrackingError(f"{bag.path}: no /executor/status of a run in progress (state running)")
     a = np.asarray(rows, dtype=float)
-    mode = next((str(d["mode"]) for d in reversed(dicts) if d.get("mode")), "?")
-    return {"t": a[:, 0] - a[0, 0], "e_norm": a[:, 1], "bound": a[:, 2], "mode": mode,
+    controller = next((str(d["controller"]) for d in reversed(dicts) if d.get("controller")), "?")
+    return {"t": a[:, 0] - a[0, 0], "e_norm": a[:, 1], "bound": a[:, 2], "controller": controller,
             "source": bag.types.get(bagio.STATUS, "none")}
 
 
@@ -71,7 +72,7 @@ def plot_status(bag: BagData, path: PathLike, title: str = "") -> Path:
     Args:
         bag: the recording.
         path: the PNG to write (its folder is created).
-        title: the figure's title (default: the bag's file name and mode).
+        title: the figure's title (default: the bag's file name and controller).
 
     Returns:
         The file written.
@@ -83,7 +84,7 @@ def plot_status(bag: BagData, path: PathLike, title: str = "") -> Path:
 
     s = status_series(bag)
     fig, ax = plt.subplots(figsize=FIG_SIZE_IN)
-    law = "e_upper (4.14)" if s["mode"] == "intermittent" else "(3.8)"
+    law = "e_upper (4.14)" if registry.triggers(s["controller"]) else "(3.8)"
     ax.plot(s["t"], s["e_norm"], color="tab:blue", lw=1.1, label="e_norm: $\\|z_r - \\hat z_b\\|$")
     if np.any(np.isfinite(s["bound"])):
         ax.step(s["t"], s["bound"], where="post", color="tab:red", lw=1.3, label=f"bound in force {law}")
@@ -96,7 +97,7 @@ def plot_status(bag: BagData, path: PathLike, title: str = "") -> Path:
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="upper right")
     name = Path(bag.path).name
-    ax.set_title(title or f"{name}: executor/status ({s['mode']}), error norm and bound", fontsize=9)
+    ax.set_title(title or f"{name}: executor/status ({s['controller']}), error norm and bound", fontsize=9)
     fig.tight_layout()
     out = Path(os.fspath(path))
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -14,7 +14,7 @@
 -->
 <launch>
   <arg name="trajectory" default="circle_tb3"/>
-  <arg name="mode" default="closed_loop"/>
+  <arg name="controller" default="robust"/>
   <arg name="heading_source" default="orientation"/>
   <arg name="pose_timeout" default=""/>
   <arg name="output_dir" default=""/>
@@ -30,7 +30,7 @@
   <arg name="delay" default="0.0"/>
   <arg name="jitter" default="0.0"/>
   <arg name="drop" default="0.0"/>
-  <arg name="link_mode" default="$(eval 'on_request' if arg('mode') == 'intermittent' else 'stream')"/>
+  <arg name="link_mode" default="auto"/>
   <arg name="executor" default="true"/>
   <arg name="executor_required" default="true"/>
   <arg name="executor_extra" default="{}"/>
@@ -41,7 +41,7 @@
 
   <include file="$(find trajectory_tracking)/launch/sim.launch">
     <arg name="trajectory" value="$(arg trajectory)"/>
-    <arg name="mode" value="$(arg mode)"/>
+    <arg name="controller" value="$(arg controller)"/>
     <arg name="heading_source" value="$(arg heading_source)"/>
     <arg name="pose_timeout" value="$(arg pose_timeout)"/>
     <arg name="output_dir" value="$(arg output_dir)"/>

@@ -49,7 +49,7 @@ class Intermittent(unittest.TestCase):
         samples = [(m.header.stamp.to_sec(), m.pose.position.x, m.pose.position.y)
                    for m in self.mocap.messages()]
         tx = rec.latest(TRANSMISSIONS)
-        self.assertEqual(st["mode"], "intermittent")
+        self.assertEqual(st["controller"], "intermittent")
         self.assertEqual(st["stale_events"], 0, "stale poses: the reference-time reconstruction is invalid")
         t0 = st["t_start_ros"]
         t_n = st["eps_reached_t_ros"]

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""rostest: a dead link stops the robot in modes whose commands need no steady pose stream.
+"""rostest: a dead link stops the robot for controllers whose commands need no steady pose stream.
 
 Parametrized by the .test (dead_link.test: intermittent, the link's heartbeat; dead_odom.test:
 open loop, the robot's odometry):

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """rostest: the intermittent executor's "no answer" watchdog on the whole graph.
 
-The executor (mode intermittent, link on_request) asks for a measurement only at the policy's
+The executor (controller intermittent, link on_request) asks for a measurement only at the policy's
 trigger times; a request unanswered for ``pose_timeout_s`` must give zero velocity (the
 documented timeout, docs/README_executor.md) until a measurement arrives.
 

@@ -55,7 +55,7 @@ class Status(unittest.TestCase):
             self.assertTrue(all(math.isfinite(x) for x in (m.t, m.e_norm, m.bound)), m)
             self.assertLessEqual(m.e_norm, m.bound + 1e-9)
             self.assertTrue(math.isnan(m.e_upper))
-            self.assertEqual(m.mode, "closed_loop")
+            self.assertEqual(m.controller, "robust")
         for a, b in zip(running, running[1:]):
             self.assertGreaterEqual(b.transmissions, a.transmissions)
             self.assertGreater(b.commands, a.commands)

@@ -52,7 +52,7 @@ def test_bags_are_small_and_complete() -> None:
 
 def test_replay_reproduces_the_recorded_commands(case: Dict[str, Any]) -> None:
     s = case["summary"]
-    tol = TOLERANCES[case["side"]["case"]["mode"]]
+    tol = TOLERANCES[case["side"]["case"]["controller"]]
     assert s["running_ticks"] > 1500  # ~18 s at 120 Hz, most of it running
     assert s["stamped_ticks"] > 0.9 * s["ticks"]  # tick times from the executor's own clock
     assert s["poses_accepted"] >= s["poses_fed"] - 2
@@ -63,7 +63,7 @@ def test_replay_reproduces_the_recorded_commands(case: Dict[str, Any]) -> None:
 def test_replayed_states_match_the_status(case: Dict[str, Any]) -> None:
     """The replayed executor runs when the recorded one did (status messages, 10 Hz)."""
     agree = state_agreement(case["bag"], case["res"])
-    assert agree["modes"] == [case["side"]["case"]["mode"]]
+    assert agree["controllers"] == [case["side"]["case"]["controller"]]
     assert agree["running_statuses"] > 100
     assert agree["replay_running_fraction"] >= 0.97, agree
 
@@ -90,14 +90,14 @@ def test_a_changed_controller_is_detected(name: str, change: Dict[str, float]) -
     else:
         params.update(change)
     s = replay(bag, params, side["case"]["trajectory"]).summary()
-    tol = TOLERANCES[side["case"]["mode"]]
+    tol = TOLERANCES[side["case"]["controller"]]
     assert any(s[k] > v for k, v in tol.items()), s
 
 
 def test_sidecar_matches_the_bag(case: Dict[str, Any]) -> None:
     side, bag = case["side"], case["bag"]
     last = recorded_status(bag)[-1]
-    assert side["executor_params"]["mode"] == last["mode"]
+    assert side["executor_params"]["controller"] == last["controller"]
     assert side["executor_params"]["trajectory"] == side["case"]["trajectory"]
     assert side["executor_params"]["start_on"] == "service"
     assert side["executor_params"]["reference_rate_hz"] > side["executor_params"]["rate_hz"]
@@ -124,7 +124,7 @@ def test_replay_after_the_clock_jumps_back(name: str) -> None:
     # or a hold when the step was within clock_back_tolerance_s
     assert ex.counters.time_resets + ex.counters.clock_holds >= 1
     s = second.summary()
-    tol = TOLERANCES[side["case"]["mode"]]
+    tol = TOLERANCES[side["case"]["controller"]]
     assert s["running_ticks"] > 500, s
     failed = {k: (s[k], v) for k, v in tol.items() if not s[k] <= v}
     assert not failed, failed
@@ -139,7 +139,7 @@ def test_rerecord_metric_comparison_and_launch() -> None:
     diffs = compare_metrics({**old, "rms_error_m": 0.02, "transmissions": 10}, old)
     assert len(diffs) == 2 and diffs[0].startswith("rms_error_m")
     text = _launch_text(CASES["intermittent"], Path("/tmp/x.bag"))
-    assert '<arg name="mode" value="intermittent"/>' in text and "start_on: service" in text
+    assert '<arg name="controller" value="intermittent"/>' in text and "start_on: service" in text
     assert all(t in text for t in TOPICS) and "--lz4" not in text
 
 
@@ -193,11 +193,21 @@ def test_receipt_start_replays_when_the_zc_connection_came_late(
         tmp_path: Path, dv_max: float, dw_max: float, dv_p50_without: float) -> None:
     """The recorded start (``t_start_ros``) keeps the replay from starting on poses the executor refused."""
     bag, traj = _receipt_run(tmp_path, with_status=True)
-    res = replay(bag, {"mode": "closed_loop"}, traj)
+    res = replay(bag, {"controller": "robust"}, traj)
     assert res.summary()["stamped_ticks"] == len(res.t)
     assert res.dv.max() < dv_max and res.dw.max() < dw_max, (res.dv.max(), res.dw.max())
     # without the recorded start the replay starts on the first recorded zb, a mocap period or more
     # early: the reference runs that far ahead on every tick (|dv| ~ k v_r 0.1 s = 7e-3 m/s)
     bag2, _ = _receipt_run(tmp_path, with_status=False)
-    res2 = replay(bag2, {"mode": "closed_loop"}, traj)
+    res2 = replay(bag2, {"controller": "robust"}, traj)
     assert float(np.median(res2.dv)) > dv_p50_without, res2.summary()
+
+
+def test_a_recording_s_parameters_name_the_controller_not_the_former_mode() -> None:
+    """The replay refuses the former ``mode`` parameter, naming the renaming (sidecars: ``controller``)."""
+    from trajectory_tracking.bag_replay import _params
+    from trajectory_tracking.errors import ParameterError
+
+    assert _params({"controller": "intermittent", "noise_w_max_radps": 0.1}).controller == "intermittent"
+    with pytest.raises(ParameterError, match=r"^~mode was renamed to ~controller .*set controller: robust$"):
+        _params({"mode": "closed_loop"})

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from rosbags.rosbag1 import Reader
 
-from trajectory_tracking import bagio
+from trajectory_tracking import bagio, status_fields
 from trajectory_tracking.bagio import (
     BagDataError,
     BagError,
@@ -204,14 +204,25 @@ def test_wire_format_is_ros1(tmp_path: Path) -> None:
 
 
 def test_shipped_bags_read_and_match_noetic_definitions() -> None:
-    """The regression bags (``rosbag record``'s definitions) read; their MD5s are the writer's."""
+    """The regression bags (``rosbag record``'s definitions) read; their MD5s are the writer's.
+
+    But the typed status of a bag recorded with an older ``TrackingStatus`` (``typed_status.bag``:
+    ``mode`` where the message now has ``controller``): its MD5 is that of the definition it carries.
+    """
+    from rosbags.typesys import Stores, get_typestore
+
     assert SHIPPED_BAGS, "test/bags has no .bag"
     for path in SHIPPED_BAGS:
         bag = read_bag(path)
         assert bag.duration > 1.0 and len(bag[bagio.CMD_VEL]) > 10
         with Reader(path) as r:
             for c in r.connections:
-                assert c.digest == bagio.ros1_msgdef(c.msgtype)[1], (path.name, c.topic)
+                digest = bagio.ros1_msgdef(c.msgtype)[1]
+                if c.msgtype == status_fields.MSG_TYPE and c.digest != digest:
+                    text = str(getattr(c.msgdef, "data", c.msgdef))
+                    assert "string mode" in text, (path.name, c.topic)  # the former version
+                    digest = bagio.register_msg(get_typestore(Stores.ROS1_NOETIC), text, c.msgtype)
+                assert c.digest == digest, (path.name, c.topic)
 
 
 def _connections(path: Path) -> Dict[str, tuple]:

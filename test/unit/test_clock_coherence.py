@@ -69,7 +69,7 @@ class Robot:
 
 
 def make(**kw) -> Executor:
-    ex = Executor(ExecutorParams.from_mapping({"mode": "closed_loop", **kw}))
+    ex = Executor(ExecutorParams.from_mapping({"controller": "robust", **kw}))
     ex.set_trajectory(circle())
     return ex
 

@@ -103,8 +103,8 @@ class Sim:
             self.t += h
 
 
-def make(mode: str = "closed_loop", traj: Optional[Trajectory] = None, **kw: object) -> Executor:
-    params = ExecutorParams.from_mapping({"mode": mode, **kw})
+def make(controller: str = "robust", traj: Optional[Trajectory] = None, **kw: object) -> Executor:
+    params = ExecutorParams.from_mapping({"controller": controller, **kw})
     return Executor(params, traj if traj is not None else circle())
 
 
@@ -140,7 +140,7 @@ def test_yaw_from_quaternion() -> None:
 @pytest.mark.parametrize("name,value", [
     ("l_m", 0.0), ("l_m", -0.1), ("k", 0.0), ("k", -1.0), ("p", 1.0), ("p", -0.1), ("epsilon_m", 0.0),
     ("rate_hz", 0.0), ("rate_hz", -5.0), ("pose_timeout_s", 0.0), ("m", -1.0), ("v_max_mps", float("nan")),
-    ("mode", "fast"), ("heading_source", "compass"), ("start_on", "never"), ("k", "abc"),
+    ("controller", "fast"), ("heading_source", "compass"), ("start_on", "never"), ("k", "abc"),
     ("history_s", 0.5),  # not beyond pose_timeout_s (0.5 s) + a period: a usable pose could not be predicted
 ])
 def test_bad_parameters_name_the_parameter(name: str, value: object) -> None:
@@ -659,14 +659,14 @@ def test_status_carries_the_parameters_a_report_needs() -> None:
     ex = make("intermittent", traj=traj, k=1.5, m=0.05, **given)
     st = ex.status(0.0)
     assert {key: st[key] for key in given} == given
-    assert (st["mode"], st["k"], st["m"]) == ("intermittent", 1.5, 0.05)
+    assert (st["controller"], st["k"], st["m"]) == ("intermittent", 1.5, 0.05)
     json.loads(to_json(st))
     # the constant part is built once and is not shared with the caller's dictionaries
     st["p"] = 0.9
     assert ex.status(1.0)["p"] == 0.3
     # tuned gains are the ones in force
     st = make(traj=traj).status(0.0)
-    assert st["k"] == 1.0 and st["m"] > 0 and st["p"] == 0.25 and st["mode"] == "closed_loop"
+    assert st["k"] == 1.0 and st["m"] > 0 and st["p"] == 0.25 and st["controller"] == "robust"
 
 
 def test_open_loop_waits_for_the_start_pose_or_the_service() -> None:
@@ -792,8 +792,10 @@ def test_node_every_cmd_vel_goes_through_the_clamp(monkeypatch: pytest.MonkeyPat
                              (-0.1, 0.5): (-0.1, 0.5), (0.0, 0.0): (0.0, 0.0)}.items():
         msg = node._twist(v, w, lim)
         assert (msg.linear.x, msg.angular.z) == (ve, we)
-    # statically: a Twist is built only in _twist, and every cmd_vel publication is a _twist
-    src = inspect.getsource(node)
+    # statically: a Twist is built only in _twist, and every cmd_vel publication is a _twist, in
+    # every module of the node (the subscriptions, the publications, the loop, the end of a run)
+    from trajectory_tracking.nodes import executor_end, executor_loop, executor_publish
+    src = "".join(inspect.getsource(mod) for mod in (node, executor_publish, executor_loop, executor_end))
     assert src.count("Twist()") == 1
     cmd_pubs = re.findall(r"(?:pub_cmd|\bpub)\.publish\(([^\n]*)", src)
     assert len(cmd_pubs) == 4 and all(a.startswith("_twist(") for a in cmd_pubs), cmd_pubs
@@ -853,6 +855,8 @@ def test_rolling_stats_percentiles_at_once() -> None:
     ({"~cmd_vel_topic": 5}, "~cmd_vel_topic: must be a non-empty legal ROS topic name"),
     ({"~k": -1.0}, "k: must be > 0"),
     ({"~catchup_s": -1.0}, "~catchup_s: must be >= 0"),
+    ({"~mode": "closed_loop"}, "~mode was renamed to ~controller (closed_loop -> robust, intermittent ->"),
+    ({"~mode": "intermittent", "~controller": "intermittent"}, "set controller: intermittent"),
 ])
 def test_node_bad_parameter_exits_2_publishing_only_clamped_zeros(
     monkeypatch: pytest.MonkeyPatch, params: dict, want: str

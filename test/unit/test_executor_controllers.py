@@ -36,14 +36,7 @@ OFFSET_M = 0.04
 #: the commands must not be trivial: the largest |w| over the run at least this [rad/s]
 MIN_W = 0.1
 BURGER = model.BURGER
-CASES = [  # (executor mode, controller)
-    ("closed_loop", "robust"),
-    ("closed_loop", "continuous"),
-    ("closed_loop", "kanayama"),
-    ("closed_loop", "pure_pursuit"),
-    ("closed_loop", "mpc"),
-    ("open_loop", "open_loop"),
-]
+CASES = ["robust", "continuous", "kanayama", "pure_pursuit", "mpc", "open_loop"]  # the executor's controller
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +48,7 @@ def circle() -> Trajectory:
     return Trajectory(t=t, xy=np.stack((r * np.sin(a), r * (1.0 - np.cos(a))), axis=1), source="circle_h")
 
 
-def _sim_and_executor(traj: Trajectory, mode: str, name: str):
+def _sim_and_executor(traj: Trajectory, name: str):
     ctl = registry.get(name)
     lim = BURGER
     ref = make_reference(traj)
@@ -67,7 +60,7 @@ def _sim_and_executor(traj: Trajectory, mode: str, name: str):
     start_base = (OFFSET_M, -OFFSET_M, th0)
     res = simulate(traj, name, l=lim.l, k=k, m=m, trials=1, integrator="rk4", limits=(lim.v_max, lim.w_max),
                    clamp=True, start_base=start_base, controller_params=tuned)
-    params = ExecutorParams(mode=mode, controller=name, heading_source="orientation", k=k, m=m,
+    params = ExecutorParams(controller=name, heading_source="orientation", k=k, m=m,
                             l_m=lim.l, v_max_mps=lim.v_max, w_max_radps=lim.w_max, rate_hz=1.0 / H,
                             zc_pair_wait_s=0.0)
     ex = Executor(params, traj)
@@ -83,9 +76,9 @@ def _sim_and_executor(traj: Trajectory, mode: str, name: str):
     return res.v[0, : S - 1], res.w[0, : S - 1], v_ex, w_ex
 
 
-@pytest.mark.parametrize("mode,name", CASES, ids=[c[1] for c in CASES])
-def test_simulate_and_executor_same_commands(circle: Trajectory, mode: str, name: str) -> None:
-    v_sim, w_sim, v_ex, w_ex = _sim_and_executor(circle, mode, name)
+@pytest.mark.parametrize("name", CASES)
+def test_simulate_and_executor_same_commands(circle: Trajectory, name: str) -> None:
+    v_sim, w_sim, v_ex, w_ex = _sim_and_executor(circle, name)
     assert float(np.max(np.abs(w_sim))) >= MIN_W  # a real run, not zeros on both sides
     dv = float(np.max(np.abs(v_ex - v_sim)))
     dw = float(np.max(np.abs(w_ex - w_sim)))
@@ -95,32 +88,50 @@ def test_simulate_and_executor_same_commands(circle: Trajectory, mode: str, name
 
 def test_equivalence_fails_for_another_controller(circle: Trajectory) -> None:
     """The check has teeth: the executor running another law does not match the simulator's."""
-    v_sim, w_sim, _, _ = _sim_and_executor(circle, "closed_loop", "robust")
-    _, _, v_ex, w_ex = _sim_and_executor(circle, "closed_loop", "kanayama")
+    v_sim, w_sim, _, _ = _sim_and_executor(circle, "robust")
+    _, _, v_ex, w_ex = _sim_and_executor(circle, "kanayama")
     assert max(float(np.max(np.abs(v_ex - v_sim))), float(np.max(np.abs(w_ex - w_sim)))) > 1e-4
 
 
 def test_controller_parameter_checked() -> None:
-    """``controller`` must be a registry name whose Measures fit the mode."""
+    """``controller``: a registry name (default robust, (3.2)); the former ``mode`` is refused."""
     from trajectory_tracking.errors import ParameterError
+    from trajectory_tracking.executor_params import refuse_old_mode
 
-    for mode, name in CASES:
-        assert ExecutorParams(mode=mode, controller=name).controller_name == name
-    assert ExecutorParams(mode="closed_loop").controller_name == "robust"
-    with pytest.raises(ParameterError, match="controller"):
-        ExecutorParams(mode="closed_loop", controller="nope").validate()
-    with pytest.raises(ParameterError, match="controller"):
-        ExecutorParams(mode="closed_loop", controller="intermittent").validate()
-    with pytest.raises(ParameterError, match="controller"):
-        ExecutorParams(mode="intermittent", controller="kanayama").validate()
+    for name in registry.NAMES:
+        assert ExecutorParams(controller=name).controller_name == name
+    assert ExecutorParams().controller_name == "robust"
+    with pytest.raises(ParameterError, match=r"^controller: must be one of open_loop, "):
+        ExecutorParams(controller="nope").validate()
+    with pytest.raises(ParameterError, match=r"^controller"):
+        ExecutorParams(controller="").validate()
+    for old, new in (("closed_loop", "robust"), ("intermittent", "intermittent"), ("open_loop", "open_loop")):
+        want = r"^~mode was renamed to ~controller \(closed_loop -> robust, " rf".*set controller: {new}$"
+        with pytest.raises(ParameterError, match=want):
+            refuse_old_mode({"mode": old, "k": 1.0})
+    refuse_old_mode({"controller": "robust"})  # no mode: nothing to say
     assert math.isfinite(H)
 
 
 def test_no_branch_on_a_controller_name() -> None:
-    """The executor's modules and the nodes ask the controller's Measures, never its name."""
+    """Outside the registry nothing branches on a controller's name (or a former mode's): the
+    executor, the nodes, the report, the planner, the replay ask the controller's Measures.
+
+    Caught: ``mode ==``/``!=``, ``controller ==``/``!=``, ``mode in (...)``, and any comparison
+    with, or ``in (...)`` of, a registered name or a former mode. The link's own mode (``stream``,
+    ``on_request``, ``auto``: another concept) may be compared.
+    """
+    from trajectory_tracking.link_core import MODE_CHOICES
+
     src = Path(__file__).resolve().parents[2] / "src" / "trajectory_tracking"
-    files = sorted(src.glob("executor*.py")) + sorted((src / "nodes").glob("*.py"))
-    pat = re.compile(r"\b(mode|controller) ==")
-    hits = [f"{f.name}:{i}" for f in files
-            for i, line in enumerate(f.read_text(encoding="utf-8").splitlines(), 1) if pat.search(line)]
-    assert len(files) > 6 and not hits, hits
+    files = [f for f in sorted(src.rglob("*.py")) if f.name != "registry.py"]
+    names = "|".join(sorted(set(registry.NAMES) | set(registry.OLD_MODES)))
+    pats = [re.compile(r"\b(mode|controller)\s*(==|!=)"),
+            re.compile(r"\b(mode|controller)\s+(not\s+)?in\s*[(\[{]"),
+            re.compile(rf"(==|!=)\s*['\"]({names})['\"]"), re.compile(rf"['\"]({names})['\"]\s*(==|!=)"),
+            re.compile(rf"\bin\s*[(\[{{]\s*['\"]({names})['\"]")]
+    link = re.compile(rf"(==|!=)\s*['\"]({'|'.join(MODE_CHOICES)})['\"]")
+    hits = [f"{f.relative_to(src)}:{i}: {line.strip()}" for f in files
+            for i, line in enumerate(f.read_text(encoding="utf-8").splitlines(), 1)
+            if any(p.search(line) for p in pats) and not link.search(line)]
+    assert len(files) > 60 and not hits, hits

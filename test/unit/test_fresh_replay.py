@@ -42,9 +42,9 @@ TRAJECTORY_S = 15.0
 """Length of the recorded trajectory [s] (0.05 m/s along x)."""
 
 CASES = {
-    "closed_loop_orientation": ["mode:=closed_loop", "heading_source:=orientation"],
-    "closed_loop_two_points": ["mode:=closed_loop", "heading_source:=two_points"],
-    "intermittent": ["mode:=intermittent"],
+    "closed_loop_orientation": ["controller:=robust", "heading_source:=orientation"],
+    "closed_loop_two_points": ["controller:=robust", "heading_source:=two_points"],
+    "intermittent": ["controller:=intermittent"],
 }
 DEFAULT_CASES = "closed_loop_orientation,closed_loop_two_points"
 """intermittent is not run by default: its medians hold (0), but a trigger the replay takes one
@@ -105,7 +105,7 @@ def test_a_fresh_recording_replays_to_its_own_commands(case, tmp_path):
     for attempt in range(1, ATTEMPTS + 1):
         bag_path, summary = _record(tmp_path / str(attempt), CASES[case])
         params = summary["parameters"]
-        tol = TOLERANCES[params["mode"]]
+        tol = TOLERANCES[params["controller"]]
         bag = bagio.read_bag(bag_path)
         assert bagio.TICK in bag.data, "executor/tick not recorded"
         res = replay(bag, params, summary["trajectory"])

@@ -26,7 +26,7 @@ TH = HealthThresholds()
 
 
 def _inp(**kw):
-    base = dict(now_s=100.0, mode="closed_loop", state="running", pose_stamp_s=99.95, pose_rate_hz=10.0,
+    base = dict(now_s=100.0, controller="robust", state="running", pose_stamp_s=99.95, pose_rate_hz=10.0,
                 cmd_rate_hz=120.0, rate_hz=120.0)
     base.update(kw)
     return HealthInputs(**base)
@@ -62,9 +62,9 @@ def test_the_stale_pose_state_counts_as_tracking():
     assert pose_age_check(_inp(state="stale_pose", pose_stamp_s=99.0), TH).level == ERROR
 
 
-@pytest.mark.parametrize("mode", ["intermittent", "open_loop"])
-def test_pose_checks_do_not_apply_without_a_pose_stream(mode):
-    inp = _inp(mode=mode, pose_stamp_s=10.0, pose_rate_hz=0.0)
+@pytest.mark.parametrize("controller", ["intermittent", "open_loop"])
+def test_pose_checks_do_not_apply_without_a_pose_stream(controller):
+    inp = _inp(controller=controller, streamed=False, pose_stamp_s=10.0, pose_rate_hz=0.0)
     assert pose_age_check(inp, TH).level == OK
     assert pose_rate_check(inp, TH).level == OK
 

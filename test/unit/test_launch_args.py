@@ -25,6 +25,7 @@ from trajectory_tracking.launch_args import (
     names_file,
     resolve_file,
     unknown_cli_args,
+    value_errors,
 )
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -84,11 +85,22 @@ def test_an_argument_of_an_included_file_that_is_not_forwarded_is_named():
 
 def test_declared_arguments_pass_and_fixed_ones_are_refused(tmp_path):
     sim = [str(ROOT / "launch/sim.launch")]
-    assert unknown_cli_args(sim, ["bag_dir:=/tmp/x", "mode:=intermittent", "base_link_tf:=false"], DIRS) == []
+    assert unknown_cli_args(sim, ["bag_dir:=/tmp/x", "controller:=intermittent", "base_link_tf:=false"],
+                            DIRS) == []
     f = tmp_path / "f.launch"
     f.write_text('<launch><arg name="a" default="1"/><arg name="b" value="2"/></launch>')
     assert unknown_cli_args([str(f)], ["a:=3"], DIRS) == []
     assert [n for n, _ in unknown_cli_args([str(f)], ["b:=3"], DIRS)] == ["b"]
+
+
+def test_an_unknown_controller_and_the_old_mode_get_one_clear_line():
+    from trajectory_tracking.controllers import registry
+
+    assert value_errors(["roslaunch", "trajectory_tracking", "sim.launch", "controller:=mpc"]) == []
+    bad = value_errors(["roslaunch", "trajectory_tracking", "sim.launch", "controller:=pid"])
+    assert len(bad) == 1 and "controller:=pid" in bad[0] and all(n in bad[0] for n in registry.NAMES)
+    got = dict(unknown_cli_args([str(ROOT / "launch/sim.launch")], ["mode:=closed_loop"], DIRS))
+    assert "renamed to controller" in got["mode"] and "closed_loop -> robust" in got["mode"]
 
 
 def test_cli_args_reads_what_roslaunch_reads():

@@ -115,3 +115,21 @@ def test_stream_ignores_requests():
 def test_bad_parameters(kwargs, name):
     with pytest.raises(ParameterError, match=name):
         LinkCore(**kwargs)
+
+
+def test_link_mode_auto_resolves_from_the_controller_s_measures() -> None:
+    """``mode: auto`` asks the registry: on_request for a controller that triggers, else stream."""
+    from trajectory_tracking.controllers import registry
+    from trajectory_tracking.errors import ParameterError
+    from trajectory_tracking.link_core import resolve_mode
+
+    for name in registry.NAMES:
+        want = "on_request" if registry.get(name).measures.triggers else "stream"
+        assert resolve_mode("auto", name) == want
+    assert resolve_mode("auto", "intermittent") == "on_request" and resolve_mode("auto", "robust") == "stream"
+    assert resolve_mode("stream", "intermittent") == "stream"  # explicit wins (tests of the executor)
+    assert resolve_mode("on_request", "robust") == "on_request"
+    with pytest.raises(ParameterError, match=r"^~controller: must be one of"):
+        resolve_mode("auto", "closed_loop")
+    with pytest.raises(ParameterError, match=r"^~mode: must be one of auto, stream, on_request"):
+        resolve_mode("intermittent", "robust")

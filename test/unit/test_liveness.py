@@ -4,9 +4,10 @@ import math
 
 import pytest
 
+from trajectory_tracking.controllers import registry
 from trajectory_tracking.executor import Executor, ExecutorParams
 from trajectory_tracking.link_core import LinkCore
-from trajectory_tracking.liveness import Liveness, Watchdog
+from trajectory_tracking.liveness import Liveness, Watchdog, watched
 from trajectory_tracking.trajectory import Trajectory
 
 TIMEOUT_S = 0.5
@@ -53,17 +54,19 @@ def test_sequence_gaps_are_lost_heartbeats_and_disarm():
     assert dog.beat(float("nan")) is None and dog.received == 4
 
 
-def test_each_mode_watches_its_signal_and_logs_once():
-    live = Liveness("intermittent", TIMEOUT_S, TIMEOUT_S)
+def test_each_controller_watches_its_signal_and_logs_once():
+    assert [watched(registry.get(n).measures) for n in ("intermittent", "robust", "open_loop", "mpc")] == [
+        ("heartbeat",), (), ("odom",), ()]
+    live = Liveness(registry.get("intermittent").measures, TIMEOUT_S, TIMEOUT_S)
     live.beat("heartbeat", 0.0)
-    live.beat("odom", 0.0)  # not watched in intermittent mode
+    live.beat("odom", 0.0)  # not watched with triggers
     log = []
     assert live.check(0.4, log) is None
     assert live.check(0.6, log) is not None and live.check(0.7, log) is not None
     assert len(log) == 1 and "heartbeat" in log[0]
     st = live.status()
     assert st["heartbeat_state"] == "dead" and st["odom_state"] == "off" and st["heartbeat_dead_events"] == 1
-    closed = Liveness("closed_loop", TIMEOUT_S, TIMEOUT_S)
+    closed = Liveness(registry.get("robust").measures, TIMEOUT_S, TIMEOUT_S)
     closed.beat("heartbeat", 0.0)
     assert closed.check(100.0, []) is None
 
@@ -93,52 +96,53 @@ def _run(ex, t0, t1, beat, poses=True, rate=RATE_HZ):
     return out
 
 
-@pytest.mark.parametrize("mode", ["intermittent", "open_loop"])
+@pytest.mark.parametrize("controller", ["intermittent", "open_loop"])
 @pytest.mark.parametrize("enabled", [True, False])
-def test_executor_stops_within_the_timeout_of_a_silent_signal(mode, enabled):
+def test_executor_stops_within_the_timeout_of_a_silent_signal(controller, enabled):
     """Signal silent from t_dead: the first zero within timeout + one period of the last message.
 
     ``enabled = False``: no message ever (the watchdog unarmed, as with an empty topic): the
     executor keeps moving, which shows the case above fails without the watchdog.
     """
-    ex = Executor(ExecutorParams(mode=mode, heartbeat_timeout_s=TIMEOUT_S, odom_timeout_s=TIMEOUT_S), _line())
+    params = ExecutorParams(controller=controller, heartbeat_timeout_s=TIMEOUT_S, odom_timeout_s=TIMEOUT_S)
+    ex = Executor(params, _line())
     t_dead = 4.0
     cmds = _run(ex, 0.0, 6.0, lambda t: enabled and t < t_dead, poses=True)
     moving = [t for t, c in cmds if t < t_dead and (c.v != 0.0 or c.w != 0.0)]
     assert moving, "never moved before the silence"
     last_beat = max(t for t in (i / 5.0 for i in range(40)) if t < t_dead)
     after = [(t, c) for t, c in cmds if t > last_beat]
-    # in intermittent mode, with no silence, a trigger's request watchdog never fires here
+    # with triggers, with no silence, a trigger's request watchdog never fires here
     # (requests are answered at once): zero commands only from the dead-link watchdog
     first_zero = next((t for t, c in after if c.v == 0.0 and c.w == 0.0), None)
     if not enabled:
         assert first_zero is None or first_zero > t_dead + 1.0
-        assert ex.status(6.0)[("heartbeat" if mode == "intermittent" else "odom") + "_state"] == "unarmed"
+        assert ex.status(6.0)[watched(ex.ctl.measures)[0] + "_state"] == "unarmed"
         return
     assert first_zero is not None
     assert last_beat + TIMEOUT_S < first_zero <= last_beat + TIMEOUT_S + 1.0 / RATE_HZ + 1e-9
     assert all(c.v == 0.0 and c.w == 0.0 for t, c in after if t >= first_zero)
     st = ex.status(6.0)
-    sig = "heartbeat" if mode == "intermittent" else "odom"
+    sig = watched(ex.ctl.measures)[0]  # heartbeat with triggers, odom in open loop
     assert st[f"{sig}_state"] == "dead" and st[f"{sig}_dead_events"] == 1 and st["state"] == "stale_pose"
     assert any("stale link" in line for line in ex.pop_log())
 
 
 def test_executor_resumes_when_the_signal_returns():
     """Open loop resumes with odometry; intermittent needs the heartbeat and a fresh measurement."""
-    for mode in ("open_loop", "intermittent"):
-        ex = Executor(ExecutorParams(mode=mode), _line())
+    for controller in ("open_loop", "intermittent"):
+        ex = Executor(ExecutorParams(controller=controller), _line())
         cmds = _run(ex, 0.0, 3.0, lambda t: True)
         cmds += _run(ex, 3.0, 4.0, lambda t: False)
         assert cmds[-1][1].v == 0.0 and cmds[-1][1].state == "stale_pose"
         back = _run(ex, 4.0, 5.0, lambda t: True)
         t_move = next((t for t, c in back if c.v != 0.0), None)
-        assert t_move is not None and t_move < 4.5, mode
+        assert t_move is not None and t_move < 4.5, controller
         assert ex.status(5.0)["state"] == "running"
 
 
 def test_intermittent_waits_for_a_fresh_measurement_after_the_heartbeat_returns():
-    ex = Executor(ExecutorParams(mode="intermittent"), _line())
+    ex = Executor(ExecutorParams(controller="intermittent"), _line())
     _run(ex, 0.0, 3.0, lambda t: True)
     _run(ex, 3.0, 4.0, lambda t: False, poses=False)  # a dead link: nothing comes through
     back = _run(ex, 4.0, 5.0, lambda t: True, poses=False)  # heartbeats again, no measurement
@@ -149,7 +153,7 @@ def test_intermittent_waits_for_a_fresh_measurement_after_the_heartbeat_returns(
 
 
 def test_a_clock_reset_disarms():
-    ex = Executor(ExecutorParams(mode="intermittent"), _line())
+    ex = Executor(ExecutorParams(controller="intermittent"), _line())
     _run(ex, 0.0, 2.0, lambda t: True)
     ex.reset("test")
     assert ex.status(2.0)["heartbeat_state"] == "unarmed"

@@ -22,8 +22,8 @@ from trajectory_tracking.trajectory import Trajectory, load_csv, save_csv  # noq
 class FakeBackend:
     """Robot parked at ``base``; a sent trajectory 'runs' for ``run_polls`` polls, ending on it."""
 
-    def __init__(self, base=(0.0, 0.0), theta=0.0, mode="closed_loop", run_polls=5):
-        self.state = RobotState(base_xy=base, theta=theta, state="idle", mode=mode)
+    def __init__(self, base=(0.0, 0.0), theta=0.0, controller="robust", run_polls=5):
+        self.state = RobotState(base_xy=base, theta=theta, state="idle", controller=controller)
         self.sent = []
         self.stops = 0
         self.closed = False
@@ -255,9 +255,9 @@ def test_save_and_multi_segment_load(tmp_path):
 
 
 def test_intermittent_triggers_drawn_and_screenshot(tmp_path):
-    be = FakeBackend(mode="intermittent")
+    be = FakeBackend(controller="intermittent")
     shot = tmp_path / "shot.png"
-    app = make_app(be, screenshot_path=str(shot), mode="intermittent")
+    app = make_app(be, screenshot_path=str(shot), controller="intermittent")
     post_drag(app, l_path())
     key(app, pygame.K_SPACE)
     key(app, pygame.K_SPACE)
@@ -276,13 +276,14 @@ class FakeClock:
         return self.t
 
 
-@pytest.mark.parametrize("mode", ["closed_loop", "intermittent"])
-def test_offline_backend_follows_the_drawn_path(mode):
+@pytest.mark.parametrize("controller", ["continuous", "intermittent"])
+def test_offline_backend_follows_the_drawn_path(controller):
     from trajectory_tracking.cli.planner_offline import SimBackend
 
     clock = FakeClock()
-    be = SimBackend(gains=Gains(k=1.0, m=0.05), mode=mode, start_base=(0.0, 0.0, 0.0), clock=clock)
-    app = make_app(be, mode=mode, gains=Gains(k=1.0, m=0.05))
+    be = SimBackend(gains=Gains(k=1.0, m=0.05), controller=controller, start_base=(0.0, 0.0, 0.0),
+                    clock=clock)
+    app = make_app(be, controller=controller, gains=Gains(k=1.0, m=0.05))
     post_drag(app, l_path())
     key(app, pygame.K_SPACE)
     key(app, pygame.K_UP)
@@ -296,7 +297,7 @@ def test_offline_backend_follows_the_drawn_path(mode):
     assert app.phase == "done"
     s = app.summary
     assert s.final < 0.02 and s.max < 0.05
-    if mode == "intermittent":
+    if controller == "intermittent":
         assert 1 <= s.transmissions < 40 and app.triggers
     else:
         assert s.transmissions > 100  # the 10 Hz stream over ~13 s
@@ -307,5 +308,5 @@ def test_offline_backend_follows_the_drawn_path(mode):
 def test_offline_cli_opens_and_quits():
     from trajectory_tracking.cli.planner_offline import main
 
-    assert main(["--offline", "--max-frames", "3", "--arena-width", "2", "--mode", "intermittent"]) == 0
+    assert main(["--offline", "--max-frames", "3", "--arena-width", "2", "--controller", "intermittent"]) == 0
     assert main(["--offline", "--max-frames", "2", "--load", "city_street_tb3", "--arena-width", "2"]) == 0

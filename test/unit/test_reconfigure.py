@@ -127,7 +127,7 @@ def test_m_is_checked_with_k_in_force() -> None:
     ({"pose_timeout_s": 0.1}, "pose_timeout_s"),  # <= delay_s = 0.12: clock_coherence's rule
     ({"pose_timeout_s": 2.999}, "history_s"),  # history_s = 3 must exceed it by one period
     ({"heading_source": "compass"}, "heading_source"), ({"k": "2"}, "k"), ({"k": math.nan}, "k"),
-    ({"k": math.inf}, "k"), ({"mode": "open_loop"}, "mode"), ({"rate_hz": 50.0}, "rate_hz"),
+    ({"k": math.inf}, "k"), ({"controller": "open_loop"}, "controller"), ({"rate_hz": 50.0}, "rate_hz"),
 ])
 def test_out_of_range_or_incoherent_changes_are_refused(changes: Any, name: str) -> None:
     d = check_tuning(ExecutorParams(), changes, _ctx())

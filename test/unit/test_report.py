@@ -39,7 +39,7 @@ def synthetic_bag(
     nan_cmd: bool = False,
     with_status: bool = True,
     with_reference: bool = True,
-    mode: str = "closed_loop",
+    controller: str = "robust",
     jitter_s: float = 0.0,
     over_v: float = 0.3,
     status_extra: Optional[dict] = None,
@@ -68,12 +68,12 @@ def synthetic_bag(
             w.write_pose(bagio.RAW_ZB, t + 0.002, float(zr[0]) + off, float(zr[1]), 0.0, stamp=t)
             w.write_pose(bagio.DELIVERED_ZB, t + 0.05, float(zr[0]) + off, float(zr[1]), 0.0, stamp=t)
             w.write_uint32(bagio.TRANSMISSIONS, t + 0.05, j + 1)
-            if mode == "intermittent" and j % 5 == 0:
+            if controller == "intermittent" and j % 5 == 0:
                 w.write_header(bagio.REQUEST, t + 0.01)
             if with_status:
                 st = {
                     "state": "running",
-                    "mode": mode,
+                    "controller": controller,
                     "e_norm": OFFSET,
                     "bound": bound,
                     "k": 1.0,
@@ -90,7 +90,7 @@ def test_metrics_of_a_known_run(tmp_path: Path) -> None:
     bag = report.load_bag(synthetic_bag(tmp_path / "run.bag"))
     rep = report.analyse(bag, report.ReportParams(epsilon_m=0.02))
     m = rep.metrics
-    assert m["mode"] == "closed_loop"
+    assert m["controller"] == "robust"
     assert m["rms_error_m"] == pytest.approx(OFFSET, abs=1e-6)
     assert m["max_error_m"] == pytest.approx(OFFSET, abs=1e-6)
     assert m["final_error_m"] == pytest.approx(OFFSET, abs=1e-6)
@@ -155,7 +155,7 @@ def test_jitter_is_measured(tmp_path: Path) -> None:
 
 
 def test_intermittent_skips_2_15_and_counts_requests(tmp_path: Path) -> None:
-    bag = report.load_bag(synthetic_bag(tmp_path / "int.bag", mode="intermittent"))
+    bag = report.load_bag(synthetic_bag(tmp_path / "int.bag", controller="intermittent"))
     m = report.analyse(bag).metrics
     assert m["requests"] == 12
     assert not m["velocity_bound_violations"]["checked"]
@@ -171,7 +171,7 @@ V_R = 0.05  # the synthetic circle's speed
 def test_intermittent_velocity_bound_4_25_from_the_status(tmp_path: Path) -> None:
     """(4.25): |v| ≤ v_r + η₁/p̄ with p̄ = min(p, 0.99) a lower bound on p_k, checked from the status."""
     # 7 commands at 0.3 m/s > v_r + η₁/p = 0.094 m/s: 6 break it (the first precedes any status)
-    bag = report.load_bag(synthetic_bag(tmp_path / "i1.bag", mode="intermittent", over_limit=7,
+    bag = report.load_bag(synthetic_bag(tmp_path / "i1.bag", controller="intermittent", over_limit=7,
                                         status_extra=NOISE))
     rep = report.analyse(bag)
     vb = rep.metrics["velocity_bound_violations"]
@@ -187,16 +187,16 @@ def test_intermittent_velocity_bound_4_25_from_the_status(tmp_path: Path) -> Non
     # just under the bound: no violation. A p̄ read as an *upper* bound of p_k (0.99) would give
     # v_r + η₁/0.99 = 0.061 m/s and flag these
     under = V_R + ETA1 / 0.25 - 0.001
-    bag = report.load_bag(synthetic_bag(tmp_path / "i2.bag", mode="intermittent", over_limit=30,
+    bag = report.load_bag(synthetic_bag(tmp_path / "i2.bag", controller="intermittent", over_limit=30,
                                         over_v=under, status_extra=NOISE))
     vb = report.analyse(bag).metrics["velocity_bound_violations"]
     assert vb["checked"] and vb["total"] == 0, vb
     # 5 mm/s over it (beyond the 2 mm/s slack): broken
-    bag = report.load_bag(synthetic_bag(tmp_path / "i3.bag", mode="intermittent", over_limit=30,
+    bag = report.load_bag(synthetic_bag(tmp_path / "i3.bag", controller="intermittent", over_limit=30,
                                         over_v=under + 0.006, status_extra=NOISE))
     assert report.analyse(bag).metrics["velocity_bound_violations"]["v"] == 29
     # p = 0: p_k has no positive lower bound, (4.25) does not exist: not checked, said so
-    bag = report.load_bag(synthetic_bag(tmp_path / "i4.bag", mode="intermittent", over_limit=7,
+    bag = report.load_bag(synthetic_bag(tmp_path / "i4.bag", controller="intermittent", over_limit=7,
                                         status_extra={**NOISE, "p": 0.0}))
     vb = report.analyse(bag).metrics["velocity_bound_violations"]
     assert not vb["checked"] and "does not exist" in vb["reason"] and "p_bar" in vb["reason"]
@@ -204,14 +204,14 @@ def test_intermittent_velocity_bound_4_25_from_the_status(tmp_path: Path) -> Non
 
 def test_intermittent_bound_parameters_from_the_caller_and_status_parameters_used(tmp_path: Path) -> None:
     # an old bag (no noise bounds in the status): the caller can give them
-    bag = report.load_bag(synthetic_bag(tmp_path / "old.bag", mode="intermittent", over_limit=7))
+    bag = report.load_bag(synthetic_bag(tmp_path / "old.bag", controller="intermittent", over_limit=7))
     vb = report.analyse(bag).metrics["velocity_bound_violations"]
     assert not vb["checked"] and "noise_v_max_mps" in vb["reason"]
     vb = report.analyse(bag, report.ReportParams(**NOISE)).metrics["velocity_bound_violations"]
     assert vb["checked"] and vb["v"] == 6
     # the status' ε, limits and ℓ are used (no default, no note)
     extra = {**NOISE, "epsilon_m": 0.02, "v_max_mps": 0.5, "w_max_radps": 3.0, "l_m": 0.1, "delay_s": 0.1}
-    bag = report.load_bag(synthetic_bag(tmp_path / "new.bag", mode="intermittent", over_limit=7,
+    bag = report.load_bag(synthetic_bag(tmp_path / "new.bag", controller="intermittent", over_limit=7,
                                         status_extra=extra))
     rep = report.analyse(bag)
     m = rep.metrics
@@ -239,7 +239,7 @@ def test_missing_reference_is_a_clear_error(tmp_path: Path) -> None:
 
 
 def test_figures_are_written(tmp_path: Path) -> None:
-    bag = report.load_bag(synthetic_bag(tmp_path / "fig.bag", mode="intermittent"))
+    bag = report.load_bag(synthetic_bag(tmp_path / "fig.bag", controller="intermittent"))
     files = report.write_figures(report.analyse(bag), tmp_path / "out")
     names = sorted(f.name for f in files)
     assert names == [

@@ -354,7 +354,7 @@ def test_replay_applies_the_recorded_stop_pause_resume_and_start(tmp_path: Path)
 
     bag, traj = _record_run(tmp_path, events_topic=True)
     assert [n for _, n in run_control_events(bag) or []] == ["pause", "resume", "stop", "start"]
-    res = replay(bag, {"mode": "closed_loop"}, traj)
+    res = replay(bag, {"controller": "robust"}, traj)
     states = set(res.states)
     assert {"running", SUSPENDED, STOPPED} <= states
     dv, dw = np.abs(res.v - res.v_rec), np.abs(res.w - res.w_rec)
@@ -362,5 +362,5 @@ def test_replay_applies_the_recorded_stop_pause_resume_and_start(tmp_path: Path)
     # the same bag without the events does not replay: the topic is what makes it work
     bag2, _ = _record_run(tmp_path, events_topic=False)
     assert run_control_events(bag2) is None
-    res2 = replay(bag2, {"mode": "closed_loop"}, traj)
+    res2 = replay(bag2, {"controller": "robust"}, traj)
     assert np.abs(res2.v - res2.v_rec).max() > 0.01

@@ -16,7 +16,7 @@ import shutil
 import subprocess
 from pathlib import Path
 from types import SimpleNamespace
-from typing import Any, Dict, List
+from typing import Any, Dict, List, Optional
 
 import numpy as np
 import pytest
@@ -36,7 +36,7 @@ MIN_STATUSES = 100  # a recorded run has hundreds of statuses (10 Hz)
 BOUND_TOLERANCE_M = 1e-9  # the executor's e_norm against its own bound: float rounding only
 
 STATUS: Dict[str, Any] = {
-    "state": "running", "reason": "tracking", "error": None, "mode": "intermittent",
+    "state": "running", "reason": "tracking", "error": None, "controller": "intermittent",
     "heading_source": "orientation", "t": 3.25, "t_start_ros": 12.5, "segment": 1, "e_norm": 0.012,
     "bound": 0.04, "k": 1.3, "m": 0.08, "v": 0.1, "w": -0.2, "saturated": True, "commands": 400,
     "saturated_commands": 7, "velocity_limit_violations": 0, "transmissions_used": 9, "triggers": 9,
@@ -78,7 +78,7 @@ def test_not_available_is_nan_and_counts_are_zero(value: Any) -> None:
             assert vals[f.name] == 0, f.name
         elif f.kind == "string":
             assert vals[f.name] == ""
-    assert math.isnan(message_values({"mode": "closed_loop", "bound": 0.1})["e_upper"])
+    assert math.isnan(message_values({"controller": "robust", "bound": 0.1})["e_upper"])
 
 
 @pytest.mark.parametrize("value,want", [(-3, 0), (2**40, 2**32 - 1), (5.0, 5)])
@@ -100,8 +100,8 @@ def _typed_bag(path: Path, statuses: List[Dict[str, Any]]) -> Path:
 
 
 def test_a_typed_bag_reads_without_ros_and_nan_is_not_an_error(tmp_path: Path) -> None:
-    early = {"state": "waiting", "mode": "closed_loop"}  # every number not available yet
-    bag = bagio.read_bag(_typed_bag(tmp_path / "s.bag", [early, {**STATUS, "mode": "closed_loop"}]))
+    early = {"state": "waiting", "controller": "robust"}  # every number not available yet
+    bag = bagio.read_bag(_typed_bag(tmp_path / "s.bag", [early, {**STATUS, "controller": "robust"}]))
     st = bag[bagio.STATUS]
     assert st.msgtype == MSG_TYPE
     assert math.isnan(st["e_norm"][0]) and st["e_norm"][1] == pytest.approx(0.012)
@@ -199,8 +199,13 @@ def test_genpy_class_round_trips() -> None:
     assert TrackingStatus._md5sum == md5  # rosbags' registration is the same message
 
 
-def _echo_p(path: Path) -> List[Dict[str, str]]:
-    """``rostopic echo -p -b PATH /executor/status`` as rows (column -> cell); checks the header."""
+def _echo_p(path: Path, names: Optional[List[str]] = None) -> List[Dict[str, str]]:
+    """``rostopic echo -p -b PATH /executor/status`` as rows (column -> cell); checks the header.
+
+    ``names``: the message's fields in the bag (default :data:`FIELDS`' names; a bag recorded with
+    an older ``TrackingStatus`` carries its own definition).
+    """
+    names = [f.name for f in FIELDS] if names is None else names
     exe = shutil.which("rostopic")
     if exe is None:
         pytest.skip("no rostopic here (run inside ./rosenv)")
@@ -210,28 +215,31 @@ def _echo_p(path: Path) -> List[Dict[str, str]]:
     lines = [ln for ln in done.stdout.splitlines() if ln.strip()]
     header = lines[0].split(",")
     assert header == ["%time", "field.header.seq", "field.header.stamp", "field.header.frame_id"] + [
-        f"field.{f.name}" for f in FIELDS]  # one column per field
+        f"field.{n}" for n in names]  # one column per field
     rows = [dict(zip(header, ln.split(","))) for ln in lines[1:]]
     assert all(len(r) == len(header) for r in rows)
     for r in rows:
-        for f in FIELDS:
+        for f, n in zip(FIELDS, names):
             if f.kind != "string":
-                float(r[f"field.{f.name}"])  # numeric: nan for "not available", bool as 0/1
+                float(r[f"field.{n}"])  # numeric: nan for "not available", bool as 0/1
     return rows
 
 
 @pytest.mark.ros
 def test_rostopic_echo_p_gives_one_numeric_column_per_field(tmp_path: Path) -> None:
     """``rostopic echo -p -b BAG /executor/status``: a column per field, numbers where numeric."""
-    rows = _echo_p(_typed_bag(tmp_path / "echo.bag", [{"state": "waiting", "mode": "closed_loop"}, STATUS]))
+    rows = _echo_p(_typed_bag(tmp_path / "echo.bag", [{"state": "waiting", "controller": "robust"}, STATUS]))
     assert float(rows[-1]["field.e_norm"]) == pytest.approx(0.012)
     assert math.isnan(float(rows[0]["field.bound"])) and rows[-1]["field.saturated"] == "1"
 
 
 @pytest.mark.ros
 def test_rostopic_echo_p_of_a_recorded_bag() -> None:
-    """The same for a bag recorded by record.launch from sim.launch (test/bags/typed_status.bag)."""
-    rows = _echo_p(TYPED_BAG)
+    """The same for a bag recorded by record.launch from sim.launch (test/bags/typed_status.bag).
+
+    It was recorded before the ``controller`` field (its message has ``mode`` there).
+    """
+    rows = _echo_p(TYPED_BAG, [("mode" if f.name == "controller" else f.name) for f in FIELDS])
     running = [r for r in rows if r["field.state"] == "running"]
     assert len(running) > MIN_STATUSES
     for r in running:
@@ -293,3 +301,27 @@ def test_a_reader_subscribed_with_anymsg_takes_both_formats() -> None:
         assert typed[key] == old[key] == STATUS[key], key
     assert decode_status(raw(String(data="not json"))) is None
     assert decode_status(SimpleNamespace(_connection_header={"type": "std_msgs/UInt32"}, _buff=b"")) is None
+
+
+@pytest.mark.parametrize("path, controller", [(TYPED_BAG, "robust"), (OLD_BAGS[0], "robust"),
+                                              (OLD_BAGS[1], "intermittent")],
+                         ids=lambda p: getattr(p, "stem", p))
+def test_an_old_bag_status_names_the_controller_its_mode_ran(path: Path, controller: str) -> None:
+    """Bags recorded before ``controller`` (typed with ``mode``, or JSON with ``mode``): the reader
+    gives each status the controller the mode ran (closed_loop -> robust), so report and replay
+    ask the registry as for a new bag."""
+    _, dicts = bagio.status_dicts(report.load_bag(path))
+    assert dicts and {d.get("mode") for d in dicts} != {None}  # recorded with the former field
+    assert {d["controller"] for d in dicts} == {controller}
+    rep = report.analyse(report.load_bag(path))
+    assert rep.metrics["controller"] == controller
+    reason = rep.metrics["velocity_bound_violations"]["reason"]  # the triggered law (4.25), else (2.15)
+    assert ("(4.25)" in reason) == (controller == "intermittent"), reason
+
+
+def test_a_new_status_round_trips_its_controller() -> None:
+    """The typed field is ``controller``; e_upper is the bound for a controller that triggers."""
+    assert message_values({"controller": "intermittent", "bound": 0.1})["e_upper"] == 0.1
+    assert math.isnan(message_values({"controller": "robust", "bound": 0.1})["e_upper"])
+    back = to_status(SimpleNamespace(**message_values({"controller": "kanayama"})))
+    assert back["controller"] == "kanayama"

@@ -37,6 +37,7 @@ from trajectory_tracking.launch_args import (
     named_launch_files,
     names_file,
     unknown_cli_args,
+    value_errors,
 )
 
 EXIT_UNKNOWN_NODE = 2
@@ -128,8 +129,12 @@ def node_check(path: str) -> int:
         if names_file(argv, path, cwd):
             paths = _resolve(argv, cwd, dirs) or [path]
             unknown = unknown_cli_args(paths, argv, dirs)
+            bad = value_errors(argv)
             if unknown:
                 sys.stderr.write(format_unknown(path, unknown, argv) + "\n")
+            for line in bad:
+                sys.stderr.write(f"{os.path.basename(path)}: {line}\n")
+            if unknown or bad:
                 sys.stderr.flush()
                 return EXIT_UNKNOWN_NODE
     return _wait_for_stop()
@@ -145,6 +150,7 @@ def static_check(argv: Sequence[str], cwd: str) -> int:
         return 2
     errors = [e for p in paths for e in include_errors(p, dirs)]
     unknown = unknown_cli_args(paths, argv, dirs)
+    errors += value_errors(argv)
     for e in errors:
         sys.stderr.write(e + "\n")
     if unknown:

@@ -6,12 +6,14 @@ trajectory through :func:`trajectory_tracking.simulation.simulate` from the robo
 and plays the result back in real time (``--time-scale`` speeds it up). For people without a
 ROS install::
 
-    planner --offline                                  # closed loop, 1.5 m x 1.5 m arena
-    planner --offline --mode intermittent --epsilon 0.02
+    planner --offline                                  # continuous (2.7), 1.5 m x 1.5 m arena
+    planner --offline --controller intermittent --epsilon 0.02
     planner --offline --load city_street_tb3           # multi-segment, one space per segment
 
-Controllers: ``closed_loop`` is (2.7) with the exact state (``continuous``), ``intermittent``
-(4.6)/(4.7) with the policy of Chapter 4, ``open_loop`` no feedback. Bounded smooth actuation
+Controllers: ``--controller NAME``, any of the registry's (:mod:`trajectory_tracking.controllers.registry`;
+default ``continuous``, (2.7) with the exact state); one that triggers its measurements (its
+``Measures``, e.g. ``intermittent``: (4.6)/(4.7) with the policy of Chapter 4) counts triggers as
+the transmissions, the others a 10 Hz motion-capture stream. Bounded smooth actuation
 noise (3.1) as the simulated Burger's (``--noise-v``, ``--noise-w``).
 
 Exit status: 0, or 2 on a bad parameter (``error: ...`` on stderr).
@@ -27,6 +29,7 @@ from typing import Any, Dict, List, Optional, Sequence
 import numpy as np
 
 from trajectory_tracking.cli import common
+from trajectory_tracking.controllers import registry
 from trajectory_tracking.errors import TrackingError, require
 from trajectory_tracking.model import BURGER, RobotLimits
 from trajectory_tracking.noise import NoiseModel
@@ -36,10 +39,10 @@ from trajectory_tracking.trajectory import Trajectory
 
 __all__ = ["SimBackend", "build_parser", "main"]
 
-#: Executor mode -> simulator controller.
-CONTROLLER_OF_MODE = {"closed_loop": "continuous", "intermittent": "intermittent", "open_loop": "open_loop"}
+#: The offline window's default controller: (2.7) with the exact state.
+DEFAULT_CONTROLLER = "continuous"
 
-#: Motion-capture rate used to count transmissions in the streaming modes [Hz].
+#: Motion-capture rate used to count the transmissions of a pose stream [Hz].
 MOCAP_RATE_HZ = 10.0
 
 
@@ -49,7 +52,7 @@ class SimBackend:
     Args:
         limits: the robot's limits and ``ℓ``.
         gains: ``k``, ``m`` of (2.8), fixed or tuned by (2.18) per trajectory.
-        mode: ``closed_loop``, ``intermittent`` or ``open_loop``.
+        controller: a registry name (:data:`DEFAULT_CONTROLLER`).
         start_base: initial base-point pose ``(x_b, y_b, θ)`` [m, m, rad].
         noise: actuation noise (3.1).
         epsilon: target radius ε [m] (intermittent).
@@ -60,17 +63,19 @@ class SimBackend:
         clock: time source [s] (tests pass a fake one).
     """
 
-    def __init__(self, limits: RobotLimits = BURGER, gains: Optional[Gains] = None, mode: str = "closed_loop",
+    def __init__(self, limits: RobotLimits = BURGER, gains: Optional[Gains] = None,
+                 controller: str = DEFAULT_CONTROLLER,
                  start_base: Sequence[float] = (0.0, 0.0, 0.0), noise: Optional[NoiseModel] = None,
                  epsilon: float = 0.02, p: float = 0.25, dt: float = 1.0 / 120.0, time_scale: float = 1.0,
                  seed: int = 0, clock: Any = time.monotonic) -> None:
-        modes = ", ".join(CONTROLLER_OF_MODE)
-        require(mode in CONTROLLER_OF_MODE, "--mode", f"must be one of {modes}, got {mode!r}")
+        require(controller in registry.NAMES, "--controller",
+                f"must be one of {', '.join(registry.NAMES)}, got {controller!r}")
         require(time_scale > 0, "--time-scale", f"must be > 0, got {time_scale!r}")
         require(len(start_base) == 3, "--start", "expected X,Y,THETA")
         self.limits = limits
         self.gains = gains or Gains(k=1.0, m=0.05)
-        self.mode = mode
+        self.controller = controller
+        self._triggered = registry.get(controller).measures.triggers  # its Measures, not its name
         self.noise = noise if noise is not None else NoiseModel(0.01, 0.05, model="smooth")
         self.epsilon = epsilon
         self.p = p
@@ -97,13 +102,13 @@ class SimBackend:
         """
         k, m = self.gains.resolve(traj.speed_max, self.limits)
         kw: Dict[str, Any] = {}
-        if self.mode == "intermittent":
+        if self._triggered:
             kw = {"epsilon": self.epsilon, "p": self.p}
-        self.res = simulate(traj, CONTROLLER_OF_MODE[self.mode], l=self.limits.l, k=k, m=m, dt=self.dt,
+        self.res = simulate(traj, self.controller, l=self.limits.l, k=k, m=m, dt=self.dt,
                             start_base=self.pose, noise=self.noise, seed=self.seed + self.run_id,
                             limits=(self.limits.v_max, self.limits.w_max), **kw)
         tr = np.asarray(self.res.trigger[0], dtype=bool)
-        if self.mode == "intermittent":
+        if self._triggered:
             self._tx_cum = np.cumsum(tr)
         else:  # the stream: one mocap sample every 1/10 s
             self._tx_cum = np.floor(np.asarray(self.res.t) * MOCAP_RATE_HZ).astype(int) + 1
@@ -139,7 +144,7 @@ class SimBackend:
         if self.res is None or self._state != "running":
             return RobotState(base_xy=self.pose[:2], theta=self.pose[2], state=self._state,
                               transmissions=self.transmissions, run_id=self.run_id, summary=self._summary,
-                              message=self._message, mode=self.mode)
+                              message=self._message, controller=self.controller)
         res = self.res
         assert self._tx_cum is not None
         i = self._index()
@@ -150,7 +155,7 @@ class SimBackend:
         st = RobotState(base_xy=(xb, yb), theta=float(res.theta[0, i]), state="running", t=float(res.t[i]),
                         ref_xy=(float(res.zr[i, 0]), float(res.zr[i, 1])), e_norm=float(res.e_norm[0, i]),
                         bound=bound, transmissions=self.transmissions + int(self._tx_cum[i]),
-                        run_id=self.run_id, mode=self.mode)
+                        run_id=self.run_id, controller=self.controller)
         if i >= len(res.t) - 1 or self._stop_index is not None:
             self._end_run(i)
             st.state = "finished"
@@ -187,7 +192,8 @@ def add_window_arguments(ap: argparse.ArgumentParser) -> None:
     ap.add_argument("--v-max", type=float, default=BURGER.v_max, help="robot v_max [m/s] (Burger 0.22)")
     ap.add_argument("--w-max", type=float, default=BURGER.w_max, help="robot w_max [rad/s] (Burger 2.84)")
     ap.add_argument("--l", type=float, default=BURGER.l, help="base-point offset l [m] (Burger 0.0476)")
-    ap.add_argument("--mode", default="closed_loop", choices=sorted(CONTROLLER_OF_MODE), help="executor mode")
+    ap.add_argument("--controller", default=DEFAULT_CONTROLLER, choices=registry.NAMES,
+                    help=f"the registry's controller (default {DEFAULT_CONTROLLER})")
     ap.add_argument("--load", default="", metavar="FILE", help="trajectory file or shipped name (key l)")
     ap.add_argument("--save-dir", default=".", help="directory the s key saves into")
     ap.add_argument("--screenshot", default="planner.png", help="file the p key (or SIGUSR1) writes")
@@ -209,7 +215,7 @@ def config_from_args(a: argparse.Namespace) -> Any:
         arena_x_min_m=-a.arena_width / 2 if a.arena_x_min is None else a.arena_x_min,
         arena_y_min_m=-a.arena_height / 2 if a.arena_y_min is None else a.arena_y_min,
         window_px=(int(a.window[0]), int(a.window[1])), speed_mps=a.speed, speed_step_mps=a.speed_step,
-        speed_min_mps=a.speed_min, ds_m=a.ds, gains=Gains(k=k, m=m), limits=limits, mode=a.mode,
+        speed_min_mps=a.speed_min, ds_m=a.ds, gains=Gains(k=k, m=m), limits=limits, controller=a.controller,
         load_file=a.load, save_dir=a.save_dir, screenshot_path=a.screenshot, fps=a.fps,
     )
 
@@ -244,7 +250,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         cfg = config_from_args(a)
         noise = NoiseModel(a.noise_v, a.noise_w, model="smooth")
-        backend = SimBackend(cfg.limits, cfg.gains, a.mode, a.start, noise, a.epsilon, a.p,
+        backend = SimBackend(cfg.limits, cfg.gains, a.controller, a.start, noise, a.epsilon, a.p,
                              time_scale=a.time_scale, seed=a.seed)
         from trajectory_tracking.planner_ui import PlannerApp, install_screenshot_signal
 

@@ -145,7 +145,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         rate = m["command_rate"]
         jit = rate["jitter_ms"]
         lines = [
-            f"report {bag_path} (mode {m['mode'] or '?'}, {m['tracked_s']:.1f} s tracked, "
+            f"report {bag_path} (controller {m['controller'] or '?'}, {m['tracked_s']:.1f} s tracked, "
             f"{m['samples']} poses)",
             f"  error RMS {m['rms_error_m']:.4f} m, max {m['max_error_m']:.4f} m, "
             f"final {m['final_error_m']:.4f} m, within ε={m['epsilon_m']:g} m "

@@ -44,17 +44,18 @@ from typing import Any, Dict, List, Optional, Tuple
 ROOT = Path(__file__).resolve().parents[3]
 BAG_DIR = ROOT / "test" / "bags"
 
-#: The regression runs. ``sim_args`` go to sim.launch; ``executor_extra`` to the executor.
+#: The regression runs (named like their bags). ``controller`` (a registry name) and ``sim_args``
+#: go to sim.launch; ``executor_extra`` to the executor.
 CASES: Dict[str, Dict[str, Any]] = {
     "closed_loop": {
         "trajectory": "circle_tb3",
-        "mode": "closed_loop",
+        "controller": "robust",
         "duration_s": 18.0,
         "sim_args": {"seed": "0", "start_dx": "0.05"},
     },
     "intermittent": {
         "trajectory": "circle_tb3",
-        "mode": "intermittent",
+        "controller": "intermittent",
         "duration_s": 18.0,
         "sim_args": {"seed": "0", "start_dx": "0.05"},
     },
@@ -116,7 +117,7 @@ def _launch_text(case: Dict[str, Any], bag: Path) -> str:
     extra = "{" + ", ".join(f"{k}: {v}" for k, v in EXECUTOR_EXTRA.items()) + "}"
     args = {
         "trajectory": case["trajectory"],
-        "mode": case["mode"],
+        "controller": case["controller"],
         "record": "false",
         "output": "log",
         "executor_extra": extra,
@@ -188,7 +189,7 @@ def record_case(
                     import yaml  # PyYAML ships with ROS (rosparam needs it)
 
                     loaded = yaml.safe_load(got.stdout)
-                    if isinstance(loaded, dict) and "mode" in loaded:
+                    if isinstance(loaded, dict) and "controller" in loaded:
                         params = loaded
             if params and not started and _recording(env) and time.monotonic() - t_launch > LEAD_S:
                 got = subprocess.run(
@@ -238,7 +239,7 @@ def replay_check(bag: Path, sidecar: Dict[str, Any]) -> Tuple[bool, Dict[str, An
     data = bagio.read_bag(bag)
     res = replay(data, sidecar["executor_params"], sidecar["case"]["trajectory"])
     s = res.summary()
-    tol = TOLERANCES[sidecar["case"]["mode"]]
+    tol = TOLERANCES[sidecar["case"]["controller"]]
     ok = all(s[k] <= v for k, v in tol.items())
     s["tolerances"] = tol
     return ok, s
@@ -292,7 +293,8 @@ def main(argv: Optional[List[str]] = None) -> int:
                 old_side = None
                 verdict.append(f"{name}: no committed bag to compare with")
             print(
-                f"{name}: recording {case['duration_s']:g} s of {case['mode']} on {case['trajectory']} ...",
+                f"{name}: recording {case['duration_s']:g} s of {case['controller']} on {case['trajectory']}"
+                " ...",
                 flush=True,
             )
             for attempt in range(1, ATTEMPTS + 1):

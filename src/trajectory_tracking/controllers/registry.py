@@ -1,6 +1,8 @@
 """The controller registry: name -> controller. The only place controller names are listed.
 
-``simulate``, ``compare`` and (next) the executor take ``controller=NAME`` from here. Adding a
+``simulate``, ``compare``, ``experiments``, the executor node, the planner and the launch files
+take ``controller=NAME`` from here; what runs around a controller (poses streamed, requested at
+its triggers, or none) follows its :class:`~trajectory_tracking.controllers.base.Measures`. Adding a
 controller: one module in this package (a :class:`~trajectory_tracking.controllers.base.Controller`
 subclass), one line in :data:`_REGISTRY`, one test (docs/DESIGN.md, "Adding a controller").
 """
@@ -19,7 +21,8 @@ from trajectory_tracking.controllers.pure_pursuit import PurePursuit
 from trajectory_tracking.controllers.robust import Robust
 from trajectory_tracking.errors import require
 
-__all__ = ["MODES", "NAMES", "THESIS", "controller_of_mode", "get", "mode_of", "names"]
+__all__ = ["NAMES", "OLD_MODES", "THESIS", "controller_of_old_mode", "get", "link_mode_of", "names",
+           "old_mode_hint", "triggers"]
 
 _REGISTRY: Dict[str, Controller] = {
     c.name: c
@@ -52,25 +55,35 @@ def get(name: str) -> Controller:
     return _REGISTRY[name]
 
 
-MODES: Tuple[str, ...] = ("open_loop", "closed_loop", "intermittent")
-"""The executor's modes (its external vocabulary until the launch files take ``controller:=NAME``):
-what the executor does around a controller, from its :class:`~.base.Measures` (:func:`mode_of`)."""
-
-_OF_MODE: Dict[str, str] = {"open_loop": "open_loop", "closed_loop": "robust", "intermittent": "intermittent"}
-
-
-def controller_of_mode(mode: str) -> str:
-    """The controller a mode runs when no ``controller`` is given (``closed_loop``: ``robust``, (3.2))."""
-    require(mode in _OF_MODE, "mode", f"must be one of {', '.join(MODES)}, got {mode!r}")
-    return _OF_MODE[mode]
+OLD_MODES: Dict[str, str] = {
+    "closed_loop": "robust", "intermittent": "intermittent", "open_loop": "open_loop"}
+"""The executor's former ``mode`` values and the controller each ran by default: read only to
+map an old bag's status (:func:`controller_of_old_mode`) and to name the replacement in the error
+an old ``~mode`` parameter gets (:func:`old_mode_hint`)."""
 
 
-def mode_of(ctl: Controller) -> str:
-    """The executor mode a controller runs in, from what it measures.
+def controller_of_old_mode(mode: str) -> str:
+    """The controller an old ``mode`` ran (``closed_loop``: ``robust``, (3.2)); unknown: ``""``."""
+    return OLD_MODES.get(mode, "")
 
-    Triggers: ``intermittent`` (poses on request); no position: ``open_loop`` (no poses); else
-    ``closed_loop`` (a pose stream).
+
+def old_mode_hint() -> str:
+    """``closed_loop -> robust, ...``: the renaming, for the error an old ``mode`` gets."""
+    return ", ".join(f"{m} -> {c}" for m, c in OLD_MODES.items())
+
+
+def triggers(name: str) -> bool:
+    """Whether the controller registered as ``name`` triggers its measurements (Chapter 4).
+
+    False for an unknown or empty name (a status without a controller).
     """
-    if ctl.measures.triggers:
-        return "intermittent"
-    return "closed_loop" if ctl.measures.position else "open_loop"
+    return name in _REGISTRY and _REGISTRY[name].measures.triggers
+
+
+def link_mode_of(name: str) -> str:
+    """The link mode a controller needs: ``on_request`` or ``stream``.
+
+    ``on_request`` when it triggers its measurements (Chapter 4), else ``stream``;
+    ParameterError naming the choices for an unknown name.
+    """
+    return "on_request" if get(name).measures.triggers else "stream"

@@ -8,8 +8,8 @@ that the launch goes on.
 Checks:
     - ``vrpn_client_ros`` is installed (``rospkg.RosPack().get_path``), when ``~vrpn`` is true;
     - ``~server`` (the OptiTrack/Motive host) is set, when ``~vrpn`` is true;
-    - ``~mode`` is ``closed_loop`` or ``intermittent`` (open loop on a real robot has no
-      feedback and no watchdog: refused);
+    - ``~controller`` (a registry name) measures the position (its ``Measures``): open loop on
+      a real robot has no feedback and no pose watchdog: refused;
 
 Parameters: private, declared in :mod:`trajectory_tracking.params` (``CHECK_HARDWARE``) and
 documented in ``config/check_hardware.yaml``; ``hardware.launch`` sets all three from its args.
@@ -22,6 +22,7 @@ from typing import List
 
 import rospy
 
+from trajectory_tracking.controllers import registry
 from trajectory_tracking.errors import TrackingError
 from trajectory_tracking.nodes.common import check_unknown_params, get_param
 from trajectory_tracking.params import declared
@@ -29,11 +30,7 @@ from trajectory_tracking.params import declared
 PARAMS = declared("check_hardware")
 """The node's parameters (names, defaults; meanings in ``config/check_hardware.yaml``)."""
 
-HARDWARE_MODES = ("closed_loop", "intermittent")
-"""Executor modes allowed on the real robot."""
-
-
-def problems(vrpn: bool, server: str, mode: str) -> List[str]:
+def problems(vrpn: bool, server: str, controller: str) -> List[str]:
     """The failed checks, as messages telling how to fix them (empty: all good)."""
     out = []
     if vrpn:
@@ -49,8 +46,12 @@ def problems(vrpn: bool, server: str, mode: str) -> List[str]:
         if not server:
             out.append("no VRPN server: pass server:=<Motive host or IP> (Motive: enable streaming, "
                        "VRPN port 3883, rigid bodies named like base_body and centroid_body).")
-    if mode not in HARDWARE_MODES:
-        out.append(f"mode {mode!r} is not allowed on the real robot: use closed_loop or intermittent.")
+    if controller not in registry.NAMES:
+        out.append(f"controller {controller!r} is unknown: use one of {', '.join(registry.NAMES)}.")
+    elif not registry.get(controller).measures.position:
+        fed_back = [n for n in registry.NAMES if registry.get(n).measures.position]
+        out.append(f"controller {controller!r} measures no position (open loop) and is not allowed on the"
+                   f" real robot: use one of {', '.join(fed_back)}.")
     return out
 
 
@@ -61,18 +62,18 @@ def main() -> int:
     try:
         vrpn = get_param(PARAMS["vrpn"])
         server = get_param(PARAMS["server"])
-        mode = get_param(PARAMS["mode"])
+        controller = get_param(PARAMS["controller"])
     except TrackingError as exc:
         rospy.logfatal("hardware.launch: %s", exc)
         return 2
-    bad = problems(vrpn, server, mode)
+    bad = problems(vrpn, server, controller)
     if bad:
         for msg in bad:
             rospy.logfatal("hardware.launch: %s", msg)
         rospy.logfatal("hardware.launch: %d check(s) failed; stopping the launch", len(bad))
         return 1
-    rospy.loginfo("hardware.launch: checks passed (vrpn_client_ros %s, server %r, mode %s)",
-                  "found" if vrpn else "not started here", server, mode)
+    rospy.loginfo("hardware.launch: checks passed (vrpn_client_ros %s, server %r, controller %s)",
+                  "found" if vrpn else "not started here", server, controller)
     rospy.spin()
     return 0
 

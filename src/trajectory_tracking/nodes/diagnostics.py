@@ -41,7 +41,7 @@ class ExecutorDiagnostics:
     """``/diagnostics`` of an :class:`~trajectory_tracking.nodes.executor.ExecutorNode`.
 
     Reads from the node, under its lock: ``ex`` (state, reason, counters, liveness), ``params``
-    (mode, rate_hz, allow_limits_above_robot), ``pose_seq`` and ``n_ticks``.
+    (controller, rate_hz, allow_limits_above_robot), ``pose_seq`` and ``n_ticks``.
 
     Args:
         node: the executor node.
@@ -73,12 +73,14 @@ class ExecutorDiagnostics:
             self.cmd_rate.add(mono, node.n_ticks)
             liveness = ex.liveness.status()
             return HealthInputs(
-                now_s=rospy.get_time(), mode=params.mode, state=ex.state, reason=ex.reason or "",
+                now_s=rospy.get_time(), controller=params.controller_name, state=ex.state,
+                reason=ex.reason or "",
                 pose_stamp_s=ex.last_pose_stamp, pose_rate_hz=self.pose_rate.rate(),
                 cmd_rate_hz=self.cmd_rate.rate(), rate_hz=params.rate_hz,
                 limit_violations=c.limit_violations, saturated=c.saturated, commands=c.commands,
                 allow_limits_above_robot=params.allow_limits_above_robot,
-                liveness={k[:-len("_state")]: str(v) for k, v in liveness.items() if k.endswith("_state")})
+                liveness={k[:-len("_state")]: str(v) for k, v in liveness.items() if k.endswith("_state")},
+                streamed=ex.ctl.measures.position and not ex.ctl.measures.triggers)
 
     def _on_timer(self, _event: Any) -> None:
         try:

@@ -30,7 +30,7 @@ import rospy
 from geometry_msgs.msg import PoseStamped
 from std_msgs.msg import Header, UInt32
 
-from trajectory_tracking.link_core import LinkCore
+from trajectory_tracking.link_core import LinkCore, resolve_mode
 from trajectory_tracking.nodes.common import get_param, run_node
 from trajectory_tracking.params import declared
 
@@ -42,7 +42,7 @@ class LinkNode:
     """The node (see the module docstring)."""
 
     def __init__(self) -> None:
-        mode = get_param(PARAMS["mode"])
+        mode = resolve_mode(get_param(PARAMS["mode"]), get_param(PARAMS["controller"]))
         seed = get_param(PARAMS["seed"])
         self.core = LinkCore(
             delay_s=get_param(PARAMS["delay_s"]),

@@ -11,7 +11,7 @@ Topics:
         works on hardware too); ``executor/status`` (trajectory_tracking/TrackingStatus: state,
         t, e_norm, bound, transmissions, ...; an old bag's JSON String too);
         ``executor/reference`` (geometry_msgs/PointStamped);
-        ``link/transmissions`` (std_msgs/UInt32): each increment in ``intermittent`` mode is a
+        ``link/transmissions`` (std_msgs/UInt32): each increment, for a triggered controller, is a
         trigger, drawn as a dot where the robot was.
     publishes ``trajectory`` (nav_msgs/Path, frame ``world``, each pose's ``header.stamp`` its
         time from 0, not latched: the executor takes it when it is not running and, with
@@ -117,7 +117,7 @@ class RosBackend:
     """The planner's backend on the ROS graph (see the module docstring).
 
     Args:
-        mode: executor mode (for the trigger display).
+        controller: the executor's controller, a registry name (for the trigger display).
         pose_topic: the motion capture's base-point topic.
         send_wait_s: how long :meth:`send` waits for a subscriber on ``trajectory`` [s].
         stop_repeats: zero ``cmd_vel`` messages published by :meth:`stop`.
@@ -128,11 +128,11 @@ class RosBackend:
             stopped robot (its base point from the motion capture against the trajectory's end) [s].
     """
 
-    def __init__(self, mode: str, pose_topic: str, send_wait_s: float = 3.0, stop_repeats: int = 5,
+    def __init__(self, controller: str, pose_topic: str, send_wait_s: float = 3.0, stop_repeats: int = 5,
                  settle_s: float = 0.3, cmd_vel_topic: str = "cmd_vel", stop_service: str = "") -> None:
-        self.mode = mode
-        # each transmission is a trigger when the mode's controller is triggered (its Measures)
-        self._triggered = registry.get(registry.controller_of_mode(mode)).measures.triggers
+        self.controller = controller
+        # each transmission is a trigger when the controller is triggered (its Measures)
+        self._triggered = registry.get(controller).measures.triggers
         self.stop_service = stop_service
         self.settle_s = settle_s
         self.send_wait_s = send_wait_s
@@ -250,7 +250,7 @@ class RosBackend:
                 t=_f(st.get("t")), ref_xy=self._ref if state in RUNNING else None,
                 e_norm=_f(st.get("e_norm")), bound=_f(st.get("bound")), transmissions=int(tx),
                 run_id=self._run_id, summary=dict(self._summary) if self._summary else None,
-                message=self._message, mode=str(st.get("mode", self.mode)),
+                message=self._message, controller=str(st.get("controller") or self.controller),
             )
         rs.trigger_xy = trig
         return rs
@@ -328,7 +328,7 @@ def _read_config() -> Tuple[Any, str, float, int, str]:
         return rospy.get_param(f"{ns}/{name}", executor[name].default)
 
     def own_or_executor(decl: Param) -> Any:
-        """This node's parameter when set (``""``: unset), else the executor's (preview gains, mode)."""
+        """This node's parameter when set (``""``: unset), else the executor's (preview gains, controller)."""
         if rospy.has_param("~" + decl.name):
             return get_param(decl)
         return ex(decl.name)
@@ -350,7 +350,7 @@ def _read_config() -> Tuple[Any, str, float, int, str]:
         speed_mps=get_param(PARAMS["speed_mps"]), speed_step_mps=get_param(PARAMS["speed_step_mps"]),
         speed_min_mps=get_param(PARAMS["speed_min_mps"]), ds_m=get_param(PARAMS["ds_m"]),
         gains=Gains(k=k, m=m, margin=margin), limits=limits,
-        mode=str(own_or_executor(PARAMS["mode"]) or executor["mode"].default),
+        controller=str(own_or_executor(PARAMS["controller"]) or executor["controller"].default),
         load_file=get_param(PARAMS["load_file"]),
         save_dir=os.path.expanduser(os.path.join(home, "drawn") if save_dir is None else save_dir),
         screenshot_path=os.path.expanduser(
@@ -387,7 +387,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         cfg.screenshot_path = os.path.abspath(a.screenshot)
     from trajectory_tracking.planner_ui import PlannerApp, install_screenshot_signal
 
-    backend = RosBackend(cfg.mode, pose_topic, wait_s, repeats,
+    backend = RosBackend(cfg.controller, pose_topic, wait_s, repeats,
                          cmd_vel_topic=cmd_vel_topic, stop_service=f"{ns}/stop")
     try:
         app = PlannerApp(backend, cfg)
@@ -410,8 +410,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     load = a.load or (cfg.load_file if load_at_start else "")
     if load:
         app.load(load)
-    rospy.loginfo("planner: arena %.2f x %.2f m, mode %s, gains %s", cfg.arena_width_m, cfg.arena_height_m,
-                  cfg.mode, f"k {cfg.gains.k}, m {cfg.gains.m}" if cfg.gains.fixed else "tuned by (2.18)")
+    rospy.loginfo("planner: arena %.2f x %.2f m, controller %s, gains %s", cfg.arena_width_m,
+                  cfg.arena_height_m, cfg.controller,
+                  f"k {cfg.gains.k}, m {cfg.gains.m}" if cfg.gains.fixed else "tuned by (2.18)")
     try:
         return app.run(max_frames=a.max_frames)
     finally:
