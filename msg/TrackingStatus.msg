@@ -9,7 +9,7 @@ std_msgs/Header header          # stamp: ROS time of the status; frame_id: the w
 # -- state
 string state                    # waiting ready running paused stale_pose suspended stopped finished error
 string reason
-string controller               # the registry name: open_loop continuous robust intermittent kanayama pure_pursuit mpc
+string controller               # a name of the controller registry (trajectory_tracking.controllers.registry)
 string heading_source           # orientation two_points estimate
 
 # -- tracking
@@ -17,8 +17,8 @@ float64 t                       # [s] trajectory time
 float64 t_start                 # [s] ROS time of the start
 uint32 segment
 float64 e_norm                  # [m]
-float64 bound                   # [m] (3.8) closed loop, e_upper (4.14) intermittent
-float64 e_upper                 # [m] intermittent only
+float64 bound                   # [m] (3.8) for a pose stream, e_upper (4.14) with triggers
+float64 e_upper                 # [m] with triggers only
 float64 k                       # [1/s]
 float64 m                       # [m]
 

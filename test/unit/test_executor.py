@@ -890,3 +890,59 @@ def test_node_bad_parameter_exits_2_publishing_only_clamped_zeros(
     assert node.main([]) == node.EXIT_ERROR
     assert len(fatal) == 1 and want in fatal[0] and "robot kept stopped" in fatal[0]
     assert sent and all(s == ("cmd_vel", 0.0, 0.0) for s in sent)
+
+
+@pytest.mark.ros
+def test_the_run_outputs_are_written_without_the_lock(monkeypatch: pytest.MonkeyPatch,
+                                                      tmp_path: object) -> None:
+    """The end of a run copies it under the node's lock and writes the files after releasing it.
+
+    The loop (which takes that lock every tick) goes on meanwhile; the node waits for the files
+    before it exits (``join_finish``).
+    """
+    import threading
+    import time
+    import types
+    from typing import Any, Dict
+
+    import rospy
+
+    from trajectory_tracking.executor import RunOutputs
+    from trajectory_tracking.nodes import executor_end
+
+    traj = circle()
+    ex = make(traj=traj)
+    Sim(ex, start_pose(traj)).run(3.0)
+    lock = threading.RLock()
+    seen: List[bool] = []
+
+    def slow_write(run: Any, out: str, extra: Any = None) -> Dict[str, str]:
+        got: List[bool] = []
+        def other_thread() -> None:  # a tick's lock, taken from the loop's thread
+            got.append(lock.acquire(timeout=0.5))
+            if got[-1]:
+                lock.release()
+
+        th = threading.Thread(target=other_thread)
+        th.start()
+        th.join()
+        seen.append(got == [True] and isinstance(run, RunOutputs) and len(run.records) == len(ex.records))
+        time.sleep(0.3)  # matplotlib's seconds, shortened
+        return {}
+
+    monkeypatch.setattr(executor_end, "write_run_outputs", slow_write)
+    monkeypatch.setattr(rospy, "get_time", lambda: 10.0)
+    fake = types.SimpleNamespace(lock=lock, ex=ex, output_dir=str(tmp_path), exit_on_finish=False,
+                                 done=threading.Event(), finish_thread=None,
+                                 publish_zero=lambda *a, **k: None, status_dict=lambda now: {})
+    fake.finish = lambda: executor_end.RunEnd.finish(fake)
+    fake._finish_after = lambda prev: executor_end.RunEnd._finish_after(fake, prev)
+    executor_end.RunEnd.start_finish(fake)
+    first = fake.finish_thread
+    executor_end.RunEnd.start_finish(fake)  # a second end waits for the first one's files
+    assert fake.finish_thread is not first
+    t0 = time.monotonic()
+    with lock:  # what a tick does: not blocked by the writing
+        assert time.monotonic() - t0 < 0.2
+    executor_end.RunEnd.join_finish(fake, 5.0)
+    assert not fake.finish_thread.is_alive() and not first.is_alive() and seen == [True, True]

@@ -95,6 +95,7 @@ __all__ = [
     "zero_before_xmlrpc_shutdown",
 ]
 
+
 def trajectory_from_path(msg: Path) -> Trajectory:
     """nav_msgs/Path -> Trajectory: times are the poses' stamps relative to the first.
 

@@ -43,10 +43,20 @@ class RunEnd:
     finish_thread: Optional[threading.Thread] = None
 
     def start_finish(self) -> None:
-        """Run :meth:`finish` in its own thread (the loop calls this once per finished run)."""
-        th = threading.Thread(target=self.finish, name="executor_finish", daemon=True)
+        """Run :meth:`finish` in its own thread (the loop calls this once per finished run).
+
+        A run finished while the previous one's files are still being written waits for them
+        (in its thread, not the loop's): the two never write into ``output_dir`` at once.
+        """
+        th = threading.Thread(target=self._finish_after, args=(self.finish_thread,), name="executor_finish",
+                              daemon=True)
         self.finish_thread = th
         th.start()
+
+    def _finish_after(self, previous: Optional[threading.Thread]) -> None:
+        if previous is not None:
+            previous.join()
+        self.finish()
 
     def join_finish(self, timeout_s: float = FINISH_JOIN_S) -> None:
         """Wait for the run outputs being written, at most ``timeout_s`` [s] (at the node's exit)."""
