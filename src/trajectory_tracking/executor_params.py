@@ -16,7 +16,12 @@ from typing import Any, Dict, Mapping, Optional
 from trajectory_tracking.clock_coherence import check_delay_coherence
 from trajectory_tracking.controllers import registry
 from trajectory_tracking.errors import ParameterError, require
-from trajectory_tracking.executor_heading import FUTURE_TOLERANCE_S, HEADING_SOURCES, STAMP_TOLERANCE_S
+from trajectory_tracking.executor_heading import (
+    FUTURE_TOLERANCE_S,
+    HEADING_SOURCES,
+    STAMP_TOLERANCE_S,
+    check_estimator,
+)
 from trajectory_tracking.gates import validate_gates
 from trajectory_tracking.model import RobotLimits
 from trajectory_tracking.run_control import STOPPED, SUSPENDED
@@ -129,14 +134,19 @@ class ExecutorParams:
         pose_timeout_s: a pose older than this is stale [s], ``> 0``.
         clock_back_tolerance_s: the clock stepping back by up to this holds the reference (zero
             velocity until it passes the old time again) instead of restarting the run [s], ``>= 0``.
-        heartbeat_timeout_s: intermittent mode: no link heartbeat for this long is a dead link
+        heartbeat_timeout_s: with triggers: no link heartbeat for this long is a dead link
             (zero velocity) [s], ``> 0`` (:mod:`trajectory_tracking.liveness`).
         odom_timeout_s: open loop: no robot odometry for this long is a dead link [s], ``> 0``.
         segment_pause_s: stop between two segments [s], ``>= 0`` (the start service resumes earlier).
-        request_retry_s: intermittent mode: re-send a request unanswered for this long [s], ``> 0``.
-        request_lead_s: intermittent mode: request this long before the trigger time [s], ``>= 0``
+        request_retry_s: with triggers: re-send a request unanswered for this long [s], ``> 0``.
+        request_lead_s: with triggers: request this long before the trigger time [s], ``>= 0``
             (the sample then arrives about at the trigger).
+        delay_bound_s: with triggers: known bound ``Δ`` [s] on a requested measurement's age
+            when applied, for the delayed policy (D.1)-(D.9), ``>= 0``; ``0``: Chapter 4's policy.
         estimate_gain: ``estimate`` heading: weight of a new direction-of-travel reading, in ``(0, 1]``.
+        estimator: ``""`` (the heading source alone, as before) or a registered estimator
+            (:mod:`trajectory_tracking.estimators.registry`, e.g. ``ekf``) fed the accepted poses
+            and the commands sent; the controller then gets its pose predicted to now.
         estimate_min_step_m: ``estimate`` heading: smallest base-point displacement between two
             samples that gives a direction reading [m], ``> 0``.
         history_s: length of the command history kept for age compensation [s], ``> pose_timeout_s``
@@ -181,8 +191,10 @@ class ExecutorParams:
     segment_pause_s: float = 1.0
     request_retry_s: float = 0.3
     request_lead_s: float = 0.0
+    delay_bound_s: float = 0.0
     estimate_gain: float = 0.5
     estimate_min_step_m: float = 0.004
+    estimator: str = ""
     history_s: float = 3.0
 
     @classmethod
@@ -232,6 +244,7 @@ class ExecutorParams:
                 f"must be one of {', '.join(registry.NAMES)}, got {self.controller!r}")
         require(self.heading_source in HEADING_SOURCES, "heading_source",
                 f"must be one of {', '.join(HEADING_SOURCES)}, got {self.heading_source!r}")
+        check_estimator(self.estimator, self.heading_source)
         require(self.start_on in START_ON, "start_on",
                 f"must be one of {', '.join(START_ON)}, got {self.start_on!r}")
         require(_finite(self.l_m) and self.l_m > 0, "l_m",
@@ -278,6 +291,8 @@ class ExecutorParams:
                 f"must be > 0, got {self.request_retry_s!r}")
         require(_finite(self.request_lead_s) and self.request_lead_s >= 0, "request_lead_s",
                 f"must be >= 0, got {self.request_lead_s!r}")
+        require(_finite(self.delay_bound_s) and self.delay_bound_s >= 0, "delay_bound_s",
+                f"must be >= 0, got {self.delay_bound_s!r}")
         require(_finite(self.estimate_gain) and 0 < self.estimate_gain <= 1, "estimate_gain",
                 f"must be in (0, 1], got {self.estimate_gain!r}")
         require(_finite(self.estimate_min_step_m) and self.estimate_min_step_m > 0, "estimate_min_step_m",

@@ -109,6 +109,7 @@ from trajectory_tracking.controllers import registry
 from trajectory_tracking.controllers.base import Estimate, Record, RefSample, RunSetup
 from trajectory_tracking.errors import require
 from trajectory_tracking.noise import NO_NOISE, NoiseModel
+from trajectory_tracking.sim_estimator import EstimatorFeed
 from trajectory_tracking.sim_integrators import (
     ALLOWANCE_FORMULA,
     INTEGRATOR_NAMES,
@@ -117,7 +118,7 @@ from trajectory_tracking.sim_integrators import (
     integrate_step,
     step_remainder_bound,
 )
-from trajectory_tracking.sim_measure import HEADING_SOURCES, DelayedHeading, History, PoseHold
+from trajectory_tracking.sim_measure import HEADING_SOURCES, DelayedHeading, History, PoseHold, delayed_pose
 from trajectory_tracking.sim_reference import UNIFORM_TOL, Reference, make_reference, reference_heading
 from trajectory_tracking.sim_result import BOUND_TOL, SimResult
 
@@ -147,6 +148,9 @@ FloatArray = np.ndarray
 
 _DROP_STREAM = 0xD509
 """Second word of the pose-drop generator's seed (its own stream: the noise draws stay the same)."""
+
+_MOCAP_STREAM = 0x30CA
+"""Second word of the motion-capture noise generator's seed (``pose_noise``)."""
 
 
 # ----------------------------------------------------------------------------------------------
@@ -217,7 +221,11 @@ def simulate(
     start_offsets: Optional[FloatArray] = None,
     noise_sequences: Optional[Tuple[FloatArray, FloatArray, FloatArray, FloatArray]] = None,
     controller_params: Optional[Dict[str, float]] = None,
+    pose_estimator: Optional[str] = None,
+    pose_estimator_params: Optional[Dict[str, float]] = None,
+    pose_noise: Tuple[float, float] = (0.0, 0.0),
     pose_drop: Union[float, Sequence[float]] = 0.0,
+    request_delay_s: Union[float, Sequence[float]] = 0.0,
 ) -> SimResult:
     """Simulate ``trials`` runs of a controller on a trajectory (vectorized over trials).
 
@@ -275,10 +283,25 @@ def simulate(
         controller_params: the controller's declared parameters (``Controller.parameters``)
             other than ``k``, ``m``, ``epsilon``, ``p`` (this function's own); unset ones take
             their defaults.
+        pose_estimator: a registered estimator (:mod:`trajectory_tracking.estimators.registry`),
+            or None (the default: the heading source the controller's ``measures`` ask for, as
+            above). With one, the whole pose is measured ``delay`` late and dropped with
+            ``pose_drop``, and the controller is given the estimator's pose
+            (:class:`~trajectory_tracking.sim_estimator.EstimatorFeed`); ``extra`` gets
+            ``theta_est`` ``(T, S)`` [rad], ``theta_est_var`` (NaN without a covariance),
+            ``est_position_error`` [m] and ``estimator_counters``.
+        pose_estimator_params: its declared parameters (unset: defaults; an EKF's
+            ``noise_step_s`` defaults to the step).
+        pose_noise: with ``pose_estimator``, the motion capture's Gaussian noise
+            ``(σ_position [m], σ_yaw [rad])`` on each frame (its own generator).
         pose_drop: probability [-] in ``[0, 1)`` that a pose is lost, or one per group: the
             controller holds the last received base point and dead-reckons that pose's heading
             with the commanded ``w`` (an intermittent trigger is retried at the next step). The
             first pose always arrives. Drawn from its own generator (the noise stays the same).
+        request_delay_s: a triggered controller's measurement delay [s] (rounded to steps), or
+            one per group: the pose applied at a trigger step was measured that many steps
+            before (:func:`~trajectory_tracking.sim_measure.delayed_pose`); the controller knows
+            the delay (``RunSetup.request_delays``). Other controllers ignore it.
 
     Returns:
         The :class:`SimResult`.
@@ -314,10 +337,17 @@ def simulate(
     drops = [float(x) for x in (_as_groups(pose_drop, "pose_drop") or [0.0])]
     for x in drops:
         require(math.isfinite(x) and 0.0 <= x < 1.0, "pose_drop", f"must be in [0, 1), got {x!r}")
-    G = max(len(noises), len(delays), len(drops))
+    rdl = _as_groups(request_delay_s, "request_delay_s") or [0.0]
+    for d in rdl:
+        require(math.isfinite(float(d)) and float(d) >= 0, "request_delay_s", f"must be >= 0 s, got {d!r}")
+    req_delays = [round(float(d) / h) for d in rdl]
+    G = max(len(noises), len(delays), len(drops), len(req_delays))
     require(len(noises) in (1, G) and len(delays) in (1, G), "noise/delay",
             f"per-group sequences must have the same length, got {len(noises)} and {len(delays)}")
     require(len(drops) in (1, G), "pose_drop", f"needs 1 or {G} values (one per group), got {len(drops)}")
+    require(len(req_delays) in (1, G), "request_delay_s",
+            f"needs 1 or {G} values (one per group), got {len(req_delays)}")
+    req_delays = req_delays * G if len(req_delays) == 1 else req_delays
     noises = noises * G if len(noises) == 1 else noises
     delays = delays * G if len(delays) == 1 else delays
     drops = drops * G if len(drops) == 1 else drops
@@ -332,7 +362,7 @@ def simulate(
     setup = RunSetup(ref=ref, l=l, k=k, m=m, h=h, trials=trials, group=group, delays=delays, noises=noises,
                      n_v_bar=[], n_w_bar=[], v_r_max=v_r_max, th0=0.0, epsilon=epsilon, p=p,
                      noise_given=noise_sequences is not None, per_trial_e0=start_offsets is not None,
-                     params=ctl.resolve(controller_params))
+                     params=ctl.resolve(controller_params), request_delays=req_delays)
     ctl.check(setup)
     require(heading_source in HEADING_SOURCES, "heading_source",
             f"must be one of {', '.join(HEADING_SOURCES)}, got {heading_source!r}")
@@ -409,8 +439,17 @@ def simulate(
         drop_rng = np.random.default_rng(None if seed is None else [int(seed), _DROP_STREAM])
         # drawn per trial ((T, S), row by row): a trial's drops do not depend on how many trials run
         hold = PoseHold((drop_rng.random((T, S)) >= np.asarray(drops)[group][:, None]).T, h)
+    req_rows = np.asarray(req_delays)[group] if ctl.measures.triggers and any(req_delays) else None
     run = ctl.start(setup)
     t_ctl = 0.0
+    feed = None
+    if pose_estimator is not None:
+        feed = EstimatorFeed(pose_estimator, pose_estimator_params, S, T, np.asarray(delays)[group],
+                             np.column_stack((xc, yc, th)), h, l, np.asarray(n_v_bar)[group],
+                             np.asarray(n_w_bar)[group], None if hold is None else hold.received,
+                             pose_noise=pose_noise, noise_rng=np.random.default_rng(
+                                 None if seed is None else [int(seed), _MOCAP_STREAM]))
+        estimator = None  # the estimator's heading, not (3.6) from the buffers
 
     for s in range(S):
         cs, sn = np.cos(th), np.sin(th)
@@ -427,8 +466,14 @@ def simulate(
 
         th_m = estimator.estimate(s, hist, th) if estimator is not None else th
         est = Estimate(xb=xb, yb=yb, ex=ex, ey=ey, theta=th_m)
+        if req_rows is not None:  # the requested measurement arrives late (measured at s − d)
+            dxb, dyb, th_m = delayed_pose(s, hist, req_rows)
+            est = Estimate(xb=dxb, yb=dyb, ex=zr[s, 0] - dxb, ey=zr[s, 1] - dyb, theta=th_m)
         if hold is not None:
-            mxb, myb, mth, got = hold.measure(s, xb, yb, th_m)
+            mxb, myb, mth, got = hold.measure(s, est.xb, est.yb, th_m)
+            est = Estimate(xb=mxb, yb=myb, ex=zr[s, 0] - mxb, ey=zr[s, 1] - myb, theta=mth, received=got)
+        if feed is not None:
+            mxb, myb, mth, got = feed.measure(s, hist)
             est = Estimate(xb=mxb, yb=myb, ex=zr[s, 0] - mxb, ey=zr[s, 1] - myb, theta=mth, received=got)
         t0 = time.perf_counter()
         v, w = run.step(RefSample(s=s, t=float(ref.t[s]), zr=zr[s], zr_dot=zrd[s], ref=ref), est)
@@ -447,6 +492,8 @@ def simulate(
             v, w = np.asarray(vc, dtype=float), np.asarray(wc, dtype=float)
         if estimator is not None:
             estimator.record(s, est.theta, w)
+        if feed is not None:
+            feed.command(s, v, w)
         hist.v[s] = v
         hist.w[s] = w
         # executed velocities (3.1)
@@ -506,6 +553,10 @@ def simulate(
     extra["step_time_s"] = t_ctl / (S * T)
     extra["pose_drop"] = drops
     extra["poses_received"] = np.full(T, S) if hold is None else hold.received[1:].sum(axis=0) + 1
+    if feed is not None:
+        extra.update(theta_est=feed.theta.T, theta_est_var=feed.var_theta.T,
+                     est_position_error=feed.pos_err.T, estimator_counters=feed.counters(),
+                     estimator=feed.est.name, estimator_params=dict(feed.params))
     # executed velocities (3.1); a bound that restarts at the triggers ((4.14)) restarts the sum
     allowance = discretisation_allowance(integrator, v_h + nv_h, w_h + nw_h, h, l, restart=trig)
     return SimResult(
