@@ -80,16 +80,16 @@ class Command:
         w: angular velocity to publish [rad/s], always finite and within the limits.
         state: executor state (see :data:`STATES`).
         e_norm: ``‖z_r − ẑ_b‖`` [m] with the predicted (or model) base point, ``None`` when unknown.
-        bound: the error bound in force [m]: (3.8) in ``closed_loop``, ``e_upper`` (4.14) in
-            ``intermittent``; ``None`` when none holds.
+        bound: the error bound in force [m]: (3.8) for a pose stream, ``e_upper`` (4.14) for a
+            controller with triggers; ``None`` when none holds.
         reason: why the command is what it is (``"tracking"``, ``"stale_pose"``, an error, ...).
-        request: intermittent mode: the node must request a measurement now (``link/request``).
+        request: a controller with triggers: the node must request a measurement now (``link/request``).
         reference: ``z_r`` [m] at the trajectory time, ``None`` before the start.
         estimate: the base point the controller used [m], ``None`` when unknown.
         theta: the heading the controller used [rad], ``None`` when unknown.
         t: trajectory time ``τ`` [s] (frozen during pauses and stale poses), ``None`` before the start.
         new_pose: this is the first command computed from the latest accepted pose (latency).
-        trigger: intermittent mode: a measurement was incorporated for this command.
+        trigger: a controller with triggers: a measurement was incorporated for this command.
         saturated: the law asked for more than the limits (the clamp acted).
     """
 

@@ -1,19 +1,24 @@
 """ROS node ``link``: the imperfect channel between the motion capture and the executor.
 
-A thin wrapper over :class:`trajectory_tracking.link_core.LinkCore` (in-process delay,
-jitter, drops; no netem). Subscribes the raw poses ``zb_topic`` and ``zc_topic``
+A thin wrapper over :class:`trajectory_tracking.link_core.LinkCore` (in-process delay, jitter,
+drops; no netem). Subscribes the raw poses ``zb_topic`` and ``zc_topic``
 (geometry_msgs/PoseStamped, tcp_nodelay, queue 10: the link itself never loses a sample) and, in
 ``on_request`` mode, ``link/request`` (std_msgs/Header: "send me the current sample"; the
-executor's intermittent mode). Publishes the delivered samples, untouched (the header stamp
-stays the measurement time, so the executor compensates the age), on ``link/zb/pose`` and
-``link/zc/pose``, and ``link/transmissions`` (std_msgs/UInt32, latched: cumulative number of
-``zb`` samples delivered, published on every delivery and at 1 Hz), and ``link/heartbeat``
-(std_msgs/UInt32, a sequence number from 1, ``~heartbeat_rate_hz`` when ``~heartbeat``: sent
-through the same delay/jitter/drop model, so a dead link silences it; the intermittent
-executor's dead-link watchdog; 8 bytes per message on the wire, not a transmission).
+executor's requests, for a controller that triggers its measurements). Publishes the delivered
+samples, untouched (the header stamp stays the measurement time, so the executor compensates the
+age), on ``link/zb/pose`` and ``link/zc/pose``, and ``link/transmissions`` (std_msgs/UInt32,
+latched: cumulative number of ``zb`` samples delivered, published on every delivery and at 1 Hz),
+and ``link/heartbeat`` (std_msgs/UInt32, a sequence number from 1, ``~heartbeat_rate_hz`` when
+``~heartbeat``: sent through the same delay/jitter/drop model, so a dead link silences it; the
+dead-link watchdog of an executor whose controller triggers; 8 bytes per message on the wire, not
+a transmission).
 
 With no delay and no jitter a sample is forwarded in its arrival callback (no added latency);
 otherwise a delivery thread sleeps until the next due time (wall clock, monotonic).
+
+``~mode: auto`` (the default) is the mode ``~controller`` (the executor's, a registry name)
+needs: ``on_request`` when its ``Measures`` trigger, else ``stream``
+(:func:`trajectory_tracking.link_core.resolve_mode`).
 
 Parameters: private, declared in :mod:`trajectory_tracking.params` (``LINK``) and
 documented, each with its default, unit, range and meaning, in ``config/link.yaml``.
