@@ -32,8 +32,7 @@ from trajectory_tracking.compare import Condition as _Condition
 from trajectory_tracking.compare import _noise
 from trajectory_tracking.controllers import registry
 from trajectory_tracking.controllers.base import reference_posture
-from trajectory_tracking.errors import require
-from trajectory_tracking.estimators import registry as est_registry
+from trajectory_tracking.estimators.registry import parse_spec
 from trajectory_tracking.sim_reference import make_reference, reference_heading
 from trajectory_tracking.simulation import simulate
 
@@ -73,22 +72,6 @@ def cells(noise: Sequence[float] = NOISE_LEVELS, delays: Sequence[float] = DELAY
     return [Cell(n, d, p) for n in noise for d in delays for p in drops]
 
 
-def parse_spec(spec: str) -> Tuple[str, Dict[str, float]]:
-    """``NAME`` or ``NAME:PARAM=VALUE:...`` -> (registry name, parameters), checked (ParameterError)."""
-    name, _, rest = spec.partition(":")
-    est = est_registry.get(name.strip())
-    params: Dict[str, float] = {}
-    for item in filter(None, (x.strip() for x in rest.split(":"))):
-        k, sep, v = item.partition("=")
-        require(bool(sep), "--estimators", f"{spec!r}: a parameter needs NAME=VALUE, got {item!r}")
-        try:
-            params[k.strip()] = float(v)
-        except ValueError:
-            require(False, "--estimators", f"{spec!r}: {k.strip()} must be a number, got {v!r}")
-    est.resolve(params)
-    return est.name, params
-
-
 def cell_metrics(res: Any, gi: int) -> Dict[str, Any]:
     """The metrics of group ``gi`` of an estimator run (see the module's docstring)."""
     rows = res.group == gi
@@ -112,7 +95,8 @@ def cell_metrics(res: Any, gi: int) -> Dict[str, Any]:
 
 def run_estimator(spec: str, traj_name: str, noise_n: float, cfg_cells: Sequence[Cell], trials: int,
                   seed: int, limits: model.RobotLimits, controller: str = "robust",
-                  dt: Optional[float] = None) -> Dict[str, Any]:
+                  dt: Optional[float] = None,
+                  pose_noise: Tuple[float, float] = MOCAP_NOISE) -> Dict[str, Any]:
     """One estimator on one trajectory at one noise level, every cell of it (one simulate call).
 
     Returns:
@@ -135,13 +119,13 @@ def run_estimator(spec: str, traj_name: str, noise_n: float, cfg_cells: Sequence
                    delay_s=[c.delay_s for c in mine], pose_drop=[c.drop for c in mine], trials=trials,
                    seed=seed, limits=(limits.v_max, limits.w_max), clamp=True, controller_params=tuned,
                    group_labels=[c.label for c in mine], pose_estimator=name,
-                   pose_estimator_params=params or None, pose_noise=MOCAP_NOISE)
+                   pose_estimator_params=params or None, pose_noise=pose_noise)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     rows = []
     for gi, c in enumerate(mine):
         rows.append({"cell": c.label, "noise_n": c.noise_n, "delay_s": c.delay_s, "drop": c.drop,
                      **cell_metrics(res, gi)})
     return {"estimator": name, "spec": spec, "trajectory": traj_name, "noise_n": noise_n,
-            "controller": controller,
+            "controller": controller, "pose_noise": list(pose_noise),
             "k": k, "m": m, "wall_s": wall, "cpu_s": cpu,
             "us_per_step_trial": 1e6 * cpu / (len(ref.t) * len(mine) * trials), "rows": rows}

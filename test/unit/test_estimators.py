@@ -307,8 +307,57 @@ def test_executor_runs_the_ekf_with_its_covariance() -> None:
     assert int(ex._est_run.counters["fused"][0]) > 1000
 
 
+def test_executor_runs_the_ekf_with_the_yaw_given_as_a_spec() -> None:
+    ex, sim, traj = _exec_run("ekf:use_yaw=1:sigma_yaw_rad=0.005")
+    assert ex.state == "finished" and ex._est_run.use_yaw
+    zr, zb = traj.xy[-1], sim.zb()
+    assert np.hypot(zr[0] - zb[0], zr[1] - zb[1]) < EXEC_FINAL_ERROR_M
+
+
 def test_executor_estimator_parameter_names_the_choices() -> None:
     from trajectory_tracking.executor_params import ExecutorParams
 
     with pytest.raises(ParameterError, match=r"estimator.*ekf"):
         ExecutorParams.from_mapping({"estimator": "kalman"})
+    with pytest.raises(ParameterError, match="gate_probability"):
+        ExecutorParams.from_mapping({"estimator": "ekf:gate_probability=3"})
+    with pytest.raises(ParameterError, match="two_points"):
+        ExecutorParams.from_mapping({"estimator": "two_points"})  # needs heading_source two_points
+
+
+def test_executor_gives_an_out_of_order_pose_to_the_ekf_at_its_stamp() -> None:
+    import sys
+    from pathlib import Path
+
+    from trajectory_tracking.executor import Executor
+    from trajectory_tracking.executor_params import ExecutorParams
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_executor import circle
+
+    traj = circle(duration=5.0)
+    ex = Executor(ExecutorParams.from_mapping({"estimator": "ekf"}), traj)
+    x0, y0 = float(traj.xy[0][0]), float(traj.xy[0][1])
+    t = 1000.0
+    for i in range(60):
+        t = 1000.0 + i / 120.0
+        if i % 2 == 0 and i != 30:
+            ex.on_pose(t - 0.05, t, (x0, y0), 0.0)
+        if i == 34:  # the pose of tick 30 comes after the one of tick 32
+            ex.on_pose(1000.0 + 30 / 120.0 - 0.05, t, (x0, y0), 0.0)
+        ex.command(t)
+    assert ex.counters.rejected_out_of_order == 1
+    run = ex._est_run
+    assert run is not None
+    # the first pose starts it; every other accepted one and the late one are fused or gated
+    seen = int(run.counters["fused"][0] + run.counters["rejected_gate"][0])
+    assert seen == ex.counters.poses_accepted
+    assert ex.counters.internal_errors == 0
+
+
+@pytest.mark.parametrize("dof,quantile", [(2, 13.815510557964274), (3, 16.26623619623813),
+                                          (4, 18.46682695290317), (5, 20.515005652432873)])
+def test_the_gate_is_the_chi_square_quantile(dof: int, quantile: float) -> None:
+    from trajectory_tracking.estimators.ekf import gate_threshold
+
+    assert gate_threshold(0.999, dof) == pytest.approx(quantile, rel=1e-9)
