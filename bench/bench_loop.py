@@ -44,7 +44,7 @@ from trajectory_tracking.executor import Executor, ExecutorParams  # noqa: E402
 RATE_HZ = 120.0
 """The executor's command rate [Hz]."""
 CASES: List[Tuple[str, str, Dict[str, float]]] = [
-    # (executor mode, controller, parameters over its tuned ones): what runs from poses alone
+    # (the run's class, for the table; controller; parameters over its tuned ones): from poses alone
     ("closed_loop", "robust", {}),
     ("closed_loop", "continuous", {}),
     ("closed_loop", "kanayama", {}),
@@ -69,7 +69,7 @@ def run_case(mode: str, name: str, overrides: Dict[str, float], duration_s: floa
     """
     lim = model.BURGER
     h = 1.0 / RATE_HZ
-    params = ExecutorParams(mode=mode, controller=name, heading_source="orientation", l_m=lim.l,
+    params = ExecutorParams(controller=name, heading_source="orientation", l_m=lim.l,
                             v_max_mps=lim.v_max, w_max_radps=lim.w_max, rate_hz=RATE_HZ,
                             zc_pair_wait_s=0.0)
     ctl = registry.get(name)

@@ -103,8 +103,8 @@ class Sim:
             self.t += h
 
 
-def make(mode: str = "closed_loop", traj: Optional[Trajectory] = None, **kw: object) -> Executor:
-    params = ExecutorParams.from_mapping({"mode": mode, **kw})
+def make(controller: str = "robust", traj: Optional[Trajectory] = None, **kw: object) -> Executor:
+    params = ExecutorParams.from_mapping({"controller": controller, **kw})
     return Executor(params, traj if traj is not None else circle())
 
 
@@ -140,7 +140,7 @@ def test_yaw_from_quaternion() -> None:
 @pytest.mark.parametrize("name,value", [
     ("l_m", 0.0), ("l_m", -0.1), ("k", 0.0), ("k", -1.0), ("p", 1.0), ("p", -0.1), ("epsilon_m", 0.0),
     ("rate_hz", 0.0), ("rate_hz", -5.0), ("pose_timeout_s", 0.0), ("m", -1.0), ("v_max_mps", float("nan")),
-    ("mode", "fast"), ("heading_source", "compass"), ("start_on", "never"), ("k", "abc"),
+    ("controller", "fast"), ("heading_source", "compass"), ("start_on", "never"), ("k", "abc"),
     ("history_s", 0.5),  # not beyond pose_timeout_s (0.5 s) + a period: a usable pose could not be predicted
 ])
 def test_bad_parameters_name_the_parameter(name: str, value: object) -> None:
@@ -659,14 +659,14 @@ def test_status_carries_the_parameters_a_report_needs() -> None:
     ex = make("intermittent", traj=traj, k=1.5, m=0.05, **given)
     st = ex.status(0.0)
     assert {key: st[key] for key in given} == given
-    assert (st["mode"], st["k"], st["m"]) == ("intermittent", 1.5, 0.05)
+    assert (st["controller"], st["k"], st["m"]) == ("intermittent", 1.5, 0.05)
     json.loads(to_json(st))
     # the constant part is built once and is not shared with the caller's dictionaries
     st["p"] = 0.9
     assert ex.status(1.0)["p"] == 0.3
     # tuned gains are the ones in force
     st = make(traj=traj).status(0.0)
-    assert st["k"] == 1.0 and st["m"] > 0 and st["p"] == 0.25 and st["mode"] == "closed_loop"
+    assert st["k"] == 1.0 and st["m"] > 0 and st["p"] == 0.25 and st["controller"] == "robust"
 
 
 def test_open_loop_waits_for_the_start_pose_or_the_service() -> None:
@@ -792,8 +792,10 @@ def test_node_every_cmd_vel_goes_through_the_clamp(monkeypatch: pytest.MonkeyPat
                              (-0.1, 0.5): (-0.1, 0.5), (0.0, 0.0): (0.0, 0.0)}.items():
         msg = node._twist(v, w, lim)
         assert (msg.linear.x, msg.angular.z) == (ve, we)
-    # statically: a Twist is built only in _twist, and every cmd_vel publication is a _twist
-    src = inspect.getsource(node)
+    # statically: a Twist is built only in _twist, and every cmd_vel publication is a _twist, in
+    # every module of the node (the subscriptions, the publications, the loop, the end of a run)
+    from trajectory_tracking.nodes import executor_end, executor_loop, executor_publish
+    src = "".join(inspect.getsource(mod) for mod in (node, executor_publish, executor_loop, executor_end))
     assert src.count("Twist()") == 1
     cmd_pubs = re.findall(r"(?:pub_cmd|\bpub)\.publish\(([^\n]*)", src)
     assert len(cmd_pubs) == 4 and all(a.startswith("_twist(") for a in cmd_pubs), cmd_pubs
@@ -853,6 +855,8 @@ def test_rolling_stats_percentiles_at_once() -> None:
     ({"~cmd_vel_topic": 5}, "~cmd_vel_topic: must be a non-empty legal ROS topic name"),
     ({"~k": -1.0}, "k: must be > 0"),
     ({"~catchup_s": -1.0}, "~catchup_s: must be >= 0"),
+    ({"~mode": "closed_loop"}, "~mode was renamed to ~controller (closed_loop -> robust, intermittent ->"),
+    ({"~mode": "intermittent", "~controller": "intermittent"}, "set controller: intermittent"),
 ])
 def test_node_bad_parameter_exits_2_publishing_only_clamped_zeros(
     monkeypatch: pytest.MonkeyPatch, params: dict, want: str
@@ -886,3 +890,59 @@ def test_node_bad_parameter_exits_2_publishing_only_clamped_zeros(
     assert node.main([]) == node.EXIT_ERROR
     assert len(fatal) == 1 and want in fatal[0] and "robot kept stopped" in fatal[0]
     assert sent and all(s == ("cmd_vel", 0.0, 0.0) for s in sent)
+
+
+@pytest.mark.ros
+def test_the_run_outputs_are_written_without_the_lock(monkeypatch: pytest.MonkeyPatch,
+                                                      tmp_path: object) -> None:
+    """The end of a run copies it under the node's lock and writes the files after releasing it.
+
+    The loop (which takes that lock every tick) goes on meanwhile; the node waits for the files
+    before it exits (``join_finish``).
+    """
+    import threading
+    import time
+    import types
+    from typing import Any, Dict
+
+    import rospy
+
+    from trajectory_tracking.executor import RunOutputs
+    from trajectory_tracking.nodes import executor_end
+
+    traj = circle()
+    ex = make(traj=traj)
+    Sim(ex, start_pose(traj)).run(3.0)
+    lock = threading.RLock()
+    seen: List[bool] = []
+
+    def slow_write(run: Any, out: str, extra: Any = None) -> Dict[str, str]:
+        got: List[bool] = []
+        def other_thread() -> None:  # a tick's lock, taken from the loop's thread
+            got.append(lock.acquire(timeout=0.5))
+            if got[-1]:
+                lock.release()
+
+        th = threading.Thread(target=other_thread)
+        th.start()
+        th.join()
+        seen.append(got == [True] and isinstance(run, RunOutputs) and len(run.records) == len(ex.records))
+        time.sleep(0.3)  # matplotlib's seconds, shortened
+        return {}
+
+    monkeypatch.setattr(executor_end, "write_run_outputs", slow_write)
+    monkeypatch.setattr(rospy, "get_time", lambda: 10.0)
+    fake = types.SimpleNamespace(lock=lock, ex=ex, output_dir=str(tmp_path), exit_on_finish=False,
+                                 done=threading.Event(), finish_thread=None,
+                                 publish_zero=lambda *a, **k: None, status_dict=lambda now: {})
+    fake.finish = lambda: executor_end.RunEnd.finish(fake)
+    fake._finish_after = lambda prev: executor_end.RunEnd._finish_after(fake, prev)
+    executor_end.RunEnd.start_finish(fake)
+    first = fake.finish_thread
+    executor_end.RunEnd.start_finish(fake)  # a second end waits for the first one's files
+    assert fake.finish_thread is not first
+    t0 = time.monotonic()
+    with lock:  # what a tick does: not blocked by the writing
+        assert time.monotonic() - t0 < 0.2
+    executor_end.RunEnd.join_finish(fake, 5.0)
+    assert not fake.finish_thread.is_alive() and not first.is_alive() and seen == [True, True]
