@@ -212,29 +212,31 @@ def chunks(trials: int, chunk: int) -> List[Tuple[int, int]]:
     return [(a, min(chunk, trials - a)) for a in range(0, int(trials), int(chunk))]
 
 
-def lateral_offsets(traj: Any, streams: TrialStreams, n: int, e0_m: float) -> Optional[np.ndarray]:
+def lateral_offsets(traj: Any, streams: TrialStreams, n: int, e0_m: float,
+                    random: bool = True) -> Optional[np.ndarray]:
     """Initial base-point offsets ``e0_m · U(−1, 1)`` across the reference's start direction ``(n, 2)`` [m].
 
     Experiment 4's reading (``e(0) = 2 U(±n/5)``, :func:`~trajectory_tracking.experiments.exp34.
-    exp4_initial_offsets`) with ``e0_m = 0.4 n``; None when ``e0_m`` is 0.
+    exp4_initial_offsets`) with ``e0_m = 0.4 n``; ``random=False``: ``e0_m`` to the left in every
+    trial (Experiment 7's); None when ``e0_m`` is 0.
     """
     if not e0_m:
         return None
     v0 = np.asarray(traj.velocity()[0], dtype=float)
     th0 = math.atan2(v0[1], v0[0])
-    mag = e0_m * (2.0 * streams.uniform(OFFSET_STREAM, n, 1)[:, 0] - 1.0)
+    mag = e0_m * (2.0 * streams.uniform(OFFSET_STREAM, n, 1)[:, 0] - 1.0) if random else np.full(n, e0_m)
     return mag[:, None] * np.array([-math.sin(th0), math.cos(th0)])[None, :]
 
 
 def run_chunk(traj: Any, controller: str, first: int, n: int, seed: int, e0_m: float = 0.0,
-              sim_kwargs: Optional[Dict[str, Any]] = None) -> MonteCarloStats:
+              sim_kwargs: Optional[Dict[str, Any]] = None, e0_random: bool = True) -> MonteCarloStats:
     """Trials ``[first, first + n)`` of a run, simulated and folded into :class:`MonteCarloStats`."""
     kw = dict(sim_kwargs or {})
     require("seed" not in kw and "trials" not in kw and "streams" not in kw, "sim_kwargs",
             "seed, trials and streams are the runner's")
     streams = TrialStreams(seed, first)
     res = simulate(traj, controller, trials=n, streams=streams,
-                   start_offsets=lateral_offsets(traj, streams, n, e0_m), **kw)
+                   start_offsets=lateral_offsets(traj, streams, n, e0_m, e0_random), **kw)
     require(len(res.group_labels) == 1, "sim_kwargs", "a streaming run is one condition (no per-group lists)")
     st = MonteCarloStats.empty(res.t)
     st.add_result(res)
@@ -244,11 +246,12 @@ def run_chunk(traj: Any, controller: str, first: int, n: int, seed: int, e0_m: f
 def run(traj: Any, controller: str, *, trials: int, seed: int, chunk: Optional[int] = None, e0_m: float = 0.0,
         progress: bool = True, label: str = "monte carlo",
         on_chunk: Optional[Callable[[MonteCarloStats], None]] = None, client: Any = None,
-        **sim_kwargs: Any) -> MonteCarloStats:
+        e0_random: bool = True, **sim_kwargs: Any) -> MonteCarloStats:
     """``trials`` trials of one condition in chunks of ``chunk`` (default :func:`default_chunk`), in order.
 
     ``sim_kwargs`` go to :func:`~trajectory_tracking.simulation.simulate` (``l``, ``k``, ``noise``, ...);
-    a progress bar counts the trials on a terminal (``progress``). ``client``: a Dask client whose
+    ``e0_m``, ``e0_random``: the initial offset (:func:`lateral_offsets`); a progress bar counts
+    the trials on a terminal (``progress``). ``client``: a Dask client whose
     workers run the chunks (a few in flight a worker); they are merged in chunk order, so the
     result is the one of the serial run.
     """
@@ -258,7 +261,7 @@ def run(traj: Any, controller: str, *, trials: int, seed: int, chunk: Optional[i
     total: Optional[MonteCarloStats] = None
     parts = chunks(trials, chunk)
     with progress_bar(trials, label, enabled=progress) as bar:
-        for st in _chunk_results(parts, client, traj, controller, seed, e0_m, sim_kwargs):
+        for st in _chunk_results(parts, client, traj, controller, seed, e0_m, sim_kwargs, e0_random):
             total = st if total is None else total.merge(st)
             bar.update(st.n)
             if on_chunk is not None:
@@ -272,18 +275,18 @@ IN_FLIGHT_PER_WORKER = 2
 
 
 def _chunk_results(parts: List[Tuple[int, int]], client: Any, traj: Any, controller: str, seed: int,
-                   e0_m: float, sim_kwargs: Dict[str, Any]) -> Iterator[MonteCarloStats]:
+                   e0_m: float, sim_kwargs: Dict[str, Any], e0_random: bool) -> Iterator[MonteCarloStats]:
     """Each chunk's statistics, in chunk order (in this process, or on ``client``'s workers)."""
     if client is None:
         for first, n in parts:
-            yield run_chunk(traj, controller, first, n, seed, e0_m, sim_kwargs)
+            yield run_chunk(traj, controller, first, n, seed, e0_m, sim_kwargs, e0_random)
         return
     window = IN_FLIGHT_PER_WORKER * max(1, len(client.scheduler_info()["workers"]))
     traj_f = client.scatter(traj, broadcast=True)
 
     def submit(part: Tuple[int, int]) -> Any:
         return client.submit(run_chunk, traj_f, controller, part[0], part[1], seed, e0_m, sim_kwargs,
-                             pure=False)
+                             e0_random, pure=False)
 
     todo = iter(parts)
     pending: Deque[Any] = deque(submit(part) for part in itertools.islice(todo, window))

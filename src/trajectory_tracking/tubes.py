@@ -156,3 +156,26 @@ def experiment_4_tubes(trials: int, seed: int, chunk: Optional[int] = None, prog
             l=exp34.EXP4_L_M, k=exp34.EXP4_K, m=exp34.EXP4_M, dt=exp34.EXP4_H_S, noise=nz, delay_steps=d,
             integrator=INTEGRATOR))
     return out
+
+
+def experiment_7_tubes(trials: int, seed: int, chunk: Optional[int] = None, progress: bool = True
+                       ) -> List[MonteCarloStats]:
+    """Experiment 7's four levels (lane change, intermittent (4.6)/(4.7), worst case (4.14)), ``trials`` each.
+
+    The thesis' code's levels (ε, n̄_v, n̄_w) and fixed ``e(0)``
+    (:func:`~trajectory_tracking.experiments.exp67.exp7_initial_offsets`), seed ``seed + level``.
+    """
+    from trajectory_tracking import montecarlo, trajectory
+    from trajectory_tracking.experiments import exp67
+    from trajectory_tracking.experiments.common import INTEGRATOR
+    from trajectory_tracking.noise import NoiseModel
+
+    traj = trajectory.load("lane_change")
+    out = []
+    for i, (eps, nv, nw) in enumerate(exp67.EXP7_LEVELS):
+        out.append(montecarlo.run(
+            traj, "intermittent", trials=trials, seed=seed + i, chunk=chunk, progress=progress,
+            e0_m=exp67.EXP7_E0_M, e0_random=False, label=f"level {i + 1}", l=exp67.EXP7_L_M,
+            noise=NoiseModel(a=nv, b=nw, relative_to="absolute"), epsilon=eps, p=exp67.EXP7_P,
+            integrator=INTEGRATOR))
+    return out

@@ -81,3 +81,13 @@ def test_a_point_sets_an_estimator_and_controller_parameters():
     assert kw["k"] == 1.5 and kw["delay_steps"] == 4 and "controller_params" not in kw
     row = sweep.run_point({"estimator": "orientation", "delay": 4}, 20, 1)
     assert row["trials"] == 20 and row["max_mean_m"] > 0
+
+
+@pytest.mark.parametrize("number", [4, 7])
+def test_cli_experiment_tubes_write_the_figure_and_table(tmp_path: Path, number: int):
+    argv = [f"--experiment{number}-tubes", "--trials", "50", "--out", str(tmp_path), "--quiet"]
+    assert cli_sweep.main(argv) == 0
+    assert (tmp_path / f"exp{number}_tubes.png").stat().st_size > 0
+    text = (tmp_path / f"exp{number}_tubes.md").read_text()
+    rows = [r for r in text.splitlines() if r.startswith("| level ") and not r.startswith("| level |")]
+    assert len(rows) == 8  # 4 levels x 2 probabilities

@@ -16,7 +16,8 @@ run again skips the points already there), ``sweep.parquet`` (with pyarrow) and 
 
 ``--experiment4-tubes``: Experiment 4's four levels, ``--trials`` each, streamed; writes
 ``exp4_tubes.png`` (the 0.99 and 0.999 tubes with their 95 % bounds beside (3.8)) and
-``exp4_tubes.md`` (how much tighter, per level).
+``exp4_tubes.md`` (how much tighter, per level). ``--experiment7-tubes``: the same for Experiment 7
+(the intermittent controller on the lane change) beside (4.14).
 
 Dask: without ``--scheduler`` a LocalCluster of ``--workers`` processes (default: the cores);
 ``--no-dask`` (or Dask not installed) runs in this process. Exit status 0, 2 on a bad parameter.
@@ -68,19 +69,22 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
     ap.add_argument("--no-dask", action="store_true", help="run every point in this process")
     ap.add_argument("--plot", action="append", default=[], metavar="METRIC", help="a column to draw")
     ap.add_argument("--experiment4-tubes", action="store_true", help="Experiment 4's probabilistic tubes")
+    ap.add_argument("--experiment7-tubes", action="store_true",
+                    help="Experiment 7's (intermittent) tubes beside (4.14)")
     ap.add_argument("--quiet", action="store_true", help="no progress bar")
     return ap.parse_args(argv)
 
 
-def experiment4_tubes(args: argparse.Namespace) -> int:
-    """Experiment 4's tubes: the figure and the table of how much tighter, per level."""
+def experiment_tubes(args: argparse.Namespace, number: int) -> int:
+    """Experiment 4's or 7's tubes: the figure and the table of how much tighter, per level."""
     from trajectory_tracking import tubes
 
-    levels = tubes.experiment_4_tubes(args.trials, args.seed, args.chunk, progress=not args.quiet)
+    run = tubes.experiment_4_tubes if number == 4 else tubes.experiment_7_tubes
+    levels = run(args.trials, args.seed, args.chunk, progress=not args.quiet)
     labels = [f"level {i + 1}" for i in range(len(levels))]
-    png = args.out / "exp4_tubes.png"
-    tubes.plot_tubes(levels, labels, str(png),
-                     title="Experiment 4: probabilistic tubes of ‖e(t)‖ beside (3.8)")
+    png = args.out / f"exp{number}_tubes.png"
+    tubes.plot_tubes(levels, labels, str(png), title=f"Experiment {number}: probabilistic tubes of ‖e(t)‖"
+                     f" beside {'(3.8)' if number == 4 else '(4.14)'}")
     lines = ["| level | trials | worst case | p | U_p max over t [m] | U_p median over t [m] |"
              " worst case max [m] | max / U_p max | median over t of bound / U_p |",
              "|---|---|---|---|---|---|---|---|---|"]
@@ -101,7 +105,7 @@ def experiment4_tubes(args: argparse.Namespace) -> int:
                          f" {_fmt(has, tg['bound_max_m'])} | {_fmt(has, tg['ratio_of_max'], '{:.0f}x')} |"
                          f" {_fmt(has, tg['ratio_median'], '{:.0f}x')} |")
     text = "\n".join(lines) + "\n"
-    (args.out / "exp4_tubes.md").write_text(text)
+    (args.out / f"exp{number}_tubes.md").write_text(text)
     print(text)
     print(f"wrote {png}")
     return 0
@@ -116,8 +120,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parse_args(argv)
     try:
         args.out.mkdir(parents=True, exist_ok=True)
-        if args.experiment4_tubes:
-            return experiment4_tubes(args)
+        if args.experiment4_tubes or args.experiment7_tubes:
+            return experiment_tubes(args, 4 if args.experiment4_tubes else 7)
         from trajectory_tracking import sweep
 
         axes: Dict[str, Sequence[Any]] = {}
