@@ -377,3 +377,16 @@ def test_the_covariance_ellipse_has_the_axes_and_angle_of_the_covariance() -> No
     a, b, th = covariance_ellipse(cov, 3.0)
     assert a == pytest.approx(0.06) and b == pytest.approx(0.03)
     assert np.angle(np.exp(2j * (th - ang))) == pytest.approx(0.0, abs=1e-9)  # an axis: modulo π
+
+
+def test_simulate_cli_estimator_and_drop(capsys: pytest.CaptureFixture) -> None:
+    from trajectory_tracking.cli import simulate as cli
+
+    rc = cli.main(["--trajectory", "circle_tb3", "--controller", "robust", "--k", "1", "--m", "0.06",
+                   "--noise-v", "0.005", "--noise-w", "0.5", "--delay", "0.1", "--drop", "0.3",
+                   "--estimator", "ekf", "--estimator-param", "use_yaw=1", "--trials", "2"])
+    out = capsys.readouterr().out
+    assert rc == 0 and "estimator ekf: heading error" in out and "rejected_gate" in out
+    assert cli.main(["--trajectory", "circle_tb3", "--estimator", "kalman"]) == 2
+    assert cli.main(["--trajectory", "circle_tb3", "--estimator-param", "use_yaw=1"]) == 2
+    assert "needs --estimator" in capsys.readouterr().err
