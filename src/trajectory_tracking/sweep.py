@@ -171,7 +171,7 @@ def make_client(scheduler: Optional[str], workers: Optional[int] = None) -> Any:
     src = str(Path(__file__).resolve().parents[1])  # the workers import this package from here
     os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (src, os.environ.get("PYTHONPATH")) if p)
     n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0")
     return Client(cluster)
 
 
