@@ -162,7 +162,7 @@ def feedback_guarantee(setup: RunSetup, rec: Record, exact_when_noiseless: bool,
                 b = None if why is not None else np.asarray(rb.bound(tt, float(e0_i)), dtype=float)
                 sel = rows & (e0s == e0_i)
                 if b is None:
-                    reasons[gi] = reasons[gi] or why
+                    reasons[gi] = reasons[gi] or (why or "")
                 else:
                     bound[sel] = b[None, :]  # type: ignore[index]
                     bound_valid[sel] = True
