@@ -28,9 +28,9 @@ from typing import Any, Callable, Dict, List, Tuple
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "src"))
 
-from trajectory_tracking import montecarlo, sweep, trajectory  # noqa: E402
-from trajectory_tracking.experiments import exp34  # noqa: E402
-from trajectory_tracking.experiments.common import INTEGRATOR  # noqa: E402
+from trajectory_tracking import montecarlo, sweep, trajectory
+from trajectory_tracking.experiments import exp34
+from trajectory_tracking.experiments.common import INTEGRATOR
 
 TARGET_MILLION_S = 20.0
 """Target wall time of 10^6 trials on 2 cores [s]."""
@@ -46,7 +46,11 @@ THESIS_OCTAVE_MS_PER_TRIAL = 22.9
 
 
 class PeakRss:
-    """Largest RSS of this process plus its children, sampled in a thread [MB]."""
+    """Largest RSS of this process plus its children, sampled in a thread [MB], and their CPU time [s].
+
+    The CPU time (user + system, each process's last sample, less its value at the start) does not
+    depend on what else loads the machine: ``cpu_s / 2`` is the wall time on two free cores.
+    """
 
     def __init__(self, period_s: float = 0.1) -> None:
         import psutil
@@ -54,14 +58,20 @@ class PeakRss:
         self.proc = psutil.Process()
         self.period_s = period_s
         self.peak_mb = 0.0
+        self.cpu_s = 0.0
+        self._cpu0: Dict[int, float] = {}
+        self._cpu: Dict[int, float] = {}
         self._stop = threading.Event()
         self._t = threading.Thread(target=self._run, daemon=True)
 
     def _sample(self) -> float:
         total = 0
-        for p in [self.proc] + self.proc.children(recursive=True):
+        for p in [self.proc, *self.proc.children(recursive=True)]:
             try:
                 total += p.memory_info().rss
+                ct = p.cpu_times()
+                self._cpu[p.pid] = ct.user + ct.system
+                self._cpu0.setdefault(p.pid, self._cpu[p.pid] if p is self.proc else 0.0)
             except Exception:  # a child that just ended
                 pass
         return total / 1e6
@@ -79,6 +89,8 @@ class PeakRss:
     def __exit__(self, *exc: object) -> None:
         self._stop.set()
         self._t.join()
+        self._sample()
+        self.cpu_s = sum(self._cpu[p] - self._cpu0.get(p, 0.0) for p in self._cpu)
 
 
 def level4_kwargs() -> Dict[str, Any]:
@@ -88,46 +100,51 @@ def level4_kwargs() -> Dict[str, Any]:
                 delay_steps=exp34.EXP4_DELAY_STEPS[3], integrator=INTEGRATOR)
 
 
-def timed(fn: Callable[[], Any]) -> Tuple[float, float, Any]:
-    """(wall time [s], peak RSS of the process tree [MB], result)."""
+def timed(fn: Callable[[], Any]) -> Tuple[float, float, float, Any]:
+    """(wall time [s], peak RSS of the process tree [MB], its CPU time [s], result)."""
     with PeakRss() as rss:
         t0 = time.perf_counter()
         out = fn()
         dt = time.perf_counter() - t0
-    return dt, rss.peak_mb, out
+    return dt, rss.peak_mb, rss.cpu_s, out
 
 
 def bench_million(trials: int) -> None:
     """Table 1."""
     traj = trajectory.load("lane_change")
     kw = level4_kwargs()
-    rows: List[Tuple[str, float, float, Any]] = []
-    dt, mb, st1 = timed(lambda: montecarlo.run(traj, "robust", trials=trials, seed=1, progress=False, **kw))
-    rows.append(("1 process", dt, mb, st1))
+    rows: List[Tuple[str, float, float, float, Any]] = []
+    dt, mb, cpu, st1 = timed(lambda: montecarlo.run(traj, "robust", trials=trials, seed=1, progress=False,
+                                                    **kw))
+    rows.append(("1 process", dt, mb, cpu, st1))
     client = sweep.make_client(None, 2)
     try:
         t_up = time.perf_counter()
         client.submit(montecarlo.run_chunk, traj, "robust", 0, 10, 1, kw["e0_m"],
                       {k: v for k, v in kw.items() if k != "e0_m"}).result()  # workers' imports
         warm = time.perf_counter() - t_up
-        dt, mb, st2 = timed(lambda: montecarlo.run(traj, "robust", trials=trials, seed=1, progress=False,
-                                                   client=client, **kw))
-        rows.append((f"LocalCluster, 2 workers (+{warm:.1f} s start-up)", dt, mb, st2))
+        dt, mb, cpu, st2 = timed(lambda: montecarlo.run(traj, "robust", trials=trials, seed=1, progress=False,
+                                                        client=client, **kw))
+        rows.append((f"LocalCluster, 2 workers (+{warm:.1f} s start-up)", dt, mb, cpu, st2))
     finally:
         cluster = client.cluster
         client.close()
         cluster.close()
     same = bool((st1.e_hist == st2.e_hist).all())
-    print(f"\nExperiment 4 level 4 streamed: {trials:,} trials, chunk {montecarlo.default_chunk(103):,} trials,"
+    chunk = montecarlo.default_chunk(103)
+    print(f"\nExperiment 4 level 4 streamed: {trials:,} trials, chunk {chunk:,} trials,"
           f" {os.cpu_count()} cores; the two runs' histograms identical: {same}\n")
-    print("| run | wall [s] | per trial [µs] | peak RSS, process tree [MB] | target |")
-    print("|---|---|---|---|---|")
-    for name, dt, mb, _ in rows:
-        print(f"| {name} | {dt:.1f} | {1e6 * dt / trials:.1f} | {mb:.0f} |"
+    print(f"load average (1 min) after the runs: {os.getloadavg()[0]:.1f}\n")
+    print("| run | wall [s] | CPU, process tree [s] | CPU a trial [µs] | on 2 free cores (CPU / 2) [s] |"
+          " peak RSS, process tree [MB] | target |")
+    print("|---|---|---|---|---|---|---|")
+    for name, dt, mb, cpu, _ in rows:
+        print(f"| {name} | {dt:.1f} | {cpu:.1f} | {1e6 * cpu / trials:.1f} | {cpu / 2:.1f} | {mb:.0f} |"
               f" {TARGET_MILLION_S:g} s, {TARGET_RSS_MB:g} MB |")
-    best = min(r[1] for r in rows)
-    print(f"| thesis' MATLAB code under Octave (the thesis' figure) | — | {1e3 * THESIS_OCTAVE_MS_PER_TRIAL:.0f} |"
-          f" — | ratio {1e3 * THESIS_OCTAVE_MS_PER_TRIAL / (1e6 * best / trials):.0f}x |")
+    best = min(r[3] for r in rows)
+    octave_us = 1e3 * THESIS_OCTAVE_MS_PER_TRIAL
+    print(f"| thesis' MATLAB code under Octave (the thesis' figure) | — | — | {octave_us:.0f} |"
+          f" — | — | ratio {1e3 * THESIS_OCTAVE_MS_PER_TRIAL / (1e6 * best / trials):.0f}x |")
     q = st1.quantile(0.999).max()
     print(f"\nlevel 4: largest ‖e‖ {st1.summary_max['max']:.3f} m, largest 0.999 quantile over t {q:.3f} m")
 
@@ -148,21 +165,27 @@ def bench_sweep(points: int, trials: int) -> None:
         try:
             client.submit(sweep.run_point, pts[0], 10, 0).result()  # workers' imports
             with tempfile.TemporaryDirectory() as tmp:
-                dt, mb, out = timed(lambda: sweep.run_sweep(pts, trials, 1, Path(tmp) / "s.csv", client=client,
-                                                            say=lambda s: None, progress=False))
+                table = Path(tmp) / "s.csv"
+                dt, mb, cpu, out = timed(lambda c=client, tb=table: sweep.run_sweep(  # type: ignore[misc]
+                    pts, trials, 1, tb, client=c, say=lambda s: None, progress=False))
         finally:
             cluster = client.cluster
             client.close()
             cluster.close()
-        rows.append((workers, dt, mb, out))
+        rows.append((workers, dt, mb, cpu, out))
     print(f"\nSweep: {len(pts)} points (k x noise x delay over Experiment 4 level 4) x {trials:,} trials,"
           f" {os.cpu_count()} cores\n")
-    print("| LocalCluster | wall [s] | per trial [µs] | peak RSS [MB] | speed-up |")
-    print("|---|---|---|---|---|")
-    for w, dt, mb, _ in rows:
-        print(f"| {w} worker(s) | {dt:.1f} | {1e6 * dt / (len(pts) * trials):.1f} | {mb:.0f} |"
+    print(f"load average (1 min) after the runs: {os.getloadavg()[0]:.1f}\n")
+    print("| LocalCluster | wall [s] | CPU, process tree [s] | wall a trial [µs] | peak RSS [MB] |"
+          " speed-up (wall) |")
+    print("|---|---|---|---|---|---|")
+    for w, dt, mb, cpu, _ in rows:
+        print(f"| {w} worker(s) | {dt:.1f} | {cpu:.1f} | {1e6 * dt / (len(pts) * trials):.1f} | {mb:.0f} |"
               f" {rows[0][1] / dt:.2f}x (goal {TARGET_SPEEDUP:g}x) |")
-    same = {r["point"]: r["max_p99_m"] for r in rows[0][3]} == {r["point"]: r["max_p99_m"] for r in rows[1][3]}
+    def p99(rs: List[Dict[str, Any]]) -> Dict[str, Any]:
+        return {r["point"]: r["max_p99_m"] for r in rs}
+
+    same = p99(rows[0][4]) == p99(rows[1][4])
     print(f"\nthe two sweeps' max_p99_m identical point by point: {same}")
 
 

@@ -157,15 +157,35 @@ def write_parquet(rows: List[Dict[str, Any]], path: Path) -> bool:
     return True
 
 
+MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": 32 * 2**20, "MALLOC_TRIM_THRESHOLD_": 2**30}
+"""glibc's allocator settings of the embedded cluster's workers: the chunk's step temporaries (MBs,
+allocated and freed every step) stay on the heap instead of fresh page-faulted mmaps."""
+
+
+def worker_environ(environ: Dict[str, Any]) -> Dict[str, Any]:
+    """Dask's pre-spawn environment of a worker with :data:`MALLOC_ENV`.
+
+    Dask starts its workers with ``MALLOC_TRIM_THRESHOLD_`` = 64 KiB, which also stops glibc
+    raising its mmap threshold: every step buffer is then a fresh mmap, and a trial of
+    Experiment 4 level 4 took 82 µs of CPU on a worker against 43 µs in a plain process.
+    """
+    out = dict(environ)
+    out.update(MALLOC_ENV)
+    return out
+
+
 def make_client(scheduler: Optional[str], workers: Optional[int] = None) -> Any:
     """A Dask client, or None when Dask is not installed.
 
     ``scheduler``'s cluster, or a LocalCluster of ``workers`` processes (default: the cores).
     """
     try:
+        import dask
         from dask.distributed import Client, LocalCluster
     except ImportError:
         return None
+    dask.config.set({"distributed.nanny.pre-spawn-environ": worker_environ(
+        dict(dask.config.get("distributed.nanny.pre-spawn-environ", {})))})
     if scheduler:
         return Client(scheduler)
     src = str(Path(__file__).resolve().parents[1])  # the workers import this package from here
