@@ -102,8 +102,8 @@ def experiment_tubes(args: argparse.Namespace, number: int) -> int:
             kind = kind.replace("|", "\\|")  # a Markdown cell
             lines.append(f"| {lab} | {st.n:,} | {kind} | {p:g} | {tg['tube_max_m']:.3f} |"
                          f" {float(np.median(tb['upper'])):.3f} |"
-                         f" {_fmt(has, tg['bound_max_m'])} | {_fmt(has, tg['ratio_of_max'], '{:.0f}x')} |"
-                         f" {_fmt(has, tg['ratio_median'], '{:.0f}x')} |")
+                         f" {_fmt(has, tg['bound_max_m'])} | {_fmt(has, tg['ratio_of_max'], '{:.1f}x')} |"
+                         f" {_fmt(has, tg['ratio_median'], '{:.1f}x')} |")
     text = "\n".join(lines) + "\n"
     (args.out / f"exp{number}_tubes.md").write_text(text)
     print(text)
