@@ -47,6 +47,10 @@ ESTIMATOR_PREFIX = "estimator."
 METRIC_TUBES = (0.99, 0.999)
 """Probabilities whose tube (its largest upper confidence bound over the run) each row gets."""
 
+TUBE_KEY = "_tube"
+"""A row's tube curves (not a table column): ``t_s`` and per probability ``U_p(t)`` [m], kept in
+the table's :func:`tube_table` file."""
+
 TIMING_COLUMNS = ("elapsed_s",)
 """Columns that differ between runs of the same point (everything else is reproducible)."""
 
@@ -108,9 +112,12 @@ def run_point(point: Dict[str, Any], trials: int, seed: int, chunk: Optional[int
     st = montecarlo.run(traj, controller, trials=trials, seed=ps, chunk=chunk, e0_m=e0, progress=False, **kw)
     row: Dict[str, Any] = {"point": point_key(point), **point, "seed": ps}
     row.update(st.summary_row())
+    curves: Dict[str, List[float]] = {"t_s": [float(x) for x in st.t]}
     for p in METRIC_TUBES:
         tb = tubes.tube(st, p)
         row[f"tube_{p:g}_max_m"] = float(np.max(tb["upper"]))
+        curves[f"{p:g}"] = [float(x) for x in tb["upper"]]
+    row[TUBE_KEY] = curves
     row["bound_kind"] = st.bound_kind
     row["elapsed_s"] = time.perf_counter() - t0
     return row
@@ -143,6 +150,29 @@ def _append(path: Path, row: Dict[str, Any], columns: List[str]) -> None:
         w.writerow(row)
         f.flush()
         os.fsync(f.fileno())
+
+
+def tube_table(table: Path) -> Path:
+    """The file beside a sweep's table holding each point's tube curves (JSON keyed by point)."""
+    return table.with_name(table.stem + "_tubes.json")
+
+
+def _add_tube(path: Path, key: str, curves: Dict[str, List[float]]) -> None:
+    data = json.loads(path.read_text()) if path.exists() else {}
+    data[key] = curves
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data))
+    os.replace(tmp, path)
+
+
+def lookup_tube(path: Path, point: Dict[str, Any]) -> Optional[Dict[str, List[float]]]:
+    """A precomputed tube for the conditions ``point`` (as swept: the same keys and values), or None.
+
+    ``path``: a :func:`tube_table` file. Returns ``t_s`` [s] and ``U_p(t)`` [m] per probability.
+    """
+    if not path.exists():
+        return None
+    return json.loads(path.read_text()).get(point_key(point))
 
 
 def write_parquet(rows: List[Dict[str, Any]], path: Path) -> bool:
@@ -219,7 +249,8 @@ def run_sweep(points: Sequence[Dict[str, Any]], trials: int, seed: int, table: P
             if columns is None:
                 old = read_table(table)
                 columns = list(old[0].keys()) if old else ["point"] + names + [
-                    k for k in row if k != "point" and k not in names]
+                    k for k in row if k not in ("point", TUBE_KEY) and k not in names]
+            _add_tube(tube_table(table), row["point"], row.pop(TUBE_KEY))
             _append(table, {k: row.get(k, "") for k in columns}, columns)
             bar.update(1)
     rows = read_table(table)

@@ -91,3 +91,13 @@ def test_cli_experiment_tubes_write_the_figure_and_table(tmp_path: Path, number:
     text = (tmp_path / f"exp{number}_tubes.md").read_text()
     rows = [r for r in text.splitlines() if r.startswith("| level ") and not r.startswith("| level |")]
     assert len(rows) == 8  # 4 levels x 2 probabilities
+
+
+def test_each_point_tube_is_kept_beside_the_table_for_lookup(tmp_path: Path):
+    table = tmp_path / "sweep.csv"
+    rows = sweep.run_sweep(POINTS[:2], TRIALS, 5, table, say=lambda s: None, progress=False)
+    assert sweep.TUBE_KEY not in rows[0]
+    tube = sweep.lookup_tube(sweep.tube_table(table), POINTS[1])
+    assert tube is not None and len(tube["t_s"]) == len(tube["0.99"]) == len(tube["0.999"])
+    assert max(tube["0.99"]) == rows[1]["tube_0.99_max_m"] or max(tube["0.99"]) == float("inf")
+    assert sweep.lookup_tube(sweep.tube_table(table), {"k": 99.0}) is None
