@@ -187,9 +187,10 @@ def write_parquet(rows: List[Dict[str, Any]], path: Path) -> bool:
     return True
 
 
-MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": 32 * 2**20, "MALLOC_TRIM_THRESHOLD_": 2**30}
+MALLOC_ENV = {"MALLOC_MMAP_THRESHOLD_": 32 * 2**20, "MALLOC_TRIM_THRESHOLD_": 2**30, "MALLOC_ARENA_MAX": 1}
 """glibc's allocator settings of the embedded cluster's workers: the chunk's step temporaries (MBs,
-allocated and freed every step) stay on the heap instead of fresh page-faulted mmaps."""
+allocated and freed every step) stay on the heap instead of fresh page-faulted mmaps, and the task
+thread shares the main arena (a thread's own arena page-faulted 3x more)."""
 
 
 def worker_environ(environ: Dict[str, Any]) -> Dict[str, Any]:
@@ -197,7 +198,8 @@ def worker_environ(environ: Dict[str, Any]) -> Dict[str, Any]:
 
     Dask starts its workers with ``MALLOC_TRIM_THRESHOLD_`` = 64 KiB, which also stops glibc
     raising its mmap threshold: every step buffer is then a fresh mmap, and a trial of
-    Experiment 4 level 4 took 82 µs of CPU on a worker against 43 µs in a plain process.
+    Experiment 4 level 4 took 82 µs of CPU on a worker against 43 µs in a plain process (with
+    :data:`MALLOC_ENV`: 54-59 µs).
     """
     out = dict(environ)
     out.update(MALLOC_ENV)
