@@ -1,7 +1,7 @@
 # The executor's typed status (topic executor/status, 10 Hz, latched).
 # The meaning of each field is documented in one place: docs/README_executor.md, "Status".
 # Units: SI unless the name says otherwise (_ms milliseconds, _hz hertz). A float64 that is
-# not available is NaN; a count is a uint32. The whole status dictionary, with what is left
+# not available is NaN (but the estimator's, see below); a count is a uint32. The whole status dictionary, with what is left
 # out here, is the JSON of executor/status_json (std_msgs/String).
 
 std_msgs/Header header          # stamp: ROS time of the status; frame_id: the world frame
@@ -56,3 +56,18 @@ float64 loop_behind_ms          # [ms]
 uint32 loop_resyncs
 uint32 loop_dropped_ticks
 uint32 pull_ins
+
+# -- the estimator (parameter estimator; "", false and 0 without one). Never NaN: the sigmas and
+# cov_xy are 0 unless has_covariance (the estimator has a covariance at the last pose used).
+string estimator                # the parameter: "" (the heading source alone) or NAME[:PARAM=VALUE:...]
+bool estimator_running
+bool has_covariance
+float64 sigma_x_m               # [m] 1-sigma of the centroid's x
+float64 sigma_y_m               # [m]
+float64 sigma_theta_rad         # [rad]
+float64 cov_xy_m2               # [m^2] the x-y covariance (the position ellipse's tilt)
+uint32 estimator_fused
+uint32 estimator_rejected_gate
+uint32 estimator_too_old
+uint32 estimator_dropped
+uint32 estimator_not_news

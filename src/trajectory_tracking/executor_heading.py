@@ -489,8 +489,9 @@ class PoseIntake(ExecutorState):
         """The estimator's part of the status (``{}`` without one).
 
         ``estimator`` (the parameter), ``estimator_running``, the 1-σ of the covariance at the
-        last pose used (``estimate_sigma_x_m``, ``estimate_sigma_y_m``, ``estimate_sigma_theta_rad``;
-        None without a covariance) and the estimator's counters as ``estimator_<name>``
+        last pose used (``estimate_sigma_x_m``, ``estimate_sigma_y_m``, ``estimate_sigma_theta_rad``,
+        and the x-y covariance ``estimate_cov_xy_m2``; None without a covariance) and the
+        estimator's counters as ``estimator_<name>``
         (``fused``, ``rejected_gate``, ``too_old``, ``dropped``, ``not_news``).
         """
         if not self.params.estimator:
@@ -500,7 +501,8 @@ class PoseIntake(ExecutorState):
         sig = [None] * 3 if cov is None else [math.sqrt(max(float(cov[i, i]), 0.0)) for i in range(3)]
         out: Dict[str, Any] = {"estimator": self.params.estimator, "estimator_running": run is not None,
                                "estimate_sigma_x_m": sig[0], "estimate_sigma_y_m": sig[1],
-                               "estimate_sigma_theta_rad": sig[2]}
+                               "estimate_sigma_theta_rad": sig[2],
+                               "estimate_cov_xy_m2": None if cov is None else float(cov[0, 1])}
         if run is not None:
             out.update({f"estimator_{k}": int(v[0]) for k, v in run.counters.items()})
         return out

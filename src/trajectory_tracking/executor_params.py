@@ -57,10 +57,11 @@ MAX_RECORDS = 250_000
 
 
 STATUS_PARAMS = ("controller", "epsilon_m", "v_max_mps", "w_max_radps", "l_m", "p", "noise_v_max_mps",
-                 "noise_w_max_radps", "delay_s")
+                 "noise_w_max_radps", "delay_s", "delay_bound_s")
 """Parameters copied into every :meth:`Executor.status` (constant for an executor): with ``k``
 and ``m`` (the gains in force) what a report needs to check (2.15), (3.8), (4.14) and (4.25)
-from a bag alone."""
+from a bag alone, and ``delay_bound_s`` (the triggered controller's known delay bound: which
+policy ran)."""
 
 
 

@@ -69,6 +69,10 @@ ROBOT = (40, 40, 40)
 BODY = (215, 215, 225)
 BOUND = (230, 120, 0)
 TRIGGER = (150, 0, 170)
+ESTIMATE = (0, 140, 160)
+
+#: The estimator's ellipse and panel line: this many standard deviations.
+N_SIGMA = 3.0
 
 
 @dataclass
@@ -90,6 +94,10 @@ class RobotState:
         controller: the executor's controller (a registry name).
         trigger_xy: where the robot was at each trigger since the last poll (a triggered controller),
             when the backend sees them; None: the window marks each ``transmissions`` increment.
+        estimator: the executor's ``estimator`` parameter (``""``: none).
+        estimate_sigma: the estimator's 1-σ of the centroid's (x [m], y [m], θ [rad]) at the
+            last pose used (status ``estimate_sigma_*``), or None (no estimator or no covariance).
+        estimate_cov_xy: the estimator's x-y covariance [m²] (status ``estimate_cov_xy_m2``).
     """
 
     base_xy: Optional[Tuple[float, float]] = None
@@ -105,6 +113,9 @@ class RobotState:
     message: str = ""
     controller: str = "robust"
     trigger_xy: Optional[List[Tuple[float, float]]] = None
+    estimator: str = ""
+    estimate_sigma: Optional[Tuple[float, float, float]] = None
+    estimate_cov_xy: float = 0.0
 
 
 class Backend(Protocol):
@@ -636,7 +647,8 @@ class PlannerApp:
                 None if st.e_norm is None else round(st.e_norm, 4),
                 None if st.bound is None else round(st.bound, 4), st.transmissions, st.message, st.controller,
                 len(self.drawn), len(self.trail), len(self.triggers), len(self.segments), self.seg_index,
-                len(self.last_paths),
+                len(self.last_paths), st.estimator,
+                None if st.estimate_sigma is None else tuple(round(x, 5) for x in st.estimate_sigma),
                 self.speed, self.speed_note, self.message, id(self.traj), id(self.preview), id(self.summary))
 
     def draw(self) -> None:
@@ -679,6 +691,11 @@ class PlannerApp:
                 if r < 4 * max(scr.get_width(), scr.get_height()):
                     pygame.draw.circle(scr, BOUND, self._px(st.ref_xy), r, 2)
             pygame.draw.circle(scr, REF, self._px(st.ref_xy), 5)
+        ell = self.estimate_ellipse() if self.phase == "running" else None
+        if ell is not None and len(ell) > 2:
+            pts = self._pxs(ell)
+            if max(math.dist(pts[0], q) for q in pts) >= 3:  # drawn to scale, when it shows
+                pygame.draw.polygon(scr, ESTIMATE, pts, 2)
         # heading: from the centroid through the base point; the base point as a dot
         if st.base_xy is not None and st.theta is not None:
             lm = self.cfg.limits.l
@@ -690,7 +707,7 @@ class PlannerApp:
 
     def _legend(self, surf: Any, x_right: int, y_bottom: int) -> None:
         items = [(PATH, "path"), (REF, "reference z_r(t)"), (TRAIL, "base point z_b trail"),
-                 (BOUND, "error bound"), (TRIGGER, "trigger")]
+                 (BOUND, "error bound"), (TRIGGER, "trigger"), (ESTIMATE, "estimate 3-sigma")]
         f = self.small
         x = x_right - 150
         y = y_bottom - 8 - len(items) * f.get_linesize()
@@ -742,6 +759,9 @@ class PlannerApp:
             if st.bound is not None and math.isfinite(st.bound):
                 lines.append((f"bound {st.bound * 100:.2f} cm", BOUND))
             lines.append((f"transmissions {st.transmissions - self._tx0}", TEXT))
+            est = self.estimator_line()
+            if est:
+                lines.append((est, ESTIMATE))
         if self.summary is not None and self.phase != "running":
             lines.append(("last run:", TEXT))
             lines += [(s, TEXT) for s in self.summary.lines()]
@@ -758,6 +778,39 @@ class PlannerApp:
         ]
         self._text(help_lines, px0, max(y + 6, self.screen.get_height() - 3 * self.small.get_linesize() - 10),
                    font=self.small)
+
+    def estimator_line(self) -> str:
+        """The panel's estimator line: its 3-σ position and heading (``""``: no estimator)."""
+        st = self.state
+        if not st.estimator:
+            return ""
+        name = st.estimator.partition(":")[0]
+        if st.estimate_sigma is None:
+            return f"estimator {name}: no covariance"
+        sx, sy, sth = (N_SIGMA * s for s in st.estimate_sigma)
+        return (f"estimator {name} {N_SIGMA:g}-sigma: x {sx * 1000:.1f} mm, y {sy * 1000:.1f} mm, "
+                f"heading {math.degrees(sth):.2f} deg")
+
+    def estimate_ellipse(self, n: int = 48) -> Optional[np.ndarray]:
+        """The estimator's :data:`N_SIGMA` position ellipse about the robot's centroid, ``(n, 2)`` [m].
+
+        From the status' 1-σ and x-y covariance (``estimators.base.covariance_ellipse``); None
+        without a covariance or a pose.
+        """
+        st = self.state
+        if st.estimate_sigma is None or st.base_xy is None or st.theta is None:
+            return None
+        from trajectory_tracking.estimators.base import covariance_ellipse
+
+        sx, sy, _ = st.estimate_sigma
+        cxy = st.estimate_cov_xy
+        a, b, ang = covariance_ellipse([[sx * sx, cxy], [cxy, sy * sy]], N_SIGMA)
+        lm = self.cfg.limits.l
+        cx, cy = st.base_xy[0] - lm * math.cos(st.theta), st.base_xy[1] - lm * math.sin(st.theta)
+        u = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False)
+        ex, ey = a * np.cos(u), b * np.sin(u)
+        c, s = math.cos(ang), math.sin(ang)
+        return np.column_stack([cx + c * ex - s * ey, cy + s * ex + c * ey])
 
     # ------------------------------------------------------------------ loop
     def step(self) -> None:

@@ -13,10 +13,14 @@ when reading a bag):
 * :func:`fill` writes a status dictionary into a message object: a missing (``None``) or
   non-finite number becomes NaN ("not available") in a ``float64`` field, 0 in a ``uint32``
   count (a count is never missing; a negative or oversized one is clamped to ``[0, 2**32 − 1]``),
-  ``""`` in a string.
+  ``""`` in a string. The estimator's covariance figures (``sigma_x_m``, ``sigma_y_m``,
+  ``sigma_theta_rad``, ``cov_xy_m2``) are never NaN: all of them numbers, ``has_covariance``
+  is true; else they are 0 and it is false.
 * :func:`to_status` reads a message object back into a dictionary with the status' keys
-  (NaN becomes ``None``), so the readers (``report``, the planner, the bag replay) treat a
-  typed status and an old bag's JSON status alike.
+  (NaN, and a covariance figure without ``has_covariance``, becomes ``None``), so the readers
+  (``report``, the planner, the bag replay) treat a typed status and an old bag's JSON status
+  alike. A field an older message lacks leaves its key out (the JSON status recorded with it,
+  :func:`trajectory_tracking.bagio.status_dicts`, fills it).
 """
 
 from __future__ import annotations
@@ -44,11 +48,14 @@ class StatusField:
         name: the message field.
         kind: its ROS type: ``string``, ``float64``, ``uint32`` or ``bool``.
         key: the status dictionary's key it comes from (and goes back to).
+        present: a ``float64`` that is never NaN: the ``bool`` field saying it is available
+            (``""``: NaN when not available). Not available, it is 0 and that field false.
     """
 
     name: str
     kind: str
     key: str
+    present: str = ""
 
 
 def _f(name: str, key: Optional[str] = None) -> StatusField:
@@ -61,6 +68,15 @@ def _u(name: str, key: Optional[str] = None) -> StatusField:
 
 def _s(name: str) -> StatusField:
     return StatusField(name, "string", name)
+
+
+def _cov(name: str, key: str) -> StatusField:
+    """An estimator's covariance figure: 0 unless ``has_covariance`` (never NaN on the wire)."""
+    return StatusField(name, "float64", key, present="has_covariance")
+
+
+HAS_COVARIANCE_KEY = "estimate_has_covariance"
+"""The status key of ``has_covariance``: all of the estimator's covariance figures are numbers."""
 
 
 FIELDS: Tuple[StatusField, ...] = (
@@ -79,6 +95,12 @@ FIELDS: Tuple[StatusField, ...] = (
     _f("period_jitter_max_ms", "period_jitter_ms_max"),
     _f("latency_p50_ms", "latency_ms_p50"), _f("latency_p99_ms", "latency_ms_p99"),
     _f("loop_behind_ms"), _u("loop_resyncs"), _u("loop_dropped_ticks"), _u("pull_ins"),
+    _s("estimator"), StatusField("estimator_running", "bool", "estimator_running"),
+    StatusField("has_covariance", "bool", HAS_COVARIANCE_KEY),
+    _cov("sigma_x_m", "estimate_sigma_x_m"), _cov("sigma_y_m", "estimate_sigma_y_m"),
+    _cov("sigma_theta_rad", "estimate_sigma_theta_rad"), _cov("cov_xy_m2", "estimate_cov_xy_m2"),
+    _u("estimator_fused"), _u("estimator_rejected_gate"), _u("estimator_too_old"), _u("estimator_dropped"),
+    _u("estimator_not_news"),
 )
 """Every field of ``TrackingStatus.msg`` but ``header``, in the file's order."""
 
@@ -120,6 +142,11 @@ def message_values(status: Mapping[str, Any]) -> Dict[str, Any]:
         src["e_upper"] = src.get("bound")
     if not src.get("reason") and src.get("error"):
         src["reason"] = src["error"]
+    cov_keys = [f.key for f in FIELDS if f.present]
+    has_cov = all(not math.isnan(_number(src.get(k))) for k in cov_keys)
+    src[HAS_COVARIANCE_KEY] = has_cov
+    if not has_cov:
+        src.update({k: 0.0 for k in cov_keys})
     out: Dict[str, Any] = {}
     for f in FIELDS:
         v = src.get(f.key)
@@ -165,10 +192,12 @@ def to_status(msg: Any) -> Dict[str, Any]:
     """
     out: Dict[str, Any] = {}
     for f in FIELDS:
-        v = getattr(msg, f.name, None)
+        if not hasattr(msg, f.name):  # an older message: the key is left to the JSON status
+            continue
+        v = getattr(msg, f.name)
         if f.kind == "float64":
             x = _number(v)
-            out[f.key] = None if math.isnan(x) else x
+            out[f.key] = None if math.isnan(x) or (f.present and not getattr(msg, f.present, False)) else x
         elif f.kind == "uint32":
             out[f.key] = _count(v)
         elif f.kind == "bool":

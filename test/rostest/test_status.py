@@ -8,6 +8,11 @@
    ``e_upper`` NaN (closed loop), ``transmissions`` and ``commands`` non-decreasing.
 3. The typed fields equal the ``executor/status_json`` dictionary of the same publication (same
    ``ros_time``; at least ~min_matched of them), through ``status_fields.to_status``.
+4. The estimator's fields: with ~estimator (the executor's, e.g. ``ekf``) each running status
+   names it and has a covariance with positive finite 1-σ, its ``estimator_fused`` grows, and
+   at the end of the window (the start's prior ``sigma0_*`` shrunk by the fused poses) the 1-σ
+   are at most ~sigma_max_m (x, y) and ~sigma_theta_max_rad; without one they are ``""``, false
+   and 0 (never NaN).
 Prints MEASURED lines.
 """
 import json
@@ -31,7 +36,8 @@ class Status(unittest.TestCase):
     def setUp(self):
         self.p = {k: float(rospy.get_param("~" + k, d)) for k, d in [
             ("wait_s", 20.0), ("window_s", 5.0), ("rate_hz", 10.0), ("rate_tolerance", 0.2),
-            ("min_matched", 20)]}
+            ("min_matched", 20), ("sigma_max_m", 0.01), ("sigma_theta_max_rad", 0.1)]}
+        self.estimator = str(rospy.get_param("~estimator", ""))
         self.rec = GraphRecorder(status=False)
         self.typed = self.rec.record("/executor/status", TrackingStatus, queue_size=100, tcp_nodelay=False)
         self.js = self.rec.record("/executor/status_json", String, queue_size=100, tcp_nodelay=False)
@@ -60,6 +66,7 @@ class Status(unittest.TestCase):
             self.assertGreaterEqual(b.transmissions, a.transmissions)
             self.assertGreater(b.commands, a.commands)
         print(f"MEASURED e_norm last {running[-1].e_norm:.4f} m, bound {running[-1].bound:.4f} m", flush=True)
+        self.check_estimator(running)
         # the typed fields are the JSON dictionary's values
         js = {}
         for _, m in self.js.snapshot():
@@ -74,7 +81,7 @@ class Status(unittest.TestCase):
             typed = to_status(m)
             for f in FIELDS:
                 want = d.get(f.key)
-                if f.name == "e_upper" or (f.kind == "uint32" and want is None):
+                if f.name == "e_upper" or (f.kind in ("uint32", "bool") and want is None):
                     continue
                 if f.kind == "float64" and want is not None:
                     self.assertAlmostEqual(typed[f.key], float(want), places=9, msg=f.name)
@@ -86,6 +93,31 @@ class Status(unittest.TestCase):
                     self.assertEqual(typed[f.key], want, f.name)
         print(f"MEASURED {matched} typed statuses matched with their JSON", flush=True)
         self.assertGreaterEqual(matched, p["min_matched"])
+
+    def check_estimator(self, running):
+        p = self.p
+        for m in running:
+            self.assertEqual(m.estimator, self.estimator)
+            sig = (m.sigma_x_m, m.sigma_y_m, m.sigma_theta_rad, m.cov_xy_m2)
+            self.assertTrue(all(math.isfinite(x) for x in sig), m)
+            if not self.estimator:
+                self.assertFalse(m.estimator_running or m.has_covariance)
+                self.assertEqual(sig, (0.0, 0.0, 0.0, 0.0))
+                continue
+            self.assertTrue(m.estimator_running and m.has_covariance, m)
+            self.assertTrue(min(sig[:3]) > 0.0, m)
+            self.assertLessEqual(abs(m.cov_xy_m2), m.sigma_x_m * m.sigma_y_m * (1 + 1e-9))
+        for a, b in zip(running, running[1:]):
+            self.assertGreaterEqual(b.estimator_fused, a.estimator_fused)
+        last = running[-1]
+        print(f"MEASURED estimator {last.estimator!r}: 1-sigma x {last.sigma_x_m * 1000:.3f} mm, "
+              f"y {last.sigma_y_m * 1000:.3f} mm, theta {last.sigma_theta_rad * 1000:.2f} mrad, "
+              f"fused {last.estimator_fused}, rejected_gate {last.estimator_rejected_gate}, "
+              f"dropped {last.estimator_dropped}", flush=True)
+        if self.estimator:
+            self.assertGreater(last.estimator_fused, running[0].estimator_fused)
+            self.assertLessEqual(max(last.sigma_x_m, last.sigma_y_m), p["sigma_max_m"], last)
+            self.assertLessEqual(last.sigma_theta_rad, p["sigma_theta_max_rad"], last)
 
 
 if __name__ == "__main__":

@@ -655,7 +655,7 @@ def test_status_carries_the_parameters_a_report_needs() -> None:
     """STATUS_PARAMS with the gains: the report checks (2.15), (3.8), (4.14), (4.25) from a bag."""
     traj = circle(duration=2.0)
     given = {"epsilon_m": 0.04, "v_max_mps": 0.2, "w_max_radps": 2.5, "l_m": 0.05, "p": 0.3,
-             "noise_v_max_mps": 0.02, "noise_w_max_radps": 0.15, "delay_s": 0.1}
+             "noise_v_max_mps": 0.02, "noise_w_max_radps": 0.15, "delay_s": 0.1, "delay_bound_s": 0.08}
     ex = make("intermittent", traj=traj, k=1.5, m=0.05, **given)
     st = ex.status(0.0)
     assert {key: st[key] for key in given} == given

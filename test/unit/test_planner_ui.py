@@ -15,7 +15,7 @@ pygame = pytest.importorskip("pygame")
 
 from trajectory_tracking.model import BURGER  # noqa: E402
 from trajectory_tracking.planner import Gains  # noqa: E402
-from trajectory_tracking.planner_ui import PlannerApp, PlannerConfig, RobotState  # noqa: E402
+from trajectory_tracking.planner_ui import ESTIMATE, PlannerApp, PlannerConfig, RobotState  # noqa: E402
 from trajectory_tracking.trajectory import Trajectory, load_csv, save_csv  # noqa: E402
 
 
@@ -310,3 +310,47 @@ def test_offline_cli_opens_and_quits():
 
     assert main(["--offline", "--max-frames", "3", "--arena-width", "2", "--controller", "intermittent"]) == 0
     assert main(["--offline", "--max-frames", "2", "--load", "city_street_tb3", "--arena-width", "2"]) == 0
+
+
+ELLIPSE_SIGMA = (0.02, 0.01, 0.05)  # 1-σ x [m], y [m], θ [rad]: large enough to be seen in pixels
+ELLIPSE_COV_XY = 0.5 * 0.02 * 0.01  # correlation 0.5: a tilted ellipse
+
+
+def test_the_estimators_3_sigma_shows_in_the_panel_and_around_the_robot(tmp_path):
+    """While running: the panel's 3-σ line and the ellipse (Mahalanobis distance 3) about the centroid."""
+    be = FakeBackend(run_polls=40)
+    shot = tmp_path / "est.png"
+    app = make_app(be, screenshot_path=str(shot))
+    assert app.estimator_line() == "" and app.estimate_ellipse() is None  # no estimator
+    be.state.estimator = "ekf:use_yaw=1"
+    be.state.estimate_sigma = ELLIPSE_SIGMA
+    be.state.estimate_cov_xy = ELLIPSE_COV_XY
+    post_drag(app, l_path())
+    key(app, pygame.K_SPACE)
+    key(app, pygame.K_SPACE)
+    app.step()
+    assert app.phase == "running"
+    line = app.estimator_line()
+    assert line.startswith("estimator ekf 3-sigma") and "x 60.0 mm" in line and "y 30.0 mm" in line
+    assert f"heading {math.degrees(0.15):.2f} deg" in line
+    ell = app.estimate_ellipse()
+    st = app.state
+    lm = app.cfg.limits.l
+    c = np.array([st.base_xy[0] - lm * math.cos(st.theta), st.base_xy[1] - lm * math.sin(st.theta)])
+    cov = np.array([[0.02**2, ELLIPSE_COV_XY], [ELLIPSE_COV_XY, 0.01**2]])
+    d = ell - c
+    maha = np.sqrt(np.einsum("ni,ij,nj->n", d, np.linalg.inv(cov), d))
+    assert np.allclose(maha, 3.0)
+    # drawn: the ellipse's colour on the screen at its points (within a pixel)
+    key(app, pygame.K_p)  # a frame: the robot moved
+    img = pygame.image.load(str(shot))
+    ell = app.estimate_ellipse()
+    hits = 0
+    for q in app._pxs(ell):
+        near = [img.get_at((q[0] + i, q[1] + j))[:3] for i in (-1, 0, 1) for j in (-1, 0, 1)]
+        hits += any(tuple(p) == ESTIMATE for p in near)
+    assert hits >= 0.8 * len(ell)
+    # an estimator without a covariance says so
+    be.state.estimate_sigma = None
+    app.step()
+    assert app.estimator_line() == "estimator ekf: no covariance" and app.estimate_ellipse() is None

@@ -46,7 +46,12 @@ STATUS: Dict[str, Any] = {
     "period_jitter_ms_p50": 0.02, "period_jitter_ms_p99": 0.3, "period_jitter_ms_max": 1.1,
     "latency_ms_p50": 0.4, "latency_ms_p99": 1.2, "loop_behind_ms": 0.0, "loop_resyncs": 0,
     "loop_dropped_ticks": 0, "pull_ins": 3,
+    "estimator": "ekf:use_yaw=1", "estimator_running": True, "estimate_has_covariance": True,
+    "estimate_sigma_x_m": 4e-4, "estimate_sigma_y_m": 3e-4, "estimate_sigma_theta_rad": 0.006,
+    "estimate_cov_xy_m2": -2e-8, "estimator_fused": 350, "estimator_rejected_gate": 2, "estimator_too_old": 1,
+    "estimator_dropped": 12, "estimator_not_news": 0,
 }
+COV_KEYS = [f.key for f in FIELDS if f.present]  # the estimator's covariance figures
 
 
 def test_fields_are_the_msg_file() -> None:
@@ -72,13 +77,39 @@ def test_every_field_is_written_and_read_back() -> None:
 def test_not_available_is_nan_and_counts_are_zero(value: Any) -> None:
     vals = message_values({f.key: value for f in FIELDS if f.kind in ("float64", "uint32")})
     for f in FIELDS:
-        if f.kind == "float64":
+        if f.present:  # never NaN: 0, and has_covariance false
+            assert vals[f.name] == 0.0 and vals[f.present] is False, f.name
+        elif f.kind == "float64":
             assert math.isnan(vals[f.name]), f.name
         elif f.kind == "uint32":
             assert vals[f.name] == 0, f.name
         elif f.kind == "string":
             assert vals[f.name] == ""
     assert math.isnan(message_values({"controller": "robust", "bound": 0.1})["e_upper"])
+
+
+def test_the_estimator_fields_are_never_nan() -> None:
+    """Without an estimator, or one without a covariance: "", false, 0; one figure missing: none."""
+    for st in ({"state": "running"}, {"estimator": "orientation", "estimator_running": True,
+                                      "estimate_sigma_x_m": None, "estimator_not_news": 4},
+               {**STATUS, "estimate_cov_xy_m2": math.nan}):
+        vals = message_values(st)
+        assert all(math.isfinite(vals[f.name]) for f in FIELDS if f.kind == "float64" and f.present)
+        assert vals["has_covariance"] is False and vals["sigma_x_m"] == 0.0
+        back = to_status(fill(SimpleNamespace(), st))
+        assert all(back[k] is None for k in COV_KEYS)
+    vals = message_values({"estimator": "orientation", "estimator_running": True, "estimator_not_news": 4})
+    assert (vals["estimator"], vals["estimator_running"], vals["estimator_not_news"]) == \
+        ("orientation", True, 4)
+    assert message_values({"state": "running"})["estimator"] == ""
+    vals = message_values(STATUS)
+    assert vals["has_covariance"] and vals["sigma_theta_rad"] == 0.006 and vals["cov_xy_m2"] == -2e-8
+
+
+def test_a_field_an_older_message_lacks_is_left_to_the_json() -> None:
+    """to_status leaves out what the message has not: status_dicts keeps the JSON's value."""
+    back = to_status(SimpleNamespace(state="running", e_norm=0.01))
+    assert back == {"state": "running", "e_norm": 0.01}
 
 
 @pytest.mark.parametrize("value,want", [(-3, 0), (2**40, 2**32 - 1), (5.0, 5)])
@@ -237,9 +268,12 @@ def test_rostopic_echo_p_gives_one_numeric_column_per_field(tmp_path: Path) -> N
 def test_rostopic_echo_p_of_a_recorded_bag() -> None:
     """The same for a bag recorded by record.launch from sim.launch (test/bags/typed_status.bag).
 
-    It was recorded before the ``controller`` field (its message has ``mode`` there).
+    It was recorded before the ``controller`` field (its message has ``mode`` there) and the
+    estimator's fields (from ``estimator`` on).
     """
-    rows = _echo_p(TYPED_BAG, [("mode" if f.name == "controller" else f.name) for f in FIELDS])
+    old = [f.name for f in FIELDS]
+    old = old[:old.index("estimator")]
+    rows = _echo_p(TYPED_BAG, [("mode" if n == "controller" else n) for n in old])
     running = [r for r in rows if r["field.state"] == "running"]
     assert len(running) > MIN_STATUSES
     for r in running:

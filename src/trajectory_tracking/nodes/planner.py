@@ -9,7 +9,7 @@ Topics:
     subscribes ``~pose_topic`` (/vrpn_client_node/zb/pose, geometry_msgs/PoseStamped, world):
         the robot's base point and heading, straight from the motion capture (so the display
         works on hardware too); ``executor/status`` (trajectory_tracking/TrackingStatus: state,
-        t, e_norm, bound, transmissions, ...; an old bag's JSON String too);
+        t, e_norm, bound, transmissions, the estimator's 1-σ, ...; an old bag's JSON String too);
         ``executor/reference`` (geometry_msgs/PointStamped);
         ``link/transmissions`` (std_msgs/UInt32): each increment, for a triggered controller, is a
         trigger, drawn as a dot where the robot was.
@@ -251,6 +251,8 @@ class RosBackend:
                 e_norm=_f(st.get("e_norm")), bound=_f(st.get("bound")), transmissions=int(tx),
                 run_id=self._run_id, summary=dict(self._summary) if self._summary else None,
                 message=self._message, controller=str(st.get("controller") or self.controller),
+                estimator=str(st.get("estimator") or ""), estimate_sigma=_sigma(st),
+                estimate_cov_xy=_f(st.get("estimate_cov_xy_m2")) or 0.0,
             )
         rs.trigger_xy = trig
         return rs
@@ -314,6 +316,13 @@ def _f(x: Any) -> Optional[float]:
     if isinstance(x, bool) or not isinstance(x, (int, float)):
         return None
     return float(x) if math.isfinite(float(x)) else None
+
+
+def _sigma(st: Dict[str, Any]) -> Optional[Tuple[float, float, float]]:
+    """The estimator's 1-σ (x, y, θ) of a status dictionary, None unless all three are numbers."""
+    keys = ("estimate_sigma_x_m", "estimate_sigma_y_m", "estimate_sigma_theta_rad")
+    x, y, th = (_f(st.get(k)) for k in keys)
+    return None if x is None or y is None or th is None else (x, y, th)
 
 
 def _read_config() -> Tuple[Any, str, float, int, str]:
