@@ -230,6 +230,34 @@ def test_genpy_class_round_trips() -> None:
     assert TrackingStatus._md5sum == md5  # rosbags' registration is the same message
 
 
+@pytest.mark.ros
+def test_the_planner_gets_the_estimators_sigma_from_the_typed_status() -> None:
+    """executor status -> TrackingStatus on the wire -> the planner node's decode: the 1-σ, or none."""
+    pytest.importorskip("rospy")
+    try:
+        from trajectory_tracking.msg import TrackingStatus
+
+        from trajectory_tracking.nodes.planner import _sigma
+        from trajectory_tracking.nodes.status_pub import decode_status
+    except ImportError as exc:
+        pytest.skip(f"no generated trajectory_tracking.msg ({exc}): run inside ./rosenv after make workspace")
+    from io import BytesIO
+
+    def wire(st: Dict[str, Any]) -> Dict[str, Any]:
+        buf = BytesIO()
+        fill(TrackingStatus(), st).serialize(buf)
+        raw = SimpleNamespace(_connection_header={"type": TrackingStatus._type}, _buff=buf.getvalue())
+        out = decode_status(raw)
+        assert out is not None
+        return out
+
+    got = wire(STATUS)
+    assert _sigma(got) == (4e-4, 3e-4, 0.006) and got["estimate_cov_xy_m2"] == -2e-8
+    assert got["estimator"] == "ekf:use_yaw=1" and got["estimator_fused"] == 350
+    got = wire({"state": "running", "estimator": "orientation", "estimator_running": True})
+    assert _sigma(got) is None and got["estimator"] == "orientation"
+
+
 def _echo_p(path: Path, names: Optional[List[str]] = None) -> List[Dict[str, str]]:
     """``rostopic echo -p -b PATH /executor/status`` as rows (column -> cell); checks the header.
 
