@@ -76,6 +76,10 @@ estimate_min_step_m: 0.004   # [m] > 0; smallest base-point displacement between
 # --- pose estimator
 estimator: ""                # "": the heading source alone; or a registered estimator NAME or NAME:PARAM=VALUE:... (orientation, two_points, estimate, ekf; e.g. ekf:use_yaw=1) fed the accepted poses and the commands, whose pose predicted to now the controller gets (ekf: positions only unless use_yaw=1, late poses fused at their stamps, Mahalanobis gate; docs/README_estimators.md)
 
+# --- the probabilistic tube of a sweep (docs/README_montecarlo.md): shown in the status, not a guarantee
+tube_table: ""               # "": none; or a sweep's sweep_tubes.json: at each start the tube U_p(t) of the running conditions (controller, l_m, the gains in force, noise_*_max bounds, delay_s = delay x dt; exact match, the largest of several; a point with relative noise never matches) is looked up, and the status carries its value at the reference time (tube_m, has_tube); none matching: one warning, no tube
+tube_probability: 0.99       # [-] in (0, 1); p of the tube shown (a sweep's table has 0.99 and 0.999)
+
 # --- topics and frames
 trajectory_topic: trajectory # non-empty; nav_msgs/Path (poses' header.stamp = sample times), used when trajectory is "" or not running
 zb_topic: link/zb/pose       # non-empty; delivered base-point poses (geometry_msgs/PoseStamped)

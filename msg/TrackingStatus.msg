@@ -71,3 +71,8 @@ uint32 estimator_rejected_gate
 uint32 estimator_too_old
 uint32 estimator_dropped
 uint32 estimator_not_news
+
+# -- the probabilistic tube of a sweep (parameter tube_table): U_p(t) at the reference time, for
+# the running conditions. Never NaN: tube_m is 0 unless has_tube.
+bool has_tube
+float64 tube_m                  # [m]

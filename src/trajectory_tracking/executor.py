@@ -488,6 +488,7 @@ class Executor(PoseIntake, LiveControl, RunRecord):
         self._e0 = float(math.hypot(traj.xy[0][0] - zb[0], traj.xy[0][1] - zb[1]))
         self._bound_t0 = now
         self._bound_obj = self._make_bound(self._e0) if has_tube(self.ctl) else None
+        self._prob_tube = self._lookup_tube()  # tube_status: the sweep's tube of these conditions
         self.log.append(f"start: controller {p.controller_name}, heading {p.heading_source},"
                         f" ‖e(0)‖ = {self._e0:.4f} m, "
                         f"{traj.duration:.2f} s, {len(self._seg_ends)} segment(s)")

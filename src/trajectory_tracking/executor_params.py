@@ -153,6 +153,10 @@ class ExecutorParams:
             samples that gives a direction reading [m], ``> 0``.
         history_s: length of the command history kept for age compensation [s], ``> pose_timeout_s``
             plus one period (a pose of any usable age must find the command in force at its stamp).
+        tube_table: ``""`` (no tube) or a sweep's ``sweep_tubes.json``: at each start the tube of
+            the running conditions is looked up there (:mod:`trajectory_tracking.tube_status`)
+            and the status carries its value at the reference time (``tube_m``).
+        tube_probability: ``p`` of the tube shown, one of the table's (``0.99``, ``0.999``), in ``(0, 1)``.
     """
 
     controller: str = "robust"
@@ -198,6 +202,8 @@ class ExecutorParams:
     estimate_min_step_m: float = 0.004
     estimator: str = ""
     history_s: float = 3.0
+    tube_table: str = ""
+    tube_probability: float = 0.99
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> ExecutorParams:
@@ -301,6 +307,8 @@ class ExecutorParams:
                 f"must be > 0, got {self.estimate_min_step_m!r}")
         require(_finite(self.history_s) and self.history_s > 0, "history_s",
                 f"must be > 0, got {self.history_s!r}")
+        require(_finite(self.tube_probability) and 0 < self.tube_probability < 1, "tube_probability",
+                f"must be in (0, 1), got {self.tube_probability!r}")
         # age compensation needs the command in force at the stamp of the oldest usable pose
         require(self.history_s > self.pose_timeout_s + 1.0 / self.rate_hz, "history_s",
                 f"must be > pose_timeout_s + one period ({self.pose_timeout_s:g} + {1.0 / self.rate_hz:.4g}"

@@ -16,6 +16,7 @@ from typing import Any, Deque, Dict, List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
+from trajectory_tracking import tube_status
 from trajectory_tracking.executor_params import MAX_RECORDS
 from trajectory_tracking.executor_state import ExecutorState
 
@@ -144,6 +145,18 @@ class Counters:
 class RunRecord(ExecutorState):
     """The run record of :class:`~trajectory_tracking.executor.Executor` (a mixin of its state)."""
 
+    _prob_tube: Optional[tube_status.Tube] = None  # the sweep's tube of this run (tube_table), or None
+
+    def _lookup_tube(self) -> Optional[tube_status.Tube]:
+        """The tube of the running conditions in ``tube_table`` (None without one), the choice logged."""
+        p = self.params
+        if not p.tube_table:
+            return None
+        tube, msg = tube_status.for_run(p.tube_table, p.tube_probability,
+                                        tube_status.running_conditions(p, self.k, self.m))
+        self.log.append(msg if tube is not None else f"WARNING: {msg}")
+        return tube
+
     def _record(self, now: float, cmd: Command) -> None:
         if len(self.records) >= MAX_RECORDS or cmd.reference is None:
             return
@@ -216,6 +229,8 @@ class RunRecord(ExecutorState):
         }
         st.update(self.liveness.status())
         st.update(self.estimator_status())  # empty without an estimator
+        t_ref = None if self.trajectory is None or self._tau is None else self._tau - self.trajectory.t_start
+        st.update(tube_status.status(self._prob_tube, t_ref, self.state in ("running", "paused")))
         st = jsonable(st)
         st.update(self.pose_ages.status())  # poses_too_old, last_pose_age_s, clock_offset_s
         st.update(self._status_params)  # constant part (STATUS_PARAMS), built once in __init__

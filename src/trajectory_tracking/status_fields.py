@@ -15,7 +15,7 @@ when reading a bag):
   count (a count is never missing; a negative or oversized one is clamped to ``[0, 2**32 − 1]``),
   ``""`` in a string. The estimator's covariance figures (``sigma_x_m``, ``sigma_y_m``,
   ``sigma_theta_rad``, ``cov_xy_m2``) are never NaN: all of them numbers, ``has_covariance``
-  is true; else they are 0 and it is false.
+  is true; else they are 0 and it is false. Likewise the sweep's tube ``tube_m`` and ``has_tube``.
 * :func:`to_status` reads a message object back into a dictionary with the status' keys
   (NaN, and a covariance figure without ``has_covariance``, becomes ``None``), so the readers
   (``report``, the planner, the bag replay) treat a typed status and an old bag's JSON status
@@ -101,6 +101,8 @@ FIELDS: Tuple[StatusField, ...] = (
     _cov("sigma_theta_rad", "estimate_sigma_theta_rad"), _cov("cov_xy_m2", "estimate_cov_xy_m2"),
     _u("estimator_fused"), _u("estimator_rejected_gate"), _u("estimator_too_old"), _u("estimator_dropped"),
     _u("estimator_not_news"),
+    StatusField("has_tube", "bool", "has_tube"),
+    StatusField("tube_m", "float64", "tube_m", present="has_tube"),
 )
 """Every field of ``TrackingStatus.msg`` but ``header``, in the file's order."""
 
@@ -142,11 +144,12 @@ def message_values(status: Mapping[str, Any]) -> Dict[str, Any]:
         src["e_upper"] = src.get("bound")
     if not src.get("reason") and src.get("error"):
         src["reason"] = src["error"]
-    cov_keys = [f.key for f in FIELDS if f.present]
-    has_cov = all(not math.isnan(_number(src.get(k))) for k in cov_keys)
-    src[HAS_COVARIANCE_KEY] = has_cov
-    if not has_cov:
-        src.update({k: 0.0 for k in cov_keys})
+    for flag in sorted({f.present for f in FIELDS if f.present}):  # has_covariance, has_tube
+        keys = [f.key for f in FIELDS if f.present == flag]
+        ok = all(not math.isnan(_number(src.get(k))) for k in keys)
+        src[next(f.key for f in FIELDS if f.name == flag)] = ok
+        if not ok:
+            src.update({k: 0.0 for k in keys})
     out: Dict[str, Any] = {}
     for f in FIELDS:
         v = src.get(f.key)

@@ -49,9 +49,9 @@ STATUS: Dict[str, Any] = {
     "estimator": "ekf:use_yaw=1", "estimator_running": True, "estimate_has_covariance": True,
     "estimate_sigma_x_m": 4e-4, "estimate_sigma_y_m": 3e-4, "estimate_sigma_theta_rad": 0.006,
     "estimate_cov_xy_m2": -2e-8, "estimator_fused": 350, "estimator_rejected_gate": 2, "estimator_too_old": 1,
-    "estimator_dropped": 12, "estimator_not_news": 0,
+    "estimator_dropped": 12, "estimator_not_news": 0, "has_tube": True, "tube_m": 0.031,
 }
-COV_KEYS = [f.key for f in FIELDS if f.present]  # the estimator's covariance figures
+COV_KEYS = [f.key for f in FIELDS if f.present == "has_covariance"]  # the estimator's covariance figures
 
 
 def test_fields_are_the_msg_file() -> None:
