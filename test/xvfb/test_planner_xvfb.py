@@ -8,7 +8,7 @@ window surface: no X screenshot tool is needed; each must be the window's size) 
 Escape, which must end the launch (the planner is required) with the robot stopped.
 
 Run: ``./rosenv .venv/bin/python -m pytest -q test/xvfb/test_planner_xvfb.py``. Screenshots go to
-``$PLANNER_SCREENSHOT_DIR`` when set (else the test's tmp dir); ``PLANNER_XVFB_MODE=intermittent``
+``$PLANNER_SCREENSHOT_DIR`` when set (else the test's tmp dir); ``PLANNER_XVFB_CONTROLLER=intermittent``
 runs the event-triggered executor instead (final error under ε = 5 cm, fewer transmissions).
 Skips (with the reason) without Xvfb, xdotool, roslaunch, rospy or the built workspace (`make setup`
 installs them all; tools/check_installs.py checks that it does).
@@ -109,7 +109,7 @@ def test_drawn_path_is_followed(xdisplay, tmp_path):
     from trajectory_tracking.planner import ArenaTransform
 
     out_dir = Path(os.environ.get("PLANNER_SCREENSHOT_DIR", str(tmp_path)))
-    mode = os.environ.get("PLANNER_XVFB_MODE", "closed_loop")
+    controller = os.environ.get("PLANNER_XVFB_CONTROLLER", "robust")
     out_dir.mkdir(parents=True, exist_ok=True)
     app_png = tmp_path / "planner_app.png"  # where the planner's p key writes
     port = _free_port()
@@ -118,7 +118,7 @@ def test_drawn_path_is_followed(xdisplay, tmp_path):
     log = open(tmp_path / "launch.log", "w")
     launch = subprocess.Popen(
         [str(ROOT / "rosenv"), "roslaunch", "-p", str(port), "trajectory_tracking", "hand_drawn.launch",
-         f"mode:={mode}", f"output_dir:={tmp_path / 'run'}",
+         f"controller:={controller}", f"output_dir:={tmp_path / 'run'}",
          f"planner_args:=--screenshot {app_png}"],
         env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
 
@@ -208,7 +208,7 @@ def test_drawn_path_is_followed(xdisplay, tmp_path):
         assert m, text[-3000:]
         rms_cm, max_cm, final_cm, tx = float(m[1]), float(m[2]), float(m[3]), int(m[4])
         print(f"planner summary: RMS {rms_cm} cm, max {max_cm} cm, final {final_cm} cm, transmissions {tx}")
-        if mode == "intermittent":  # the guarantee is ‖e‖ <= ε (executor.yaml: 5 cm) after t_N
+        if controller == "intermittent":  # the guarantee is ‖e‖ <= ε (executor.yaml: 5 cm) after t_N
             assert final_cm < 5.0 and 1 <= tx < 60
         else:
             assert final_cm < 2.0
@@ -216,7 +216,7 @@ def test_drawn_path_is_followed(xdisplay, tmp_path):
         ex = re.search(r"error \(measured\): RMS ([\d.]+) cm\s+max ([\d.]+) cm\s+final ([\d.]+) cm", text)
         if ex:
             print(f"executor summary: RMS {ex[1]} cm, max {ex[2]} cm, final {ex[3]} cm")
-            assert float(ex[3]) < (5.0 if mode == "intermittent" else 2.0)
+            assert float(ex[3]) < (5.0 if controller == "intermittent" else 2.0)
         # the trajectory it ran: what the window sent (speed 0.055 m/s after one Up)
         sent = re.search(r"planner: sent (\d+) poses, ([\d.]+) s, max speed ([\d.]+) m/s", text)
         assert sent and float(sent[3]) == pytest.approx(0.055, abs=1e-3)
