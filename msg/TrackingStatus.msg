@@ -73,6 +73,7 @@ uint32 estimator_dropped
 uint32 estimator_not_news
 
 # -- the probabilistic tube of a sweep (parameter tube_table): U_p(t) at the reference time, for
-# the running conditions. Never NaN: tube_m is 0 unless has_tube.
+# the running conditions. Never NaN: tube_m and tube_probability are 0 unless has_tube.
 bool has_tube
 float64 tube_m                  # [m]
+float64 tube_probability        # [-] p of U_p (parameter tube_probability)

@@ -98,6 +98,7 @@ class PlannerDrawing(PlannerFields):
                 len(self.drawn), len(self.trail), len(self.triggers), len(self.segments), self.seg_index,
                 len(self.last_paths), st.estimator,
                 None if st.estimate_sigma is None else tuple(round(x, 5) for x in st.estimate_sigma),
+                None if st.tube is None else (st.tube[0], round(st.tube[1], 4)),
                 self.speed, self.speed_note, self.message, id(self.traj), id(self.preview), id(self.summary))
 
     def draw(self) -> None:
@@ -207,6 +208,9 @@ class PlannerDrawing(PlannerFields):
                 lines.append((f"error {st.e_norm * 100:.2f} cm", TEXT))
             if st.bound is not None and math.isfinite(st.bound):
                 lines.append((f"bound {st.bound * 100:.2f} cm", BOUND))
+            tube = self.tube_line()
+            if tube:
+                lines.append((tube, BOUND))
             lines.append((f"transmissions {st.transmissions - self._tx0}", TEXT))
             est = self.estimator_line()
             if est:
@@ -227,6 +231,13 @@ class PlannerDrawing(PlannerFields):
         ]
         self._text(help_lines, px0, max(y + 6, self.screen.get_height() - 3 * self.small.get_linesize() - 10),
                    font=self.small)
+
+    def tube_line(self) -> str:
+        """The panel's tube line beside the bound: the sweep's ``U_p`` now (``""``: no tube)."""
+        tb = self.state.tube
+        if tb is None or not (math.isfinite(tb[0]) and math.isfinite(tb[1])):
+            return ""
+        return f"tube U_{tb[0]:g} {tb[1] * 100:.2f} cm (sweep, not a guarantee)"
 
     def estimator_line(self) -> str:
         """The panel's estimator line: its 3-σ position and heading (``""``: no estimator)."""

@@ -68,6 +68,8 @@ class RobotState:
         estimate_sigma: the estimator's 1-σ of the centroid's (x [m], y [m], θ [rad]) at the
             last pose used (status ``estimate_sigma_*``), or None (no estimator or no covariance).
         estimate_cov_xy: the estimator's x-y covariance [m²] (status ``estimate_cov_xy_m2``).
+        tube: the sweep's tube of the running conditions at the reference time, ``(p, U_p [m])``
+            (status ``tube_probability``, ``tube_m``; executor parameter ``tube_table``), or None.
     """
 
     base_xy: Optional[Tuple[float, float]] = None
@@ -86,6 +88,7 @@ class RobotState:
     estimator: str = ""
     estimate_sigma: Optional[Tuple[float, float, float]] = None
     estimate_cov_xy: float = 0.0
+    tube: Optional[Tuple[float, float]] = None
 
 
 class Backend(Protocol):

@@ -103,6 +103,7 @@ FIELDS: Tuple[StatusField, ...] = (
     _u("estimator_not_news"),
     StatusField("has_tube", "bool", "has_tube"),
     StatusField("tube_m", "float64", "tube_m", present="has_tube"),
+    StatusField("tube_probability", "float64", "tube_probability", present="has_tube"),
 )
 """Every field of ``TrackingStatus.msg`` but ``header``, in the file's order."""
 

@@ -354,3 +354,30 @@ def test_the_estimators_3_sigma_shows_in_the_panel_and_around_the_robot(tmp_path
     be.state.estimate_sigma = None
     app.step()
     assert app.estimator_line() == "estimator ekf: no covariance" and app.estimate_ellipse() is None
+
+
+def test_the_sweeps_tube_shows_beside_the_bound_while_running():
+    """The status' tube (tube_probability, tube_m) is a panel line right after the bound's."""
+    be = FakeBackend(run_polls=40)
+    app = make_app(be)
+    assert app.tube_line() == ""  # no tube_table: no line
+    be.state.tube = (0.99, 0.0123)
+    post_drag(app, l_path())
+    key(app, pygame.K_SPACE)
+    key(app, pygame.K_SPACE)
+    shown: list = []
+    draw_text = app._text
+
+    def spy(lines, *a, **kw):
+        shown.extend(text for text, _ in lines)
+        return draw_text(lines, *a, **kw)
+
+    app._text = spy
+    app.step()
+    assert app.phase == "running"
+    assert app.tube_line() == "tube U_0.99 1.23 cm (sweep, not a guarantee)"
+    i = next(i for i, s in enumerate(shown) if s.startswith("bound "))
+    assert shown[i + 1] == app.tube_line()
+    be.state.tube = (0.99, math.inf)  # never shown as a number when not finite
+    app.step()
+    assert app.tube_line() == ""

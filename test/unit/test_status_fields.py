@@ -49,7 +49,8 @@ STATUS: Dict[str, Any] = {
     "estimator": "ekf:use_yaw=1", "estimator_running": True, "estimate_has_covariance": True,
     "estimate_sigma_x_m": 4e-4, "estimate_sigma_y_m": 3e-4, "estimate_sigma_theta_rad": 0.006,
     "estimate_cov_xy_m2": -2e-8, "estimator_fused": 350, "estimator_rejected_gate": 2, "estimator_too_old": 1,
-    "estimator_dropped": 12, "estimator_not_news": 0, "has_tube": True, "tube_m": 0.031,
+    "estimator_dropped": 12, "estimator_not_news": 0,
+    "has_tube": True, "tube_m": 0.031, "tube_probability": 0.99,
 }
 COV_KEYS = [f.key for f in FIELDS if f.present == "has_covariance"]  # the estimator's covariance figures
 
@@ -256,6 +257,30 @@ def test_the_planner_gets_the_estimators_sigma_from_the_typed_status() -> None:
     assert got["estimator"] == "ekf:use_yaw=1" and got["estimator_fused"] == 350
     got = wire({"state": "running", "estimator": "orientation", "estimator_running": True})
     assert _sigma(got) is None and got["estimator"] == "orientation"
+
+
+@pytest.mark.ros
+def test_the_planner_gets_the_tube_from_the_typed_status() -> None:
+    """The sweep's tube on the wire: (p, U_p) for the planner, or none (0 on the wire, never NaN)."""
+    pytest.importorskip("rospy")
+    try:
+        from trajectory_tracking.msg import TrackingStatus
+
+        from trajectory_tracking.nodes.planner import _tube
+        from trajectory_tracking.nodes.status_pub import decode_status
+    except ImportError as exc:
+        pytest.skip(f"no generated trajectory_tracking.msg ({exc}): run inside ./rosenv after make workspace")
+    from io import BytesIO
+
+    no_tube = {"state": "running", "tube_m": None, "has_tube": False}
+    for st, want in ((STATUS, (0.99, 0.031)), (no_tube, None)):
+        buf = BytesIO()
+        msg = fill(TrackingStatus(), st)
+        assert msg.has_tube is (want is not None) and math.isfinite(msg.tube_m)
+        msg.serialize(buf)
+        raw = SimpleNamespace(_connection_header={"type": TrackingStatus._type}, _buff=buf.getvalue())
+        got = decode_status(raw)
+        assert got is not None and _tube(got) == want
 
 
 def _echo_p(path: Path, names: Optional[List[str]] = None) -> List[Dict[str, str]]:

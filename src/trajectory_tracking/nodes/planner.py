@@ -252,7 +252,7 @@ class RosBackend:
                 run_id=self._run_id, summary=dict(self._summary) if self._summary else None,
                 message=self._message, controller=str(st.get("controller") or self.controller),
                 estimator=str(st.get("estimator") or ""), estimate_sigma=_sigma(st),
-                estimate_cov_xy=_f(st.get("estimate_cov_xy_m2")) or 0.0,
+                estimate_cov_xy=_f(st.get("estimate_cov_xy_m2")) or 0.0, tube=_tube(st),
             )
         rs.trigger_xy = trig
         return rs
@@ -323,6 +323,12 @@ def _sigma(st: Dict[str, Any]) -> Optional[Tuple[float, float, float]]:
     keys = ("estimate_sigma_x_m", "estimate_sigma_y_m", "estimate_sigma_theta_rad")
     x, y, th = (_f(st.get(k)) for k in keys)
     return None if x is None or y is None or th is None else (x, y, th)
+
+
+def _tube(st: Dict[str, Any]) -> Optional[Tuple[float, float]]:
+    """The sweep's tube ``(p, U_p [m])`` of a status dictionary, None unless both are numbers."""
+    p, u = _f(st.get("tube_probability")), _f(st.get("tube_m"))
+    return None if p is None or u is None or not st.get("has_tube", True) else (p, u)
 
 
 def _read_config() -> Tuple[Any, str, float, int, str]:
