@@ -204,7 +204,10 @@ def for_run(path: str, probability: float, running: Mapping[str, Any]) -> Tuple[
 
 
 def status(tube: Optional[Tube], t_s: Optional[float], running: bool) -> Dict[str, Any]:
-    """The status' tube keys: ``tube_m`` [m] (``None`` when not available) and ``has_tube``.
+    """The status' tube keys: ``tube_m`` [m] and ``tube_probability`` (``None``: not available), ``has_tube``.
+
+    A tube whose value is not finite now has neither (as on the wire, where both are 0 unless
+    ``has_tube``: the typed status and the JSON agree).
 
     Args:
         tube: the run's tube, or None.
@@ -213,4 +216,4 @@ def status(tube: Optional[Tube], t_s: Optional[float], running: bool) -> Dict[st
     """
     val = tube.at(t_s) if tube is not None and running else None
     return {"tube_m": val, "has_tube": val is not None,
-            "tube_probability": tube.probability if tube is not None else None}
+            "tube_probability": tube.probability if tube is not None and val is not None else None}

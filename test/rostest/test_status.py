@@ -13,6 +13,9 @@
    at the end of the window (the start's prior ``sigma0_*`` shrunk by the fused poses) the 1-σ
    are at most ~sigma_max_m (x, y) and ~sigma_theta_max_rad; without one they are ``""``, false
    and 0 (never NaN).
+5. The sweep's tube: with ~tube_probability > 0 (the executor has a matching ``tube_table``)
+   each running status has ``has_tube``, a finite ``tube_m`` > 0 and that probability; with 0
+   they are false and 0 (never NaN).
 Prints MEASURED lines.
 """
 import json
@@ -38,6 +41,7 @@ class Status(unittest.TestCase):
             ("wait_s", 20.0), ("window_s", 5.0), ("rate_hz", 10.0), ("rate_tolerance", 0.2),
             ("min_matched", 20), ("sigma_max_m", 0.01), ("sigma_theta_max_rad", 0.1)]}
         self.estimator = str(rospy.get_param("~estimator", ""))
+        self.tube_p = float(rospy.get_param("~tube_probability", 0.0))
         self.rec = GraphRecorder(status=False)
         self.typed = self.rec.record("/executor/status", TrackingStatus, queue_size=100, tcp_nodelay=False)
         self.js = self.rec.record("/executor/status_json", String, queue_size=100, tcp_nodelay=False)
@@ -67,6 +71,7 @@ class Status(unittest.TestCase):
             self.assertGreater(b.commands, a.commands)
         print(f"MEASURED e_norm last {running[-1].e_norm:.4f} m, bound {running[-1].bound:.4f} m", flush=True)
         self.check_estimator(running)
+        self.check_tube(running)
         # the typed fields are the JSON dictionary's values
         js = {}
         for _, m in self.js.snapshot():
@@ -118,6 +123,23 @@ class Status(unittest.TestCase):
             self.assertGreater(last.estimator_fused, running[0].estimator_fused)
             self.assertLessEqual(max(last.sigma_x_m, last.sigma_y_m), p["sigma_max_m"], last)
             self.assertLessEqual(last.sigma_theta_rad, p["sigma_theta_max_rad"], last)
+
+    def check_tube(self, running):
+        for m in running:
+            vals = (m.tube_m, m.tube_probability)
+            self.assertTrue(all(math.isfinite(x) for x in vals), m)
+            if not self.tube_p:
+                self.assertFalse(m.has_tube)
+                self.assertEqual(vals, (0.0, 0.0))
+                continue
+            self.assertTrue(m.has_tube, m)
+            self.assertGreater(m.tube_m, 0.0)
+            self.assertAlmostEqual(m.tube_probability, self.tube_p, places=12)
+        last = running[-1]
+        print(f"MEASURED tube: has_tube {last.has_tube}, U_{last.tube_probability:g}"
+              f" {last.tube_m * 1000:.2f} mm at t {last.t:.2f} s (e_norm {last.e_norm * 1000:.2f} mm,"
+              f" bound {last.bound * 1000:.2f} mm)",
+              flush=True)
 
 
 if __name__ == "__main__":

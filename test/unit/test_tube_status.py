@@ -69,7 +69,7 @@ def test_an_infinite_tube_is_no_value_never_inf() -> None:
     tube, _ = tube_status.select(_table((_point(), [math.inf, 0.2, 0.2, 0.2])), RUNNING, 0.99)
     assert tube is not None and tube.at(0.0) is None and tube.at(0.5) is None and tube.at(1.0) == 0.2
     st = tube_status.status(tube, 0.0, True)
-    assert st["tube_m"] is None and st["has_tube"] is False
+    assert st["tube_m"] is None and st["has_tube"] is False and st["tube_probability"] is None
     vals = status_fields.message_values({"controller": "robust", **st})
     assert vals["has_tube"] is False and vals["tube_m"] == 0.0  # never NaN on the wire
 
@@ -127,3 +127,15 @@ def test_without_a_table_the_status_has_no_tube() -> None:
 def test_tube_probability_out_of_range_is_refused() -> None:
     with pytest.raises(ValueError, match="tube_probability"):
         ExecutorParams.from_mapping({"tube_probability": 1.0})
+
+
+def test_the_shipped_burger_table_matches_the_default_simulated_run() -> None:
+    """config/tubes_burger.json is for sim.launch's default executor on circle_tb3 (tuned gains)."""
+    from trajectory_tracking import trajectory
+
+    path = Path(__file__).resolve().parents[2] / "config" / "tubes_burger.json"
+    params = ExecutorParams(tube_table=str(path))
+    ex = Executor(params, trajectory.load("circle_tb3"))
+    tube, msg = tube_status.for_run(str(path), 0.99, tube_status.running_conditions(params, ex.k, ex.m))
+    assert tube is not None, msg
+    assert tube.at(0.0) is not None and tube.at(20.0) is not None and tube.at(20.0) < tube.at(0.0)
