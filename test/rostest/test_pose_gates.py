@@ -9,7 +9,11 @@
    ``/link/zb/pose`` (stamped now, interleaved with the link's): frame_id ``map`` at the robot's
    position, a pose at (1e9, 0) m, the robot's pose with its heading turned by pi.
 3. The status counters rejected_frame, rejected_arena, rejected_jump each rise by the number
-   sent; every cmd_vel stays within ~v_max_mps / ~w_max_radps; the true error ``‖z_r − z_b‖``
+   sent, less the poses the executor never decided on (its subscriber queue of 1, where a newer pose
+   replaces an unread one, and a zb replaced while it waits for its zc): at most the poses seen on
+   the topic around the two status readings (widened by the status period, ~status_lag_s) minus
+   those the executor accepted or rejected between them; every
+   cmd_vel stays within ~v_max_mps / ~w_max_radps; the true error ``‖z_r − z_b‖``
    (executor/reference against the motion capture's ``zb``) stays under ~max_true_error_m from
    the first bad pose to 1 s after the last. Prints MEASURED lines.
 """
@@ -41,10 +45,12 @@ class PoseGates(unittest.TestCase):
     def setUp(self):
         self.p = {k: float(rospy.get_param("~" + k, d)) for k, d in [
             ("wait_s", 20.0), ("refused_hold_s", 2.0), ("warmup_s", 3.0), ("bad_poses_per_kind", 10),
-            ("bad_rate_hz", 20.0), ("max_true_error_m", 0.05), ("v_max_mps", 0.22), ("w_max_radps", 2.84)]}
+            ("bad_rate_hz", 20.0), ("status_lag_s", 0.15), ("max_true_error_m", 0.05), ("v_max_mps", 0.22),
+            ("w_max_radps", 2.84)]}
         self.rec = GraphRecorder()
         self.cmd = self.rec.record(CMD_VEL, Twist, queue_size=5000)
         self.mocap = self.rec.record(MOCAP_ZB, PoseStamped)
+        self.delivered = self.rec.record(LINK_ZB, PoseStamped, queue_size=5000)
         self.ref = self.rec.record("/executor/reference", PointStamped)
         self.logs = self.rec.record("/rosout", Log)
         self.pub_path = rospy.Publisher("/trajectory", Path, queue_size=1, latch=False)
@@ -95,6 +101,7 @@ class PoseGates(unittest.TestCase):
         self.assertIsNotNone(first, f"circle_tb3 as a Path did not start: {self.rec.status()}")
         hold(p["warmup_s"], since=first)
         st0 = self.rec.status()
+        m_st0 = time.monotonic()
         # -- 3. bad poses
         n = int(p["bad_poses_per_kind"])
         period = 1.0 / p["bad_rate_hz"]
@@ -116,19 +123,30 @@ class PoseGates(unittest.TestCase):
         t_end = time.monotonic()
         hold(1.0, since=t_end)
         st = self.rec.status()
-        d = {k: st.get(k, 0) - st0.get(k, 0) for k in ("rejected_frame", "rejected_arena", "rejected_jump",
-                                                          "rejected_heading", "poses_accepted")}
+        m_st = time.monotonic()
+        keys = ("rejected_frame", "rejected_arena", "rejected_jump", "rejected_heading", "poses_accepted",
+                "rejected_poses", "poses_received")
+        d = {k: st.get(k, 0) - st0.get(k, 0) for k in keys}
+        other = {k: st.get(k, 0) - st0.get(k, 0) for k in st if k.startswith("rejected_") and k not in keys
+                 and isinstance(st.get(k), int) and st.get(k, 0) != st0.get(k, 0)}
+        # an upper bound of the poses the executor never decided on: those on the topic from a
+        # status period before the first reading to the second, less those it accepted or rejected
+        seen = sum(1 for t, _ in self.delivered.snapshot() if m_st0 - p["status_lag_s"] <= t <= m_st)
+        lost = max(0, seen - d["poses_accepted"] - d["rejected_poses"])
         errs = self.true_errors(t_bad, t_end + 1.0)
         before = self.true_errors(first, t_bad)
         cmds = [m for t, m in self.cmd.snapshot() if t >= first]
         vmax = max(abs(m.linear.x) for m in cmds)
         wmax = max(abs(m.angular.z) for m in cmds)
-        print(f"MEASURED bad poses: counters {d}; true error max {max(errs):.4f} m during/after "
+        print(f"MEASURED bad poses: counters {d}; on the topic {seen}, never decided on at most {lost}; "
+              f"other rejections {other}; true error max {max(errs):.4f} m during/after "
               f"(before {max(before):.4f} m, {len(errs)} samples); |v| max {vmax:.3f}, |w| max {wmax:.3f}; "
               f"state {st.get('state')}", flush=True)
-        self.assertGreaterEqual(d["rejected_frame"], n)
-        self.assertGreaterEqual(d["rejected_arena"], n)
-        self.assertGreaterEqual(d["rejected_jump"] + d["rejected_heading"], n)
+        self.assertGreaterEqual(d["rejected_frame"], n - lost)
+        self.assertGreaterEqual(d["rejected_arena"], n - lost)
+        self.assertGreaterEqual(d["rejected_jump"] + d["rejected_heading"], n - lost)
+        self.assertGreaterEqual(d["rejected_frame"] + d["rejected_arena"] + d["rejected_jump"]
+                                + d["rejected_heading"], 3 * n - lost)
         self.assertLessEqual(vmax, p["v_max_mps"] + 1e-9)
         self.assertLessEqual(wmax, p["w_max_radps"] + 1e-9)
         self.assertTrue(errs, "no reference received during the bad poses")
