@@ -23,6 +23,7 @@ __all__ = [
     "admissible_km",
     "check_gains",
     "continuous_control",
+    "continuous_control_xy",
     "exact_error_norm",
     "exact_t_star",
     "saturated_gain",
@@ -68,9 +69,15 @@ def saturated_gain(e: ArrayLike, k: float, m: float) -> FloatArray:
     check_gains(k, m)
     ea = np.asarray(e, dtype=float)
     n = np.hypot(ea[..., 0], ea[..., 1])
+    return gain_factor(n, k, m)[..., None] * ea
+
+
+def gain_factor(e_norm: ArrayLike, k: float, m: float) -> FloatArray:
+    """The factor ``K(e) / e`` of (2.8): ``k`` if ``‖e‖ ≤ m``, else ``k m / ‖e‖`` (``e_norm`` [m])."""
+    n = np.asarray(e_norm, dtype=float)
     sat = n > m
     factor = np.where(sat, m / np.where(sat, n, 1.0), 1.0)
-    return (k * factor)[..., None] * ea
+    return k * factor
 
 
 def continuous_control(
@@ -100,6 +107,23 @@ def continuous_control(
     """
     u = np.asarray(zr_dot, dtype=float) + saturated_gain(e, k, m)
     v, w = jacobian_inv_apply(theta, l, u[..., 0], u[..., 1])
+    return np.asarray(v)[()], np.asarray(w)[()]
+
+
+def continuous_control_xy(theta: ArrayLike, l: float, zr_dot: ArrayLike, ex: ArrayLike,  # noqa: E741
+                          ey: ArrayLike, k: float, m: float,
+                          e_norm: Optional[ArrayLike] = None) -> Tuple[Any, Any]:
+    """:func:`continuous_control` (2.7) on the error's components ``ex``, ``ey`` [m], shape ``(...)``.
+
+    The same numbers, without stacking the error; ``e_norm``: ``‖e‖`` [m] when the caller has it
+    (``np.hypot(ex, ey)``, as :func:`saturated_gain` computes it), else computed here.
+    """
+    check_gains(k, m)
+    x = np.asarray(ex, dtype=float)
+    y = np.asarray(ey, dtype=float)
+    f = gain_factor(np.hypot(x, y) if e_norm is None else e_norm, k, m)  # K(e) = f e (2.8)
+    zd = np.asarray(zr_dot, dtype=float)
+    v, w = jacobian_inv_apply(theta, l, zd[..., 0] + f * x, zd[..., 1] + f * y)
     return np.asarray(v)[()], np.asarray(w)[()]
 
 
@@ -183,7 +207,8 @@ def velocity_bounds(v_r: ArrayLike, e_norm: ArrayLike, k: float, m: float, l: fl
         require(False, "v_r", f"must be >= 0 (not NaN), got {v_r!r}")
     require(not bool(np.any(en < 0.0)), "e_norm", f"must be >= 0, got {e_norm!r}")
     fb = k * np.minimum(m, en)
-    return (vr + fb)[()], ((vr + fb) / l)[()]
+    vb = vr + fb
+    return vb[()], (vb / l)[()]
 
 
 def admissible_km(v_max: float, w_max: float, l: float, v_r_max: float) -> float:  # noqa: E741

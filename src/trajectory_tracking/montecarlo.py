@@ -72,9 +72,15 @@ def upper_edges() -> np.ndarray:
 
 def bin_index(x: np.ndarray) -> np.ndarray:
     """Bin of each value (``[0, E_MIN_M)`` is bin 0; bin ``j`` ends at ``upper_edges()[j]``)."""
+    j = np.array(x, dtype=float)  # one buffer, the steps in place: ceil(log10(x / E_MIN_M) · BINS_PER_DECADE)
+    np.maximum(j, 0.0, out=j)
+    j /= E_MIN_M
     with np.errstate(divide="ignore"):
-        j = np.ceil(np.log10(np.maximum(x, 0.0) / E_MIN_M) * BINS_PER_DECADE)
-    return np.clip(np.nan_to_num(j, nan=N_BINS - 1, neginf=0.0), 0, N_BINS - 1).astype(np.int64)
+        np.log10(j, out=j)
+    j *= BINS_PER_DECADE
+    np.ceil(j, out=j)
+    np.nan_to_num(j, copy=False, nan=N_BINS - 1, neginf=0.0)
+    return np.clip(j, 0, N_BINS - 1, out=j).astype(np.int64)[()]
 
 
 def quantile_from_counts(counts: np.ndarray, rank: np.ndarray) -> np.ndarray:
@@ -129,7 +135,8 @@ class MonteCarloStats:
         e = res.e_norm
         n, S = e.shape
         require(S == len(self.t), "chunk", f"has {S} steps, the run {len(self.t)}")
-        idx = bin_index(e) + (np.arange(S) * N_BINS)[None, :]
+        idx = bin_index(e.T)  # step-major (S, n): the simulator's buffers are, so no copy
+        idx += (np.arange(S) * N_BINS)[:, None]
         self.e_hist += np.bincount(idx.ravel(), minlength=S * N_BINS).reshape(S, N_BINS)
         per = {"max": e.max(axis=1), "rms": np.sqrt(np.mean(e * e, axis=1)), "final": e[:, -1]}
         for name, x in per.items():

@@ -24,7 +24,7 @@ from typing import Any, Optional, Tuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from trajectory_tracking.control import check_gains, continuous_control
+from trajectory_tracking.control import check_gains, continuous_control, continuous_control_xy
 from trajectory_tracking.errors import BoundUnavailable, require
 from trajectory_tracking.model import check_l, wrap_angle
 
@@ -34,6 +34,7 @@ __all__ = [
     "estimate_heading",
     "heading_error_bound",
     "robust_control",
+    "robust_control_xy",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -64,6 +65,21 @@ def robust_control(
         ``(v, w)`` [m/s, rad/s], shape ``(...)``.
     """
     return continuous_control(theta_hat, l, zr_dot, e, k, m)
+
+
+def robust_control_xy(theta_hat: ArrayLike, l: float, zr_dot: ArrayLike, ex: ArrayLike,  # noqa: E741
+                      ey: ArrayLike, k: float, m: float,
+                      e_norm: Optional[ArrayLike] = None) -> Tuple[Any, Any]:
+    """:func:`robust_control` (3.2) on the error's components ``ex``, ``ey`` [m].
+
+    See :func:`~trajectory_tracking.control.continuous_control_xy` (``e_norm``: ``‖e‖`` when known).
+    """
+    return continuous_control_xy(theta_hat, l, zr_dot, ex, ey, k, m, e_norm)
+
+
+def _is_plus_zero(x: float) -> bool:
+    """``x`` is ``+0.0`` (not ``-0.0``)."""
+    return x == 0.0 and math.copysign(1.0, x) > 0.0
 
 
 def estimate_heading(
@@ -116,6 +132,14 @@ def estimate_heading(
     d = p1 - p0
     va = np.asarray(v, dtype=float)
     wa = np.asarray(w, dtype=float)
+    if h is None and _is_plus_zero(l) and wa.ndim == 0 and _is_plus_zero(float(wa)):
+        # centroid samples: atan2(+0, v) is 0 or π by the sign of v and hypot(v, +0) = |v|, exactly
+        direction = np.arctan2(d[..., 1], d[..., 0]) - np.where(np.signbit(va), math.pi, 0.0)
+        moving = np.hypot(d[..., 0], d[..., 1]) > MIN_DISPLACEMENT
+        moving &= np.abs(va) > MIN_DISPLACEMENT
+        est = direction + np.asarray(w_integral, dtype=float)
+        fb = np.asarray(w_integral if fallback is None else fallback, dtype=float)
+        return wrap_angle(np.where(moving, est, fb))
     if h is None:  # (2.3): dz_b ∝ R(θ) [v, l w]
         fx, fy = va, l * wa
     else:  # exact for an Euler step of the centroid: R(θ) [h v − l (1 − cos hw), l sin hw]

@@ -15,7 +15,7 @@ from trajectory_tracking import model
 from trajectory_tracking.errors import require
 
 __all__ = ["ALLOWANCE_FORMULA", "INTEGRATORS", "INTEGRATOR_NAMES", "discretisation_allowance",
-           "integrate_step", "step_remainder_bound"]
+           "integrate_step", "integrate_step_trig", "step_remainder_bound"]
 
 INTEGRATORS = ("euler", "euler_base", "rk4")
 """Integrator names accepted by :func:`simulate` (``euler_base`` is the thesis' own update)."""
@@ -30,6 +30,8 @@ INTEGRATOR_NAMES = {"euler": "Euler", "euler_base": "base-point Euler", "rk4": "
 """Per integrator, its name in prose."""
 
 FloatArray = np.ndarray
+Trig = Tuple[FloatArray, FloatArray]
+"""``(cos θ, sin θ)``."""
 
 
 def integrate_step(integrator: str, xc: FloatArray, yc: FloatArray, th: FloatArray, v: FloatArray,
@@ -50,22 +52,36 @@ def integrate_step(integrator: str, xc: FloatArray, yc: FloatArray, th: FloatArr
     Returns:
         The next ``(xc, yc, θ)``.
     """
+    xc_n, yc_n, th_n, _ = integrate_step_trig(integrator, xc, yc, th, v, w, h, l)
+    return xc_n, yc_n, th_n
+
+
+def integrate_step_trig(integrator: str, xc: FloatArray, yc: FloatArray, th: FloatArray, v: FloatArray,
+                        w: FloatArray, h: float, l: float,  # noqa: E741
+                        trig: Optional[Trig] = None,
+                        ) -> Tuple[FloatArray, FloatArray, FloatArray, Optional[Trig]]:
+    """:func:`integrate_step` with the cosine and sine of the heading passed in and out.
+
+    ``trig``: ``(cos θ, sin θ)`` when the caller has them (the simulator's base point needs them
+    too), else computed here. Returns the next ``(xc, yc, θ)`` and ``(cos θ', sin θ')`` of the next
+    heading when the step computed them (``euler_base``, ``rk4``), else None: the same numbers
+    as computing them again, once.
+    """
+    c, s = (np.cos(th), np.sin(th)) if trig is None else trig
     if integrator == "euler":  # x[t+1] = x[t] + h f(x[t], u[t]) on (2.1)
-        c, s = np.cos(th), np.sin(th)
-        return xc + h * v * c, yc + h * v * s, th + h * w
+        return xc + h * v * c, yc + h * v * s, th + h * w, None
     if integrator == "euler_base":  # z_b[t+1] = z_b[t] + h J(θ[t]) u[t] (2.3), θ[t+1] = θ[t] + h w
-        c, s = np.cos(th), np.sin(th)
         xb = xc + l * c + h * (v * c - l * w * s)
         yb = yc + l * s + h * (v * s + l * w * c)
         th2 = th + h * w
-        return xb - l * np.cos(th2), yb - l * np.sin(th2), th2
+        c2, s2 = np.cos(th2), np.sin(th2)
+        return xb - l * c2, yb - l * s2, th2, (c2, s2)
     # rk4 on (2.1): θ is linear in time with (v, w) held, so the stages are explicit
     th_m = th + 0.5 * h * w
     th_e = th + h * w
-    c1, s1 = np.cos(th), np.sin(th)
-    c2, s2 = np.cos(th_m), np.sin(th_m)
-    c4, s4 = np.cos(th_e), np.sin(th_e)
-    return (xc + h * v * (c1 + 4.0 * c2 + c4) / 6.0, yc + h * v * (s1 + 4.0 * s2 + s4) / 6.0, th_e)
+    cm, sm = np.cos(th_m), np.sin(th_m)
+    ce, se = np.cos(th_e), np.sin(th_e)
+    return (xc + h * v * (c + 4.0 * cm + ce) / 6.0, yc + h * v * (s + 4.0 * sm + se) / 6.0, th_e, (ce, se))
 
 
 def step_remainder_bound(integrator: str, v: FloatArray, w: FloatArray, h: float,
@@ -133,6 +149,8 @@ def discretisation_allowance(integrator: str, v: FloatArray, w: FloatArray, h: f
         ``(T, S)``: 0 at ``t = 0`` (and at each restart), non-decreasing in between.
     """
     r = step_remainder_bound(integrator, v, w, h, l)
+    if integrator == "euler_base":  # r = 0: every sum (and every restart of it) is 0
+        return r
     cum = np.zeros(r.shape)
     cum[:, 1:] = np.cumsum(r[:, :-1], axis=1)
     if restart is not None and np.any(restart):

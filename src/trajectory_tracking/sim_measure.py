@@ -71,6 +71,9 @@ class DelayedHeading:
         self.source = source
         self.rows = np.nonzero(np.asarray(delays) > 0)[0]  # the trials with a delay: the others get θ
         self.T = T
+        # one delay d > 0 for every trial: the pair is one row of the buffers (views, no gather)
+        d_all = np.unique(np.asarray(delays, dtype=int))
+        self.common = int(d_all[0]) if len(d_all) == 1 and d_all[0] > 0 else None
         self.prev: Optional[FloatArray] = None
         self.prev_w: Optional[FloatArray] = None
 
@@ -80,6 +83,8 @@ class DelayedHeading:
         Computed for the delayed trials only (element by element, so the same numbers as over all
         trials); the others get the true heading (no delay: θ_e = 0).
         """
+        if self.common is not None:
+            return self._estimate_common(s, hist, self.common)
         out = th.copy()
         r = self.rows
         if len(r) == 0:
@@ -108,6 +113,26 @@ class DelayedHeading:
         else:
             out[r] = dead
         return out
+
+    def _estimate_common(self, s: int, hist: History, d: int) -> FloatArray:
+        """:meth:`estimate` when every trial has the delay ``d > 0``: the same numbers, on views."""
+        h, l = self.h, self.l  # noqa: E741
+        dead = np.full(self.T, self.th0) if s == 0 else \
+            np.asarray(self.prev + h * self.prev_w)  # type: ignore[operator]
+        j = s - 1 - d  # the newest pair (p[j], p[j+1] = p[t - d]) gives θ[j]
+        if j < 0:
+            return dead
+        turn = self.wcum[s] - self.wcum[j]
+        if self.source == "centroid_euler":
+            vj = hist.v[j]
+            flip = (vj + hist.nv[j]) * vj < 0.0
+            return np.where(np.abs(vj) > _TINY, hist.th[j] + np.where(flip, math.pi, 0.0) + turn, dead)
+        if self.source == "centroid":
+            est = robust.estimate_heading(hist.zc[j], hist.zc[j + 1], hist.v[j], turn, l=0.0, fallback=dead)
+        else:
+            est = robust.estimate_heading(hist.zb[j], hist.zb[j + 1], hist.v[j], turn, w=hist.w[j], l=l,
+                                          fallback=dead)
+        return np.asarray(est)
 
     def record(self, s: int, theta_hat: FloatArray, w: FloatArray) -> None:
         """The heading used at step ``s`` and the command ``w`` applied over it (after the clamp)."""

@@ -116,6 +116,7 @@ from trajectory_tracking.sim_integrators import (
     INTEGRATORS,
     discretisation_allowance,
     integrate_step,
+    integrate_step_trig,
     step_remainder_bound,
 )
 from trajectory_tracking.sim_measure import HEADING_SOURCES, DelayedHeading, History, PoseHold, delayed_pose
@@ -460,8 +461,9 @@ def simulate(
                                  None if seed is None else [int(seed), _MOCAP_STREAM]))
         estimator = None  # the estimator's heading, not (3.6) from the buffers
 
+    trig = None  # (cos θ, sin θ) of the next step's heading when the integrator computed them
     for s in range(S):
-        cs, sn = np.cos(th), np.sin(th)
+        cs, sn = (np.cos(th), np.sin(th)) if trig is None else trig
         xb = xc + l * cs
         yb = yc + l * sn
         ex = zr[s, 0] - xb
@@ -474,7 +476,7 @@ def simulate(
         hist.e[s] = np.hypot(ex, ey)
 
         th_m = estimator.estimate(s, hist, th) if estimator is not None else th
-        est = Estimate(xb=xb, yb=yb, ex=ex, ey=ey, theta=th_m)
+        est = Estimate(xb=xb, yb=yb, ex=ex, ey=ey, theta=th_m, e_norm=hist.e[s])
         if req_rows is not None:  # the requested measurement arrives late (measured at s − d)
             dxb, dyb, th_m = delayed_pose(s, hist, req_rows)
             est = Estimate(xb=dxb, yb=dyb, ex=zr[s, 0] - dxb, ey=zr[s, 1] - dyb, theta=th_m)
@@ -518,7 +520,7 @@ def simulate(
             progress(s + 1)
         if s == S - 1:
             break
-        xc_n, yc_n, th_n = integrate_step(integrator, xc, yc, th, v + nv, w + nw, h, l)
+        xc_n, yc_n, th_n, trig = integrate_step_trig(integrator, xc, yc, th, v + nv, w + nw, h, l, (cs, sn))
         run.advance(v, w)
         if estimator is not None:
             estimator.advance(s, w)

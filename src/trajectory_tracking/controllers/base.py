@@ -215,6 +215,7 @@ class Estimate:
             one (the executor: its prediction from the commands it sent, exact arcs of (2.1));
             a ``"model"`` controller then uses it instead of integrating its own. None (the
             simulator): the controller integrates its model in :meth:`ControllerRun.advance`.
+        e_norm: ``‖(ex, ey)‖`` [m] (``np.hypot(ex, ey)``) when the engine has computed it, else None.
     """
 
     xb: FloatArray
@@ -224,6 +225,7 @@ class Estimate:
     theta: FloatArray
     received: Optional[FloatArray] = None
     model_theta: Optional[FloatArray] = None
+    e_norm: Optional[FloatArray] = None
 
 
 @dataclass

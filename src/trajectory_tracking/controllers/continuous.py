@@ -54,15 +54,15 @@ class FeedbackRun(ControllerRun):
     def __init__(self, setup: RunSetup) -> None:
         self.l, self.k, self.m = setup.l, setup.k, setup.m
 
-    def law(self, theta: Any, zr_dot: Any, e: Any) -> Tuple[Any, Any]:
-        """(2.7), exact state."""
-        return control.continuous_control(theta, self.l, zr_dot, e, self.k, self.m)
+    def law(self, theta: Any, zr_dot: Any, ex: Any, ey: Any, e_norm: Any = None) -> Tuple[Any, Any]:
+        """(2.7), exact state (the error ``(ex, ey)``, its norm when known)."""
+        return control.continuous_control_xy(theta, self.l, zr_dot, ex, ey, self.k, self.m, e_norm)
 
     def step(self, ref: RefSample, est: Estimate) -> Tuple[FloatArray, FloatArray]:
         """The law on the estimate's heading and the error ``z_r − z_b``."""
         if self.records_heading:
             self.theta_hat = est.theta
-        v, w = self.law(est.theta, ref.zr_dot, np.stack((est.ex, est.ey), axis=-1))
+        v, w = self.law(est.theta, ref.zr_dot, est.ex, est.ey, est.e_norm)
         return v, w
 
 

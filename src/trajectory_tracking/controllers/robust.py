@@ -22,9 +22,9 @@ __all__ = ["Robust"]
 class _Run(FeedbackRun):
     records_heading = True
 
-    def law(self, theta: Any, zr_dot: Any, e: Any) -> Tuple[Any, Any]:
+    def law(self, theta: Any, zr_dot: Any, ex: Any, ey: Any, e_norm: Any = None) -> Tuple[Any, Any]:
         """(3.2) with θ̂ of (3.6); δ = 0: the true θ (the thesis' code)."""
-        return robust.robust_control(theta, self.l, zr_dot, e, self.k, self.m)
+        return robust.robust_control_xy(theta, self.l, zr_dot, ex, ey, self.k, self.m, e_norm)
 
 
 class Robust(Continuous):
