@@ -206,8 +206,11 @@ def velocity_bounds(v_r: ArrayLike, e_norm: ArrayLike, k: float, m: float, l: fl
     if not bool(np.all(vr >= 0.0)):  # the message only on failure (an array's repr is slow)
         require(False, "v_r", f"must be >= 0 (not NaN), got {v_r!r}")
     require(not bool(np.any(en < 0.0)), "e_norm", f"must be >= 0, got {e_norm!r}")
-    fb = k * np.minimum(m, en)
-    vb = vr + fb
+    fb = np.minimum(m, en)
+    fb *= k
+    # v_r + k min(m, ‖e‖), in fb's buffer when it has the broadcast shape
+    full = isinstance(fb, np.ndarray) and fb.shape == np.broadcast(fb, vr).shape
+    vb = np.add(fb, vr, out=fb) if full else vr + fb
     return vb[()], (vb / l)[()]
 
 

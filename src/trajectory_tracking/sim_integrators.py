@@ -128,7 +128,9 @@ def step_remainder_bound(integrator: str, v: FloatArray, w: FloatArray, h: float
 
 
 def discretisation_allowance(integrator: str, v: FloatArray, w: FloatArray, h: float,
-                             l: float, restart: Optional[FloatArray] = None) -> FloatArray:  # noqa: E741
+                             l: float, restart: Optional[FloatArray] = None,  # noqa: E741
+                             n_v: Optional[FloatArray] = None,
+                             n_w: Optional[FloatArray] = None) -> FloatArray:
     """The accumulated remainder bound ``Σ_{j<t} ‖r_j‖`` [m] (:func:`step_remainder_bound`).
 
     The discrete error is ``e[t+1] = e[t] + h ė[t] − r[t]`` (forward-difference reference,
@@ -144,13 +146,20 @@ def discretisation_allowance(integrator: str, v: FloatArray, w: FloatArray, h: f
         l: base-point offset ℓ [m].
         restart: ``(T, S)`` bool, samples where the bound restarts from the measured error
             (the intermittent triggers): the sum restarts there.
+        n_v: the actuation noise (3.1) on ``v`` [m/s], ``(T, S)``: then ``v`` is the commanded
+            velocity and the executed one ``v + n_v`` (summed only where the remainder needs it).
+        n_w: the same on ``w`` [rad/s].
 
     Returns:
         ``(T, S)``: 0 at ``t = 0`` (and at each restart), non-decreasing in between.
     """
-    r = step_remainder_bound(integrator, v, w, h, l)
     if integrator == "euler_base":  # r = 0: every sum (and every restart of it) is 0
-        return r
+        return step_remainder_bound(integrator, v, w, h, l)
+    if n_v is not None:
+        v = v + n_v
+    if n_w is not None:
+        w = w + n_w
+    r = step_remainder_bound(integrator, v, w, h, l)
     cum = np.zeros(r.shape)
     cum[:, 1:] = np.cumsum(r[:, :-1], axis=1)
     if restart is not None and np.any(restart):

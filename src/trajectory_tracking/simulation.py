@@ -569,7 +569,7 @@ def simulate(
                      est_position_error=feed.pos_err.T, estimator_counters=feed.counters(),
                      estimator=feed.est.name, estimator_params=dict(feed.params))
     # executed velocities (3.1); a bound that restarts at the triggers ((4.14)) restarts the sum
-    allowance = discretisation_allowance(integrator, v_h + nv_h, w_h + nw_h, h, l, restart=trig)
+    allowance = discretisation_allowance(integrator, v_h, w_h, h, l, restart=trig, n_v=nv_h, n_w=nw_h)
     return SimResult(
         controller=controller, integrator=integrator, t=ref.t - ref.t[0], zr=zr, v_r=ref.v_r, zb=zb_h,
         zc=zc_h,

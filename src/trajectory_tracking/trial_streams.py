@@ -73,7 +73,9 @@ class TrialStreams:
         stream = NOISE_STREAM + GROUP_STRIDE * int(group)
         if nz.model == "uniform":
             u = self.uniform(stream, n, 2 * steps)
-            return 2.0 * u[:, :steps] - 1.0, 2.0 * u[:, steps:] - 1.0
+            u *= 2.0  # 2 u − 1, in place
+            u -= 1.0
+            return u[:, :steps], u[:, steps:]
         xv = np.empty((n, steps))
         xw = np.empty((n, steps))
         for j in range(n):  # the smooth model draws a few numbers a trial: one generator each
