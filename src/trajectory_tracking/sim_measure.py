@@ -141,7 +141,8 @@ class DelayedHeading:
 
     def advance(self, s: int, w: FloatArray) -> None:
         """Accumulate the commanded turn of step ``s`` (called for every step but the last)."""
-        self.wcum[s + 1] = self.wcum[s] + self.h * w
+        row = np.multiply(self.h, w, out=self.wcum[s + 1])
+        row += self.wcum[s]
 
 
 class PoseHold:

@@ -473,7 +473,7 @@ def simulate(
         hist.zc[s, :, 0] = xc
         hist.zc[s, :, 1] = yc
         hist.th[s] = th
-        hist.e[s] = np.hypot(ex, ey)
+        np.hypot(ex, ey, out=hist.e[s])
 
         th_m = estimator.estimate(s, hist, th) if estimator is not None else th
         est = Estimate(xb=xb, yb=yb, ex=ex, ey=ey, theta=th_m, e_norm=hist.e[s])
