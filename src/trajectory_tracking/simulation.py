@@ -116,6 +116,7 @@ from trajectory_tracking.sim_integrators import (
     INTEGRATORS,
     discretisation_allowance,
     integrate_step,
+    integrate_step_trig,
     step_remainder_bound,
 )
 from trajectory_tracking.sim_measure import HEADING_SOURCES, DelayedHeading, History, PoseHold, delayed_pose
@@ -460,8 +461,9 @@ def simulate(
                                  None if seed is None else [int(seed), _MOCAP_STREAM]))
         estimator = None  # the estimator's heading, not (3.6) from the buffers
 
+    trig = None  # (cos θ, sin θ) of the next step's heading when the integrator computed them
     for s in range(S):
-        cs, sn = np.cos(th), np.sin(th)
+        cs, sn = (np.cos(th), np.sin(th)) if trig is None else trig
         xb = xc + l * cs
         yb = yc + l * sn
         ex = zr[s, 0] - xb
@@ -471,10 +473,10 @@ def simulate(
         hist.zc[s, :, 0] = xc
         hist.zc[s, :, 1] = yc
         hist.th[s] = th
-        hist.e[s] = np.hypot(ex, ey)
+        np.hypot(ex, ey, out=hist.e[s])
 
         th_m = estimator.estimate(s, hist, th) if estimator is not None else th
-        est = Estimate(xb=xb, yb=yb, ex=ex, ey=ey, theta=th_m)
+        est = Estimate(xb=xb, yb=yb, ex=ex, ey=ey, theta=th_m, e_norm=hist.e[s])
         if req_rows is not None:  # the requested measurement arrives late (measured at s − d)
             dxb, dyb, th_m = delayed_pose(s, hist, req_rows)
             est = Estimate(xb=dxb, yb=dyb, ex=zr[s, 0] - dxb, ey=zr[s, 1] - dyb, theta=th_m)
@@ -518,7 +520,7 @@ def simulate(
             progress(s + 1)
         if s == S - 1:
             break
-        xc_n, yc_n, th_n = integrate_step(integrator, xc, yc, th, v + nv, w + nw, h, l)
+        xc_n, yc_n, th_n, trig = integrate_step_trig(integrator, xc, yc, th, v + nv, w + nw, h, l, (cs, sn))
         run.advance(v, w)
         if estimator is not None:
             estimator.advance(s, w)
@@ -567,7 +569,7 @@ def simulate(
                      est_position_error=feed.pos_err.T, estimator_counters=feed.counters(),
                      estimator=feed.est.name, estimator_params=dict(feed.params))
     # executed velocities (3.1); a bound that restarts at the triggers ((4.14)) restarts the sum
-    allowance = discretisation_allowance(integrator, v_h + nv_h, w_h + nw_h, h, l, restart=trig)
+    allowance = discretisation_allowance(integrator, v_h, w_h, h, l, restart=trig, n_v=nv_h, n_w=nw_h)
     return SimResult(
         controller=controller, integrator=integrator, t=ref.t - ref.t[0], zr=zr, v_r=ref.v_r, zb=zb_h,
         zc=zc_h,
