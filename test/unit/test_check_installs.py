@@ -6,6 +6,8 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
+DATA = Path(__file__).resolve().parent / "data"
+"""Sample sources for the scanners (text files, so that they are not taken for this project's own calls)."""
 sys.path.insert(0, str(ROOT / "tools"))
 import check_installs as ci  # noqa: E402
 
@@ -15,23 +17,7 @@ def _programs(uses):
 
 
 def test_python_scan_finds_subprocess_lists_which_and_which_helpers():
-    src = '''
-import shutil, subprocess
-def _need(tool):
-    if shutil.which(tool) is None:
-        raise SystemExit(tool)
-def shot(path):
-    if shutil.which("import"):
-        subprocess.run(["import", "-window", "root", path], check=True)
-    else:
-        subprocess.run(["xwd", "-root", "-out", path], check=True)
-        subprocess.run(["convert", path, path + ".png"], check=True)
-_need("Xvfb")
-cmd = ["roslaunch", "-p", "1", "x.launch"]
-subprocess.Popen(cmd)
-subprocess.Popen([str(ROOT / "rosenv"), "rostest", "pkg", "a.test"])
-subprocess.run([sys.executable, "-c", "1"])
-'''
+    src = (DATA / "scan_sample_py.txt").read_text()
     progs = _programs(ci.scan_python(src, "t.py"))
     assert set(progs) == {"import", "xwd", "convert", "Xvfb", "roslaunch", "rostest"}
 
@@ -55,19 +41,7 @@ FOO=1 rosnode list | grep -q x  # roswtf in a comment
 
 
 def test_markdown_scan_reads_bash_blocks_and_inline_commands_only():
-    md = '''Call `rosservice call /mocap_sim/pause true`; `import numpy` is prose, `p` a key.
-
-```bash
-# xwd in a comment
-./rosenv rosrun trajectory_tracking simulate --trajectory circle \\
-    --k 1.3
-roslaunch -p 11312 trajectory_tracking hardware.launch server:=1.2.3.4
-```
-
-```python
-import subprocess; subprocess.run(["convert"])
-```
-'''
+    md = (DATA / "scan_sample_md.txt").read_text()
     uses = list(ci.scan_markdown(md, "d.md"))
     assert _programs(uses) == ["rosservice", "rosrun", "roslaunch"]
     assert [(u.kind, u.name, u.extra) for u in uses if u.kind != "program"] == [

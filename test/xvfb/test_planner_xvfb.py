@@ -4,7 +4,7 @@
 display; xdotool drags a path with the mouse, presses space, Up, space; the simulated robot
 follows it; the test reads ``executor/status`` and the planner's printed summary, asserts the
 final error is under 2 cm, takes screenshots with the planner's own ``p`` key (pygame saves its
-window surface: no X screenshot tool is needed; each must be the window's size) and quits with
+window surface: no screenshot program is needed; each must be the window's size) and quits with
 Escape, which must end the launch (the planner is required) with the robot stopped.
 
 Run: ``./rosenv .venv/bin/python -m pytest -q test/xvfb/test_planner_xvfb.py``. Screenshots go to
@@ -137,8 +137,9 @@ def test_drawn_path_is_followed(xdisplay, tmp_path):
             win = r.stdout.split()[0] if r.stdout.split() else ""
             time.sleep(0.5)
         assert win, "the planner window did not appear:\n" + logtext()[-3000:]
-        geo = dict(re.findall(r"(\w+)=(\d+)", _xdo(env, "getwindowgeometry", "--shell", win)))
-        wx, wy, ww, wh = (int(geo[k]) for k in ("X", "Y", "WIDTH", "HEIGHT"))
+        shell = _xdo(env, "getwindowgeometry", "--shell", win)
+        geo = {k.lower(): int(v) for k, v in re.findall(r"(\w+)=(\d+)", shell)}
+        wx, wy, ww, wh = (geo[k] for k in ("x", "y", "width", "height"))
         arena = ArenaTransform.fit(1.5, 1.5, -0.75, -0.75, (ww - 360, wh))  # as PlannerApp (defaults)
 
         # -- the graph, seen from here
