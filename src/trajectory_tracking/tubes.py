@@ -27,7 +27,7 @@ from typing import Any, Dict, List, Optional, Sequence
 import numpy as np
 
 from trajectory_tracking.errors import require
-from trajectory_tracking.montecarlo import MonteCarloStats, quantile_from_counts
+from trajectory_tracking.montecarlo import E_MIN_M, MonteCarloStats, quantile_from_counts
 
 METHODS = ("binomial", "dkw")
 """Confidence methods of :func:`tube`."""
@@ -93,6 +93,14 @@ def tightness(stats: MonteCarloStats, tb: Dict[str, Any]) -> Dict[str, float]:
     return out
 
 
+def below_floor(st: MonteCarloStats) -> bool:
+    """Whether every trial's largest error lies below the histogram's first edge ``E_MIN_M``.
+
+    Its tubes would read ``E_MIN_M`` (the floor), not the error: a panel says so instead of drawing them.
+    """
+    return st.summary_max.get("max", math.inf) < E_MIN_M
+
+
 def plot_tubes(levels: Sequence[MonteCarloStats], labels: Sequence[str], path: str,
                probabilities: Sequence[float] = PROBABILITIES, confidence: float = 0.95,
                title: str = "") -> List[Dict[str, Any]]:
@@ -109,6 +117,16 @@ def plot_tubes(levels: Sequence[MonteCarloStats], labels: Sequence[str], path: s
     fig, axes = plt.subplots(1, len(levels), figsize=(4.2 * len(levels), 3.6), squeeze=False)
     drawn: List[Dict[str, Any]] = []
     for ax, st, lab in zip(axes[0], levels, labels):
+        largest = st.summary_max.get("max", math.inf)
+        if below_floor(st):  # every sample under the histogram's first edge: say so, draw no tube
+            note = f"every trial's ‖e(t)‖ ≤ {largest:.1e} m\n(below the {E_MIN_M:.0e} m histogram floor)"
+            ax.text(0.5, 0.5, note, transform=ax.transAxes, ha="center", va="center", fontsize=8)
+            ax.set_title(f"{lab} ({st.n:,} trials)", fontsize=9)
+            ax.set_xlabel("t [s]")
+            ax.set_xlim(float(st.t[0]), float(st.t[-1]))
+            ax.set_yticks([])
+            drawn.extend(tube(st, p, confidence) for p in probabilities)
+            continue
         top = st.quantile(1.0)
         ax.plot(st.t, top, color="0.4", lw=0.8, label="largest ‖e‖")
         for p, col in zip(probabilities, ("tab:blue", "tab:red", "tab:green")):

@@ -158,3 +158,14 @@ def test_chunks_on_a_local_dask_cluster_give_the_serial_result(lane):
     assert np.array_equal(st.e_hist, ref.e_hist)
     for a, b in zip(st.summary_row().values(), ref.summary_row().values()):  # merged in the same order
         assert a == b or (a != a and b != b)
+
+
+def test_a_level_without_error_is_said_not_drawn_at_the_histogram_floor(lane, tmp_path):
+    """Experiment 4's level 1 (no noise, e(0) = 0): its panel states the error, not the 1 µm floor."""
+    kw = dict(trials=20, seed=1, progress=False, label="x")
+    quiet = mc.run(lane, "robust", e0_m=0.0, **kw, **_exp4(0))
+    noisy = mc.run(lane, "robust", e0_m=0.05, **kw, **_exp4(1))
+    assert tubes.below_floor(quiet) and not tubes.below_floor(noisy)
+    png = tmp_path / "t.png"
+    drawn = tubes.plot_tubes([quiet, noisy], ["quiet", "noisy"], str(png))
+    assert png.stat().st_size > 0 and len(drawn) == 2 * len(tubes.PROBABILITIES)
