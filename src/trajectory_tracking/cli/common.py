@@ -17,9 +17,12 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-from typing import NoReturn, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, NoReturn, Optional, Sequence, Tuple
 
 from trajectory_tracking.errors import TrackingError
+
+if TYPE_CHECKING:
+    from trajectory_tracking.model import RobotLimits
 
 EXIT_BAD_INPUT = 2
 """Exit status of a bad parameter or input."""
@@ -76,3 +79,22 @@ def pose_arg(text: str) -> Tuple[float, float, float]:
     if not all(math.isfinite(v) for v in vals):
         raise argparse.ArgumentTypeError(f"expected finite numbers, got {text!r}")
     return vals[0], vals[1], vals[2]
+
+
+def limit_arguments(p: argparse.ArgumentParser) -> None:
+    """``--l``, ``--v-max``, ``--w-max``: the robot's geometry and limits, each defaulting to the Burger's."""
+    from trajectory_tracking.model import BURGER
+
+    for flag, what, value in (("--l", "base-point offset l [m]", BURGER.l),
+                              ("--v-max", "v_max [m/s]", BURGER.v_max),
+                              ("--w-max", "w_max [rad/s]", BURGER.w_max)):
+        p.add_argument(flag, type=float, default=None, help=f"{what} (default: Burger {value:g})")
+
+
+def limits(args: argparse.Namespace) -> RobotLimits:
+    """The limits :func:`limit_arguments` read: each one given, or the Burger's."""
+    from trajectory_tracking.model import BURGER, RobotLimits
+
+    return RobotLimits(v_max=BURGER.v_max if args.v_max is None else args.v_max,
+                       w_max=BURGER.w_max if args.w_max is None else args.w_max,
+                       l=BURGER.l if args.l is None else args.l)

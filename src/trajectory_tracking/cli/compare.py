@@ -59,9 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="step [s] (default: the trajectory's sample period)")
     p.add_argument("--epsilon", type=float, default=0.05, help="intermittent ε [m] (default 0.05)")
     p.add_argument("--p", type=float, default=0.25, help="intermittent margin p (default 0.25)")
-    p.add_argument("--l", type=float, default=None, help="base-point offset l [m] (default: Burger 0.0476)")
-    p.add_argument("--v-max", type=float, default=None, help="v_max [m/s] (default: Burger 0.22)")
-    p.add_argument("--w-max", type=float, default=None, help="w_max [rad/s] (default: Burger 2.84)")
+    common.limit_arguments(p)
     p.add_argument("--out-dir", type=Path, default=Path("compare_results"),
                    help="where compare.json and compare.png go (default compare_results/)")
     p.add_argument("--no-plot", action="store_true", help="write no figure")
@@ -165,7 +163,6 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         if args.trajectories == ",".join(DEFAULT_TRAJECTORIES):
             args.trajectories = "circle_tb3"
         return compare_estimators.run(args)
-    from trajectory_tracking import model
     from trajectory_tracking.compare import CompareConfig
     from trajectory_tracking.controllers import registry
     from trajectory_tracking.errors import require
@@ -179,10 +176,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         require(bool(names) and bool(trajs), "--controllers/--trajectories", "need at least one each")
         require(args.trials >= 1, "--trials", f"must be >= 1, got {args.trials}")
         require(args.jobs >= 1, "--jobs", f"must be >= 1, got {args.jobs}")
-        b = model.BURGER
-        lim = model.RobotLimits(v_max=b.v_max if args.v_max is None else args.v_max,
-                                w_max=b.w_max if args.w_max is None else args.w_max,
-                                l=b.l if args.l is None else args.l)
+        lim = common.limits(args)
         cfg = CompareConfig(limits=lim, trials=args.trials, seed=args.seed, epsilon=args.epsilon, p=args.p,
                             dt=args.dt)
         tasks = sorted(((n, t, cfg) for t in trajs for n in names), key=lambda x: -_COST.get(x[0], 1.0))

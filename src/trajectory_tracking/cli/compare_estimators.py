@@ -97,7 +97,6 @@ def _mocap_noise(text: str) -> Tuple[float, float]:
 
 def run(args: Any) -> int:
     """``compare --estimators``: ``args`` from :func:`trajectory_tracking.cli.compare.build_parser`."""
-    from trajectory_tracking import model
     from trajectory_tracking.cli import common
     from trajectory_tracking.errors import require
     from trajectory_tracking.estimator_compare import NOISE_LEVELS, cells, parse_spec
@@ -111,10 +110,7 @@ def run(args: Any) -> int:
         require(bool(specs) and bool(trajs), "--estimators/--trajectories", "need at least one each")
         require(args.trials >= 1, "--trials", f"must be >= 1, got {args.trials}")
         require(args.jobs >= 1, "--jobs", f"must be >= 1, got {args.jobs}")
-        b = model.BURGER
-        lim = model.RobotLimits(v_max=b.v_max if args.v_max is None else args.v_max,
-                                w_max=b.w_max if args.w_max is None else args.w_max,
-                                l=b.l if args.l is None else args.l)
+        lim = common.limits(args)
         cs = cells()
         noise = _mocap_noise(args.mocap_noise)
         tasks = [(sp, t, n, cs, args.trials, args.seed, lim, noise)
