@@ -23,3 +23,4 @@ broadcast_tf_centroid_body: true  # likewise the TF frame_id -> centroid_body
 odom_topic: odom               # non-empty; ground truth from robot_sim (nav_msgs/Odometry)
 max_odom_age_s: 0.5            # [s] > 0; do not publish from ground truth older than this
 catchup_s: 0.3                 # [s] >= 0; frames missed by a stall shorter than this are sent late, with their own stamps (a steady frame clock); longer: skipped
+robot_namespaces: ""           # several robots (launch/multi.launch), space separated, e.g. "tb3_0 tb3_1": the odometry of each from odom_topic in its namespace (/tb3_0/odom), its bodies <ns>/base_body and <ns>/centroid_body (<topic_prefix>/tb3_0/zb/pose, TF child tb3_0/zb), one frame clock for all; "": one robot, the names above

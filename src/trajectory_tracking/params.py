@@ -239,6 +239,7 @@ MOCAP_SIM: Tuple[Param, ...] = (
     _str("odom_topic", "odom", allow_empty=False),
     _pos("max_odom_age_s", 0.5, "s"),
     _nonneg("catchup_s", 0.3, "s"),
+    _str("robot_namespaces", ""),
 )
 
 LINK: Tuple[Param, ...] = (

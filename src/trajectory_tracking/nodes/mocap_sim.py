@@ -29,6 +29,12 @@ TF, as ``vrpn_client_ros`` with ``broadcast_tf: true``: with each frame, ``frame
 (``broadcast_tf_base_body``) and ``frame_id -> centroid_body`` (``broadcast_tf_centroid_body``) on
 ``/tf``, with the pose's stamp and values (noise included).
 
+Several robots (``robot_namespaces``, e.g. ``"tb3_0 tb3_1"``; launch/multi.launch): one frame
+clock for all; robot ``ns``'s ground truth from ``odom_topic`` resolved in ``ns``
+(``/tb3_0/odom``), its bodies ``<ns>/<base_body>`` and ``<ns>/<centroid_body>`` (topics
+``<topic_prefix>/tb3_0/zb/pose``, TF children ``tb3_0/zb``; :mod:`trajectory_tracking.multi_robot`).
+Empty (the default): one robot, every name as above.
+
 Parameters: private, declared in :mod:`trajectory_tracking.params` (``MOCAP_SIM``) and
 documented, each with its default, unit, range and meaning, in ``config/mocap_sim.yaml``.
 """
@@ -39,7 +45,7 @@ import math
 import sys
 import threading
 from collections import deque
-from typing import Deque, Optional, Tuple
+from typing import Deque, List, Optional, Tuple
 
 import numpy as np
 import rospy
@@ -48,6 +54,7 @@ from geometry_msgs.msg import PoseStamped, TransformStamped
 from nav_msgs.msg import Odometry
 from std_srvs.srv import SetBool, SetBoolRequest, SetBoolResponse
 
+from trajectory_tracking.multi_robot import body_name, parse_namespaces, topic_in
 from trajectory_tracking.nodes.common import (
     all_finite,
     get_param,
@@ -61,6 +68,23 @@ from trajectory_tracking.robot_sim_core import unicycle_exact
 
 PARAMS = declared("mocap_sim")
 """The node's parameters (names, defaults, ranges; meanings in ``config/mocap_sim.yaml``)."""
+
+
+class _Robot:
+    """One robot's bodies: its ground-truth history, pose publishers and TF child names."""
+
+    def __init__(self, ns: str, prefix: str, zb: str, zc: str, odom_topic: str, tf_b: bool,
+                 tf_c: bool) -> None:
+        self.ns = ns
+        self.zb, self.zc = body_name(ns, zb), body_name(ns, zc)
+        self.odom_topic = topic_in(ns, odom_topic)
+        self.pub_b = rospy.Publisher(f"{prefix}/{self.zb}/pose", PoseStamped, queue_size=10, tcp_nodelay=True)
+        self.pub_c = rospy.Publisher(f"{prefix}/{self.zc}/pose", PoseStamped, queue_size=10, tcp_nodelay=True)
+        # TF children, as vrpn_client_ros' broadcast_tf: the body names ("" for one not broadcast)
+        self.tf_b = self.zb if tf_b else ""
+        self.tf_c = self.zc if tf_c else ""
+        # odometry samples (stamp [s], x, y, yaw, v, w), oldest first, ~2 s at 100 Hz
+        self.history: Deque[Tuple[float, float, float, float, float, float]] = deque(maxlen=256)
 
 
 class MocapSimNode:
@@ -82,25 +106,26 @@ class MocapSimNode:
         self.max_age = get_param(PARAMS["max_odom_age_s"])
         self.catchup_s = get_param(PARAMS["catchup_s"])
         self.period = 1.0 / rate
-        self.pub_b = rospy.Publisher(f"{prefix}/{zb}/pose", PoseStamped, queue_size=10, tcp_nodelay=True)
-        self.pub_c = rospy.Publisher(f"{prefix}/{zc}/pose", PoseStamped, queue_size=10, tcp_nodelay=True)
-        # TF children, as vrpn_client_ros' broadcast_tf: the body names ("" for one not broadcast)
-        self.tf_b = zb if get_param(PARAMS["broadcast_tf_base_body"]) else ""
-        self.tf_c = zc if get_param(PARAMS["broadcast_tf_centroid_body"]) else ""
-        self.tf = tf2_ros.TransformBroadcaster() if self.tf_b or self.tf_c else None
+        namespaces = parse_namespaces(get_param(PARAMS["robot_namespaces"])) or ("",)
+        tf_b = get_param(PARAMS["broadcast_tf_base_body"])
+        tf_c = get_param(PARAMS["broadcast_tf_centroid_body"])
+        self.robots: List[_Robot] = [_Robot(ns, prefix, zb, zc, odom_topic, tf_b, tf_c) for ns in namespaces]
+        self.tf = tf2_ros.TransformBroadcaster() if tf_b or tf_c else None
         self.lock = threading.Lock()
-        # odometry samples (stamp [s], x, y, yaw, v, w), oldest first, ~2 s at 100 Hz
-        self.history: Deque[Tuple[float, float, float, float, float, float]] = deque(maxlen=256)
         self.paused = False
         self.published = 0
-        rospy.Subscriber(odom_topic, Odometry, self.on_odom, queue_size=10, tcp_nodelay=True)
+        for robot in self.robots:
+            rospy.Subscriber(robot.odom_topic, Odometry, self.on_odom, callback_args=robot, queue_size=10,
+                             tcp_nodelay=True)
         rospy.Service("~pause", SetBool, self.on_pause)
         self.thread = threading.Thread(target=self.clock_loop, name="mocap_clock", daemon=True)
         self.thread.start()
-        rospy.loginfo("mocap_sim: %s/{%s,%s}/pose at %.1f Hz, l = %.4f m, %s position noise %.3g m",
-                      prefix, zb, zc, rate, self.l, self.noise_model, self.noise)
+        for robot in self.robots:
+            rospy.loginfo("mocap_sim: %s/{%s,%s}/pose from %s at %.1f Hz, l = %.4f m, %s position noise "
+                          "%.3g m", prefix, robot.zb, robot.zc, robot.odom_topic, rate, self.l,
+                          self.noise_model, self.noise)
 
-    def on_odom(self, msg: Odometry) -> None:
+    def on_odom(self, msg: Odometry, robot: _Robot) -> None:
         """Keep the finite ground-truth samples (a short history, in stamp order)."""
         x, y, yaw = pose_to_xy_yaw(msg.pose.pose)
         v, w = float(msg.twist.twist.linear.x), float(msg.twist.twist.angular.z)
@@ -108,14 +133,14 @@ class MocapSimNode:
         if not all_finite((x, y, yaw, v, w, t)):
             return
         with self.lock:
-            if self.history and t < self.history[-1][0]:
-                self.history.clear()  # ROS time moved backwards: start afresh
-            self.history.append((t, x, y, yaw, v, w))
+            if robot.history and t < robot.history[-1][0]:
+                robot.history.clear()  # ROS time moved backwards: start afresh
+            robot.history.append((t, x, y, yaw, v, w))
 
-    def ground_truth_at(self, t: float) -> Optional[Tuple[float, float, float]]:
-        """Centroid pose at ROS time ``t`` [s]: the latest sample not after ``t``, carried to ``t``."""
+    def ground_truth_at(self, robot: _Robot, t: float) -> Optional[Tuple[float, float, float]]:
+        """``robot``'s centroid pose at ROS time ``t`` [s]: its last sample before ``t``, carried forward."""
         with self.lock:
-            sample = next((h for h in reversed(self.history) if h[0] <= t), None)
+            sample = next((h for h in reversed(robot.history) if h[0] <= t), None)
         if sample is None or t - sample[0] > self.max_age:
             return None
         ts, x, y, yaw, v, w = sample
@@ -160,29 +185,35 @@ class MocapSimNode:
         return self.rng.uniform(-self.noise, self.noise, size=2)
 
     def publish_frame(self, t: float) -> None:
-        """Publish the frame taken at ROS time ``t`` [s] for both bodies (stamp ``t``)."""
+        """Publish the frame taken at ROS time ``t`` [s] for every robot's two bodies (stamp ``t``)."""
         with self.lock:
             if self.paused:
                 return
-        pose = self.ground_truth_at(t)
+        sent = [self.publish_robot(robot, t) for robot in self.robots]
+        if any(sent):
+            self.published += 1
+
+    def publish_robot(self, robot: _Robot, t: float) -> bool:
+        """Publish ``robot``'s two bodies at ROS time ``t`` [s]; whether they were sent."""
+        pose = self.ground_truth_at(robot, t)
         if pose is None:
-            rospy.logwarn_throttle(5.0, "mocap_sim: no ground truth younger than %.2f s; not publishing",
-                                   self.max_age)
-            return
+            rospy.logwarn_throttle(5.0, "mocap_sim: no ground truth on %s younger than %.2f s; not "
+                                   "publishing", robot.odom_topic, self.max_age)
+            return False
         x, y, yaw = pose
         yaw_b = yaw + (self.rng.normal(0.0, self.yaw_noise) if self.yaw_noise > 0 else 0.0)
         yaw_c = yaw + (self.rng.normal(0.0, self.yaw_noise) if self.yaw_noise > 0 else 0.0)
         bx, by = np.array([x + self.l * math.cos(yaw), y + self.l * math.sin(yaw)]) + self._noise()  # (2.2)
         cx, cy = np.array([x, y]) + self._noise()
         if not all_finite((bx, by, cx, cy, yaw_b, yaw_c)):
-            return
+            return False
         stamp = rospy.Time.from_sec(t)
-        self.pub_b.publish(make_pose_stamped(bx, by, yaw_b, stamp, self.frame_id))
-        self.pub_c.publish(make_pose_stamped(cx, cy, yaw_c, stamp, self.frame_id))
+        robot.pub_b.publish(make_pose_stamped(bx, by, yaw_b, stamp, self.frame_id))
+        robot.pub_c.publish(make_pose_stamped(cx, cy, yaw_c, stamp, self.frame_id))
         if self.tf is not None:
             self.tf.sendTransform([self._transform(child, px, py, yw, stamp) for child, px, py, yw
-                                   in ((self.tf_b, bx, by, yaw_b), (self.tf_c, cx, cy, yaw_c)) if child])
-        self.published += 1
+                                   in ((robot.tf_b, bx, by, yaw_b), (robot.tf_c, cx, cy, yaw_c)) if child])
+        return True
 
     def _transform(self, child: str, x: float, y: float, yaw: float, stamp: rospy.Time) -> TransformStamped:
         """The TF ``frame_id -> child`` of a body's pose (what its PoseStamped says)."""

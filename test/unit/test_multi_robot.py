@@ -1,0 +1,92 @@
+"""Several robots in one graph: the naming rules and multi.launch as roslaunch resolves it."""
+import sys
+from pathlib import Path
+
+import pytest
+
+from trajectory_tracking.errors import ParameterError
+from trajectory_tracking.multi_robot import (
+    body_name,
+    frame_name,
+    namespace_of,
+    parse_namespaces,
+    robot_namespace,
+    topic_in,
+)
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_parse_namespaces():
+    assert parse_namespaces("") == ()
+    assert parse_namespaces(" tb3_0  tb3_1,tb3_2 ") == ("tb3_0", "tb3_1", "tb3_2")
+
+
+@pytest.mark.parametrize("bad", ["tb3_0 /tb3_1", "tb3_0 tb3_0", "0robot", "a/b"])
+def test_bad_namespaces_name_the_parameter(bad):
+    with pytest.raises(ParameterError, match="robot_namespaces"):
+        parse_namespaces(bad)
+
+
+def test_names_of_one_robot_are_unchanged_and_of_several_prefixed():
+    assert (body_name("", "zb"), frame_name("", "odom"), topic_in("", "odom")) == ("zb", "odom", "odom")
+    assert body_name("tb3_1", "zb") == "tb3_1/zb"
+    assert frame_name("tb3_1", "base_footprint") == "tb3_1/base_footprint"
+    assert topic_in("tb3_1", "odom") == "/tb3_1/odom"
+    assert topic_in("tb3_1", "/clock") == "/clock"
+    assert robot_namespace(2) == "tb3_2"
+
+
+def test_namespace_of():
+    names = ("tb3_0", "tb3_1")
+    assert namespace_of("/tb3_1/executor/status", names) == "tb3_1"
+    assert namespace_of("/vrpn_client_node/tb3_0/zb/pose", names) == "tb3_0"
+    assert namespace_of("/tf", names) == ""
+    assert namespace_of("/executor/status", names) == ""
+
+
+def _config(launch, args, monkeypatch):
+    rl_config = pytest.importorskip("roslaunch.config", reason="roslaunch (ROS) is not installed")
+    path = str(ROOT / "launch" / launch)
+    monkeypatch.setattr(sys, "argv", ["roslaunch", path, *args])  # roslaunch reads name:=value there
+    return rl_config.load_config_default([path], None, verbose=False)
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("robots", [1, 3, 4])
+def test_multi_launch_one_namespace_per_robot_one_mocap(robots, monkeypatch):
+    config = _config("multi.launch", [f"robots:={robots}", "output_dir:=/tmp/out"], monkeypatch)
+    names = {n.namespace + n.name for n in config.nodes}
+    want = [f"tb3_{i}" for i in range(robots)]
+    assert {n for n in names if n.endswith("/mocap_sim")} == {"/mocap_sim"}
+    for ns in want:
+        assert {f"/{ns}/robot_sim", f"/{ns}/link", f"/{ns}/executor", f"/{ns}/base_link_tf"} <= names
+    assert not any(n.startswith(f"/tb3_{robots}/") for n in names)
+    p = {k: v.value for k, v in config.params.items()}
+    assert p["/mocap_sim/robot_namespaces"] == " ".join(want)
+    trajectories = [p[f"/{ns}/executor/trajectory"] for ns in want]
+    assert len(set(trajectories)) == robots, "every robot its own trajectory by default"
+    for ns in want:
+        assert p[f"/{ns}/robot_sim/initial_pose_from_trajectory"] == p[f"/{ns}/executor/trajectory"]
+        assert p[f"/{ns}/robot_sim/odom_frame"] == f"{ns}/odom"
+        assert p[f"/{ns}/robot_sim/base_frame"] == f"{ns}/base_footprint"
+        assert p[f"/{ns}/link/zb_topic"] == f"/vrpn_client_node/{ns}/zb/pose"
+        assert p[f"/{ns}/executor/output_dir"] == f"/tmp/out/{ns}"
+    assert len({p[f"/{ns}/robot_sim/seed"] for ns in want}) == robots
+
+
+@pytest.mark.ros
+def test_multi_launch_records_every_robot(monkeypatch):
+    config = _config("multi.launch", ["robots:=2", "record:=true"], monkeypatch)
+    words = next(n for n in config.nodes if n.package == "rosbag").args.split()
+    for ns in ("tb3_0", "tb3_1"):
+        for t in ("cmd_vel", "executor/status", "link/zb/pose", "odom"):
+            assert f"/{ns}/{t}" in words
+        assert f"/vrpn_client_node/{ns}/zb/pose" in words
+    assert "/tf" in words and "/cmd_vel" not in words
+
+
+@pytest.mark.ros
+def test_multi_launch_refuses_more_robots_than_it_has(monkeypatch):
+    with pytest.raises(Exception, match="robots_must_be_1_to_4"):
+        _config("multi.launch", ["robots:=5"], monkeypatch)
