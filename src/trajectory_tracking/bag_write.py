@@ -149,10 +149,8 @@ class BagWriter:
         z: float = 0.0,
     ) -> None:
         """``geometry_msgs/PoseStamped`` with the heading ``yaw`` [rad] as a rotation about z."""
-        topic = normalize_topic(topic)
-        header = self._header(topic, t, stamp, frame_id)
-        msgtype = "geometry_msgs/msg/PoseStamped"
-        self._write(topic, msgtype, t, self._msg(msgtype, header=header, pose=self._pose(x, y, z, yaw)))
+        self._write_stamped(topic, t, stamp, frame_id, "geometry_msgs/msg/PoseStamped",
+                            pose=self._pose(x, y, z, yaw))
 
     def write_twist(self, topic: str, t: float, v: float, w: float) -> None:
         """``geometry_msgs/Twist`` with ``linear.x = v`` [m/s], ``angular.z = w`` [rad/s]."""
@@ -169,10 +167,15 @@ class BagWriter:
         z: float = 0.0,
     ) -> None:
         """``geometry_msgs/PointStamped``."""
+        self._write_stamped(topic, t, stamp, frame_id, "geometry_msgs/msg/PointStamped",
+                            point=self._point(x, y, z))
+
+    def _write_stamped(self, topic: str, t: float, stamp: Optional[float], frame_id: str, msgtype: str,
+                       **fields: Any) -> None:
+        """A message with a ``header`` (stamp ``stamp``, or ``t`` when None) and ``fields``, at time ``t``."""
         topic = normalize_topic(topic)
         header = self._header(topic, t, stamp, frame_id)
-        msgtype = "geometry_msgs/msg/PointStamped"
-        self._write(topic, msgtype, t, self._msg(msgtype, header=header, point=self._point(x, y, z)))
+        self._write(topic, msgtype, t, self._msg(msgtype, header=header, **fields))
 
     def write_string(self, topic: str, t: float, text: str, latching: bool = False) -> None:
         """``std_msgs/String``."""
