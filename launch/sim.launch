@@ -40,6 +40,10 @@
   <arg name="base_link_tf" default="true" doc="publish the static TF base_footprint -> base_link (z 0.010 m, as turtlebot3_description's Burger)"/>
   <arg name="rviz" default="false" doc="start RViz with rviz/tracking.rviz"/>
   <arg name="executor" default="true" doc="start the executor (false: bring your own)"/>
+  <!-- false: the node runs on another machine of the same master (launch/lab/*.launch) -->
+  <arg name="robot_sim" default="true" doc="start robot_sim (false: it runs elsewhere, launch/lab/robot_sim.launch)"/>
+  <arg name="mocap_sim" default="true" doc="start mocap_sim (false: it runs elsewhere, launch/lab/mocap_sim.launch)"/>
+  <arg name="link" default="true" doc="start the link (false: it runs elsewhere, launch/lab/mocap_sim.launch)"/>
   <arg name="executor_required" default="true" doc="the run ends when the executor exits"/>
   <arg name="executor_extra" default="{}" doc="YAML dict of extra executor private params, e.g. {k: 1.0}"/>
   <arg name="robot_sim_extra" default="{}" doc="YAML dict of extra robot_sim private params"/>
@@ -56,7 +60,7 @@
   <arg name="_assumed_noise_v" value="$(eval max(float(arg('noise_v')), 0.01))"/>
   <arg name="_assumed_noise_w" value="$(eval max(float(arg('noise_w')), 0.1))"/>
 
-  <node pkg="trajectory_tracking" type="robot_sim" name="robot_sim" output="$(arg output)">
+  <node if="$(arg robot_sim)" pkg="trajectory_tracking" type="robot_sim" name="robot_sim" output="$(arg output)">
     <rosparam command="load" file="$(find trajectory_tracking)/config/robot_sim.yaml"/>
     <!-- arguments as a rosparam block (not <param> tags, which roslaunch applies after every
          <rosparam> of the node): so that the *_extra dict below overrides them -->
@@ -73,7 +77,7 @@
     <rosparam subst_value="true">$(arg robot_sim_extra)</rosparam>
   </node>
 
-  <node pkg="trajectory_tracking" type="mocap_sim" name="mocap_sim" output="$(arg output)">
+  <node if="$(arg mocap_sim)" pkg="trajectory_tracking" type="mocap_sim" name="mocap_sim" output="$(arg output)">
     <rosparam command="load" file="$(find trajectory_tracking)/config/mocap_sim.yaml"/>
     <rosparam subst_value="true">
       position_noise_m: $(arg mocap_noise)
@@ -83,7 +87,7 @@
     <rosparam subst_value="true">$(arg mocap_sim_extra)</rosparam>
   </node>
 
-  <node pkg="trajectory_tracking" type="link" name="link" output="$(arg output)">
+  <node if="$(arg link)" pkg="trajectory_tracking" type="link" name="link" output="$(arg output)">
     <rosparam command="load" file="$(find trajectory_tracking)/config/link.yaml"/>
     <rosparam subst_value="true">
       mode: "$(arg link_mode)"

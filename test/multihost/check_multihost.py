@@ -1,0 +1,174 @@
+#!/usr/bin/env python3
+"""The waits and checks of the multi-host test (test/multihost/run_multihost.sh), on the probes' CSVs.
+
+No ROS: it reads the files test/multihost/probe.py writes (receipt wall time first). Every wait is
+a loop on a deadline; every threshold is an argument. Exit 0 when the check holds, 1 otherwise,
+with one line saying what was measured (``MEASURED ...``) and, on a failure, what was expected.
+
+    check_multihost.py converged --status S.csv --e-max-m 0.01 --within-s 30
+        the executor runs and its e_norm drops under e_max within within_s of its first `running`
+    check_multihost.py cut --odom O.csv --cmd C.csv --status S.csv --t-cut T --t-restore R
+                       --cmd-timeout-s 0.5 --slack-s 0.2 --e-max-m 0.01 --resume-within-s 20
+        the robot (its own odometry, read on its own host) is exactly still within
+        cmd_timeout_s + slack_s of the cut and stays still until the restore; after the restore the
+        executor is `running` again, the robot moves and e_norm is back under e_max
+"""
+import argparse
+import sys
+import time
+from typing import List, Optional, Tuple
+
+POLL_S = 0.1
+GAP_S = 0.1  # [s] a silence in the commands the robot receives (120 Hz: 8.3 ms apart)
+
+
+def read_rows(path: str) -> List[List[str]]:
+    """The complete lines of a probe CSV (a line still being written is left out)."""
+    try:
+        with open(path) as f:
+            text = f.read()
+    except FileNotFoundError:
+        return []
+    return [line.split(",") for line in text.split("\n")[:-1] if line]
+
+
+def status_rows(path: str) -> "Status":
+    return [(float(r[0]), r[1], float(r[2]), float(r[3])) for r in read_rows(path) if len(r) == 4]
+
+
+def twist_rows(path: str) -> List[Tuple[float, float, float]]:
+    return [(float(r[0]), float(r[1]), float(r[2])) for r in read_rows(path) if len(r) == 3]
+
+
+Status = List[Tuple[float, str, float, float]]
+
+
+def first_converged(rows: Status, after: float, e_max: float) -> Optional[float]:
+    """Receipt time of the first `running` status after ``after`` with e_norm < e_max."""
+    for t, state, e, _tau in rows:
+        if t > after and state == "running" and e < e_max:
+            return t
+    return None
+
+
+def cmd_converged(a: argparse.Namespace) -> int:
+    deadline = time.monotonic() + a.start_within_s + a.within_s
+    t_run = None
+    while time.monotonic() < deadline:
+        rows = status_rows(a.status)
+        t_run = next((t for t, s, _e, _tau in rows if s == "running"), None)
+        if t_run is not None:
+            t_ok = first_converged(rows, t_run, a.e_max_m)
+            if t_ok is not None and t_ok - t_run <= a.within_s:
+                print(f"MEASURED multihost converged: e_norm < {a.e_max_m} m {t_ok - t_run:.2f} s "
+                      f"after the start (limit {a.within_s} s)", flush=True)
+                return 0
+            if time.monotonic() > deadline - 0.01:
+                break
+        time.sleep(POLL_S)
+    rows = status_rows(a.status)
+    what = "never running" if t_run is None else "e_norm not under the threshold"
+    print(f"FAILED multihost converged: {what} within {a.within_s} s; "
+          f"last status {rows[-1] if rows else 'none'}", flush=True)
+    return 1
+
+
+def is_still(v: float, w: float) -> bool:
+    return v == 0.0 and w == 0.0
+
+
+def cmd_cut(a: argparse.Namespace) -> int:
+    ok = True
+    # -- the stop, on the robot's host
+    odom = twist_rows(a.odom)
+    during = [(t, v, w) for t, v, w in odom if a.t_cut < t <= a.t_restore]
+    moving_before = [r for r in odom if r[0] <= a.t_cut][-20:]
+    if not moving_before or all(is_still(v, w) for _t, v, w in moving_before):
+        print("FAILED multihost cut: the robot was not moving at the cut", flush=True)
+        return 1
+    last_moving = max((t for t, v, w in during if not is_still(v, w)), default=None)
+    t_still = next((t for t, v, w in during
+                    if is_still(v, w) and (last_moving is None or t > last_moving)), None)
+    limit = a.cmd_timeout_s + a.slack_s
+    if t_still is None:
+        print(f"FAILED multihost cut: the robot never stopped during the {a.t_restore - a.t_cut:.2f} s cut "
+              f"({len(during)} odometry samples)", flush=True)
+        return 1
+    latency = t_still - a.t_cut
+    cmds = twist_rows(a.cmd)
+    last_cmd = max((t for t, _v, _w in cmds if t <= a.t_cut + 0.05), default=float("nan"))
+    print(f"MEASURED multihost stop: robot_sim's odometry exactly zero {latency:.3f} s after the cut "
+          f"(limit cmd_timeout_s {a.cmd_timeout_s} + slack {a.slack_s} = {limit:.3f} s), "
+          f"{t_still - last_cmd:.3f} s after the last cmd_vel it received; still for the rest of the "
+          f"{a.t_restore - a.t_cut:.2f} s cut", flush=True)
+    if latency > limit:
+        print(f"FAILED multihost stop: {latency:.3f} s > {limit:.3f} s", flush=True)
+        ok = False
+    cmds_during = [t for t, _v, _w in cmds if a.t_cut + 0.05 < t <= a.t_restore]
+    if cmds_during:
+        print(f"FAILED multihost cut: {len(cmds_during)} cmd_vel reached the robot during the cut (not cut?)",
+              flush=True)
+        ok = False
+    # -- the executor during the cut (its poses come from the mocap host, fed by the robot's odometry)
+    status = status_rows(a.status)
+    stale = next((t for t, s, _e, _tau in status if a.t_cut < t <= a.t_restore and s == "stale_pose"), None)
+    if stale is None:
+        print("FAILED multihost cut: the executor never reported stale_pose during the cut", flush=True)
+        ok = False
+    else:
+        print(f"MEASURED multihost executor: stale_pose {stale - a.t_cut:.3f} s after the cut", flush=True)
+    # -- the restore: wait (deadline) for running again, robot moving, e_norm back under e_max
+    deadline = time.monotonic() + a.resume_within_s
+    t_run = t_move = t_ok = None
+    while time.monotonic() < deadline:
+        status = status_rows(a.status)
+        odom = twist_rows(a.odom)
+        t_run = next((t for t, s, _e, _tau in status if t > a.t_restore and s == "running"), None)
+        t_move = next((t for t, v, w in odom if t > a.t_restore and not is_still(v, w)), None)
+        t_ok = first_converged(status, a.t_restore, a.e_max_m)
+        if t_run is not None and t_move is not None and t_ok is not None:
+            break
+        time.sleep(POLL_S)
+    if t_run is None or t_move is None or t_ok is None:
+        print(f"FAILED multihost resume within {a.resume_within_s} s of the restore: running again "
+              f"{t_run is not None}, robot moving {t_move is not None}, e_norm < {a.e_max_m} m "
+              f"{t_ok is not None}; last status {status[-1] if status else 'none'}", flush=True)
+        return 1
+    taus = [tau for t, _s, _e, tau in status if a.t_cut < t <= a.t_restore]
+    frozen = max(taus) - min(taus) if taus else float("nan")
+    cmds_after = [t for t, _v, _w in twist_rows(a.cmd) if a.t_restore < t <= t_ok]
+    first_cmd = cmds_after[0] if cmds_after else float("nan")
+    # gaps in the commands the robot receives after the restore (TCP's retransmission backoff)
+    gaps = [(t0, t1) for t0, t1 in zip(cmds_after, cmds_after[1:]) if t1 - t0 > GAP_S]
+    steady = gaps[-1][1] if gaps else first_cmd
+    e_resume = next(e for t, s, e, _tau in status if t >= t_run and s == "running")
+    e_peak = max(e for t, s, e, _tau in status if t_run <= t <= t_ok and s == "running")
+    r = a.t_restore
+    print(f"MEASURED multihost resume: after the restore the robot receives cmd_vel {first_cmd - r:.3f} s, "
+          f"the executor is running {t_run - r:.3f} s (e_norm {e_resume:.4f} m, at most {e_peak:.4f} m), "
+          f"the robot moves {t_move - r:.3f} s, its commands flow without a gap over {GAP_S} s from "
+          f"{steady - r:.3f} s (gaps {', '.join(f'{t1 - t0:.2f} s' for t0, t1 in gaps) or 'none'}), "
+          f"e_norm < {a.e_max_m} m {t_ok - r:.3f} s; the trajectory "
+          f"clock advanced {frozen:.3f} s over the cut's statuses (frozen while stale)", flush=True)
+    return 0 if ok else 1
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    c = sub.add_parser("converged")
+    c.add_argument("--status", required=True)
+    c.add_argument("--e-max-m", type=float, required=True)
+    c.add_argument("--within-s", type=float, required=True)
+    c.add_argument("--start-within-s", type=float, default=30.0)
+    k = sub.add_parser("cut")
+    for name in ("--odom", "--cmd", "--status"):
+        k.add_argument(name, required=True)
+    for name in ("--t-cut", "--t-restore", "--cmd-timeout-s", "--slack-s", "--e-max-m", "--resume-within-s"):
+        k.add_argument(name, type=float, required=True)
+    a = ap.parse_args(argv)
+    return cmd_converged(a) if a.cmd == "converged" else cmd_cut(a)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
