@@ -13,6 +13,7 @@ ROSENV := $(ROOT)/rosenv
 
 # g++: catkin's CMake project() enables C and C++ (a fresh Debian 12 has no compiler).
 # python3-numpy: catkin runs cfg/Executor.cfg under /usr/bin/python3, and its declarations import the core.
+# iproute2: `ip netns` of the multi-host test (test/multihost/run_multihost.sh).
 APT_PACKAGES := python3-rospy python3-roslaunch python3-rosbag python3-rostest librostest-dev \
   catkin catkin-lint rospack-tools rosbash python3-rostopic python3-geometry-msgs python3-nav-msgs \
   python3-std-msgs python3-std-srvs python3-visualization-msgs python3-tf2-ros ros-geometry-msgs \
@@ -20,7 +21,7 @@ APT_PACKAGES := python3-rospy python3-roslaunch python3-rosbag python3-rostest l
   python3-rosservice python3-rosnode python3-roswtf python3-rosmsg python3-rosparam \
   python3-diagnostic-updater python3-diagnostic-msgs ros-diagnostic-msgs python3-tf2-msgs ros-tf2-msgs tf2-tools \
   libdynamic-reconfigure-config-init-mutex-dev ros-message-generation ros-message-runtime python3-genpy python3-genmsg \
-  python3-numpy python3-venv python3-pip xvfb xdotool g++ make
+  python3-numpy python3-venv python3-pip xvfb xdotool g++ make iproute2
 
 .PHONY: setup apt venv links workspace run test lint typecheck compat unit rostest bench experiments clean \
   check-installs fresh-check install-space print-apt-packages mutants

@@ -31,6 +31,7 @@ else
 fi
 step "unit and property tests (pytest)" .venv/bin/python -m pytest -q -p no:cacheprovider test/unit
 step "ROS graph tests (rostest)" bash tools/run_rostests.sh
+step "the graph on three hosts (network namespaces; root)" bash test/multihost/run_multihost.sh
 step "planner in a real window (Xvfb + xdotool)" .venv/bin/python -m pytest -q -p no:cacheprovider test/xvfb
 echo
 if [ "$failed" -gt 0 ]; then echo "failed steps: ${failures[*]}"; fi
