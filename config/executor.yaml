@@ -49,6 +49,7 @@ clock_back_tolerance_s: 0.1  # [s] >= 0; the clock stepping back by up to this h
 heartbeat_timeout_s: 0.5     # [s] > 0; intermittent: no link heartbeat (heartbeat_topic) this long -> dead link: zero velocity, state stale_pose, until heartbeats return and a fresh measurement arrives
 odom_timeout_s: 0.5          # [s] > 0; open loop: no robot odometry (odom_topic) this long -> dead link: zero velocity, state stale_pose, until odometry returns
 history_s: 3.0               # [s] > 0; command history kept for age compensation; must be > pose_timeout_s + one period
+compensate_pose_age: true    # true: each pose is propagated from its stamp to now with the commands sent (2.1) before any controller gets it; false: used as measured, as if taken now (Chapter 4's reading of a late measurement: the error grows by about the speed times the pose's age); false is refused with an estimator or with delay_bound_s > 0 (its drift (D.1) assumes the propagation)
 
 # --- plausibility gates and limits. A pose failing a gate is rejected, counted in the status
 # (rejected_frame, rejected_arena, rejected_jump, rejected_zc_distance, rejected_heading) and logged

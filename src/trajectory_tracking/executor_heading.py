@@ -17,7 +17,8 @@ Age compensation: a pose is the state at its ``header.stamp``, older than *now* 
 motion-capture and link delays. The executor keeps a short history of the commands it sent,
 ``(t_i, v_i, w_i)`` (command ``i`` in force on ``[t_i, t_{i+1})``), and integrates the unicycle
 (2.1) exactly (arcs of constant ``v, w``) from the pose's stamp to now
-(:func:`propagate_unicycle`), so the controller uses the base point predicted for now.
+(:func:`propagate_unicycle`), so the controller uses the base point predicted for now;
+``compensate_pose_age: false`` skips this (the pose used as measured, as if taken now).
 
 :class:`PoseIntake` is the part of :class:`trajectory_tracking.executor.Executor` that takes the
 poses (validation, the gates, zb/zc pairing, the heading source) and keeps the prediction. No
@@ -322,8 +323,10 @@ class PoseIntake(ExecutorState):
         if th is None:
             th = self._pred[3] if self._pred is not None else 0.0
         xc, yc = pose.zb[0] - l * math.cos(th), pose.zb[1] - l * math.sin(th)
-        hist = list(self._history)
-        x, y, th1 = propagate_unicycle((xc, yc, th), pose.stamp, now, hist)
+        if self.params.compensate_pose_age:
+            x, y, th1 = propagate_unicycle((xc, yc, th), pose.stamp, now, list(self._history))
+        else:  # used as measured, as if taken now (Chapter 4's reading of a late measurement)
+            x, y, th1 = xc, yc, th
         est = self._estimator_query(now)
         if est is not None:
             x, y, th1 = est

@@ -153,6 +153,11 @@ class ExecutorParams:
             samples that gives a direction reading [m], ``> 0``.
         history_s: length of the command history kept for age compensation [s], ``> pose_timeout_s``
             plus one period (a pose of any usable age must find the command in force at its stamp).
+        compensate_pose_age: ``True``: a pose is propagated from its stamp to now with the commands
+            sent (2.1) before the controller gets it (age compensation); ``False``: it is used as
+            measured, as if taken now (Chapter 4's reading of a late measurement), for every
+            controller; refused with an ``estimator`` (it predicts to now) and with
+            ``delay_bound_s > 0`` (the delayed policy's (D.1) assumes the propagation).
         tube_table: ``""`` (no tube) or a sweep's ``sweep_tubes.json``: at each start the tube of
             the running conditions is looked up there (:mod:`trajectory_tracking.tube_status`)
             and the status carries its value at the reference time (``tube_m``).
@@ -202,6 +207,7 @@ class ExecutorParams:
     estimate_min_step_m: float = 0.004
     estimator: str = ""
     history_s: float = 3.0
+    compensate_pose_age: bool = True
     tube_table: str = ""
     tube_probability: float = 0.99
 
@@ -307,6 +313,14 @@ class ExecutorParams:
                 f"must be > 0, got {self.estimate_min_step_m!r}")
         require(_finite(self.history_s) and self.history_s > 0, "history_s",
                 f"must be > 0, got {self.history_s!r}")
+        if not self.compensate_pose_age:
+            require(not self.estimator, "compensate_pose_age",
+                    f"false uses each pose as measured, but estimator {self.estimator!r} predicts it to now:"
+                    " set estimator to \"\" or compensate_pose_age to true")
+            require(self.delay_bound_s == 0, "compensate_pose_age",
+                    f"false uses each pose as measured, but delay_bound_s = {self.delay_bound_s:g} s selects"
+                    " the delayed policy, whose drift (D.1) assumes the pose propagated to now: set"
+                    " delay_bound_s to 0 or compensate_pose_age to true")
         require(_finite(self.tube_probability) and 0 < self.tube_probability < 1, "tube_probability",
                 f"must be in (0, 1), got {self.tube_probability!r}")
         # age compensation needs the command in force at the stamp of the oldest usable pose

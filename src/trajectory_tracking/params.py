@@ -153,6 +153,7 @@ EXECUTOR_CONTROL: Tuple[Param, ...] = (
     _pos("estimate_min_step_m", _EP.estimate_min_step_m, "m"),
     _str("estimator", _EP.estimator),  # "" or an estimator's registry name: checked by ExecutorParams
     _pos("history_s", _EP.history_s, "s"),
+    _bool("compensate_pose_age", _EP.compensate_pose_age),
     _str("tube_table", _EP.tube_table),  # "" or a sweep_tubes.json (trajectory_tracking.tube_status)
     Param("tube_probability", _EP.tube_probability, float, _ONE, minimum=0.0, maximum=1.0,
           exclusive_minimum=True, exclusive_maximum=True),

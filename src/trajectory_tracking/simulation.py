@@ -228,6 +228,7 @@ def simulate(
     pose_noise: Tuple[float, float] = (0.0, 0.0),
     pose_drop: Union[float, Sequence[float]] = 0.0,
     request_delay_s: Union[float, Sequence[float]] = 0.0,
+    compensate_pose_age: bool = True,
     streams: Optional[TrialStreams] = None,
 ) -> SimResult:
     """Simulate ``trials`` runs of a controller on a trajectory (vectorized over trials).
@@ -305,6 +306,10 @@ def simulate(
             one per group: the pose applied at a trigger step was measured that many steps
             before (:func:`~trajectory_tracking.sim_measure.delayed_pose`); the controller knows
             the delay (``RunSetup.request_delays``). Other controllers ignore it.
+        compensate_pose_age: ``True``: the controller is told each late pose's age and propagates
+            it to the step it is applied at; ``False``: told nothing, it uses the pose as measured,
+            as if taken then (Chapter 4's reading of a late measurement; the executor's
+            parameter of the same name).
         streams: per-trial random streams (:class:`~trajectory_tracking.trial_streams.TrialStreams`)
             instead of ``seed``'s generator for the noise and the drops: trial ``j`` of each group
             draws what trial ``streams.first + j`` of a longer run draws (chunked Monte Carlo).
@@ -368,7 +373,8 @@ def simulate(
     setup = RunSetup(ref=ref, l=l, k=k, m=m, h=h, trials=trials, group=group, delays=delays, noises=noises,
                      n_v_bar=[], n_w_bar=[], v_r_max=v_r_max, th0=0.0, epsilon=epsilon, p=p,
                      noise_given=noise_sequences is not None, per_trial_e0=start_offsets is not None,
-                     params=ctl.resolve(controller_params), request_delays=req_delays)
+                     params=ctl.resolve(controller_params),
+                     request_delays=req_delays if compensate_pose_age else [0] * G)
     ctl.check(setup)
     require(heading_source in HEADING_SOURCES, "heading_source",
             f"must be one of {', '.join(HEADING_SOURCES)}, got {heading_source!r}")

@@ -7,7 +7,8 @@ between two status messages of the same plan (same trigger count) gets the bound
 linearly in τ (the bound is a slow quadratic between triggers); a crossing is a true error above
 it by more than ``~tolerance_m`` (the motion capture's noise). Parameters: ~trajectory,
 ~tolerance_m, ~expect (``hold``: no crossing; ``cross``: at least one, the bound does not hold),
-~time_limit_s.
+~min_excess_m (``cross``: the worst excess must reach this [m], so the break is well above the
+noise), ~time_limit_s.
 """
 import bisect
 import json
@@ -37,6 +38,7 @@ class IntermittentBound(unittest.TestCase):
         traj = load(rospy.get_param("~trajectory"))
         tol = float(rospy.get_param("~tolerance_m", 0.002))
         expect = rospy.get_param("~expect", "hold")
+        min_excess = float(rospy.get_param("~min_excess_m", tol))
         limit = float(rospy.get_param("~time_limit_s", 60.0))
         deadline = time.monotonic() + limit
         ok = self.rec.wait_state("finished", deadline)
@@ -66,7 +68,8 @@ class IntermittentBound(unittest.TestCase):
             worst = max(worst, err - bound)
             crossings += err > bound + tol
         dl = rospy.get_param("/executor/delay_bound_s", 0.0)
-        print(f"MEASURED intermittent bound vs true error: delay_bound_s={dl}"
+        comp = rospy.get_param("/executor/compensate_pose_age", True)
+        print(f"MEASURED intermittent bound vs true error: delay_bound_s={dl} compensate_pose_age={comp}"
               f" checked={checked} crossings(>{tol:g} m)={crossings} worst err-bound={worst:.4f} m"
               f" triggers={st['triggers']} lemma9_N={st['lemma9_N']}", flush=True)
         self.assertGreater(checked, 50)
@@ -74,6 +77,8 @@ class IntermittentBound(unittest.TestCase):
             self.assertEqual(crossings, 0, f"the true error crossed the bound by up to {worst:.4f} m")
         else:
             self.assertGreater(crossings, 0, f"the bound held (worst {worst:.4f} m): nothing shown")
+            self.assertGreaterEqual(worst, min_excess, f"the bound was crossed by {worst:.4f} m only,"
+                                    f" under min_excess_m = {min_excess:g} m")
 
 
 if __name__ == "__main__":

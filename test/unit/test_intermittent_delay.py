@@ -8,6 +8,7 @@ extended count (D.9), while Chapter 4's (4.14) under the same delays is crossed.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any, Dict, List, Tuple
 
 import numpy as np
@@ -257,15 +258,16 @@ def test_zero_delay_bound_is_chapter4_bitwise() -> None:
 # ---------------------------------------------------------------------------------------- executor
 EX_EPS = 0.03  # [m]: with p = 0 and these noise bounds (D.8) gives a decrease under Δ = 0.21 s (D.9)
 
-def executor_run(bound_s: float, link_delay: float = 0.2) -> Tuple[Any, List[Tuple[float, Any, float]]]:
+def executor_run(bound_s: float, link_delay: float = 0.2,
+                 **kw: Any) -> Tuple[Any, List[Tuple[float, Any, float]]]:
     """The executor on a circle, a link delaying each requested sample by ``link_delay`` (request lead
-    the same); per tick ``(t, command, true ‖e‖)``."""
+    the same); per tick ``(t, command, true ‖e‖)``; ``kw``: further executor parameters."""
     from test_executor import RATE, Sim, circle, make, start_pose
 
     traj = circle(duration=30.0)
     ex = make("intermittent", traj=traj, epsilon_m=EX_EPS, p=0.0, request_lead_s=link_delay,
               noise_v_max_mps=0.005, noise_w_max_radps=0.05, delay_s=link_delay + 0.02,
-              pose_timeout_s=link_delay + 0.3, delay_bound_s=bound_s)
+              pose_timeout_s=link_delay + 0.3, delay_bound_s=bound_s, **kw)
     sim = Sim(ex, start_pose(traj, dx=0.1), delay=link_delay, mocap_hz=RATE, on_request=True,
               noise=(0.004, 0.04))
     rows: List[Tuple[float, Any, float]] = []
@@ -313,3 +315,53 @@ def test_executor_warns_once_when_a_pose_is_older_than_the_bound() -> None:
     assert len(warnings) == 1 and "more than delay_bound_s = 0.1 s" in warnings[0]
     ex, _ = executor_run(0.2 + 1.0 / 120.0 + 1e-3)
     assert not [line for line in ex.log if "WARNING" in line and "delay_bound_s" in line]
+
+
+# ------------------------------------------------------------------ a late pose used as measured
+CIRCLE_V_R_MPS = 0.07  # [m/s]: the reference speed of the executor's circle
+
+
+@pytest.mark.parametrize("share", [0.5])
+def test_executor_uncompensated_pose_breaks_chapter4_by_speed_times_age(share: float) -> None:
+    """compensate_pose_age false (Chapter 4's reading: a late pose used as if taken now), Δ = 0:
+    the true error crosses (4.14) by at least ``share`` of ``v_r`` times the link's delay, far more
+    than with the pose propagated to now."""
+    worst = {}
+    for comp in (True, False):
+        ex, rows = executor_run(0.0, compensate_pose_age=comp)
+        worst[comp] = max(e - c.bound for t, c, e in rows if c.bound is not None)
+        st = ex.status(rows[-1][0])
+        print(f"MEASURED executor Δ=0 link 0.2 s compensate_pose_age={comp}: worst ‖e‖ − bound "
+              f"{worst[comp] * 1000:.2f} mm, triggers {st['triggers']}, N {st['lemma9_N']}")
+        assert ex.counters.stale_events == 0 and ex.counters.limit_violations == 0
+    assert worst[False] >= share * CIRCLE_V_R_MPS * 0.2
+    assert worst[False] > 2.0 * worst[True]
+
+
+@pytest.mark.parametrize("bad", [{"delay_bound_s": 0.21}, {"estimator": "ekf"}])
+def test_uncompensated_pose_is_refused_where_something_propagates_it(bad: Dict[str, Any]) -> None:
+    from test_executor import make
+
+    with pytest.raises(ParameterError, match="compensate_pose_age"):
+        make("intermittent", compensate_pose_age=False, **bad)
+
+
+@pytest.mark.parametrize("share", [0.5])
+def test_simulator_uncompensated_pose_breaks_chapter4_by_speed_times_age(share: float) -> None:
+    """simulate(compensate_pose_age=False): the controller is not told the pose's age; under a
+    0.2 s delay the true error crosses (4.14) by about ``v_r Δ``; told it, by far less (the
+    rostest's arc, ε = 0.1 m, p = 0, 0.25 m start offset)."""
+    traj = trajmod.load(str(Path(__file__).resolve().parents[1] / "rostest" / "data" / "arc_25s.csv"))
+    worst = {}
+    for comp in (True, False):
+        noise = NoiseModel(a=0.01, b=0.05, relative_to="absolute")  # robot_sim's actuation noise
+        res = simulate(traj, "intermittent", l=0.0476, noise=noise, epsilon=0.1, p=0.0, trials=20, seed=SEED,
+                       request_delay_s=0.2, compensate_pose_age=comp,
+                       start_offsets=np.tile([[0.25, 0.0]], (20, 1)))
+        worst[comp] = float((res.e_norm - res.bound).max())
+        v_r = float(res.v_r.max())
+        print(f"MEASURED simulator Δ=0 delay 0.2 s compensate_pose_age={comp}: worst ‖e‖ − bound "
+              f"{worst[comp] * 1000:.2f} mm (v_r Δ = {v_r * 200:.1f} mm), triggers mean "
+              f"{res.trigger.sum(axis=1).mean():.2f}")
+    assert worst[False] >= share * v_r * 0.2
+    assert worst[False] > 2.0 * worst[True]
