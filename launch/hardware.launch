@@ -41,6 +41,11 @@
   <arg name="rviz" default="false" doc="start RViz with rviz/tracking.rviz"/>
   <arg name="_assumed_delay" value="$(eval float(arg('assumed_delay')) + float(arg('delay')) + float(arg('jitter')))"/>
 
+  <!-- set (to its default): otherwise every rospy log call asks the master for it (rospy caches
+       only a parameter that exists), and a node cut off from the master (the robot's or the mocap
+       machine's) freezes in its first log line until TCP gives up (docs/README_lab.md) -->
+  <param name="/rosout_disable_topics_generation" value="false"/>
+
   <node pkg="trajectory_tracking" type="check_hardware" name="check_hardware" required="true" output="screen">
     <rosparam command="load" file="$(find trajectory_tracking)/config/check_hardware.yaml"/>
     <param name="vrpn" value="$(arg vrpn)"/>
