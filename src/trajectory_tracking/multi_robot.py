@@ -10,7 +10,8 @@ the bodies of every robot. The rules, in one place:
 - a robot's frames are tf_prefix-style, ``<ns>/odom``, ``<ns>/base_footprint``
   (:func:`frame_name`); ``world`` stays the one shared frame;
 - a bag's topics belong to the robot whose namespace is their first component
-  (:func:`namespace_of`).
+  (:func:`namespace_of`); :func:`robot_view` gives one robot's topics under their single-robot
+  names, so that ``report`` analyses each robot as a single-robot run.
 
 An empty namespace is the single-robot graph of ``sim.launch``: every name as it always was.
 """
@@ -18,12 +19,17 @@ An empty namespace is the single-robot graph of ``sim.launch``: every name as it
 from __future__ import annotations
 
 import re
-from typing import Sequence, Tuple
+from dataclasses import replace
+from typing import Iterable, List, Optional, Sequence, Tuple
 
+from trajectory_tracking.bag_base import BagData
 from trajectory_tracking.errors import ParameterError
 
 ROBOT_PREFIX = "tb3_"
 """The namespaces of multi.launch: ``tb3_0``, ``tb3_1``, ..."""
+
+MOCAP_PREFIX = "/vrpn_client_node"
+"""Where the motion capture's bodies are (``mocap_sim``'s and ``vrpn_client_ros``' ``topic_prefix``)."""
 
 MAX_ROBOTS = 4
 """The most robots multi.launch starts (roslaunch has no loops: one include per robot)."""
@@ -89,3 +95,70 @@ def namespace_of(topic: str, namespaces: Sequence[str]) -> str:
         if parts[:1] == [ns] or (len(parts) > 2 and parts[1] == ns):
             return ns
     return ""
+
+
+def robot_topic(ns: str, topic: str) -> str:
+    """The topic of robot ``ns`` that is ``topic`` in a single-robot graph.
+
+    ``/cmd_vel`` -> ``/tb3_0/cmd_vel``; a mocap body ``/vrpn_client_node/zb/pose`` ->
+    ``/vrpn_client_node/tb3_0/zb/pose``; ``""``: ``topic`` itself.
+    """
+    if not ns:
+        return topic
+    parts = [p for p in topic.split("/") if p]
+    if len(parts) > 2 and parts[0] == MOCAP_PREFIX.strip("/"):
+        return "/" + "/".join([parts[0], ns, *parts[1:]])
+    return "/" + "/".join([ns, *parts])
+
+
+def bag_robots(topics: Iterable[str]) -> Tuple[str, ...]:
+    """The robot namespaces of a bag: those with a ``/<ns>/executor/reference`` topic (sorted).
+
+    A single-robot bag (``/executor/reference`` at the root) gives ``()``.
+    """
+    found = set()
+    for t in topics:
+        parts = [p for p in t.split("/") if p]
+        if len(parts) == 3 and parts[1:] == ["executor", "reference"] and _NAME.match(parts[0]):
+            found.add(parts[0])
+    return tuple(sorted(found))
+
+
+def robot_view(bag: BagData, ns: str) -> BagData:
+    """Robot ``ns``'s topics of a several-robot bag under their single-robot names.
+
+    The bag's start and end stay the whole bag's (one clock); topics of other robots are left
+    out, shared ones (``/tf``, ...) kept. ``""``: ``bag`` itself.
+    """
+    if not ns:
+        return bag
+    back = {robot_topic(ns, t): t for t in _single_names(bag, ns)}
+    robots = tuple(set(bag_robots(bag.counts)) | {ns})
+
+    def name(t: str) -> Optional[str]:
+        if t in back:
+            return back[t]
+        return None if namespace_of(t, robots) else t  # another robot's: left out
+
+    data = {}
+    for t, d in bag.data.items():
+        n = name(t)
+        if n is not None:
+            data[n] = replace(d, topic=n)
+    keep = {n: t for t in bag.counts for n in [name(t)] if n is not None}
+    return BagData(path=f"{bag.path} [{ns}]", start=bag.start, end=bag.end,
+                   types={n: bag.types[t] for n, t in keep.items() if t in bag.types},
+                   counts={n: bag.counts[t] for n, t in keep.items()}, data=data,
+                   dropped={back.get(t, t): c for t, c in bag.dropped.items()})
+
+
+def _single_names(bag: BagData, ns: str) -> List[str]:
+    """The single-robot names of ``ns``'s topics in ``bag``."""
+    out = []
+    for t in bag.counts:
+        parts = [p for p in t.split("/") if p]
+        if parts[:1] == [ns]:
+            out.append("/" + "/".join(parts[1:]))
+        elif len(parts) > 2 and parts[0] == MOCAP_PREFIX.strip("/") and parts[1] == ns:
+            out.append("/" + "/".join([parts[0], *parts[2:]]))
+    return out

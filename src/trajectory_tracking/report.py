@@ -63,6 +63,7 @@ from .bagio import BagData, BagDataError
 from .controllers import registry
 from .errors import TrackingError
 from .intermittent import P_CAP, eta1, velocity_bounds
+from .multi_robot import robot_topic, robot_view
 from .report_figures import write_figures as write_figures  # the figures of a report
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -483,8 +484,13 @@ def analyse(bag: BagData, params: Optional[ReportParams] = None) -> Report:
     return Report(metrics=metrics, series=series, notes=notes)
 
 
-def load_bag(path: PathLike, params: Optional[ReportParams] = None) -> BagData:
-    """Read the topics the report uses (NaN messages are an error, see :func:`bagio.read_bag`)."""
+def load_bag(path: PathLike, params: Optional[ReportParams] = None, ns: str = "") -> BagData:
+    """Read the topics the report uses (NaN messages are an error, see :func:`bagio.read_bag`).
+
+    ``ns``: a robot of a several-robot bag (multi.launch): its topics (``/tb3_0/cmd_vel``, ...,
+    ``/vrpn_client_node/tb3_0/zb/pose``) under their single-robot names
+    (:func:`trajectory_tracking.multi_robot.robot_view`), so :func:`analyse` reads it as one run.
+    """
     p = params or ReportParams()
     topics = [
         p.pose_topic,
@@ -497,6 +503,10 @@ def load_bag(path: PathLike, params: Optional[ReportParams] = None) -> BagData:
         bagio.DELIVERED_ZB,
         bagio.ODOM,
     ]
+    if ns:
+        named = [robot_topic(ns, t) for t in topics]
+        bag = bagio.read_bag(path, topics=named, required=(named[0], named[1]))
+        return robot_view(bag, ns)
     return bagio.read_bag(path, topics=topics, required=(p.pose_topic, bagio.REFERENCE))
 
 

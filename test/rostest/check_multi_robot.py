@@ -83,12 +83,13 @@ class MultiRobot(unittest.TestCase):
         t_fin = {}
         for ns in self.names:
             ok = self.recs[ns].wait_state("finished", deadline)
-            self.assertTrue(ok, f"{ns}: did not finish within {limit:g} s; last status {self.recs[ns].status()}")
+            self.assertTrue(ok, f"{ns}: not finished in {limit:g} s; last status {self.recs[ns].status()}")
             t_fin[ns] = time.monotonic()
         hold(settle, since=max(t_fin.values()))
         for ns, path in zip(self.names, self.trajs):
             end = load(path).xy[-1]
-            pts = [(m.pose.position.x, m.pose.position.y) for t, m in self.mocap[ns].snapshot() if t > t_fin[ns]]
+            pts = [(m.pose.position.x, m.pose.position.y)
+                   for t, m in self.mocap[ns].snapshot() if t > t_fin[ns]]
             self.assertGreater(len(pts), 2, f"{ns}: no motion-capture samples after the end")
             mx = sum(p[0] for p in pts) / len(pts)
             my = sum(p[1] for p in pts) / len(pts)

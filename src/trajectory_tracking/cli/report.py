@@ -12,6 +12,10 @@ status ``e_norm`` against its ``bound`` (:mod:`trajectory_tracking.status_plot`)
 ``--fail-on-violation`` when a velocity limit, a velocity bound (2.15) or the error bound in
 force was broken; 2 when the bag cannot be used (unreadable, a topic missing, NaN messages,
 bad arguments), with one ``error: ...`` line and no traceback.
+
+A bag of several robots (``multi.launch record:=true``: ``/tb3_0/executor/reference``, ...) gets
+one report per robot: ``DIR/tb3_0/metrics.json`` and its figures, one section each
+(:func:`trajectory_tracking.multi_robot.robot_view`); ``--fail-on-violation`` counts them all.
 """
 
 from __future__ import annotations
@@ -21,10 +25,11 @@ import math
 import sys
 import tempfile
 from pathlib import Path
-from typing import Callable, List, Optional
+from typing import Any, Callable, List, Optional, Tuple
 
 from trajectory_tracking import bagio
 from trajectory_tracking.cli import common
+from trajectory_tracking.multi_robot import bag_robots
 
 EXIT_VIOLATION = 1
 EXIT_ERROR = common.EXIT_BAD_INPUT
@@ -127,55 +132,75 @@ def main(argv: Optional[List[str]] = None) -> int:
                 if not args.quiet:
                     print(f"note: {bag_path} is not indexed (an interrupted recording): reading a reindexed"
                           f" copy (`rosbag reindex`); the file itself is left as it is")
-            bag = rp.load_bag(read_path, params)
+            topics = bagio.bag_topics(read_path)
+            robots = () if bagio.REFERENCE in topics else bag_robots(topics)
+            bags = [(ns, rp.load_bag(read_path, params, ns=ns)) for ns in robots or ("",)]
         except common.INPUT_ERRORS as exc:
             return common.report(exc)
-    try:
-        rep = rp.analyse(bag, params)
-        metrics_path = rp.write_metrics(rep, out / "metrics.json")
-        figures = [] if args.no_figures else rp.write_figures(rep, out, title=bag_path.name)
-        if args.plot_status:
-            from trajectory_tracking.status_plot import plot_status
-
-            figures.append(plot_status(bag, args.plot_status))
-    except common.INPUT_ERRORS as exc:
-        return common.report(exc)
-    m = rep.metrics
-    if not args.quiet:
-        rate = m["command_rate"]
-        jit = rate["jitter_ms"]
-        lines = [
-            f"report {bag_path} (controller {m['controller'] or '?'}, {m['tracked_s']:.1f} s tracked, "
-            f"{m['samples']} poses)",
-            f"  error RMS {m['rms_error_m']:.4f} m, max {m['max_error_m']:.4f} m, "
-            f"final {m['final_error_m']:.4f} m, within ε={m['epsilon_m']:g} m "
-            f"{100 * m['fraction_within_epsilon']:.1f} % of the time",
-            f"  bound violations {m['bound_violations']} of {m['bound_samples']} samples "
-            f"(tolerance {m['bound_tolerance_m']:g} m)",
-            f"  limit violations v {m['limit_violations']['v']}, w {m['limit_violations']['w']}; "
-            f"velocity-bound violations {m['velocity_bound_violations']['total']}"
-            + (
-                ""
-                if m["velocity_bound_violations"]["checked"]
-                else f" (not checked: {m['velocity_bound_violations']['reason']})"
-            ),
-            f"  transmissions {m['transmissions']} ({m['transmissions_source']}), requests {m['requests']}",
-        ]
-        if rate["achieved_hz"] is not None:
-            lines.append(
-                f"  cmd_vel {rate['achieved_hz']:.2f} Hz (nominal {rate['nominal_hz']:g}), jitter p50 "
-                f"{jit['p50']:.2f} ms, p99 {jit['p99']:.2f} ms, max {jit['max']:.2f} ms"
-            )
-        for note in m["notes"]:
-            lines.append(f"  note: {note}")
-        lines.append(f"  metrics {metrics_path}")
-        for f in figures:
-            lines.append(f"  figure  {f}")
-        print("\n".join(lines))
-    if args.fail_on_violation and rep.violations:
-        print(f"error: {rep.violations} violation(s) in {bag_path} (see {metrics_path})", file=sys.stderr)
+    violations = 0
+    metrics_path = out
+    for ns, bag in bags:
+        try:
+            rep, metrics_path, figures = _analyse(rp, bag, params, out / ns if ns else out,
+                                                  f"{bag_path.name} {ns}".strip(), args, ns)
+        except common.INPUT_ERRORS as exc:
+            return common.report(exc)
+        if not args.quiet:
+            _print(rep.metrics, f"{bag_path} [{ns}]" if ns else str(bag_path), metrics_path, figures)
+        violations += rep.violations
+    if args.fail_on_violation and violations:
+        where = metrics_path if len(bags) == 1 else out
+        print(f"error: {violations} violation(s) in {bag_path} (see {where})", file=sys.stderr)
         return EXIT_VIOLATION
     return 0
+
+
+def _analyse(rp: Any, bag: Any, params: Any, out: Path, title: str, args: argparse.Namespace,
+             ns: str) -> Tuple[Any, Path, List[Path]]:
+    """One run's report (a robot's, ``ns``, in a several-robot bag): metrics and figures in ``out``."""
+    rep = rp.analyse(bag, params)
+    metrics_path = rp.write_metrics(rep, out / "metrics.json")
+    figures = [] if args.no_figures else rp.write_figures(rep, out, title=title)
+    if args.plot_status:
+        from trajectory_tracking.status_plot import plot_status
+
+        png = Path(args.plot_status)
+        figures.append(plot_status(bag, png.with_name(f"{png.stem}_{ns}{png.suffix}") if ns else png))
+    return rep, metrics_path, figures
+
+
+def _print(m: Any, name: str, metrics_path: Path, figures: List[Path]) -> None:
+    """The main metrics of one run."""
+    rate = m["command_rate"]
+    jit = rate["jitter_ms"]
+    lines = [
+        f"report {name} (controller {m['controller'] or '?'}, {m['tracked_s']:.1f} s tracked, "
+        f"{m['samples']} poses)",
+        f"  error RMS {m['rms_error_m']:.4f} m, max {m['max_error_m']:.4f} m, "
+        f"final {m['final_error_m']:.4f} m, within ε={m['epsilon_m']:g} m "
+        f"{100 * m['fraction_within_epsilon']:.1f} % of the time",
+        f"  bound violations {m['bound_violations']} of {m['bound_samples']} samples "
+        f"(tolerance {m['bound_tolerance_m']:g} m)",
+        f"  limit violations v {m['limit_violations']['v']}, w {m['limit_violations']['w']}; "
+        f"velocity-bound violations {m['velocity_bound_violations']['total']}"
+        + (
+            ""
+            if m["velocity_bound_violations"]["checked"]
+            else f" (not checked: {m['velocity_bound_violations']['reason']})"
+        ),
+        f"  transmissions {m['transmissions']} ({m['transmissions_source']}), requests {m['requests']}",
+    ]
+    if rate["achieved_hz"] is not None:
+        lines.append(
+            f"  cmd_vel {rate['achieved_hz']:.2f} Hz (nominal {rate['nominal_hz']:g}), jitter p50 "
+            f"{jit['p50']:.2f} ms, p99 {jit['p99']:.2f} ms, max {jit['max']:.2f} ms"
+        )
+    for note in m["notes"]:
+        lines.append(f"  note: {note}")
+    lines.append(f"  metrics {metrics_path}")
+    for f in figures:
+        lines.append(f"  figure  {f}")
+    print("\n".join(lines))
 
 
 if __name__ == "__main__":  # pragma: no cover
