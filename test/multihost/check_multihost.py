@@ -19,6 +19,7 @@ import time
 from typing import List, Optional, Tuple
 
 POLL_S = 0.1
+ODOM_FRESH_S = 0.1  # [s] the odometry (100 Hz) is alive at the cut: a sample this recent
 GAP_S = 0.1  # [s] a silence in the commands the robot receives (120 Hz: 8.3 ms apart)
 
 
@@ -83,6 +84,11 @@ def cmd_cut(a: argparse.Namespace) -> int:
     odom = twist_rows(a.odom)
     during = [(t, v, w) for t, v, w in odom if a.t_cut < t <= a.t_restore]
     moving_before = [r for r in odom if r[0] <= a.t_cut][-20:]
+    if not moving_before or a.t_cut - moving_before[-1][0] > ODOM_FRESH_S or len(during) < 2:
+        last = f"{a.t_cut - moving_before[-1][0]:.2f} s before the cut" if moving_before else "never"
+        print(f"FAILED multihost cut: robot_sim's odometry (read in its own namespace) is not alive: last "
+              f"sample {last}, {len(during)} during the cut (robot_sim or the probe dead?)", flush=True)
+        return 1
     if not moving_before or all(is_still(v, w) for _t, v, w in moving_before):
         print("FAILED multihost cut: the robot was not moving at the cut", flush=True)
         return 1

@@ -41,10 +41,12 @@ master="http://$ipA:11311"
 tmp="$(mktemp -d /tmp/multihost.XXXXXX)"
 pids=()
 created=()
+child=""
 
 cleanup() {
   local rc=$?
   trap - EXIT INT TERM
+  [ -n "$child" ] && kill "$child" 2>/dev/null
   for p in "${pids[@]}"; do kill -INT -- "-$p" 2>/dev/null; done   # roslaunch stops its nodes on SIGINT
   local end=$((SECONDS + 10))
   for p in "${pids[@]}"; do
@@ -70,6 +72,8 @@ trap 'exit 130' INT
 trap 'exit 143' TERM
 
 fail() { echo "multihost: $*"; exit 1; }
+# run CMD...: CMD in the background, waited for (a signal's trap runs at once, not after CMD)
+run() { "$@" & child=$!; wait "$child"; local rc=$?; child=""; return "$rc"; }
 
 # -- the network: three namespaces, a bridge in A, a veth "cable" from each of B and C to it
 for ns in "$A" "$B" "$C"; do
@@ -125,17 +129,17 @@ while [ ! -s "$tmp/odom_b.csv" ] && [ $SECONDS -lt $end ]; do sleep 0.2; done
 on_host "$A" "$ipA" "$tmp/pc.log" roslaunch trajectory_tracking pc.launch output:=log \
   output_dir:="$tmp/run" executor_extra:="{exit_on_finish: false}"
 
-python "$here/check_multihost.py" converged --status "$tmp/status_a.csv" --e-max-m "$e_max" --within-s 30 \
+run python "$here/check_multihost.py" converged --status "$tmp/status_a.csv" --e-max-m "$e_max" --within-s 30 \
   || exit 1
 
 # -- unplug B: its port on A's switch down; B's own interface stays up (B's local graph lives on)
 ip -n "$A" link set portB down
 t_cut="$(date +%s.%N)"
 echo "multihost: B's link down for $cut_s s"
-sleep "$cut_s"   # the cut's duration (what is measured is recorded by the probes meanwhile)
+run sleep "$cut_s"   # the cut's duration (what is measured is recorded by the probes meanwhile)
 ip -n "$A" link set portB up
 t_restore="$(date +%s.%N)"
-python "$here/check_multihost.py" cut --odom "$tmp/odom_b.csv" --cmd "$tmp/cmd_b.csv" \
+run python "$here/check_multihost.py" cut --odom "$tmp/odom_b.csv" --cmd "$tmp/cmd_b.csv" \
   --status "$tmp/status_a.csv" --t-cut "$t_cut" --t-restore "$t_restore" --cmd-timeout-s "$cmd_timeout" \
   --slack-s "$slack" --e-max-m "$e_max" --resume-within-s 20 || exit 1
 echo "multihost: passed ($((SECONDS - t0)) s)"
