@@ -34,7 +34,7 @@ from typing import Dict, Iterable, Iterator, List, Optional, Set, Tuple
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV = ROOT / ".venv"
-REPO_MODULE_DIRS = ("test/rostest", "bench", "tools")
+REPO_MODULE_DIRS = ("test/rostest", "test/multihost", "bench", "tools")
 """Folders of the repository whose modules a script may import after adding them to ``sys.path``."""
 
 FRESH_PATH = [str(VENV / "bin"), "/usr/sbin", "/usr/bin", "/sbin", "/bin"]
