@@ -39,3 +39,4 @@ load_at_start: false      # load load_file when the window opens (hand_drawn.lau
 send_wait_s: 3.0          # [s] > 0; how long to wait for the executor to subscribe to trajectory
 stop_repeats: 5           # [-] > 0; zero cmd_vel messages published when quitting
 cmd_vel_topic: cmd_vel    # non-empty; where they go (hand_drawn.launch sets the robot's topic with hardware:=true)
+robot_ns: ""              # the robot this planner drives among several (launch/multi.launch: tb3_0, ...): every topic above and executor_ns taken as a single robot's and moved into it (/tb3_1/trajectory, /tb3_1/executor, /vrpn_client_node/tb3_1/zb/pose, /tb3_1/cmd_vel); "": one robot, the names as they are

@@ -49,10 +49,14 @@
   <arg name="mocap_sim_extra" default="{}" doc="YAML dict of extra mocap_sim private params"/>
   <arg name="link_extra" default="{}" doc="YAML dict of extra private params of every link"/>
   <arg name="output" default="screen" doc="node output: screen | log"/>
+  <!-- the hand-drawn planner (docs/README_planner.md) driving one of the robots -->
+  <arg name="planner_robot" default="-1" doc="-1: no planner; I: the planner window drives robot tb3_I (its executor waits for the drawn trajectory, fixed gains k 1, m 0.05; the planner's exit ends the launch)"/>
+  <arg name="planner_args" default="" doc="extra planner command-line arguments, e.g. --screenshot /tmp/p.png"/>
   <!-- derived values; robots outside 1..4 stop the launch naming the rule -->
   <arg name="_robots" value="$(eval int(arg('robots')) if 1 &lt;= int(arg('robots')) &lt;= 4 else arg('robots_must_be_1_to_4'))"/>
   <arg name="_namespaces" value="$(eval ' '.join('tb3_%d' % i for i in range(int(arg('_robots')))))"/>
   <arg name="_mocap_seed" value="$(eval int(arg('seed')) + 1)"/>
+  <arg name="_planner_extra" value="{trajectory: &quot;&quot;, exit_on_finish: false, start_on: receipt, k: 1.0, m: 0.05}"/>
 
   <node pkg="trajectory_tracking" type="mocap_sim" name="mocap_sim" output="$(arg output)">
     <rosparam command="load" file="$(find trajectory_tracking)/config/mocap_sim.yaml"/>
@@ -71,6 +75,8 @@
       <arg name="trajectory" value="$(arg trajectory_0)"/>
       <arg name="seed" value="$(eval int(arg('seed')) + 0)"/>
       <arg name="output_dir" value="$(eval arg('output_dir') + '/tb3_0' if arg('output_dir') else '')"/>
+      <arg name="executor_trajectory" value="$(eval '' if int(arg('planner_robot')) == 0 else arg('trajectory_0'))"/>
+      <arg name="executor_extra" value="$(eval arg('_planner_extra') if int(arg('planner_robot')) == 0 else arg('executor_extra'))"/>
       <arg name="controller" value="$(arg controller)"/>
       <arg name="heading_source" value="$(arg heading_source)"/>
       <arg name="estimator" value="$(arg estimator)"/>
@@ -90,7 +96,6 @@
       <arg name="base_link_tf" value="$(arg base_link_tf)"/>
       <arg name="executor" value="$(arg executor)"/>
       <arg name="executor_required" value="$(arg executor_required)"/>
-      <arg name="executor_extra" value="$(arg executor_extra)"/>
       <arg name="robot_sim_extra" value="$(arg robot_sim_extra)"/>
       <arg name="link_extra" value="$(arg link_extra)"/>
       <arg name="output" value="$(arg output)"/>
@@ -103,6 +108,8 @@
       <arg name="trajectory" value="$(arg trajectory_1)"/>
       <arg name="seed" value="$(eval int(arg('seed')) + 10)"/>
       <arg name="output_dir" value="$(eval arg('output_dir') + '/tb3_1' if arg('output_dir') else '')"/>
+      <arg name="executor_trajectory" value="$(eval '' if int(arg('planner_robot')) == 1 else arg('trajectory_1'))"/>
+      <arg name="executor_extra" value="$(eval arg('_planner_extra') if int(arg('planner_robot')) == 1 else arg('executor_extra'))"/>
       <arg name="controller" value="$(arg controller)"/>
       <arg name="heading_source" value="$(arg heading_source)"/>
       <arg name="estimator" value="$(arg estimator)"/>
@@ -122,7 +129,6 @@
       <arg name="base_link_tf" value="$(arg base_link_tf)"/>
       <arg name="executor" value="$(arg executor)"/>
       <arg name="executor_required" value="$(arg executor_required)"/>
-      <arg name="executor_extra" value="$(arg executor_extra)"/>
       <arg name="robot_sim_extra" value="$(arg robot_sim_extra)"/>
       <arg name="link_extra" value="$(arg link_extra)"/>
       <arg name="output" value="$(arg output)"/>
@@ -135,6 +141,8 @@
       <arg name="trajectory" value="$(arg trajectory_2)"/>
       <arg name="seed" value="$(eval int(arg('seed')) + 20)"/>
       <arg name="output_dir" value="$(eval arg('output_dir') + '/tb3_2' if arg('output_dir') else '')"/>
+      <arg name="executor_trajectory" value="$(eval '' if int(arg('planner_robot')) == 2 else arg('trajectory_2'))"/>
+      <arg name="executor_extra" value="$(eval arg('_planner_extra') if int(arg('planner_robot')) == 2 else arg('executor_extra'))"/>
       <arg name="controller" value="$(arg controller)"/>
       <arg name="heading_source" value="$(arg heading_source)"/>
       <arg name="estimator" value="$(arg estimator)"/>
@@ -154,7 +162,6 @@
       <arg name="base_link_tf" value="$(arg base_link_tf)"/>
       <arg name="executor" value="$(arg executor)"/>
       <arg name="executor_required" value="$(arg executor_required)"/>
-      <arg name="executor_extra" value="$(arg executor_extra)"/>
       <arg name="robot_sim_extra" value="$(arg robot_sim_extra)"/>
       <arg name="link_extra" value="$(arg link_extra)"/>
       <arg name="output" value="$(arg output)"/>
@@ -167,6 +174,8 @@
       <arg name="trajectory" value="$(arg trajectory_3)"/>
       <arg name="seed" value="$(eval int(arg('seed')) + 30)"/>
       <arg name="output_dir" value="$(eval arg('output_dir') + '/tb3_3' if arg('output_dir') else '')"/>
+      <arg name="executor_trajectory" value="$(eval '' if int(arg('planner_robot')) == 3 else arg('trajectory_3'))"/>
+      <arg name="executor_extra" value="$(eval arg('_planner_extra') if int(arg('planner_robot')) == 3 else arg('executor_extra'))"/>
       <arg name="controller" value="$(arg controller)"/>
       <arg name="heading_source" value="$(arg heading_source)"/>
       <arg name="estimator" value="$(arg estimator)"/>
@@ -186,7 +195,6 @@
       <arg name="base_link_tf" value="$(arg base_link_tf)"/>
       <arg name="executor" value="$(arg executor)"/>
       <arg name="executor_required" value="$(arg executor_required)"/>
-      <arg name="executor_extra" value="$(arg executor_extra)"/>
       <arg name="robot_sim_extra" value="$(arg robot_sim_extra)"/>
       <arg name="link_extra" value="$(arg link_extra)"/>
       <arg name="output" value="$(arg output)"/>
@@ -200,6 +208,14 @@
     <arg name="prefix" value="multi"/>
     <arg name="robot_namespaces" value="$(arg _namespaces)"/>
   </include>
+
+  <!-- nice: the window yields the CPU to the executors' 120 Hz loops -->
+  <node if="$(eval int(arg('planner_robot')) &gt;= 0)" pkg="trajectory_tracking" type="planner" name="planner"
+        required="true" output="screen" args="$(arg planner_args)" launch-prefix="nice -n 10">
+    <rosparam command="load" file="$(find trajectory_tracking)/config/planner.yaml"/>
+    <param name="robot_ns" value="tb3_$(arg planner_robot)"/>
+    <param name="arena_width_m" value="2.0"/>
+  </node>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
         args="-d $(find trajectory_tracking)/rviz/tracking.rviz"/>

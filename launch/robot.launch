@@ -11,7 +11,8 @@
 -->
 <launch>
   <arg name="ns" doc="the robot's namespace (tb3_0, ...): its frame names and mocap bodies"/>
-  <arg name="trajectory" default="circle_tb3" doc="shipped trajectory name or CSV path"/>
+  <arg name="trajectory" default="circle_tb3" doc="shipped trajectory name or CSV path (the robot starts at its first point)"/>
+  <arg name="executor_trajectory" default="$(arg trajectory)" doc="the executor's trajectory (empty: it waits for one on trajectory, the planner's)"/>
   <arg name="controller" default="robust" doc="the executor's controller, a registry name"/>
   <arg name="heading_source" default="orientation" doc="orientation | two_points | estimate"/>
   <arg name="estimator" default="" doc="empty: the heading source alone; or a pose estimator"/>
@@ -87,7 +88,7 @@
     <rosparam command="load" file="$(find trajectory_tracking)/config/burger.yaml"/>
     <rosparam command="load" file="$(find trajectory_tracking)/config/executor.yaml"/>
     <rosparam subst_value="true">
-      trajectory: "$(arg trajectory)"
+      trajectory: "$(arg executor_trajectory)"
       controller: "$(arg controller)"
       heading_source: "$(arg heading_source)"
       estimator: "$(arg estimator)"

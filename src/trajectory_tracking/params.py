@@ -281,6 +281,7 @@ PLANNER: Tuple[Param, ...] = (
     _pos("send_wait_s", 3.0, "s"),
     _pos("stop_repeats", 5, _ONE, int),
     _str("cmd_vel_topic", "cmd_vel", allow_empty=False),
+    _str("robot_ns", ""),
 )
 
 CHECK_HARDWARE: Tuple[Param, ...] = (

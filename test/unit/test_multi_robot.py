@@ -90,3 +90,28 @@ def test_multi_launch_records_every_robot(monkeypatch):
 def test_multi_launch_refuses_more_robots_than_it_has(monkeypatch):
     with pytest.raises(Exception, match="robots_must_be_1_to_4"):
         _config("multi.launch", ["robots:=5"], monkeypatch)
+
+
+@pytest.mark.ros
+def test_the_planner_takes_one_robots_names():
+    from trajectory_tracking.nodes.planner import robot_names
+
+    assert robot_names("", "/executor/", "/vrpn_client_node/zb/pose", "cmd_vel") == (
+        "/executor", "/vrpn_client_node/zb/pose", "cmd_vel")
+    assert robot_names("tb3_1", "/executor", "/vrpn_client_node/zb/pose", "cmd_vel") == (
+        "/tb3_1/executor", "/vrpn_client_node/tb3_1/zb/pose", "/tb3_1/cmd_vel")
+    with pytest.raises(ParameterError, match="robot_ns"):
+        robot_names("tb3_0 tb3_1", "/executor", "/vrpn_client_node/zb/pose", "cmd_vel")
+
+
+@pytest.mark.ros
+def test_multi_launch_planner_drives_one_robot(monkeypatch):
+    config = _config("multi.launch", ["planner_robot:=1"], monkeypatch)
+    p = {k: v.value for k, v in config.params.items()}
+    assert p["/planner/robot_ns"] == "tb3_1"
+    assert p["/tb3_1/executor/trajectory"] == "" and p["/tb3_1/executor/exit_on_finish"] is False
+    assert p["/tb3_1/robot_sim/initial_pose_from_trajectory"] == "figure_eight_tb3"  # its own start
+    assert p["/tb3_0/executor/trajectory"] == "circle_tb3" and p["/tb3_0/executor/exit_on_finish"] is True
+    planner = next(n for n in config.nodes if n.type == "planner")
+    assert planner.required
+    assert not any(n.type == "planner" for n in _config("multi.launch", [], monkeypatch).nodes)

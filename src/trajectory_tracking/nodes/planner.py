@@ -18,6 +18,13 @@ Topics:
         ``start_on: receipt``, starts at once); ``cmd_vel`` (geometry_msgs/Twist) only when
         quitting: ``~stop_repeats`` zero commands.
 
+Several robots (``launch/multi.launch``): ``~robot_ns`` (``tb3_1``, or ``multi.launch
+planner_robot:=1``) picks the robot driven: every topic above and ``~executor_ns`` are moved into
+it (``/tb3_1/trajectory``, ``/tb3_1/executor/status``, ``/vrpn_client_node/tb3_1/zb/pose``,
+``/tb3_1/cmd_vel``, the ``/tb3_1/executor/stop`` service;
+:func:`trajectory_tracking.multi_robot.robot_topic`), so the window, under Xvfb too, sees and
+commands that robot only.
+
 Stopping (Escape, closing the window, Ctrl-C, roslaunch shutting down): the planner calls the
 executor's ``executor/stop`` service (std_srvs/Trigger, under ``~executor_ns``; at most
 :data:`STOP_SERVICE_TIMEOUT_S` + 0.3 s to find and call it, one log line when it is absent or
@@ -58,6 +65,7 @@ from std_srvs.srv import Trigger
 from trajectory_tracking.controllers import registry
 from trajectory_tracking.errors import ParameterError, TrackingError
 from trajectory_tracking.model import RobotLimits
+from trajectory_tracking.multi_robot import parse_namespaces, robot_topic
 from trajectory_tracking.nodes.common import check_unknown_params, get_param
 from trajectory_tracking.nodes.status_pub import decode_status
 from trajectory_tracking.params import Param, declared
@@ -124,12 +132,15 @@ class RosBackend:
         cmd_vel_topic: where the zero commands of :meth:`stop` go.
         stop_service: the executor's stop service (std_srvs/Trigger) :meth:`stop` calls first
             (``""``: none).
+        robot_ns: the robot driven among several (``""``: one robot): the status, reference,
+            transmissions and trajectory topics are its (``/tb3_1/executor/status``, ...).
         settle_s: after ``finished``, wait this long before measuring the final error on the
             stopped robot (its base point from the motion capture against the trajectory's end) [s].
     """
 
     def __init__(self, controller: str, pose_topic: str, send_wait_s: float = 3.0, stop_repeats: int = 5,
-                 settle_s: float = 0.3, cmd_vel_topic: str = "cmd_vel", stop_service: str = "") -> None:
+                 settle_s: float = 0.3, cmd_vel_topic: str = "cmd_vel", stop_service: str = "",
+                 robot_ns: str = "") -> None:
         self.controller = controller
         # each transmission is a trigger when the controller is triggered (its Measures)
         self._triggered = registry.get(controller).measures.triggers
@@ -151,14 +162,17 @@ class RosBackend:
         self._message = ""
         self._stopped = False
         self._finished_mono: Optional[float] = None
-        self.pub_path = rospy.Publisher("trajectory", Path, queue_size=1)
+        def own(topic: str) -> str:
+            return robot_topic(robot_ns, topic)  # robot_ns "": the topic as it is
+
+        self.pub_path = rospy.Publisher(own("trajectory"), Path, queue_size=1)
         self.pub_cmd = rospy.Publisher(cmd_vel_topic, Twist, queue_size=1)
         self.subs = [
             rospy.Subscriber(pose_topic, PoseStamped, self._on_pose, queue_size=1, tcp_nodelay=True),
             # AnyMsg: the typed status, or an old bag's JSON String under replay.launch
-            rospy.Subscriber("executor/status", rospy.AnyMsg, self._on_status, queue_size=5),
-            rospy.Subscriber("executor/reference", PointStamped, self._on_ref, queue_size=1),
-            rospy.Subscriber("link/transmissions", UInt32, self._on_tx, queue_size=10),
+            rospy.Subscriber(own("executor/status"), rospy.AnyMsg, self._on_status, queue_size=5),
+            rospy.Subscriber(own("executor/reference"), PointStamped, self._on_ref, queue_size=1),
+            rospy.Subscriber(own("link/transmissions"), UInt32, self._on_tx, queue_size=10),
         ]
 
     # -- callbacks (rospy threads): store, never compute much
@@ -331,11 +345,31 @@ def _tube(st: Dict[str, Any]) -> Optional[Tuple[float, float]]:
     return None if p is None or u is None or not st.get("has_tube", True) else (p, u)
 
 
-def _read_config() -> Tuple[Any, str, float, int, str]:
-    """Planner parameters -> (PlannerConfig, pose topic, send wait, stop repeats, executor ns)."""
+def robot_names(robot_ns: str, executor_ns: str, pose_topic: str, cmd_vel_topic: str) -> Tuple[str, str, str]:
+    """``(executor_ns, pose_topic, cmd_vel_topic)`` of the robot ``robot_ns`` (``""``: as given).
+
+    Raises:
+        ParameterError: ``robot_ns`` is not one plain name.
+    """
+    if not robot_ns:
+        return executor_ns.rstrip("/"), pose_topic, cmd_vel_topic
+    if len(parse_namespaces(robot_ns, "robot_ns")) != 1:
+        raise ParameterError(f"robot_ns: one robot namespace (tb3_0, ...), got {robot_ns!r}")
+    return (robot_topic(robot_ns, executor_ns).rstrip("/"), robot_topic(robot_ns, pose_topic),
+            robot_topic(robot_ns, cmd_vel_topic))
+
+
+def _read_config() -> Tuple[Any, str, float, int, str, str, str]:
+    """Planner parameters -> (PlannerConfig, pose topic, send wait, stop repeats, executor ns, ...).
+
+    The last two: the ``cmd_vel`` topic and the robot namespace (``""``: one robot).
+    """
     from trajectory_tracking.planner_ui import PlannerConfig
 
-    ns = get_param(PARAMS["executor_ns"]).rstrip("/")
+    robot_ns = get_param(PARAMS["robot_ns"])
+    ns, pose_topic, cmd_vel_topic = robot_names(robot_ns, get_param(PARAMS["executor_ns"]),
+                                                get_param(PARAMS["pose_topic"]),
+                                                get_param(PARAMS["cmd_vel_topic"]))
     executor = declared("executor")
 
     def ex(name: str) -> Any:
@@ -373,8 +407,8 @@ def _read_config() -> Tuple[Any, str, float, int, str]:
         fps=get_param(PARAMS["fps"]),
         max_start_error_m=float(ex("max_start_error_m")),
     )
-    return (cfg, get_param(PARAMS["pose_topic"]), get_param(PARAMS["send_wait_s"]),
-            get_param(PARAMS["stop_repeats"]), ns)
+    return (cfg, pose_topic, get_param(PARAMS["send_wait_s"]), get_param(PARAMS["stop_repeats"]), ns,
+            cmd_vel_topic, robot_ns)
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -392,8 +426,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     a = ap.parse_args(rospy.myargv(args))
     check_unknown_params(PARAMS.values())
     try:
-        cfg, pose_topic, wait_s, repeats, ns = _read_config()
-        cmd_vel_topic = get_param(PARAMS["cmd_vel_topic"])
+        cfg, pose_topic, wait_s, repeats, ns, cmd_vel_topic, robot_ns = _read_config()
         load_at_start = get_param(PARAMS["load_at_start"])
     except TrackingError as exc:
         rospy.logfatal("planner: %s", exc)
@@ -403,7 +436,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     from trajectory_tracking.planner_ui import PlannerApp, install_screenshot_signal
 
     backend = RosBackend(cfg.controller, pose_topic, wait_s, repeats,
-                         cmd_vel_topic=cmd_vel_topic, stop_service=f"{ns}/stop")
+                         cmd_vel_topic=cmd_vel_topic, stop_service=f"{ns}/stop", robot_ns=robot_ns)
     try:
         app = PlannerApp(backend, cfg)
     except Exception as exc:  # pygame.error: no display, ...
@@ -425,8 +458,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     load = a.load or (cfg.load_file if load_at_start else "")
     if load:
         app.load(load)
-    rospy.loginfo("planner: arena %.2f x %.2f m, controller %s, gains %s", cfg.arena_width_m,
-                  cfg.arena_height_m, cfg.controller,
+    rospy.loginfo("planner: %sarena %.2f x %.2f m, controller %s, gains %s",
+                  f"robot {robot_ns}, " if robot_ns else "", cfg.arena_width_m, cfg.arena_height_m,
+                  cfg.controller,
                   f"k {cfg.gains.k}, m {cfg.gains.m}" if cfg.gains.fixed else "tuned by (2.18)")
     try:
         return app.run(max_frames=a.max_frames)
