@@ -41,7 +41,7 @@
   <arg name="record" default="false" doc="record one bag of every robot in bag_dir (launch/record.launch)"/>
   <arg name="bag_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking')" doc="directory of the bags when record:=true"/>
   <arg name="base_link_tf" default="true" doc="publish the static TFs tb3_I/base_footprint -> tb3_I/base_link"/>
-  <arg name="rviz" default="false" doc="start RViz with rviz/tracking.rviz (fixed frame world)"/>
+  <arg name="rviz" default="false" doc="start RViz with rviz/multi.rviz (fixed frame world: every robot's markers, mocap body and frames)"/>
   <arg name="executor" default="true" doc="start the executors (false: bring your own)"/>
   <arg name="executor_required" default="false" doc="true: the first executor to exit ends the launch"/>
   <arg name="executor_extra" default="{}" doc="YAML dict of extra private params of every executor"/>
@@ -218,7 +218,7 @@
   </node>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
-        args="-d $(find trajectory_tracking)/rviz/tracking.rviz"/>
+        args="-d $(find trajectory_tracking)/rviz/multi.rviz"/>
 
   <!-- an unknown name:=value on the command line ends the launch (roslaunch alone ignores it):
        scripts/check_launch_args, docs/README_graph.md ("Launch arguments") -->
