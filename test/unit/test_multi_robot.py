@@ -115,3 +115,14 @@ def test_multi_launch_planner_drives_one_robot(monkeypatch):
     planner = next(n for n in config.nodes if n.type == "planner")
     assert planner.required
     assert not any(n.type == "planner" for n in _config("multi.launch", [], monkeypatch).nodes)
+
+
+def test_check_launch_args_knows_multi_launch():
+    from trajectory_tracking.launch_args import unknown_cli_args
+
+    multi = [str(ROOT / "launch/multi.launch")]
+    dirs = {"trajectory_tracking": str(ROOT)}
+    ok = ["robots:=2", "trajectory_1:=lane_change_tb3", "planner_robot:=1", "record:=true", "bag_dir:=/tmp/b"]
+    assert unknown_cli_args(multi, ok, dirs) == []
+    got = dict(unknown_cli_args(multi, ["robot:=2", "trajectory:=x"], dirs))
+    assert "robots" in got["robot"] and "trajectory_1" in got["trajectory"]
