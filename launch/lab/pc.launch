@@ -9,6 +9,8 @@
     export ROS_MASTER_URI=http://192.168.1.2:11311 ROS_IP=192.168.1.2
     roscore &
     roslaunch trajectory_tracking pc.launch trajectory:=circle_tb3
+    roslaunch trajectory_tracking pc.launch planner:=true                   # draw it in the planner window
+    roslaunch trajectory_tracking pc.launch planner:=true headless:=true load:=circle_tb3 send:=true
 
   The run ends on this PC when the trajectory ends (the executor is required); the other
   machines' launches stay up for the next run.
@@ -30,6 +32,12 @@
   <arg name="executor_extra" default="{}" doc="YAML dict of extra executor private params, e.g. {k: 1.0}"/>
   <arg name="record" default="false" doc="record a bag of the whole graph in bag_dir (launch/record.launch, on this PC)"/>
   <arg name="bag_dir" default="$(eval (optenv('ROS_HOME', '') or env('HOME') + '/.ros') + '/trajectory_tracking')" doc="directory of the bags when record:=true (default: $ROS_HOME/trajectory_tracking, ROS_HOME defaulting to ~/.ros)"/>
+  <!-- the hand-drawn planner on this PC (docs/README_planner.md) -->
+  <arg name="planner" default="false" doc="also the hand-drawn planner window: the executor then takes its trajectory from it (trajectory is ignored) and stays up between runs"/>
+  <arg name="load" default="" doc="planner: trajectory file or shipped name loaded at start (and by the l key)"/>
+  <arg name="send" default="false" doc="planner: send the loaded trajectory by itself once the robot's pose and the executor are there (one space press)"/>
+  <arg name="headless" default="false" doc="planner: no window (SDL_VIDEODRIVER=dummy); with load and send:=true a run without a screen"/>
+  <arg name="_executor_trajectory" value="$(eval '' if arg('planner') else arg('trajectory'))"/>
   <arg name="output" default="screen" doc="node output: screen | log"/>
 
   <!-- set (to its default): otherwise every rospy log call asks the master for it (rospy caches
@@ -42,7 +50,7 @@
     <arg name="mocap_sim" value="false"/>
     <arg name="link" value="false"/>
     <arg name="base_link_tf" value="false"/>
-    <arg name="trajectory" value="$(arg trajectory)"/>
+    <arg name="trajectory" value="$(arg _executor_trajectory)"/>
     <arg name="controller" value="$(arg controller)"/>
     <arg name="heading_source" value="$(arg heading_source)"/>
     <arg name="estimator" value="$(arg estimator)"/>
@@ -59,6 +67,19 @@
     <arg name="record" value="$(arg record)"/>
     <arg name="bag_dir" value="$(arg bag_dir)"/>
   </include>
+
+  <!-- with the planner the executor stays up after a run, for the next drawing -->
+  <param if="$(arg planner)" name="/executor/exit_on_finish" value="false"/>
+  <!-- nice: the window yields the CPU to the executor's 120 Hz loop on a small machine; required:
+       closing it (or Escape) ends the launch, the robot stopped -->
+  <node if="$(arg planner)" pkg="trajectory_tracking" type="planner" name="planner" required="true"
+        output="$(arg output)" args="$(eval '--send' if arg('send') else '')" launch-prefix="nice -n 10">
+    <env if="$(arg headless)" name="SDL_VIDEODRIVER" value="dummy"/>
+    <rosparam command="load" file="$(find trajectory_tracking)/config/planner.yaml"/>
+    <param name="controller" value="$(arg controller)"/>
+    <param name="load_file" value="$(arg load)"/>
+    <param name="load_at_start" value="$(eval arg('load') != '')"/>
+  </node>
 
   <!-- an unknown name:=value on the command line ends the launch (roslaunch alone ignores it):
        scripts/check_launch_args, docs/README_graph.md ("Launch arguments") -->

@@ -3,7 +3,8 @@
 # environment docs/README_lab.md gives the lab's machines (ROS_MASTER_URI = the PC's address,
 # ROS_IP = the host's own; no host names), and the lab's per-machine launch files:
 #
-#   A (the PC, 10.77.0.1):     roscore, launch/lab/pc.launch (the executor); holds the switch:
+#   A (the PC, 10.77.0.1):     roscore, launch/lab/pc.launch (the executor, the planner headless,
+#                              sending circle_tb3 by itself); holds the switch:
 #                              the bridge br0 with one port (veth) per other host
 #   B (the robot, 10.77.0.2):  launch/lab/robot_sim.launch (robot_sim for the TurtleBot3)
 #   C (the mocap, 10.77.0.3):  launch/lab/mocap_sim.launch (mocap_sim + link for the OptiTrack PC)
@@ -126,8 +127,10 @@ on_host "$A" "$ipA" "$tmp/probe_a.log" python "$here/probe.py" --name probe_pc -
 end=$((SECONDS + 30))
 while [ ! -s "$tmp/odom_b.csv" ] && [ $SECONDS -lt $end ]; do sleep 0.2; done
 [ -s "$tmp/odom_b.csv" ] || fail "no odometry from robot_sim in $B within 30 s"
+# the executor and the planner, headless: it loads circle_tb3 (robot_sim.launch's default start) and
+# sends it by itself once it has the robot's pose from C and the executor subscribes
 on_host "$A" "$ipA" "$tmp/pc.log" roslaunch trajectory_tracking pc.launch output:=log \
-  output_dir:="$tmp/run" executor_extra:="{exit_on_finish: false}"
+  output_dir:="$tmp/run" planner:=true headless:=true load:=circle_tb3 send:=true
 
 run python "$here/check_multihost.py" converged --status "$tmp/status_a.csv" --e-max-m "$e_max" --within-s 30 \
   || exit 1

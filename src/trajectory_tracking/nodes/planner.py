@@ -76,6 +76,8 @@ from trajectory_tracking.trajectory import Trajectory
 RUNNING = IN_PROGRESS  # a run in progress: running, paused (segment stop), stale_pose, suspended
 
 STOP_SERVICE_TIMEOUT_S = 0.5
+SEND_READY_WAIT_S = 60.0
+"""``--send``: how long to wait for a robot pose and the executor before giving up [s]."""
 """How long quitting waits for the executor's ``stop`` service to appear [s] (its answer: 0.3 s more)."""
 
 PARAMS = declared("planner")
@@ -237,6 +239,18 @@ class RosBackend:
         self.pub_path.publish(trajectory_to_path(traj))
         rospy.loginfo("planner: sent %d poses, %.2f s, max speed %.3f m/s", len(traj), traj.duration,
                       traj.speed_max)
+
+    def ready_to_send(self) -> bool:
+        """Whether ``--send`` may press space now.
+
+        A robot pose and the executor's status are there, no run is in progress, and the executor
+        subscribes to ``trajectory``.
+        """
+        with self.lock:
+            state = str(self._status.get("state", ""))
+            base = self._base
+        return (base is not None and state not in ("", "error") and state not in RUNNING
+                and self.pub_path.get_num_connections() > 0)
 
     def poll(self) -> Any:
         """A copy of the latest state (a ``RobotState``)."""
@@ -411,6 +425,24 @@ def _read_config() -> Tuple[Any, str, float, int, str, str, str]:
             cmd_vel_topic, robot_ns)
 
 
+def _press_space_when_ready(backend: RosBackend, wait_s: float) -> None:
+    """``--send``: a thread posts one space key press (the window's send) once ``ready_to_send``."""
+    import pygame
+
+    def _wait() -> None:
+        deadline = time.monotonic() + wait_s
+        while not rospy.is_shutdown() and time.monotonic() < deadline:
+            if backend.ready_to_send():
+                pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_SPACE))
+                rospy.loginfo("planner: --send: robot pose and executor there: space pressed")
+                return
+            time.sleep(0.1)
+        if not rospy.is_shutdown():
+            rospy.logerr("planner: --send: no robot pose or no executor within %.0f s: nothing sent", wait_s)
+
+    threading.Thread(target=_wait, name="planner_send", daemon=True).start()
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     """Run the planner node; ``--offline`` runs the ROS-free planner instead."""
     args = list(sys.argv[1:] if argv is None else argv)
@@ -423,6 +455,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--load", default="", help="trajectory file or shipped name to load at start")
     ap.add_argument("--screenshot", default="", help="screenshot file (p key / SIGUSR1)")
     ap.add_argument("--max-frames", type=int, default=None, help="quit after this many frames (tests)")
+    ap.add_argument("--send", action="store_true",
+                    help="send the loaded trajectory (one space press) once the robot's pose and the "
+                         "executor are there; headless with SDL_VIDEODRIVER=dummy (pc.launch headless:=true)")
     a = ap.parse_args(rospy.myargv(args))
     check_unknown_params(PARAMS.values())
     try:
@@ -458,6 +493,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     load = a.load or (cfg.load_file if load_at_start else "")
     if load:
         app.load(load)
+    if a.send:
+        if not load:
+            rospy.logfatal("planner: --send needs a trajectory (--load, or load_file + load_at_start)")
+            backend.close()
+            return 2
+        _press_space_when_ready(backend, SEND_READY_WAIT_S)
     rospy.loginfo("planner: %sarena %.2f x %.2f m, controller %s, gains %s",
                   f"robot {robot_ns}, " if robot_ns else "", cfg.arena_width_m, cfg.arena_height_m,
                   cfg.controller,
