@@ -27,6 +27,7 @@ install(PROGRAMS
   scripts/compare
   scripts/executor
   scripts/experiments
+  scripts/fit_burger
   scripts/generate_trajectories
   scripts/hardware_to_bag
   scripts/import_thesis_trajectory

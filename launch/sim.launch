@@ -25,6 +25,7 @@
   <arg name="noise_v" default="0.01" doc="actuation noise bound on v [m/s]"/>
   <arg name="noise_w" default="0.05" doc="actuation noise bound on w [rad/s]"/>
   <arg name="noise_model" default="smooth" doc="smooth | uniform"/>
+  <arg name="model" default="kinematic" doc="robot_sim's robot: kinematic | burger (calibrated actuation, config/burger_model.yaml; its noise bounds replace noise_v/noise_w)"/>
   <arg name="seed" default="0" doc="seed of the robot's noise (mocap uses seed+1, link seed+2)"/>
   <arg name="mocap_noise" default="0.0005" doc="mocap position noise (std dev per axis) [m]"/>
   <arg name="mocap_rate" default="10.0" doc="mocap rate [Hz]"/>
@@ -62,6 +63,7 @@
 
   <node if="$(arg robot_sim)" pkg="trajectory_tracking" type="robot_sim" name="robot_sim" output="$(arg output)">
     <rosparam command="load" file="$(find trajectory_tracking)/config/robot_sim.yaml"/>
+    <rosparam command="load" file="$(find trajectory_tracking)/config/burger_model.yaml"/>
     <!-- arguments as a rosparam block (not <param> tags, which roslaunch applies after every
          <rosparam> of the node): so that the *_extra dict below overrides them -->
     <rosparam subst_value="true">
@@ -72,6 +74,7 @@
       noise_v_mps: $(arg noise_v)
       noise_w_radps: $(arg noise_w)
       noise_model: "$(arg noise_model)"
+      model: "$(arg model)"
       seed: $(arg seed)
     </rosparam>
     <rosparam subst_value="true">$(arg robot_sim_extra)</rosparam>

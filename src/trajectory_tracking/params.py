@@ -22,6 +22,8 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any, Dict, Optional, Tuple
 
+from trajectory_tracking.burger_model import MODELS as ROBOT_MODELS
+from trajectory_tracking.burger_model import BurgerModelParams
 from trajectory_tracking.controllers import registry
 from trajectory_tracking.executor import HEADING_SOURCES, START_ON, ExecutorParams
 from trajectory_tracking.health import HealthThresholds
@@ -106,6 +108,7 @@ def _seed(default: int) -> Param:
 
 
 _EP = ExecutorParams()
+_BM = BurgerModelParams()
 _HT = HealthThresholds()
 _ONE = DIMENSIONLESS
 
@@ -222,6 +225,21 @@ ROBOT_SIM: Tuple[Param, ...] = (
     _str("base_frame", "base_footprint", allow_empty=False),
     _bool("publish_tf", True),
     _str("world_frame", "world"),
+    # the robot model (config/burger_model.yaml): kinematic, or the calibrated Burger
+    Param("model", "kinematic", str, choices=ROBOT_MODELS),
+    _nonneg("burger_dead_time_s", _BM.dead_time_s, "s"),
+    _nonneg("burger_wheel_tau_s", _BM.wheel_tau_s, "s"),
+    _pos("burger_wheel_accel_max_radps2", _BM.wheel_accel_max_radps2, "rad/s^2"),
+    _nonneg("burger_wheel_speed_step_radps", _BM.wheel_speed_step_radps, "rad/s"),
+    _pos("burger_wheel_speed_max_radps", _BM.wheel_speed_max_radps, "rad/s"),
+    _pos("burger_wheel_radius_m", _BM.wheel_radius_m, "m"),
+    _pos("burger_wheel_separation_m", _BM.wheel_separation_m, "m"),
+    _pos("burger_speed_gain", _BM.speed_gain, _ONE),
+    _pos("burger_wheel_ratio", _BM.wheel_ratio, _ONE),
+    Param("burger_heading_offset_rad", _BM.heading_offset_rad, float, "rad", minimum=-3.14159,
+          maximum=3.14159),
+    _nonneg("burger_noise_v_mps", _BM.noise_v_mps, "m/s"),
+    _nonneg("burger_noise_w_radps", _BM.noise_w_radps, "rad/s"),
 )
 
 MOCAP_SIM: Tuple[Param, ...] = (
@@ -302,7 +320,7 @@ NODES: Dict[str, Tuple[Param, ...]] = {
 
 CONFIG_FILES: Dict[str, Tuple[str, ...]] = {
     "executor": ("burger.yaml", "executor.yaml"),
-    "robot_sim": ("robot_sim.yaml",),
+    "robot_sim": ("robot_sim.yaml", "burger_model.yaml"),
     "mocap_sim": ("mocap_sim.yaml",),
     "link": ("link.yaml",),
     "planner": ("planner.yaml",),

@@ -16,6 +16,11 @@ Integration is the exact solution of (2.1) for piecewise-constant ``(v, w)`` (a 
 or a straight line when ``w = 0``), so the only approximation is holding the noise constant
 over sub-steps of at most ``max_step_s``; a new command first integrates the old one up to its
 arrival time, so command timing is exact whatever the integration rate.
+
+With an ``actuator`` (:class:`trajectory_tracking.burger_model.BurgerActuator`, robot_sim's
+``model: burger``) the clamped command goes through the calibrated Burger's dead time and wheel
+dynamics instead of acting at once; the timeout then zeroes the wheels' target (they slow down
+at their own rate), and sub-steps also end where a delayed command starts acting.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from typing import Callable, Optional, Tuple
 
 import numpy as np
 
+from trajectory_tracking.burger_model import BurgerActuator
 from trajectory_tracking.errors import require
 
 FIRMWARE_V_MAX_MPS = 0.22
@@ -195,12 +201,15 @@ class RobotSimCore:
         noise_v: additive noise on ``v`` (function of time since ``t0``), or None.
         noise_w: additive noise on ``w``, or None.
         max_step_s: longest sub-step over which the noise is held constant [s].
+        actuator: the calibrated Burger's actuation (dead time, wheel dynamics), or None: the
+            command acts at once (kinematic model).
     """
 
     def __init__(self, x: float, y: float, theta: float, t0: float,
                  v_max: float = FIRMWARE_V_MAX_MPS, w_max: float = FIRMWARE_W_MAX_RADPS,
                  cmd_timeout_s: float = FIRMWARE_CMD_TIMEOUT_S, noise_v: Optional[NoiseFn] = None,
-                 noise_w: Optional[NoiseFn] = None, max_step_s: float = 0.0025) -> None:
+                 noise_w: Optional[NoiseFn] = None, max_step_s: float = 0.0025,
+                 actuator: Optional[BurgerActuator] = None) -> None:
         require(all(math.isfinite(c) for c in (x, y, theta)), "initial pose",
                 f"must be finite, got ({x}, {y}, {theta})")
         require(math.isfinite(v_max) and v_max > 0, "~v_max_mps", f"must be > 0, got {v_max}")
@@ -208,7 +217,9 @@ class RobotSimCore:
         require(math.isfinite(cmd_timeout_s) and cmd_timeout_s > 0, "~cmd_timeout_s",
                 f"must be > 0, got {cmd_timeout_s}")
         require(math.isfinite(max_step_s) and max_step_s > 0, "max_step_s", f"must be > 0, got {max_step_s}")
-        self.x, self.y, self.theta = float(x), float(y), wrap_angle(float(theta))
+        # with an actuator, theta is the wheels' heading: the tracked body's minus its offset δ
+        self.heading_offset = 0.0 if actuator is None else actuator.p.heading_offset_rad
+        self.x, self.y, self.theta = float(x), float(y), wrap_angle(float(theta) - self.heading_offset)
         self.t = float(t0)
         self.t0 = float(t0)
         self.v_max, self.w_max = float(v_max), float(w_max)
@@ -223,6 +234,7 @@ class RobotSimCore:
         self.w_applied = 0.0
         self.non_finite_commands = 0
         self.backward_jumps = 0
+        self.actuator = actuator
 
     def command(self, v: float, w: float, t: float) -> bool:
         """A ``cmd_vel`` arrives at time ``t``: integrate up to ``t``, then take the new command.
@@ -240,6 +252,8 @@ class RobotSimCore:
         if not finite:
             self.non_finite_commands += 1
         self.t_cmd = self.t
+        if self.actuator is not None:
+            self.actuator.command(self.v_cmd, self.w_cmd, self.t)
         return finite
 
     def active_command(self, t: float) -> Tuple[float, float]:
@@ -269,7 +283,12 @@ class RobotSimCore:
             self.t = t
             self.t_cmd = -math.inf
             self.v_applied = self.w_applied = 0.0
+            if self.actuator is not None:
+                self.actuator.reset()
             return False
+        if self.actuator is not None:
+            self._advance_actuated(t, self.actuator)
+            return True
         deadline = self.t_cmd + self.cmd_timeout_s
         while self.t < t:
             if self.t >= deadline:
@@ -288,10 +307,41 @@ class RobotSimCore:
             self.t = end
         return True
 
+    def _advance_actuated(self, t: float, act: BurgerActuator) -> None:
+        """:meth:`advance` through the Burger's dead time and wheel dynamics (t >= self.t)."""
+        while self.t < t:
+            act.take_due(self.t)
+            deadline = act.t_target + self.cmd_timeout_s
+            stopped = self.t >= deadline
+            v_t, w_t = (0.0, 0.0) if stopped else (act.v_target, act.w_target)
+            nxt = act.next_change()
+            if act.at_rest(v_t, w_t):
+                # nothing moves until the next command acts: skip to it (or to t)
+                self.v_applied = self.w_applied = 0.0
+                self.t = min(t, nxt)  # nxt > self.t: take_due took every command due now
+                continue
+            end = min(t, self.t + self.max_step_s, nxt)
+            if not stopped:
+                end = min(end, deadline)
+            v, w = act.step(v_t, w_t, end - self.t)
+            if v != 0.0 or w != 0.0:
+                tau = self.t - self.t0
+                v += self.noise_v(tau)
+                w += self.noise_w(tau)
+            self.v_applied, self.w_applied = v, w
+            self.x, self.y, self.theta = unicycle_exact(self.x, self.y, self.theta, v, w, end - self.t)
+            self.t = end
+
     @property
     def pose(self) -> Tuple[float, float, float]:
-        """``(x [m], y [m], θ [rad])`` of the centroid."""
-        return self.x, self.y, self.theta
+        """``(x [m], y [m], θ [rad])`` of the centroid.
+
+        ``θ`` is the tracked body's heading: the wheels' plus the actuator's ``heading_offset_rad``
+        (0 without an actuator).
+        """
+        if self.heading_offset == 0.0:
+            return self.x, self.y, self.theta
+        return self.x, self.y, wrap_angle(self.theta + self.heading_offset)
 
 
 def initial_pose_from_start(xy: np.ndarray, l: float,  # noqa: E741 (thesis name)

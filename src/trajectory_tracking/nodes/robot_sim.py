@@ -3,7 +3,10 @@
 Subscribes ``cmd_vel`` (geometry_msgs/Twist, tcp_nodelay); integrates the unicycle with the
 OpenCR firmware's behaviour (clamp to ``v_max_mps``/``w_max_radps``, stop after
 ``cmd_timeout_s`` of silence, NaN/Inf command -> zero, logged once) and bounded smooth
-actuation noise (3.1) (:mod:`trajectory_tracking.robot_sim_core`); publishes the ground truth
+actuation noise (3.1) (:mod:`trajectory_tracking.robot_sim_core`); with ``model: burger`` the
+command goes through the calibrated Burger's dead time and wheel dynamics
+(:mod:`trajectory_tracking.burger_model`, ``burger_*`` parameters, whose noise bounds then
+replace ``noise_v_mps``/``noise_w_radps``); publishes the ground truth
 as nav_msgs/Odometry on ``odom`` (frame ``odom_frame``, child ``base_frame``; the twist is the
 velocity actually executed, noise included) and the TF ``odom_frame -> base_frame``.
 
@@ -26,6 +29,7 @@ import tf2_ros
 from geometry_msgs.msg import TransformStamped, Twist
 from nav_msgs.msg import Odometry
 
+from trajectory_tracking.burger_model import BurgerActuator, BurgerModelParams
 from trajectory_tracking.nodes.common import (
     LogOnce,
     all_finite,
@@ -58,6 +62,23 @@ def _initial_pose() -> tuple:
     return pose
 
 
+def _burger_params() -> BurgerModelParams:
+    """The calibrated Burger model's parameters (config/burger_model.yaml)."""
+    return BurgerModelParams(
+        dead_time_s=get_param(PARAMS["burger_dead_time_s"]),
+        wheel_tau_s=get_param(PARAMS["burger_wheel_tau_s"]),
+        wheel_accel_max_radps2=get_param(PARAMS["burger_wheel_accel_max_radps2"]),
+        wheel_speed_step_radps=get_param(PARAMS["burger_wheel_speed_step_radps"]),
+        wheel_speed_max_radps=get_param(PARAMS["burger_wheel_speed_max_radps"]),
+        wheel_radius_m=get_param(PARAMS["burger_wheel_radius_m"]),
+        wheel_separation_m=get_param(PARAMS["burger_wheel_separation_m"]),
+        speed_gain=get_param(PARAMS["burger_speed_gain"]),
+        wheel_ratio=get_param(PARAMS["burger_wheel_ratio"]),
+        heading_offset_rad=get_param(PARAMS["burger_heading_offset_rad"]),
+        noise_v_mps=get_param(PARAMS["burger_noise_v_mps"]),
+        noise_w_radps=get_param(PARAMS["burger_noise_w_radps"]))
+
+
 class RobotSimNode:
     """The node: parameters, subscriptions, timers (see the module docstring)."""
 
@@ -68,8 +89,13 @@ class RobotSimNode:
         rng = np.random.default_rng(None if seed < 0 else seed)
         kind = get_param(PARAMS["noise_model"])
         f_max = get_param(PARAMS["noise_f_max_hz"])
-        noise_v = make_noise(kind, get_param(PARAMS["noise_v_mps"]), rng, f_max)
-        noise_w = make_noise(kind, get_param(PARAMS["noise_w_radps"]), rng, f_max)
+        model = get_param(PARAMS["model"])
+        burger = _burger_params()
+        actuator = BurgerActuator(burger) if model == "burger" else None
+        bound_v = burger.noise_v_mps if actuator else get_param(PARAMS["noise_v_mps"])
+        bound_w = burger.noise_w_radps if actuator else get_param(PARAMS["noise_w_radps"])
+        noise_v = make_noise(kind, bound_v, rng, f_max)
+        noise_w = make_noise(kind, bound_w, rng, f_max)
         x, y, theta = _initial_pose()
         self.odom_frame = get_param(PARAMS["odom_frame"])
         self.base_frame = get_param(PARAMS["base_frame"])
@@ -79,7 +105,7 @@ class RobotSimNode:
             v_max=get_param(PARAMS["v_max_mps"]),
             w_max=get_param(PARAMS["w_max_radps"]),
             cmd_timeout_s=get_param(PARAMS["cmd_timeout_s"]),
-            noise_v=noise_v, noise_w=noise_w, max_step_s=1.0 / rate)
+            noise_v=noise_v, noise_w=noise_w, max_step_s=1.0 / rate, actuator=actuator)
         self.lock = threading.Lock()
         self.warn_nan = LogOnce("robot_sim: non-finite cmd_vel treated as zero")
         self.warn_back = LogOnce("robot_sim: ROS time moved backwards; robot stopped, clock reset")
@@ -100,8 +126,12 @@ class RobotSimNode:
         rospy.Subscriber("cmd_vel", Twist, self.on_cmd, queue_size=10, tcp_nodelay=True)
         self.timer = rospy.Timer(rospy.Duration(1.0 / rate), self.on_timer, reset=True)
         rospy.loginfo("robot_sim: integrating at %.0f Hz, odom at %.0f Hz, clamp %.3g m/s %.3g rad/s, "
-                      "timeout %.2f s, noise %s ±%.3g m/s ±%.3g rad/s", rate, odom_rate, self.core.v_max,
-                      self.core.w_max, self.core.cmd_timeout_s, kind, noise_v.bound, noise_w.bound)
+                      "timeout %.2f s, noise %s ±%.3g m/s ±%.3g rad/s, model %s", rate, odom_rate,
+                      self.core.v_max, self.core.w_max, self.core.cmd_timeout_s, kind, bound_v, bound_w,
+                      model)
+        if actuator:
+            rospy.loginfo("robot_sim: Burger model %s", ", ".join(
+                f"{k} {v:.4g}" for k, v in burger.as_dict().items()))
 
     def on_cmd(self, msg: Twist) -> None:
         """A command: integrate the previous one up to now, then take it (NaN/Inf -> zero)."""

@@ -1,0 +1,182 @@
+"""A TurtleBot3 Burger's actuation, calibrated on the thesis' hardware run (pure, no ROS).
+
+The kinematic simulator executes the clamped command at once. A real Burger does not: the
+command travels to the OpenCR board (dead time), the firmware turns it into two wheel speeds
+(differential drive, quantized to the Dynamixel's velocity unit and limited per wheel), and the
+wheels reach them through their motor dynamics (a first-order lag with an acceleration limit).
+What the wheels do is then the unicycle (2.1) again, through the wheels' kinematics:
+
+- dead time ``d``: the command that arrived at ``t`` acts from ``t + d``;
+- wheel targets (firmware, after its clamp of ``v`` and ``w``, :func:`robot_sim_core.firmware_clamp`):
+  ``ω_R = (v + w b / 2) / r``, ``ω_L = (v − w b / 2) / r`` (``r`` wheel radius, ``b`` separation),
+  each rounded to a multiple of ``q`` (the Dynamixel's velocity unit) and clamped to ``ω_max``;
+- wheel response: ``ω̇ = (ω_target − ω) / τ``, ``|ω̇| <= a_max`` (``τ = 0``: the rate limit alone);
+- executed motion: ``v = g r (ρ ω_R + ω_L) / 2``, ``w = g r (ρ ω_R − ω_L) / b``, with ``g`` the
+  speed gain (true over nominal wheel radius) and ``ρ`` the right/left radius ratio (an
+  asymmetry, which turns the robot while it drives straight).
+
+The tracked body: the real run's markers were mounted turned by ``δ`` from the wheels' axis
+(on its straight stretches the base point moved 0.054 rad to the right of the measured heading),
+so the heading the motion capture reports, and the base point ``z_c + ℓ (cos, sin)(θ + δ)`` (2.2)
+it derives, are those of that body: the model integrates the wheels' heading ``θ`` and reports
+``θ + δ`` (:attr:`RobotSimCore.pose`).
+
+Actuation noise (3.1) is added to the executed ``v``, ``w`` by the caller
+(:class:`trajectory_tracking.robot_sim_core.RobotSimCore`), as in the kinematic model.
+
+The fitted values and their source are in ``config/burger_model.yaml`` (robot_sim's parameters
+``burger_*``); :mod:`trajectory_tracking.burger_fit` fits them, ``scripts/fit_burger`` reruns it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, fields
+from typing import Deque, Dict, Tuple
+
+from trajectory_tracking.errors import require
+
+MODELS = ("kinematic", "burger")
+"""Robot models of robot_sim: the unicycle alone, or with the calibrated Burger actuation."""
+
+DYNAMIXEL_VELOCITY_UNIT_RADPS = 0.229 * 2.0 * math.pi / 60.0
+"""XL430 goal-velocity unit, 0.229 rev/min, in rad/s (0.02398 rad/s)."""
+
+
+@dataclass(frozen=True)
+class BurgerModelParams:
+    """Parameters of the actuation model (module docstring); defaults: the fit on the real run.
+
+    Attributes:
+        dead_time_s: command dead time ``d`` [s], ``>= 0``.
+        wheel_tau_s: first-order time constant ``τ`` of the wheel speed [s], ``>= 0``.
+        wheel_accel_max_radps2: wheel acceleration limit ``a_max`` [rad/s²], ``> 0``.
+        wheel_speed_step_radps: quantization step ``q`` of the wheel-speed target [rad/s], ``>= 0``
+            (0: none).
+        wheel_speed_max_radps: per-wheel limit ``ω_max`` [rad/s], ``> 0``.
+        wheel_radius_m: nominal wheel radius ``r`` [m], ``> 0``.
+        wheel_separation_m: wheel separation ``b`` [m], ``> 0``.
+        speed_gain: ``g``, true over nominal wheel radius [-], ``> 0``.
+        wheel_ratio: ``ρ``, right over left wheel radius [-], ``> 0``.
+        heading_offset_rad: ``δ``, heading of the tracked body minus the wheels' heading [rad].
+        noise_v_mps: bound of the actuation noise on ``v`` [m/s], ``>= 0``.
+        noise_w_radps: bound of the actuation noise on ``w`` [rad/s], ``>= 0``.
+    """
+
+    dead_time_s: float = 0.1043
+    wheel_tau_s: float = 0.0021
+    wheel_accel_max_radps2: float = 17.27
+    wheel_speed_step_radps: float = 0.02398  # DYNAMIXEL_VELOCITY_UNIT_RADPS, rounded
+    wheel_speed_max_radps: float = 6.667  # 0.22 m/s over the 0.033 m wheel radius
+    wheel_radius_m: float = 0.033
+    wheel_separation_m: float = 0.16
+    speed_gain: float = 0.9383
+    wheel_ratio: float = 1.081
+    heading_offset_rad: float = 0.09224
+    noise_v_mps: float = 0.012
+    noise_w_radps: float = 0.12
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            require(isinstance(value, (int, float)) and math.isfinite(value), f"burger_{f.name}",
+                    f"must be a finite number, got {value!r}")
+        nonneg = ("dead_time_s", "wheel_tau_s", "wheel_speed_step_radps", "noise_v_mps", "noise_w_radps")
+        for name in nonneg:
+            require(getattr(self, name) >= 0, f"burger_{name}", f"must be >= 0, got {getattr(self, name)}")
+        for name in (f.name for f in fields(self)):
+            if name == "heading_offset_rad":
+                require(abs(self.heading_offset_rad) <= math.pi, "burger_heading_offset_rad",
+                        f"must be in [-3.14159, 3.14159], got {self.heading_offset_rad}")
+            elif name not in nonneg:
+                require(getattr(self, name) > 0, f"burger_{name}", f"must be > 0, got {getattr(self, name)}")
+
+    def as_dict(self) -> Dict[str, float]:
+        """``{field: value}``."""
+        return {f.name: float(getattr(self, f.name)) for f in fields(self)}
+
+
+class BurgerActuator:
+    """State of the model: pending commands (dead time) and the two wheel speeds.
+
+    Times are seconds on the caller's clock. :meth:`command` queues a clamped command,
+    :meth:`target` says which one acts at a time, :meth:`step` moves the wheels over a sub-step
+    and returns the executed ``(v, w)``.
+
+    Args:
+        params: the model's parameters.
+    """
+
+    def __init__(self, params: BurgerModelParams) -> None:
+        self.p = params
+        self.pending: Deque[Tuple[float, float, float]] = deque()
+        self.v_target = 0.0
+        self.w_target = 0.0
+        self.t_target = -math.inf
+        self.wheel_r = 0.0
+        self.wheel_l = 0.0
+
+    def reset(self) -> None:
+        """Forget every command and stop the wheels (ROS time moved backwards)."""
+        self.pending.clear()
+        self.v_target = self.w_target = 0.0
+        self.t_target = -math.inf
+        self.wheel_r = self.wheel_l = 0.0
+
+    def command(self, v: float, w: float, t: float) -> None:
+        """A (clamped, finite) command arrived at ``t`` [s]; it acts from ``t + dead_time_s``."""
+        self.pending.append((t + self.p.dead_time_s, float(v), float(w)))
+
+    def next_change(self) -> float:
+        """When the next pending command starts acting [s] (``inf``: none pending)."""
+        return self.pending[0][0] if self.pending else math.inf
+
+    def take_due(self, t: float) -> None:
+        """Make every pending command due at ``t`` the target (the newest wins)."""
+        while self.pending and self.pending[0][0] <= t:
+            self.t_target, self.v_target, self.w_target = self.pending.popleft()
+
+    def wheel_targets(self, v: float, w: float) -> Tuple[float, float]:
+        """Firmware: wheel speeds [rad/s] for ``(v, w)``, quantized and clamped per wheel."""
+        p = self.p
+        half = 0.5 * w * p.wheel_separation_m
+        out = []
+        for s in ((v + half) / p.wheel_radius_m, (v - half) / p.wheel_radius_m):
+            if p.wheel_speed_step_radps > 0:
+                s = round(s / p.wheel_speed_step_radps) * p.wheel_speed_step_radps
+            out.append(min(max(s, -p.wheel_speed_max_radps), p.wheel_speed_max_radps))
+        return out[0], out[1]
+
+    def at_rest(self, v: float, w: float) -> bool:
+        """True when the wheels stand still and the target ``(v, w)`` keeps them so."""
+        return self.wheel_r == 0.0 and self.wheel_l == 0.0 and self.wheel_targets(v, w) == (0.0, 0.0)
+
+    def _wheel(self, speed: float, target: float, dt: float) -> float:
+        p = self.p
+        nxt = target if p.wheel_tau_s <= 0 else target + (speed - target) * math.exp(-dt / p.wheel_tau_s)
+        dmax = p.wheel_accel_max_radps2 * dt
+        return min(max(nxt, speed - dmax), speed + dmax)
+
+    def step(self, v: float, w: float, dt: float) -> Tuple[float, float]:
+        """Move the wheels for ``dt`` [s] towards the target of ``(v, w)``; the executed ``(v, w)``.
+
+        The returned velocities are those of the sub-step's mean wheel speeds (exact for the
+        rate-limited part, second order for the lag).
+        """
+        tr, tl = self.wheel_targets(v, w)
+        r0, l0 = self.wheel_r, self.wheel_l
+        self.wheel_r = self._wheel(r0, tr, dt)
+        self.wheel_l = self._wheel(l0, tl, dt)
+        if tr == 0.0 and abs(self.wheel_r) < 1e-9:
+            self.wheel_r = 0.0
+        if tl == 0.0 and abs(self.wheel_l) < 1e-9:
+            self.wheel_l = 0.0
+        return self.body_velocity(0.5 * (r0 + self.wheel_r), 0.5 * (l0 + self.wheel_l))
+
+    def body_velocity(self, wheel_r: float, wheel_l: float) -> Tuple[float, float]:
+        """``(v [m/s], w [rad/s])`` of the wheel speeds ``ω_R``, ``ω_L`` [rad/s] (true radii)."""
+        p = self.p
+        right = p.speed_gain * p.wheel_radius_m * p.wheel_ratio * wheel_r
+        left = p.speed_gain * p.wheel_radius_m * wheel_l
+        return 0.5 * (right + left), (right - left) / p.wheel_separation_m

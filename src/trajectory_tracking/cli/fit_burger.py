@@ -1,0 +1,95 @@
+"""``fit_burger CSV``: fit robot_sim's Burger model to a real run, and validate it against the run.
+
+CSV is the thesis' hardware run CSV (rows x [m], y [m], heading [rad]; one sample per step of
+its 33.3 Hz loop along the logo at 0.05 m/s, k = 2, m = 0.1); the logo CSV is read from beside
+it unless ``--logo`` names it. The run is replayed in robot_sim's engine
+(:mod:`trajectory_tracking.burger_fit`), the model's parameters are fitted (Nelder–Mead on the
+sample-by-sample path distance, deterministic, about two minutes), and the validation table is
+printed: real run, kinematic robot (noise-free and with robot_sim's default noise) and the
+calibrated model: RMS, max, final error, path distance to the real run, error autocorrelation,
+low-frequency share of the error, speed-profile difference. Then the ``burger_*`` lines for
+``config/burger_model.yaml``.
+
+``--no-fit`` validates the parameters of ``config/burger_model.yaml`` (the code's defaults)
+without fitting; ``--json PATH`` writes the table and the parameters.
+
+Exit status 0, or 2 with one ``error: ...`` line (unreadable CSV, missing logo, bad arguments).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Dict, List, Optional
+
+from trajectory_tracking.burger_fit import FIT_FIELDS, fit, load_run, validate
+from trajectory_tracking.burger_model import BurgerModelParams
+from trajectory_tracking.cli import common
+
+ROWS = (("real", "real run"), ("kinematic", "kinematic, noise-free"),
+        ("kinematic_noise", "kinematic, robot_sim noise"), ("burger_noise_free", "calibrated, noise-free"),
+        ("burger", "calibrated, fitted noise"))
+
+
+def table_lines(table: Dict[str, Dict[str, float]]) -> List[str]:
+    """The validation table as Markdown (lengths in cm)."""
+    out = ["| model | RMS [cm] | max [cm] | final [cm] | path distance to real [cm] | ACF 1 s | ACF 5 s "
+           "| share < 0.1 Hz | speed diff [mm/s] |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for key, label in ROWS:
+        r = table[key]
+        out.append(f"| {label} | {r['rms'] * 100:.2f} | {r['max'] * 100:.2f} | {r['final'] * 100:.2f} "
+                   f"| {r['path_distance'] * 100:.2f} | {r['acf_1s']:.2f} | {r['acf_5s']:.2f} "
+                   f"| {r['low_freq_share']:.2f} | {r['speed_rms_diff'] * 1000:.1f} |")
+    return out
+
+
+def yaml_lines(p: BurgerModelParams) -> List[str]:
+    """The ``burger_*`` values (fitted ones marked) for config/burger_model.yaml."""
+    return [f"burger_{k}: {v:.4g}" + ("   # fitted" if k in FIT_FIELDS else "")
+            for k, v in p.as_dict().items()]
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    """Entry point of ``scripts/fit_burger``."""
+    ap = common.Parser(prog="fit_burger", description=__doc__,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("csv", help="the real run: rows x [m], y [m], heading [rad] (the thesis' hardware"
+                    " run CSV)")
+    ap.add_argument("--logo", help="the thesis' logo CSV (pixels); default: logo.csv beside CSV")
+    ap.add_argument("--no-fit", action="store_true", help="validate config/burger_model.yaml's values only")
+    ap.add_argument("--max-iter", type=int, default=120, help="Nelder-Mead iterations (default 120)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the actuation noise (default 0)")
+    ap.add_argument("--json", help="write the table and the parameters to this JSON file")
+    args = common.parse_args(ap, argv)
+    if args is None:
+        return common.EXIT_BAD_INPUT
+    try:
+        hw, ref = load_run(args.csv, args.logo)
+        params = BurgerModelParams()
+        info: Dict[str, float] = {}
+        if not args.no_fit:
+            params, info = fit(ref, hw, max_iter=args.max_iter, seed=args.seed,
+                               log=lambda s: print(f"fit_burger: {s}", flush=True))
+        table = validate(ref, hw, params, seed=args.seed)
+    except common.INPUT_ERRORS as exc:
+        return common.report(exc)
+    print(f"fit_burger: {len(hw)} samples, {'fitted' if info else 'config/burger_model.yaml'} parameters")
+    print("\n".join(table_lines(table)))
+    for cal, kin, what in (("burger_noise_free", "kinematic", "noise-free"),
+                           ("burger", "kinematic_noise", "with noise")):
+        ratio = table[kin]["path_distance"] / max(table[cal]["path_distance"], 1e-12)
+        print(f"path distance {what}: calibrated {ratio:.2f}x closer to the real run than kinematic")
+    print("\n".join(yaml_lines(params)))
+    if args.json:
+        try:
+            with open(args.json, "w", encoding="utf-8") as fh:
+                json.dump({"table": table, "params": params.as_dict(), "fit": info}, fh, indent=1)
+        except OSError as exc:
+            return common.report(exc)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
