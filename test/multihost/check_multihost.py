@@ -11,9 +11,11 @@ with one line saying what was measured (``MEASURED ...``) and, on a failure, wha
                        --cmd-timeout-s 0.5 --slack-s 0.2 --e-max-m 0.01 --resume-within-s 20
         the robot (its own odometry, read on its own host) is exactly still within
         cmd_timeout_s + slack_s of the cut and stays still until the restore; after the restore the
-        executor is `running` again, the robot moves and e_norm is back under e_max
+        executor is `running` again, the robot moves and e_norm is back under e_max; every command
+        the robot received is finite and within --v-max / --w-max
 """
 import argparse
+import math
 import sys
 import time
 from typing import List, Optional, Tuple
@@ -140,6 +142,15 @@ def cmd_cut(a: argparse.Namespace) -> int:
               f"{t_run is not None}, robot moving {t_move is not None}, e_norm < {a.e_max_m} m "
               f"{t_ok is not None}; last status {status[-1] if status else 'none'}", flush=True)
         return 1
+    cmd_all = twist_rows(a.cmd)
+    v_top = max((abs(v) for _t, v, _w in cmd_all), default=0.0)
+    w_top = max((abs(w) for _t, _v, w in cmd_all), default=0.0)
+    finite = all(math.isfinite(v) and math.isfinite(w) for _t, v, w in cmd_all)
+    print(f"MEASURED multihost commands: {len(cmd_all)} received by the robot, max |v| {v_top:.4f} m/s "
+          f"(limit {a.v_max}), max |w| {w_top:.4f} rad/s (limit {a.w_max}), all finite {finite}", flush=True)
+    if not finite or v_top > a.v_max or w_top > a.w_max:
+        print("FAILED multihost commands: a command above the limits or not finite", flush=True)
+        ok = False
     taus = [tau for t, _s, _e, tau in status if a.t_cut < t <= a.t_restore]
     frozen = max(taus) - min(taus) if taus else float("nan")
     cmds_after = [t for t, _v, _w in twist_rows(a.cmd) if a.t_restore < t <= t_ok]
@@ -172,6 +183,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         k.add_argument(name, required=True)
     for name in ("--t-cut", "--t-restore", "--cmd-timeout-s", "--slack-s", "--e-max-m", "--resume-within-s"):
         k.add_argument(name, type=float, required=True)
+    k.add_argument("--v-max", type=float, default=0.22, help="[m/s] the robot's |v| limit")
+    k.add_argument("--w-max", type=float, default=2.84, help="[rad/s] the robot's |w| limit")
     a = ap.parse_args(argv)
     return cmd_converged(a) if a.cmd == "converged" else cmd_cut(a)
 

@@ -27,6 +27,8 @@ e_max="${MH_E_MAX_M:-0.01}"        # [m] the executor's e_norm after convergence
 cut_s="${MH_CUT_S:-3}"             # [s] how long B's link stays down
 slack="${MH_SLACK_S:-0.2}"         # [s] stop latency beyond cmd_timeout_s: one odom period + a host freeze
 cmd_timeout="$(sed -n 's/^cmd_timeout_s: *\([0-9.]*\).*/\1/p' "$root/config/robot_sim.yaml")"
+v_max="$(sed -n 's/^v_max_mps: *\([0-9.]*\).*/\1/p' "$root/config/robot_sim.yaml")"
+w_max="$(sed -n 's/^w_max_radps: *\([0-9.]*\).*/\1/p' "$root/config/robot_sim.yaml")"
 
 if [ "$(id -u)" != 0 ]; then
   if [ -n "${CI:-}" ] || [ "${TT_MULTIHOST_REQUIRED:-0}" = 1 ]; then
@@ -144,5 +146,5 @@ ip -n "$A" link set portB up
 t_restore="$(date +%s.%N)"
 run python "$here/check_multihost.py" cut --odom "$tmp/odom_b.csv" --cmd "$tmp/cmd_b.csv" \
   --status "$tmp/status_a.csv" --t-cut "$t_cut" --t-restore "$t_restore" --cmd-timeout-s "$cmd_timeout" \
-  --slack-s "$slack" --e-max-m "$e_max" --resume-within-s 20 || exit 1
+  --slack-s "$slack" --e-max-m "$e_max" --resume-within-s 20 --v-max "$v_max" --w-max "$w_max" || exit 1
 echo "multihost: passed ($((SECONDS - t0)) s)"

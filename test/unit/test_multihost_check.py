@@ -1,8 +1,9 @@
 """The multi-host test's checker (test/multihost/check_multihost.py) on synthetic probe files.
 
 It must pass a robot that stops within cmd_timeout_s + slack of the cut and resumes after the
-restore, and fail one that keeps moving, stops late, has dead odometry, or never resumes; the
-convergence wait must pass a run under the threshold and fail one above it. No ROS.
+restore, and fail one that keeps moving, stops late, has dead odometry, never resumes, or
+receives a command above the limits or NaN; the convergence wait must pass a run under the
+threshold and fail one above it. No ROS.
 """
 import sys
 from pathlib import Path
@@ -20,7 +21,7 @@ E_MAX_M = 0.01
 
 
 def write_run(tmp_path, stop_after_s=0.5, moves_after_restore=True, odom_alive=True, resumes=True,
-              e_after_s=1.0):
+              e_after_s=1.0, cmd_v=0.07):
     """Probe files of a run: odom 100 Hz, cmd 120 Hz until the cut, status 10 Hz."""
     odom, cmd, status = [], [], []
     t = 990.0
@@ -35,7 +36,7 @@ def write_run(tmp_path, stop_after_s=0.5, moves_after_restore=True, odom_alive=T
     t = 990.0
     while t < 1010.0:
         if not (T_CUT < t <= T_RESTORE + 0.2):
-            cmd.append(f"{t:.4f},0.07,0.14")
+            cmd.append(f"{t:.4f},{cmd_v},0.14")
         t += 1 / 120
     t = 990.0
     while t < 1010.0:
@@ -73,6 +74,8 @@ def test_a_robot_stopping_in_time_and_resuming_passes(tmp_path, capsys):
     {"odom_alive": False},                          # robot_sim dead before the cut
     {"resumes": False},                             # the executor never runs again
     {"moves_after_restore": False},                 # the robot never moves again
+    {"cmd_v": 0.25},                                # commands above the robot's 0.22 m/s
+    {"cmd_v": float("nan")},                        # a NaN command
 ])
 def test_a_bad_run_fails(tmp_path, kwargs):
     assert run_cut(write_run(tmp_path, **kwargs)) == 1
