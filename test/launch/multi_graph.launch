@@ -42,6 +42,8 @@
   <arg name="mocap_sim_extra" default="{}"/>
   <arg name="link_extra" default="{}"/>
   <arg name="output" default="log"/>
+  <arg name="planner_robot" default="-1"/>
+  <arg name="planner_args" default=""/>
 
   <include file="$(find trajectory_tracking)/launch/multi.launch">
     <arg name="robots" value="$(arg robots)"/>
@@ -73,6 +75,8 @@
     <arg name="mocap_sim_extra" value="$(arg mocap_sim_extra)"/>
     <arg name="link_extra" value="$(arg link_extra)"/>
     <arg name="output" value="$(arg output)"/>
+    <arg name="planner_robot" value="$(arg planner_robot)"/>
+    <arg name="planner_args" value="$(arg planner_args)"/>
     <arg name="record" value="false"/>
     <arg name="rviz" value="false"/>
   </include>
