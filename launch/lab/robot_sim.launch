@@ -18,6 +18,7 @@
   <arg name="noise_v" default="0.01" doc="actuation noise bound on v [m/s]"/>
   <arg name="noise_w" default="0.05" doc="actuation noise bound on w [rad/s]"/>
   <arg name="noise_model" default="smooth" doc="smooth | uniform"/>
+  <arg name="model" default="kinematic" doc="robot_sim's robot: kinematic | burger (calibrated actuation, config/burger_model.yaml; its noise bounds replace noise_v/noise_w)"/>
   <arg name="seed" default="0" doc="seed of the robot's noise"/>
   <arg name="base_link_tf" default="true" doc="publish the static TF base_footprint -> base_link (z 0.010 m, as turtlebot3_description's Burger)"/>
   <arg name="robot_sim_extra" default="{}" doc="YAML dict of extra robot_sim private params"/>
@@ -40,6 +41,7 @@
     <arg name="noise_v" value="$(arg noise_v)"/>
     <arg name="noise_w" value="$(arg noise_w)"/>
     <arg name="noise_model" value="$(arg noise_model)"/>
+    <arg name="model" value="$(arg model)"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="base_link_tf" value="$(arg base_link_tf)"/>
     <arg name="robot_sim_extra" value="$(arg robot_sim_extra)"/>

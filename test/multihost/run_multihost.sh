@@ -18,7 +18,8 @@
 # Needs root (ip netns). Not root: skips with a message, unless CI or TT_MULTIHOST_REQUIRED=1 is
 # set (then it fails). Everything it creates (namespaces, processes) is removed on exit, on a
 # failure or an interrupt too (trap). Run inside ./rosenv (run_all_tests.sh does).
-# Parameters (environment): MH_E_MAX_M (0.01), MH_CUT_S (3), MH_SLACK_S (0.2); MH_KEEP=1 keeps the
+# Parameters (environment): MH_E_MAX_M (0.01), MH_CUT_S (3), MH_SLACK_S (0.2), MH_ROBOT_ARGS (extra
+# robot_sim.launch arguments, e.g. "model:=burger"); MH_KEEP=1 keeps the
 # logs and the probes' CSVs of a passing run (a failing run always keeps them).
 set -u
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
@@ -120,7 +121,8 @@ wait_master "$B" 5 "$ipB" || fail "the master is not reachable from $B"
 wait_master "$C" 5 "$ipC" || fail "the master is not reachable from $C"
 echo "multihost: roscore in $A after $((SECONDS - t0)) s"
 
-on_host "$B" "$ipB" "$tmp/robot.log" roslaunch trajectory_tracking robot_sim.launch output:=log
+# shellcheck disable=SC2086  # MH_ROBOT_ARGS: extra name:=value words for robot_sim.launch
+on_host "$B" "$ipB" "$tmp/robot.log" roslaunch trajectory_tracking robot_sim.launch output:=log ${MH_ROBOT_ARGS:-}
 on_host "$C" "$ipC" "$tmp/mocap.log" roslaunch trajectory_tracking mocap_sim.launch output:=log
 on_host "$B" "$ipB" "$tmp/probe_b.log" python "$here/probe.py" --name probe_robot \
   --odom "$tmp/odom_b.csv" --cmd "$tmp/cmd_b.csv"
