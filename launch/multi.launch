@@ -31,6 +31,7 @@
   <arg name="noise_v" default="0.01" doc="actuation noise bound on v [m/s]"/>
   <arg name="noise_w" default="0.05" doc="actuation noise bound on w [rad/s]"/>
   <arg name="noise_model" default="smooth" doc="smooth | uniform"/>
+  <arg name="model" default="kinematic" doc="every robot_sim's robot: kinematic | burger (calibrated actuation, config/burger_model.yaml)"/>
   <arg name="seed" default="0" doc="robot tb3_I's noise seed is seed + 10 I (its link's + 2); mocap: seed + 1"/>
   <arg name="mocap_noise" default="0.0005" doc="mocap position noise (std dev per axis) [m]"/>
   <arg name="mocap_rate" default="10.0" doc="mocap rate [Hz]"/>
@@ -87,6 +88,7 @@
       <arg name="noise_v" value="$(arg noise_v)"/>
       <arg name="noise_w" value="$(arg noise_w)"/>
       <arg name="noise_model" value="$(arg noise_model)"/>
+      <arg name="model" value="$(arg model)"/>
       <arg name="mocap_rate" value="$(arg mocap_rate)"/>
       <arg name="delay" value="$(arg delay)"/>
       <arg name="jitter" value="$(arg jitter)"/>
@@ -120,6 +122,7 @@
       <arg name="noise_v" value="$(arg noise_v)"/>
       <arg name="noise_w" value="$(arg noise_w)"/>
       <arg name="noise_model" value="$(arg noise_model)"/>
+      <arg name="model" value="$(arg model)"/>
       <arg name="mocap_rate" value="$(arg mocap_rate)"/>
       <arg name="delay" value="$(arg delay)"/>
       <arg name="jitter" value="$(arg jitter)"/>
@@ -153,6 +156,7 @@
       <arg name="noise_v" value="$(arg noise_v)"/>
       <arg name="noise_w" value="$(arg noise_w)"/>
       <arg name="noise_model" value="$(arg noise_model)"/>
+      <arg name="model" value="$(arg model)"/>
       <arg name="mocap_rate" value="$(arg mocap_rate)"/>
       <arg name="delay" value="$(arg delay)"/>
       <arg name="jitter" value="$(arg jitter)"/>
@@ -186,6 +190,7 @@
       <arg name="noise_v" value="$(arg noise_v)"/>
       <arg name="noise_w" value="$(arg noise_w)"/>
       <arg name="noise_model" value="$(arg noise_model)"/>
+      <arg name="model" value="$(arg model)"/>
       <arg name="mocap_rate" value="$(arg mocap_rate)"/>
       <arg name="delay" value="$(arg delay)"/>
       <arg name="jitter" value="$(arg jitter)"/>

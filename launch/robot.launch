@@ -24,6 +24,7 @@
   <arg name="noise_v" default="0.01" doc="actuation noise bound on v [m/s]"/>
   <arg name="noise_w" default="0.05" doc="actuation noise bound on w [rad/s]"/>
   <arg name="noise_model" default="smooth" doc="smooth | uniform"/>
+  <arg name="model" default="kinematic" doc="robot_sim's robot: kinematic | burger (config/burger_model.yaml)"/>
   <arg name="seed" default="0" doc="seed of the robot's noise (link seed+2)"/>
   <arg name="mocap_rate" default="10.0" doc="the shared mocap's rate [Hz] (the executor's assumed delay)"/>
   <arg name="delay" default="0.0" doc="link delay [s]"/>
@@ -47,6 +48,7 @@
 
   <node pkg="trajectory_tracking" type="robot_sim" name="robot_sim" output="$(arg output)">
     <rosparam command="load" file="$(find trajectory_tracking)/config/robot_sim.yaml"/>
+    <rosparam command="load" file="$(find trajectory_tracking)/config/burger_model.yaml"/>
     <rosparam subst_value="true">
       initial_pose_from_trajectory: "$(arg trajectory)"
       initial_offset_x_m: $(arg start_dx)
@@ -55,6 +57,7 @@
       noise_v_mps: $(arg noise_v)
       noise_w_radps: $(arg noise_w)
       noise_model: "$(arg noise_model)"
+      model: "$(arg model)"
       seed: $(arg seed)
       odom_frame: "$(arg ns)/odom"
       base_frame: "$(arg ns)/base_footprint"

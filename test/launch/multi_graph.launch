@@ -28,6 +28,7 @@
   <arg name="noise_v" default="0.01"/>
   <arg name="noise_w" default="0.05"/>
   <arg name="noise_model" default="smooth"/>
+  <arg name="model" default="kinematic"/>
   <arg name="seed" default="0"/>
   <arg name="mocap_noise" default="0.0005"/>
   <arg name="mocap_rate" default="10.0"/>
@@ -61,6 +62,7 @@
     <arg name="noise_v" value="$(arg noise_v)"/>
     <arg name="noise_w" value="$(arg noise_w)"/>
     <arg name="noise_model" value="$(arg noise_model)"/>
+    <arg name="model" value="$(arg model)"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="mocap_noise" value="$(arg mocap_noise)"/>
     <arg name="mocap_rate" value="$(arg mocap_rate)"/>
