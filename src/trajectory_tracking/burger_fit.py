@@ -275,22 +275,27 @@ KINEMATIC_NOISE = (0.01, 0.05)
 """robot_sim's default actuation noise bounds (config/robot_sim.yaml) [m/s, rad/s]."""
 
 
-def validate(ref_xy: np.ndarray, hw: np.ndarray, params: BurgerModelParams, seed: int = 0
-             ) -> Dict[str, Dict[str, float]]:
-    """The validation table: the real run, the kinematic robot and the calibrated model.
+def validation_paths(ref_xy: np.ndarray, hw: np.ndarray, params: BurgerModelParams, seed: int = 0
+                     ) -> Dict[str, np.ndarray]:
+    """The base-point paths of the validation [m], ``(N, 2)`` each, by row name.
 
-    The two models each noise-free and with their noise (robot_sim's default bounds, the
-    model's fitted ones); each a :func:`compare` row (the real run's ``path_distance`` is 0).
+    ``real``: the recording; ``kinematic`` / ``kinematic_noise``: the kinematic robot noise-free
+    and with robot_sim's default noise bounds; ``burger_noise_free`` / ``burger``: the
+    calibrated model noise-free and with its fitted noise bounds (seed ``seed``).
     """
     start = start_pose(hw)
     stale = stale_steps(hw)
     noise = (params.noise_v_mps, params.noise_w_radps)
-    runs = {
-        "kinematic": replay(ref_xy, start, None, stale=stale),
-        "kinematic_noise": replay(ref_xy, start, None, noise=KINEMATIC_NOISE, seed=seed, stale=stale),
-        "burger_noise_free": replay(ref_xy, start, params, stale=stale),
-        "burger": replay(ref_xy, start, params, noise=noise, seed=seed, stale=stale),
+    return {
+        "real": hw[:, :2],
+        "kinematic": replay(ref_xy, start, None, stale=stale).zb,
+        "kinematic_noise": replay(ref_xy, start, None, noise=KINEMATIC_NOISE, seed=seed, stale=stale).zb,
+        "burger_noise_free": replay(ref_xy, start, params, stale=stale).zb,
+        "burger": replay(ref_xy, start, params, noise=noise, seed=seed, stale=stale).zb,
     }
-    table = {"real": compare(hw[:, :2], ref_xy, hw)}
-    table.update({name: compare(r.zb, ref_xy, hw) for name, r in runs.items()})
-    return table
+
+
+def validate(ref_xy: np.ndarray, hw: np.ndarray, params: BurgerModelParams, seed: int = 0
+             ) -> Dict[str, Dict[str, float]]:
+    """The validation table: a :func:`compare` row per path of :func:`validation_paths`."""
+    return {name: compare(zb, ref_xy, hw) for name, zb in validation_paths(ref_xy, hw, params, seed).items()}

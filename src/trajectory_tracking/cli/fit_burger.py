@@ -23,7 +23,9 @@ import json
 import sys
 from typing import Dict, List, Optional
 
-from trajectory_tracking.burger_fit import FIT_FIELDS, fit, load_run, validate
+import numpy as np
+
+from trajectory_tracking.burger_fit import FIT_FIELDS, RUN_H_S, compare, fit, load_run, validation_paths
 from trajectory_tracking.burger_model import BurgerModelParams
 from trajectory_tracking.cli import common
 
@@ -51,6 +53,38 @@ def yaml_lines(p: BurgerModelParams) -> List[str]:
             for k, v in p.as_dict().items()]
 
 
+def figure(paths: Dict[str, np.ndarray], ref: np.ndarray, path: str) -> None:
+    """Tracking error in time and its amplitude spectrum, real run beside the two models (noise on)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(13, 4.2))
+    for key, color in (("real", "tab:red"), ("kinematic_noise", "tab:blue"), ("burger", "tab:green")):
+        e = np.hypot(*(ref[: len(paths[key])] - paths[key]).T) * 100
+        label = dict(ROWS)[key]
+        a.plot(np.arange(len(e)) * RUN_H_S, e, color=color, lw=0.7, alpha=0.85, label=label)
+        spec = np.abs(np.fft.rfft(e - e.mean())) / len(e)
+        f = np.fft.rfftfreq(len(e), RUN_H_S)
+        edges = np.geomspace(f[1], f[-1] * 1.0001, 41)  # log bins: the mean amplitude in each
+        idx = np.digitize(f[1:], edges)
+        keep = [i for i in range(1, len(edges)) if np.any(idx == i)]
+        b.loglog([float(np.sqrt(edges[i - 1] * edges[i])) for i in keep],
+                 [float(spec[1:][idx == i].mean()) for i in keep], color=color, lw=1.2, marker=".",
+                 label=label)
+    a.set(xlabel="t [s]", ylabel="‖z_r − z_b‖ [cm]", ylim=(0, 1.5),
+          title="tracking error (the first 3 cm clipped)")
+    b.set(xlabel="frequency [Hz]", ylabel="amplitude [cm]", title="error spectrum")
+    for ax in (a, b):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("the thesis' hardware logo run replayed in robot_sim's engine (33.3 Hz, k = 2, m = 0.1)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of ``scripts/fit_burger``."""
     ap = common.Parser(prog="fit_burger", description=__doc__,
@@ -62,6 +96,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--max-iter", type=int, default=120, help="Nelder-Mead iterations (default 120)")
     ap.add_argument("--seed", type=int, default=0, help="seed of the actuation noise (default 0)")
     ap.add_argument("--json", help="write the table and the parameters to this JSON file")
+    ap.add_argument("--figure", help="draw the errors in time and their spectra to this PNG")
     args = common.parse_args(ap, argv)
     if args is None:
         return common.EXIT_BAD_INPUT
@@ -72,7 +107,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         if not args.no_fit:
             params, info = fit(ref, hw, max_iter=args.max_iter, seed=args.seed,
                                log=lambda s: print(f"fit_burger: {s}", flush=True))
-        table = validate(ref, hw, params, seed=args.seed)
+        paths = validation_paths(ref, hw, params, seed=args.seed)
+        table = {name: compare(zb, ref, hw) for name, zb in paths.items()}
+        if args.figure:
+            figure(paths, ref, args.figure)
     except common.INPUT_ERRORS as exc:
         return common.report(exc)
     print(f"fit_burger: {len(hw)} samples, {'fitted' if info else 'config/burger_model.yaml'} parameters")
