@@ -105,7 +105,7 @@ on_host() {
   pids+=("$!")
 }
 
-wait_master() {  # wait_master DEADLINE_S: the master in A answers, asked from NS $1
+wait_master() {  # wait_master NS DEADLINE_S IP: the master in A answers, asked from NS (address IP)
   local end=$((SECONDS + $2))
   while [ $SECONDS -lt $end ]; do
     ip netns exec "$1" env ROS_MASTER_URI="$master" ROS_IP="$3" rosparam get /run_id >/dev/null 2>&1 && return 0
@@ -140,12 +140,12 @@ run python "$here/check_multihost.py" converged --status "$tmp/status_a.csv" --e
   || exit 1
 
 # -- unplug B: its port on A's switch down; B's own interface stays up (B's local graph lives on)
+t_cut="$(date +%s.%N)"   # taken just before: the stop latency is not understated
 ip -n "$A" link set portB down
-t_cut="$(date +%s.%N)"
 echo "multihost: B's link down for $cut_s s"
 run sleep "$cut_s"   # the cut's duration (what is measured is recorded by the probes meanwhile)
 ip -n "$A" link set portB up
-t_restore="$(date +%s.%N)"
+t_restore="$(date +%s.%N)"   # taken just after: the resume delays are not understated
 run python "$here/check_multihost.py" cut --odom "$tmp/odom_b.csv" --cmd "$tmp/cmd_b.csv" \
   --status "$tmp/status_a.csv" --t-cut "$t_cut" --t-restore "$t_restore" --cmd-timeout-s "$cmd_timeout" \
   --slack-s "$slack" --e-max-m "$e_max" --resume-within-s 20 --v-max "$v_max" --w-max "$w_max" || exit 1
