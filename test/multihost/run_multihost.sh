@@ -19,7 +19,8 @@
 # set (then it fails). Everything it creates (namespaces, processes) is removed on exit, on a
 # failure or an interrupt too (trap). Run inside ./rosenv (run_all_tests.sh does).
 # Parameters (environment): MH_E_MAX_M (0.01), MH_CUT_S (3), MH_SLACK_S (0.2), MH_ROBOT_ARGS (extra
-# robot_sim.launch arguments, e.g. "model:=burger"); MH_KEEP=1 keeps the
+# robot_sim.launch arguments, e.g. "model:=burger"), MH_TCP_RTO_MAX_MS (each host's
+# net.ipv4.tcp_rto_max_ms: the longest TCP retransmission timeout, Linux >= 6.15); MH_KEEP=1 keeps the
 # logs and the probes' CSVs of a passing run (a failing run always keeps them).
 set -u
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
@@ -95,6 +96,12 @@ for h in B C; do
   ip -n "$ns" addr add "${!ip}/24" dev eth0
   ip -n "$ns" link set eth0 up
 done
+if [ -n "${MH_TCP_RTO_MAX_MS:-}" ]; then   # Linux >= 6.15: cap TCP's retransmission backoff
+  for ns in "$A" "$B" "$C"; do
+    ip netns exec "$ns" sh -c "echo $MH_TCP_RTO_MAX_MS > /proc/sys/net/ipv4/tcp_rto_max_ms" \
+      || fail "cannot set net.ipv4.tcp_rto_max_ms = $MH_TCP_RTO_MAX_MS in $ns (Linux >= 6.15, >= 1000)"
+  done
+fi
 echo "multihost: namespaces $A (PC $ipA, bridge), $B (robot $ipB), $C (mocap $ipC) up"
 
 # on_host NS IP LOG CMD...: CMD in namespace NS with that host's lab environment, its own process group
