@@ -39,6 +39,7 @@ install(PROGRAMS
   scripts/robot_sim
   scripts/simulate
   scripts/sweep
+  scripts/wait_nodes
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 install(DIRECTORY config launch rviz trajectories

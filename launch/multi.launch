@@ -7,8 +7,9 @@
   of every robot, /vrpn_client_node/tb3_I/zb/pose and zc/pose; the frames are tf_prefix-style
   (tb3_I/odom, tb3_I/base_footprint, tb3_I/base_link, tb3_I/zb, tb3_I/zc under world), so RViz
   shows every robot. The simulation has no contact: the default paths cross (keep them apart on
-  a real floor). Each executor prints its summary and exits at its trajectory's end; the graph
-  runs until Ctrl-C (executor_required:=true: the first executor to exit ends it).
+  a real floor). Each executor prints its summary and exits at its trajectory's end; the launch
+  ends when the last one has (wait_nodes; executor_required:=true: the first executor to exit
+  ends it; end_with_executors:=false: it runs until Ctrl-C).
 
     roslaunch trajectory_tracking multi.launch                          # 3 robots
     roslaunch trajectory_tracking multi.launch robots:=2 trajectory_1:=traffic_circle_tb3 rviz:=true
@@ -45,6 +46,7 @@
   <arg name="rviz" default="false" doc="start RViz with rviz/multi.rviz (fixed frame world: every robot's markers, mocap body and frames)"/>
   <arg name="executor" default="true" doc="start the executors (false: bring your own)"/>
   <arg name="executor_required" default="false" doc="true: the first executor to exit ends the launch"/>
+  <arg name="end_with_executors" default="true" doc="the launch ends when every executor has exited (wait_nodes); false: it runs until Ctrl-C"/>
   <arg name="executor_extra" default="{}" doc="YAML dict of extra private params of every executor"/>
   <arg name="robot_sim_extra" default="{}" doc="YAML dict of extra private params of every robot_sim"/>
   <arg name="mocap_sim_extra" default="{}" doc="YAML dict of extra mocap_sim private params"/>
@@ -213,6 +215,14 @@
     <arg name="prefix" value="multi"/>
     <arg name="robot_namespaces" value="$(arg _namespaces)"/>
   </include>
+
+  <!-- the executors are not required (the first to finish must not stop the others): this
+       required node ends the launch once all of them have exited -->
+  <node if="$(eval arg('executor') and arg('end_with_executors') and not arg('executor_required'))"
+        pkg="trajectory_tracking" type="wait_nodes" name="wait_executors" required="true" output="$(arg output)">
+    <rosparam command="load" file="$(find trajectory_tracking)/config/wait_nodes.yaml"/>
+    <param name="nodes" value="$(eval ' '.join('/tb3_%d/executor' % i for i in range(int(arg('_robots')))))"/>
+  </node>
 
   <!-- nice: the window yields the CPU to the executors' 120 Hz loops -->
   <node if="$(eval int(arg('planner_robot')) &gt;= 0)" pkg="trajectory_tracking" type="planner" name="planner"

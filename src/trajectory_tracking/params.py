@@ -235,6 +235,7 @@ ROBOT_SIM: Tuple[Param, ...] = (
     _pos("burger_wheel_radius_m", _BM.wheel_radius_m, "m"),
     _pos("burger_wheel_separation_m", _BM.wheel_separation_m, "m"),
     _pos("burger_speed_gain", _BM.speed_gain, _ONE),
+    _pos("burger_turn_gain", _BM.turn_gain, _ONE),
     _pos("burger_wheel_ratio", _BM.wheel_ratio, _ONE),
     Param("burger_heading_offset_rad", _BM.heading_offset_rad, float, "rad", minimum=-3.14159,
           maximum=3.14159),
@@ -302,6 +303,12 @@ PLANNER: Tuple[Param, ...] = (
     _str("robot_ns", ""),
 )
 
+WAIT_NODES: Tuple[Param, ...] = (
+    _str("nodes", ""),
+    _pos("poll_s", 0.5, "s"),
+    _pos("start_timeout_s", 60.0, "s"),
+)
+
 CHECK_HARDWARE: Tuple[Param, ...] = (
     _bool("vrpn", True),
     _str("server", ""),
@@ -315,6 +322,7 @@ NODES: Dict[str, Tuple[Param, ...]] = {
     "link": LINK,
     "planner": PLANNER,
     "check_hardware": CHECK_HARDWARE,
+    "wait_nodes": WAIT_NODES,
 }
 """Every node's declarations, by node name."""
 
@@ -325,6 +333,7 @@ CONFIG_FILES: Dict[str, Tuple[str, ...]] = {
     "link": ("link.yaml",),
     "planner": ("planner.yaml",),
     "check_hardware": ("check_hardware.yaml",),
+    "wait_nodes": ("wait_nodes.yaml",),
 }
 """The commented reference of each node, files under ``config/`` (loaded in this order)."""
 

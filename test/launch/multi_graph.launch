@@ -79,6 +79,7 @@
     <arg name="output" value="$(arg output)"/>
     <arg name="planner_robot" value="$(arg planner_robot)"/>
     <arg name="planner_args" value="$(arg planner_args)"/>
+    <arg name="end_with_executors" value="false"/>
     <arg name="record" value="false"/>
     <arg name="rviz" value="false"/>
   </include>

@@ -126,3 +126,43 @@ def test_check_launch_args_knows_multi_launch():
     assert unknown_cli_args(multi, ok, dirs) == []
     got = dict(unknown_cli_args(multi, ["robot:=2", "trajectory:=x"], dirs))
     assert "robots" in got["robot"] and "trajectory_1" in got["trajectory"]
+
+
+def _free_port():
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.mark.ros
+def test_multi_launch_ends_when_every_executor_has_exited(tmp_path):
+    """Executors not required (each ends alone), wait_nodes required: the launch ends after the last."""
+    import os
+    import shutil
+    import signal
+    import subprocess
+
+    if shutil.which("roslaunch") is None or "ROS_PACKAGE_PATH" not in os.environ:
+        pytest.skip("roslaunch and a sourced workspace (./rosenv) are needed")
+    data = ROOT / "test/rostest/data"
+    port = _free_port()
+    env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}", ROS_HOME=str(tmp_path))
+    proc = subprocess.Popen(
+        ["roslaunch", "-p", str(port), str(ROOT / "launch/multi.launch"), "robots:=2",
+         f"trajectory_0:={data / 'arc_12s.csv'}", f"trajectory_1:={data / 'lane_12s.csv'}",
+         "output_dir:=", "output:=log"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env, start_new_session=True)
+    try:
+        log, _ = proc.communicate(timeout=DEADLINE_S)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGINT)  # the whole launch, not only roslaunch
+        log, _ = proc.communicate(timeout=30)
+        pytest.fail(f"multi.launch still running after {DEADLINE_S:g} s: {log[-3000:]}")
+    assert proc.returncode == 0, log[-3000:]
+    assert log.count("state finished") == 2, "both executors ran to their end before the launch did"
+    assert "wait_executors" in log
+
+
+DEADLINE_S = 120.0
