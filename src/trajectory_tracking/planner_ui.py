@@ -72,7 +72,8 @@ class PlannerApp(PlannerActions, PlannerDrawing):
         pygame.font.init()
         if screen is None:
             screen = pygame.display.set_mode(self.cfg.window_px)
-            pygame.display.set_caption("trajectory_tracking planner")
+            pygame.display.set_caption("trajectory_tracking planner"
+                                       + (f" (robot {self.cfg.robot})" if self.cfg.robot else ""))
         self.screen = screen
         arena_px = (screen.get_width() - self.cfg.panel_px, screen.get_height())
         self.arena = ArenaTransform.fit(self.cfg.arena_width_m, self.cfg.arena_height_m,

@@ -146,6 +146,8 @@ class PlannerConfig:
         start_timeout_s: how long to wait for the executor to report a run after sending [s].
         max_start_error_m: a trajectory starting farther than this from the robot's base point
             is not sent (the executor's ``max_start_error_m``, which refuses it too) [m].
+        robot: the robot driven among several (its namespace, ``tb3_1``), named in the window's
+            caption; ``""``: one robot.
     """
 
     arena_width_m: float = 1.5
@@ -168,6 +170,7 @@ class PlannerConfig:
     fps: float = 30.0
     start_timeout_s: float = 10.0
     max_start_error_m: float = 1.0
+    robot: str = ""
 
 
 class PlannerFields:

@@ -381,3 +381,10 @@ def test_the_sweeps_tube_shows_beside_the_bound_while_running():
     be.state.tube = (0.99, math.inf)  # never shown as a number when not finite
     app.step()
     assert app.tube_line() == ""
+
+
+def test_the_caption_names_the_robot_driven_among_several():
+    make_app(FakeBackend(), robot="tb3_1")
+    assert pygame.display.get_caption()[0] == "trajectory_tracking planner (robot tb3_1)"
+    make_app(FakeBackend())
+    assert pygame.display.get_caption()[0] == "trajectory_tracking planner"

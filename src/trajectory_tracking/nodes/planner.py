@@ -420,6 +420,7 @@ def _read_config() -> Tuple[Any, str, float, int, str, str, str]:
             os.path.join(home, "planner.png") if screenshot is None else screenshot),
         fps=get_param(PARAMS["fps"]),
         max_start_error_m=float(ex("max_start_error_m")),
+        robot=robot_ns,
     )
     return (cfg, pose_topic, get_param(PARAMS["send_wait_s"]), get_param(PARAMS["stop_repeats"]), ns,
             cmd_vel_topic, robot_ns)
