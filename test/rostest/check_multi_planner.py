@@ -1,15 +1,17 @@
 #!/usr/bin/env python3
-"""rostest: the planner of multi.launch planner_robot:=I uses robot I's topics only.
+"""rostest: the planner of multi.launch planner_robot:=I drives robot I, and only it.
 
-Waits (deadline ~time_limit_s) for the other robot's executor (~other_ns) to run its trajectory
-and for the planner to be wired; then, from the master's system state: every topic ``/planner``
-publishes or subscribes is under ``/<robot_ns>/``, its mocap body ``/vrpn_client_node/<robot_ns>/``,
-or ``/rosout``, among them ``/<robot_ns>/trajectory`` (published) and
-``/<robot_ns>/executor/status`` (subscribed); and ``<robot_ns>``'s executor, which takes the
-drawn trajectory, is still ``waiting`` ~waiting_s later (nothing was drawn).
-Parameters (test node, private): ~robot_ns (tb3_1), ~other_ns (tb3_0), ~time_limit_s (60),
-~waiting_s (2).
+Waits (deadline ~time_limit_s) for the other robot's executor (~other_ns) to run its own
+trajectory and for the planner to be wired; then, from the master's system state: every topic
+``/planner`` publishes or subscribes is under ``/<robot_ns>/``, its mocap body
+``/vrpn_client_node/<robot_ns>/``, or ``/rosout``, among them ``/<robot_ns>/trajectory``
+(published) and ``/<robot_ns>/executor/status`` (subscribed). Then ``<robot_ns>``'s executor runs
+what the planner sent (``--load ~trajectory --send``) to its end: its raw mocap base point, over
+~settle_s after the end, within ~final_error_max_m of the trajectory's last point.
+Parameters (test node, private): ~robot_ns (tb3_1), ~other_ns (tb3_0), ~trajectory,
+~final_error_max_m (0.03), ~time_limit_s (90), ~settle_s (0.5).
 """
+import math
 import sys
 import time
 import unittest
@@ -17,7 +19,10 @@ import unittest
 import rosgraph
 import rospy
 import rostest
+from geometry_msgs.msg import PoseStamped
 from graph_test_util import GraphRecorder, hold
+
+from trajectory_tracking.trajectory import load
 
 PKG = "trajectory_tracking"
 
@@ -26,10 +31,13 @@ class MultiPlanner(unittest.TestCase):
     def test_the_planner_drives_its_robot_only(self):
         ns = str(rospy.get_param("~robot_ns", "tb3_1"))
         other = str(rospy.get_param("~other_ns", "tb3_0"))
-        deadline = time.monotonic() + float(rospy.get_param("~time_limit_s", 60.0))
+        end = load(str(rospy.get_param("~trajectory"))).xy[-1]
+        emax = float(rospy.get_param("~final_error_max_m", 0.03))
+        deadline = time.monotonic() + float(rospy.get_param("~time_limit_s", 90.0))
         own, oth = GraphRecorder(ns=f"/{ns}"), GraphRecorder(ns=f"/{other}")
+        mocap = GraphRecorder(status=False).record(f"/vrpn_client_node/{ns}/zb/pose", PoseStamped,
+                                                   queue_size=10, tcp_nodelay=False)
         self.assertTrue(oth.wait_state("running", deadline), f"{other} never ran; {oth.status()}")
-        self.assertTrue(own.wait_until(lambda: bool(own.status()), deadline), f"no status of {ns}")
         master = rosgraph.Master(rospy.get_name())
 
         def planner_topics():
@@ -44,10 +52,17 @@ class MultiPlanner(unittest.TestCase):
         for t in pubs | subs:
             self.assertTrue(t.startswith((f"/{ns}/", f"/vrpn_client_node/{ns}/")) or t == "/rosout",
                             f"the planner uses {t}, not {ns}'s")
-        print(f"MEASURED planner_topics={len(pubs | subs)} robot={ns}", flush=True)
-        hold(float(rospy.get_param("~waiting_s", 2.0)))
-        self.assertEqual(own.status().get("state"), "waiting", own.status())
-        self.assertEqual(oth.status().get("state"), "running", oth.status())
+        self.assertTrue(own.wait_state("running", deadline), f"{ns} never ran what was sent; {own.status()}")
+        self.assertTrue(own.wait_state("finished", deadline), f"{ns} did not finish; {own.status()}")
+        t_fin = time.monotonic()
+        hold(float(rospy.get_param("~settle_s", 0.5)), since=t_fin)
+        pts = [(m.pose.position.x, m.pose.position.y) for t, m in mocap.snapshot() if t > t_fin]
+        self.assertGreater(len(pts), 2, f"{ns}: no motion-capture samples after the end")
+        mx, my = (sum(p[i] for p in pts) / len(pts) for i in (0, 1))
+        err = math.hypot(mx - end[0], my - end[1])
+        print(f"MEASURED planner_topics={len(pubs | subs)} robot={ns} final_error_m={err:.5f} "
+              f"threshold={emax}", flush=True)
+        self.assertLess(err, emax, f"{ns}: final error {err:.4f} m >= {emax} m")
 
 
 if __name__ == "__main__":
