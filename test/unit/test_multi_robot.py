@@ -166,3 +166,32 @@ def test_multi_launch_ends_when_every_executor_has_exited(tmp_path):
 
 
 DEADLINE_S = 120.0
+
+
+START_GAP_MIN_M = 0.3
+"""Centroids closer than this at the start would overlap (a Burger is 0.138 x 0.178 m)."""
+
+
+@pytest.mark.ros
+def test_multi_launch_has_an_include_per_robot_and_starts_them_apart(monkeypatch):
+    import itertools
+    import math
+
+    from trajectory_tracking.multi_robot import MAX_ROBOTS
+    from trajectory_tracking.robot_sim_core import initial_pose_from_start
+    from trajectory_tracking.trajectory import load
+
+    text = (ROOT / "launch/multi.launch").read_text()
+    assert text.count('file="$(find trajectory_tracking)/launch/robot.launch"') == MAX_ROBOTS
+    config = _config("multi.launch", [f"robots:={MAX_ROBOTS}"], monkeypatch)
+    p = {k: v.value for k, v in config.params.items()}
+    starts = {}
+    for i in range(MAX_ROBOTS):
+        rs = f"/{robot_namespace(i)}/robot_sim/"
+        x, y, _ = initial_pose_from_start(load(p[rs + "initial_pose_from_trajectory"]).xy,
+                                          p[rs + "base_point_offset_m"], p[rs + "initial_offset_x_m"],
+                                          p[rs + "initial_offset_y_m"], p[rs + "initial_offset_theta_rad"])
+        starts[i] = (x, y)
+    for a, b in itertools.combinations(starts, 2):
+        gap = math.dist(starts[a], starts[b])
+        assert gap > START_GAP_MIN_M, f"robots {a} and {b} start {gap:.3f} m apart"
