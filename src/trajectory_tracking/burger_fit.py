@@ -39,8 +39,14 @@ RUN_M = 0.1
 RUN_L_M = 0.0469
 """Base-point offset ℓ [m] of the real run."""
 
+FIT_START = BurgerModelParams(dead_time_s=0.05, wheel_tau_s=0.05, wheel_accel_max_radps2=20.0, speed_gain=1.0,
+                              turn_gain=1.0, wheel_ratio=1.0, heading_offset_rad=0.054, noise_v_mps=0.002,
+                              noise_w_radps=0.02)
+"""Where :func:`fit` starts: round values, unit gains, the heading offset of the real run's
+straight stretches (0.054 rad); the noise scales of stage 2 multiply its noise bounds."""
+
 FIT_FIELDS = ("dead_time_s", "wheel_tau_s", "wheel_accel_max_radps2", "speed_gain", "wheel_ratio",
-              "heading_offset_rad")
+              "heading_offset_rad", "turn_gain")
 """The parameters :func:`fit` adjusts (the others are the Burger's data sheet values)."""
 
 
@@ -155,11 +161,12 @@ def _params_from(x: np.ndarray, base: BurgerModelParams) -> BurgerModelParams:
     """Fit vector (log scale except the ratios' offsets) to parameters."""
     return replace(base, dead_time_s=float(abs(x[0])), wheel_tau_s=float(abs(x[1])),
                    wheel_accel_max_radps2=float(math.exp(x[2])), speed_gain=float(math.exp(x[3])),
-                   wheel_ratio=float(math.exp(x[4])), heading_offset_rad=float(x[5]))
+                   wheel_ratio=float(math.exp(x[4])), heading_offset_rad=float(x[5]),
+                   turn_gain=float(math.exp(x[6])))
 
 
 def fit(ref_xy: np.ndarray, hw: np.ndarray, base: Optional[BurgerModelParams] = None,
-        max_iter: int = 120, noise_scales: Sequence[float] = (0.0, 2.0, 4.0, 6.0, 8.0),
+        max_iter: int = 120, noise_scales: Sequence[float] = (0.0, 0.25, 0.5, 1.0, 2.0, 4.0),
         seed: int = 0, log: Optional[Callable[[str], None]] = None
         ) -> Tuple[BurgerModelParams, Dict[str, float]]:
     """Fit the Burger model to the real run (module docstring).
@@ -173,7 +180,7 @@ def fit(ref_xy: np.ndarray, hw: np.ndarray, base: Optional[BurgerModelParams] = 
     Args:
         ref_xy: the reference, one sample per step [m].
         hw: the real run, ``(N, 3)``: x, y [m], heading [rad].
-        base: starting values (default: :class:`BurgerModelParams`'s).
+        base: starting values and noise bounds to scale (default: :data:`FIT_START`).
         max_iter: Nelder–Mead iterations.
         noise_scales: the noise scales tried.
         seed: noise seed.
@@ -185,7 +192,7 @@ def fit(ref_xy: np.ndarray, hw: np.ndarray, base: Optional[BurgerModelParams] = 
     """
     from scipy.optimize import minimize  # imported late: scipy only for the fit
 
-    base = base or BurgerModelParams()
+    base = base or FIT_START
     start = start_pose(hw)
     stale = stale_steps(hw)
     hw_xy = hw[:, :2]
@@ -197,8 +204,9 @@ def fit(ref_xy: np.ndarray, hw: np.ndarray, base: Optional[BurgerModelParams] = 
         return path_distance(replay(ref_xy, start, p, max_step_s=0.01, stale=stale).zb, hw_xy)
 
     x0 = np.array([base.dead_time_s, base.wheel_tau_s, math.log(base.wheel_accel_max_radps2),
-                   math.log(base.speed_gain), math.log(base.wheel_ratio), base.heading_offset_rad])
-    steps = (0.03, 0.05, 0.7, 0.05, 0.05, 0.03)
+                   math.log(base.speed_gain), math.log(base.wheel_ratio), base.heading_offset_rad,
+                   math.log(base.turn_gain)])
+    steps = (0.03, 0.05, 0.7, 0.05, 0.05, 0.03, 0.05)
     simplex = np.array([x0] + [x0 + np.eye(len(x0))[i] * s for i, s in enumerate(steps)])
     res = minimize(cost, x0, method="Nelder-Mead",
                    options={"maxiter": max_iter, "initial_simplex": simplex, "xatol": 1e-4, "fatol": 1e-6})

@@ -11,9 +11,11 @@ What the wheels do is then the unicycle (2.1) again, through the wheels' kinemat
   ``ω_R = (v + w b / 2) / r``, ``ω_L = (v − w b / 2) / r`` (``r`` wheel radius, ``b`` separation),
   each rounded to a multiple of ``q`` (the Dynamixel's velocity unit) and clamped to ``ω_max``;
 - wheel response: ``ω̇ = (ω_target − ω) / τ``, ``|ω̇| <= a_max`` (``τ = 0``: the rate limit alone);
-- executed motion: ``v = g r (ρ ω_R + ω_L) / 2``, ``w = g r (ρ ω_R − ω_L) / b``, with ``g`` the
-  speed gain (true over nominal wheel radius) and ``ρ`` the right/left radius ratio (an
-  asymmetry, which turns the robot while it drives straight).
+- executed motion: ``v = g r (ρ ω_R + ω_L) / 2``, ``w = g g_w r (ρ ω_R − ω_L) / b``, with ``g``
+  the speed gain (true over nominal wheel radius), ``g_w`` the turn gain (nominal over
+  effective wheel separation: the tyres' contact patches scrub, so the robot turns less than the
+  wheel-speed difference says) and ``ρ`` the right/left radius ratio (an asymmetry, which turns
+  the robot while it drives straight).
 
 The tracked body: the real run's markers were mounted turned by ``δ`` from the wheels' axis
 (on its straight stretches the base point moved 0.054 rad to the right of the measured heading),
@@ -58,24 +60,26 @@ class BurgerModelParams:
         wheel_radius_m: nominal wheel radius ``r`` [m], ``> 0``.
         wheel_separation_m: wheel separation ``b`` [m], ``> 0``.
         speed_gain: ``g``, true over nominal wheel radius [-], ``> 0``.
+        turn_gain: ``g_w``, nominal over effective wheel separation [-], ``> 0``.
         wheel_ratio: ``ρ``, right over left wheel radius [-], ``> 0``.
         heading_offset_rad: ``δ``, heading of the tracked body minus the wheels' heading [rad].
         noise_v_mps: bound of the actuation noise on ``v`` [m/s], ``>= 0``.
         noise_w_radps: bound of the actuation noise on ``w`` [rad/s], ``>= 0``.
     """
 
-    dead_time_s: float = 0.1043
-    wheel_tau_s: float = 0.0021
-    wheel_accel_max_radps2: float = 17.27
+    dead_time_s: float = 0.06073
+    wheel_tau_s: float = 0.09909
+    wheel_accel_max_radps2: float = 90.92
     wheel_speed_step_radps: float = 0.02398  # DYNAMIXEL_VELOCITY_UNIT_RADPS, rounded
     wheel_speed_max_radps: float = 6.667  # 0.22 m/s over the 0.033 m wheel radius
     wheel_radius_m: float = 0.033
     wheel_separation_m: float = 0.16
-    speed_gain: float = 0.9383
-    wheel_ratio: float = 1.081
-    heading_offset_rad: float = 0.09224
-    noise_v_mps: float = 0.012
-    noise_w_radps: float = 0.12
+    speed_gain: float = 0.9827
+    turn_gain: float = 0.7535
+    wheel_ratio: float = 1.032
+    heading_offset_rad: float = 0.06522
+    noise_v_mps: float = 0.008
+    noise_w_radps: float = 0.08
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -168,9 +172,10 @@ class BurgerActuator:
         r0, l0 = self.wheel_r, self.wheel_l
         self.wheel_r = self._wheel(r0, tr, dt)
         self.wheel_l = self._wheel(l0, tl, dt)
-        if tr == 0.0 and abs(self.wheel_r) < 1e-9:
+        # the lag decays exponentially: a wheel within 1e-6 rad/s of a zero target stands still
+        if tr == 0.0 and abs(self.wheel_r) < 1e-6:
             self.wheel_r = 0.0
-        if tl == 0.0 and abs(self.wheel_l) < 1e-9:
+        if tl == 0.0 and abs(self.wheel_l) < 1e-6:
             self.wheel_l = 0.0
         return self.body_velocity(0.5 * (r0 + self.wheel_r), 0.5 * (l0 + self.wheel_l))
 
@@ -179,4 +184,4 @@ class BurgerActuator:
         p = self.p
         right = p.speed_gain * p.wheel_radius_m * p.wheel_ratio * wheel_r
         left = p.speed_gain * p.wheel_radius_m * wheel_l
-        return 0.5 * (right + left), (right - left) / p.wheel_separation_m
+        return 0.5 * (right + left), p.turn_gain * (right - left) / p.wheel_separation_m

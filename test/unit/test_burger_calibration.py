@@ -17,9 +17,9 @@ from trajectory_tracking.burger_model import BurgerModelParams
 
 pytestmark = [pytest.mark.thesis_data, pytest.mark.slow]
 
-PATH_FACTOR = 1.6
+PATH_FACTOR = 2.0
 """Noise-free: the calibrated path is at least this many times closer to the real one than the kinematic's."""
-NOISY_PATH_FACTOR = 1.3
+NOISY_PATH_FACTOR = 2.0
 """Each with its noise (robot_sim's default bounds, the fitted ones): the same, by this factor."""
 ERROR_TOLERANCE = 0.25
 """The calibrated model's RMS and max errors (fitted noise) are within this fraction of the real run's."""

@@ -71,14 +71,29 @@ def test_dead_time_delays_a_change_by_whole_loop_steps():
 
 @pytest.mark.parametrize("v,w", [(1.0, 0.0), (0.0, 10.0), (-1.0, -10.0), (0.22, 2.84), (0.3, -3.0)])
 def test_executed_velocity_never_exceeds_the_clamp(v, w):
-    """Firmware clamp, then the per-wheel limit: |v| <= 0.22 m/s, |w| <= 2.84 rad/s (unit gains)."""
-    core = _core(replace(QUIET, wheel_speed_max_radps=100.0))
+    """Firmware clamp, then the per-wheel limit: |v| <= 0.22 m/s, |w| <= 2.84 rad/s.
+
+    With the nominal wheels (unit gains); the fitted ones execute what their true radii give
+    (a right wheel 3 % larger drives 0.5 % faster than 0.22 m/s while turning left at 2.84 rad/s).
+    """
+    core = _core(replace(QUIET, wheel_speed_max_radps=100.0, speed_gain=1.0, turn_gain=1.0, wheel_ratio=1.0))
     core.command(v, w, 0.0)
     for k in range(1, 200):
         core.advance(k * 0.01)
         assert abs(core.v_applied) <= FIRMWARE_V_MAX_MPS + 1e-9
         assert abs(core.w_applied) <= FIRMWARE_W_MAX_RADPS + 1e-9
         assert max(abs(core.actuator.wheel_r), abs(core.actuator.wheel_l)) <= 100.0
+
+
+@pytest.mark.parametrize("v,w", [(1.0, 0.0), (0.22, 2.84), (-0.3, -3.0)])
+def test_fitted_wheels_stay_within_their_gains_of_the_clamp(v, w):
+    p = QUIET
+    core = _core(p)
+    core.command(v, w, 0.0)
+    core.advance(2.0)
+    factor = p.speed_gain * max(1.0, p.wheel_ratio)
+    assert abs(core.v_applied) <= FIRMWARE_V_MAX_MPS * factor + 1e-9
+    assert abs(core.w_applied) <= FIRMWARE_W_MAX_RADPS * factor * p.turn_gain * (1 + p.wheel_ratio) / 2 + 1e-9
 
 
 def test_per_wheel_limit():

@@ -73,6 +73,7 @@ def _burger_params() -> BurgerModelParams:
         wheel_radius_m=get_param(PARAMS["burger_wheel_radius_m"]),
         wheel_separation_m=get_param(PARAMS["burger_wheel_separation_m"]),
         speed_gain=get_param(PARAMS["burger_speed_gain"]),
+        turn_gain=get_param(PARAMS["burger_turn_gain"]),
         wheel_ratio=get_param(PARAMS["burger_wheel_ratio"]),
         heading_offset_rad=get_param(PARAMS["burger_heading_offset_rad"]),
         noise_v_mps=get_param(PARAMS["burger_noise_v_mps"]),
