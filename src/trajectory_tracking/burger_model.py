@@ -10,7 +10,8 @@ What the wheels do is then the unicycle (2.1) again, through the wheels' kinemat
 - wheel targets (firmware, after its clamp of ``v`` and ``w``, :func:`robot_sim_core.firmware_clamp`):
   ``ω_R = (v + w b / 2) / r``, ``ω_L = (v − w b / 2) / r`` (``r`` wheel radius, ``b`` separation),
   each rounded to a multiple of ``q`` (the Dynamixel's velocity unit) and clamped to ``ω_max``;
-- wheel response: ``ω̇ = (ω_target − ω) / τ``, ``|ω̇| <= a_max`` (``τ = 0``: the rate limit alone);
+- wheel response: ``ω̇ = (ω_target − ω) / τ``, ``|ω̇| <= a_max`` (``τ = 0``: the rate limit alone),
+  ending on the target once within half a velocity unit (so a wheel stops in finite time);
 - executed motion: ``v = g r (ρ ω_R + ω_L) / 2``, ``w = g g_w r (ρ ω_R − ω_L) / b``, with ``g``
   the speed gain (true over nominal wheel radius), ``g_w`` the turn gain (nominal over
   effective wheel separation: the tyres' contact patches scrub, so the robot turns less than the
@@ -159,6 +160,8 @@ class BurgerActuator:
     def _wheel(self, speed: float, target: float, dt: float) -> float:
         p = self.p
         nxt = target if p.wheel_tau_s <= 0 else target + (speed - target) * math.exp(-dt / p.wheel_tau_s)
+        if abs(nxt - target) < max(0.5 * p.wheel_speed_step_radps, 1e-6):
+            nxt = target  # the motor resolves no finer than its velocity unit: the lag ends there
         dmax = p.wheel_accel_max_radps2 * dt
         return min(max(nxt, speed - dmax), speed + dmax)
 
@@ -172,11 +175,6 @@ class BurgerActuator:
         r0, l0 = self.wheel_r, self.wheel_l
         self.wheel_r = self._wheel(r0, tr, dt)
         self.wheel_l = self._wheel(l0, tl, dt)
-        # the lag decays exponentially: a wheel within 1e-6 rad/s of a zero target stands still
-        if tr == 0.0 and abs(self.wheel_r) < 1e-6:
-            self.wheel_r = 0.0
-        if tl == 0.0 and abs(self.wheel_l) < 1e-6:
-            self.wheel_l = 0.0
         return self.body_velocity(0.5 * (r0 + self.wheel_r), 0.5 * (l0 + self.wheel_l))
 
     def body_velocity(self, wheel_r: float, wheel_l: float) -> Tuple[float, float]:
