@@ -8,11 +8,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from trajectory_tracking.burger_fit import path_distance, replay
 from trajectory_tracking.burger_model import (
     DYNAMIXEL_VELOCITY_UNIT_RADPS,
     BurgerActuator,
     BurgerModelParams,
 )
+from trajectory_tracking.cli.fit_burger import main as fit_burger_main
 from trajectory_tracking.errors import ParameterError
 from trajectory_tracking.robot_sim_core import (
     FIRMWARE_V_MAX_MPS,
@@ -181,3 +183,26 @@ def test_time_backwards_resets_the_actuator():
     pose = core.pose
     core.advance(1.0)
     assert core.pose == pose
+
+
+def test_replay_engine_without_the_thesis_data():
+    """The replay (robot_sim's engine in the real run's loop) on a straight line: both robots
+    converge from a 2 cm offset; the Burger's dead time and lag leave it behind the kinematic one."""
+    n, h = 400, 0.03
+    ref = np.c_[np.arange(n) * 0.05 * h, np.zeros(n)]
+    start = (0.0, 0.02, 0.0)
+    kin = replay(ref, start, None)
+    bur = replay(ref, start, QUIET)
+    e_kin, e_bur = (np.hypot(*(ref - r.zb).T) for r in (kin, bur))
+    assert e_kin[-1] < 1e-3 and e_bur[-1] < 5e-3
+    assert e_bur[:20].mean() > e_kin[:20].mean()
+    assert np.all(np.isfinite(bur.zb)) and np.all(np.abs(bur.v) <= FIRMWARE_V_MAX_MPS)
+    assert path_distance(kin.zb, kin.zb) == 0.0
+
+
+def test_fit_burger_bad_csv_is_one_error_line(tmp_path, capsys):
+    bad = tmp_path / "run.csv"
+    bad.write_text("1,2,x\n")
+    assert fit_burger_main([str(bad), "--no-fit"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and "run.csv" in err[0]
