@@ -36,7 +36,9 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, fields
-from typing import Deque, Dict, Tuple
+from typing import Deque, Dict, Iterator, Optional, Tuple, Union
+
+import numpy as np
 
 from trajectory_tracking.errors import require
 
@@ -102,6 +104,15 @@ class BurgerModelParams:
         return {f.name: float(getattr(self, f.name)) for f in fields(self)}
 
 
+Value = Union[float, np.ndarray]
+"""A float (one robot: robot_sim) or an array over trials (the offline simulator)."""
+
+
+def _value(x: Value) -> Value:
+    """``x`` as a float, or as a float array of its own (a command queued is not the caller's)."""
+    return float(x) if np.ndim(x) == 0 else np.array(x, dtype=float)
+
+
 class BurgerActuator:
     """State of the model: pending commands (dead time) and the two wheel speeds.
 
@@ -109,29 +120,40 @@ class BurgerActuator:
     :meth:`target` says which one acts at a time, :meth:`step` moves the wheels over a sub-step
     and returns the executed ``(v, w)``.
 
+    One engine for one robot and for many: with ``trials=None`` the state and the commands are
+    floats (robot_sim); with ``trials=n`` they are arrays ``(n,)``, one entry per independent
+    robot, all commanded at the same instants (the offline simulator,
+    :func:`trajectory_tracking.simulation.simulate`). The arithmetic is the same numpy code
+    either way; only the times (queue, sub-steps) are shared.
+
     Args:
         params: the model's parameters.
+        trials: None (scalar state), or the number of robots simulated together.
     """
 
-    def __init__(self, params: BurgerModelParams) -> None:
+    def __init__(self, params: BurgerModelParams, trials: Optional[int] = None) -> None:
+        require(trials is None or (int(trials) == trials and trials >= 1), "trials",
+                f"must be None or an integer >= 1, got {trials!r}")
         self.p = params
-        self.pending: Deque[Tuple[float, float, float]] = deque()
-        self.v_target = 0.0
-        self.w_target = 0.0
-        self.t_target = -math.inf
-        self.wheel_r = 0.0
-        self.wheel_l = 0.0
+        self.trials = trials
+        self.pending: Deque[Tuple[float, Value, Value]] = deque()
+        self.reset()
+
+    def _zero(self) -> Value:
+        return 0.0 if self.trials is None else np.zeros(int(self.trials))
 
     def reset(self) -> None:
         """Forget every command and stop the wheels (ROS time moved backwards)."""
         self.pending.clear()
-        self.v_target = self.w_target = 0.0
+        self.v_target: Value = self._zero()
+        self.w_target: Value = self._zero()
         self.t_target = -math.inf
-        self.wheel_r = self.wheel_l = 0.0
+        self.wheel_r: Value = self._zero()
+        self.wheel_l: Value = self._zero()
 
-    def command(self, v: float, w: float, t: float) -> None:
+    def command(self, v: Value, w: Value, t: float) -> None:
         """A (clamped, finite) command arrived at ``t`` [s]; it acts from ``t + dead_time_s``."""
-        self.pending.append((t + self.p.dead_time_s, float(v), float(w)))
+        self.pending.append((t + self.p.dead_time_s, _value(v), _value(w)))
 
     def next_change(self) -> float:
         """When the next pending command starts acting [s] (``inf``: none pending)."""
@@ -142,30 +164,64 @@ class BurgerActuator:
         while self.pending and self.pending[0][0] <= t:
             self.t_target, self.v_target, self.w_target = self.pending.popleft()
 
-    def wheel_targets(self, v: float, w: float) -> Tuple[float, float]:
+    def substeps(self, t0: float, t1: float, max_step_s: float, timeout_s: float
+                 ) -> Iterator[Tuple[float, float, Optional[Value], Optional[Value]]]:
+        """Drive the wheels from ``t0`` to ``t1`` [s]: the sub-steps ``(start, end, v, w)``.
+
+        A sub-step is at most ``max_step_s`` long and ends where a pending command starts acting
+        and where the command times out (no command for ``timeout_s``: the wheels' target becomes
+        zero, the firmware's timeout); ``(v, w)`` are the executed velocities over it
+        (:meth:`step`), ``(None, None)`` while the wheels are at rest (nothing moves until the
+        next command acts: one sub-step up to it, or to ``t1``). The caller adds the noise and
+        integrates the pose over each sub-step.
+        """
+        t = t0
+        while t < t1:
+            self.take_due(t)
+            deadline = self.t_target + timeout_s
+            stopped = t >= deadline
+            v_t, w_t = (0.0, 0.0) if stopped else (self.v_target, self.w_target)
+            nxt = self.next_change()
+            if self.at_rest(v_t, w_t):
+                end = min(t1, nxt)  # nxt > t: take_due took every command due now
+                yield t, end, None, None
+                t = end
+                continue
+            end = min(t1, t + max_step_s, nxt)
+            if not stopped:
+                end = min(end, deadline)
+            v, w = self.step(v_t, w_t, end - t)
+            yield t, end, v, w
+            t = end
+
+    def wheel_targets(self, v: Value, w: Value) -> Tuple[Value, Value]:
         """Firmware: wheel speeds [rad/s] for ``(v, w)``, quantized and clamped per wheel."""
         p = self.p
         half = 0.5 * w * p.wheel_separation_m
         out = []
         for s in ((v + half) / p.wheel_radius_m, (v - half) / p.wheel_radius_m):
-            if p.wheel_speed_step_radps > 0:
-                s = round(s / p.wheel_speed_step_radps) * p.wheel_speed_step_radps
-            out.append(min(max(s, -p.wheel_speed_max_radps), p.wheel_speed_max_radps))
+            if p.wheel_speed_step_radps > 0:  # round half to even, as Python's round
+                s = np.round(s / p.wheel_speed_step_radps) * p.wheel_speed_step_radps
+            out.append(np.minimum(np.maximum(s, -p.wheel_speed_max_radps), p.wheel_speed_max_radps))
         return out[0], out[1]
 
-    def at_rest(self, v: float, w: float) -> bool:
-        """True when the wheels stand still and the target ``(v, w)`` keeps them so."""
-        return self.wheel_r == 0.0 and self.wheel_l == 0.0 and self.wheel_targets(v, w) == (0.0, 0.0)
+    def at_rest(self, v: Value, w: Value) -> bool:
+        """True when the wheels (every robot's) stand still and the target ``(v, w)`` keeps them so."""
+        if np.any(self.wheel_r != 0.0) or np.any(self.wheel_l != 0.0):
+            return False
+        tr, tl = self.wheel_targets(v, w)
+        return not (np.any(tr != 0.0) or np.any(tl != 0.0))
 
-    def _wheel(self, speed: float, target: float, dt: float) -> float:
+    def _wheel(self, speed: Value, target: Value, dt: float) -> Value:
         p = self.p
         nxt = target if p.wheel_tau_s <= 0 else target + (speed - target) * math.exp(-dt / p.wheel_tau_s)
-        if abs(nxt - target) < max(0.5 * p.wheel_speed_step_radps, 1e-6):
-            nxt = target  # the motor resolves no finer than its velocity unit: the lag ends there
+        # the motor resolves no finer than its velocity unit: the lag ends there
+        nxt = np.where(np.abs(nxt - target) < max(0.5 * p.wheel_speed_step_radps, 1e-6), target, nxt)
         dmax = p.wheel_accel_max_radps2 * dt
-        return min(max(nxt, speed - dmax), speed + dmax)
+        out = np.minimum(np.maximum(nxt, speed - dmax), speed + dmax)
+        return float(out) if self.trials is None else out
 
-    def step(self, v: float, w: float, dt: float) -> Tuple[float, float]:
+    def step(self, v: Value, w: Value, dt: float) -> Tuple[Value, Value]:
         """Move the wheels for ``dt`` [s] towards the target of ``(v, w)``; the executed ``(v, w)``.
 
         The returned velocities are those of the sub-step's mean wheel speeds (exact for the
@@ -177,7 +233,7 @@ class BurgerActuator:
         self.wheel_l = self._wheel(l0, tl, dt)
         return self.body_velocity(0.5 * (r0 + self.wheel_r), 0.5 * (l0 + self.wheel_l))
 
-    def body_velocity(self, wheel_r: float, wheel_l: float) -> Tuple[float, float]:
+    def body_velocity(self, wheel_r: Value, wheel_l: Value) -> Tuple[Value, Value]:
         """``(v [m/s], w [rad/s])`` of the wheel speeds ``ω_R``, ``ω_L`` [rad/s] (true radii)."""
         p = self.p
         right = p.speed_gain * p.wheel_radius_m * p.wheel_ratio * wheel_r

@@ -309,27 +309,18 @@ class RobotSimCore:
 
     def _advance_actuated(self, t: float, act: BurgerActuator) -> None:
         """:meth:`advance` through the Burger's dead time and wheel dynamics (t >= self.t)."""
-        while self.t < t:
-            act.take_due(self.t)
-            deadline = act.t_target + self.cmd_timeout_s
-            stopped = self.t >= deadline
-            v_t, w_t = (0.0, 0.0) if stopped else (act.v_target, act.w_target)
-            nxt = act.next_change()
-            if act.at_rest(v_t, w_t):
-                # nothing moves until the next command acts: skip to it (or to t)
+        for start, end, v, w in act.substeps(self.t, t, self.max_step_s, self.cmd_timeout_s):
+            if v is None or w is None:  # at rest until the next command acts
                 self.v_applied = self.w_applied = 0.0
-                self.t = min(t, nxt)  # nxt > self.t: take_due took every command due now
+                self.t = end
                 continue
-            end = min(t, self.t + self.max_step_s, nxt)
-            if not stopped:
-                end = min(end, deadline)
-            v, w = act.step(v_t, w_t, end - self.t)
-            if v != 0.0 or w != 0.0:
-                tau = self.t - self.t0
-                v += self.noise_v(tau)
-                w += self.noise_w(tau)
-            self.v_applied, self.w_applied = v, w
-            self.x, self.y, self.theta = unicycle_exact(self.x, self.y, self.theta, v, w, end - self.t)
+            vx, wx = float(v), float(w)  # one robot: the actuator's state is scalar
+            if vx != 0.0 or wx != 0.0:
+                tau = start - self.t0
+                vx += self.noise_v(tau)
+                wx += self.noise_w(tau)
+            self.v_applied, self.w_applied = vx, wx
+            self.x, self.y, self.theta = unicycle_exact(self.x, self.y, self.theta, vx, wx, end - start)
             self.t = end
 
     @property

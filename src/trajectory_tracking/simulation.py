@@ -105,10 +105,12 @@ from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from trajectory_tracking import control, model
+from trajectory_tracking.burger_model import BurgerModelParams
 from trajectory_tracking.controllers import registry
 from trajectory_tracking.controllers.base import Estimate, Record, RefSample, RunSetup
 from trajectory_tracking.errors import require
 from trajectory_tracking.noise import NO_NOISE, NoiseModel
+from trajectory_tracking.sim_burger import ROBOT_MODELS, BurgerDrive
 from trajectory_tracking.sim_estimator import EstimatorFeed
 from trajectory_tracking.sim_integrators import (
     ALLOWANCE_FORMULA,
@@ -230,6 +232,8 @@ def simulate(
     request_delay_s: Union[float, Sequence[float]] = 0.0,
     compensate_pose_age: bool = True,
     streams: Optional[TrialStreams] = None,
+    robot_model: str = "kinematic",
+    burger_params: Optional[BurgerModelParams] = None,
 ) -> SimResult:
     """Simulate ``trials`` runs of a controller on a trajectory (vectorized over trials).
 
@@ -313,6 +317,13 @@ def simulate(
         streams: per-trial random streams (:class:`~trajectory_tracking.trial_streams.TrialStreams`)
             instead of ``seed``'s generator for the noise and the drops: trial ``j`` of each group
             draws what trial ``streams.first + j`` of a longer run draws (chunked Monte Carlo).
+        robot_model: ``"kinematic"`` (the unicycle (2.1) executes the command plus the noise) or
+            ``"burger"``: robot_sim's calibrated TurtleBot3 Burger (firmware clamp, dead time,
+            wheel dynamics, heading offset; :mod:`trajectory_tracking.sim_burger`), the noise
+            added to what its wheels execute. The guarantees assume the kinematic robot, so
+            under ``"burger"`` no trial gets an error bound; ``n_v``, ``n_w`` record the
+            executed minus the commanded velocities.
+        burger_params: the Burger model's parameters; None: ``config/burger_model.yaml``'s.
 
     Returns:
         The :class:`SimResult`.
@@ -385,6 +396,8 @@ def simulate(
     require(not clamp or limits is not None, "clamp", "needs limits")
     require(not ctl.needs_limits or limits is not None, "limits",
             f"the {controller} controller clamps to the robot's limits: give limits=(v_max, w_max)")
+    require(robot_model in ROBOT_MODELS, "--model",
+            f"must be one of {', '.join(ROBOT_MODELS)}, got {robot_model!r}")
     robot = None
     if limits is not None:
         setup.limits = model.RobotLimits(v_max=float(limits[0]), w_max=float(limits[1]), l=l)
@@ -467,6 +480,7 @@ def simulate(
                                  None if seed is None else [int(seed), _MOCAP_STREAM]))
         estimator = None  # the estimator's heading, not (3.6) from the buffers
 
+    drive = BurgerDrive(T, h, burger_params) if robot_model == "burger" else None
     trig = None  # (cos θ, sin θ) of the next step's heading when the integrator computed them
     for s in range(S):
         cs, sn = (np.cos(th), np.sin(th)) if trig is None else trig
@@ -526,7 +540,13 @@ def simulate(
             progress(s + 1)
         if s == S - 1:
             break
-        xc_n, yc_n, th_n, trig = integrate_step_trig(integrator, xc, yc, th, v + nv, w + nw, h, l, (cs, sn))
+        if drive is None:
+            xc_n, yc_n, th_n, trig = integrate_step_trig(integrator, xc, yc, th, v + nv, w + nw, h, l,
+                                                         (cs, sn))
+        else:  # the Burger's actuation; what it executed beyond the command is recorded as n_v, n_w
+            xc_n, yc_n, th_n, v_ex, w_ex = drive.step(s, integrator, xc, yc, th, v, w, nv, nw, l)
+            hist.nv[s] = v_ex - v
+            hist.nw[s] = w_ex - w
         run.advance(v, w)
         if estimator is not None:
             estimator.advance(s, w)
@@ -555,6 +575,10 @@ def simulate(
                 n_w_bar[gi] = float(nz.b * np.abs(w_h[rows]).max())
     gu = ctl.guarantee(setup, Record(e_norm=e_h, v=v_h, w=w_h, trigger=trig), run)
     bound, bound_valid, reasons, extra = gu.bound, gu.bound_valid, gu.reasons, gu.extra
+    if drive is not None and bound is not None:
+        bound_valid = np.zeros(T, dtype=bool)
+        reasons = ["robot model burger: the guarantees assume the kinematic robot (2.1)"] * G
+        bound = None
     clipped_rows = clipped_s.any(axis=1)
     if clipped_rows.any() and bound is not None:
         bound_valid &= ~clipped_rows
@@ -587,7 +611,7 @@ def simulate(
         bound_exact=gu.bound_exact, discretisation_allowance=allowance,
         params={"l": l, "k": k, "m": m, "h": h, "trials": trials, "seed": seed, "epsilon": epsilon, "p": p,
                 "start": (x0, y0, th0), "noise": [nz.describe() for nz in noises],
-                "noise_bounds": noise_bounds, "heading_source": heading_source,
+                "noise_bounds": noise_bounds, "heading_source": heading_source, "robot_model": robot_model,
                 "controller_params": dict(setup.params)},
         plans=gu.plans, extra=extra, group_bound_kinds=gu.group_kinds if gu.bound_kind else None,
     )
