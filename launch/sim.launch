@@ -3,7 +3,8 @@
   sim.launch: the embedded default. Simulated TurtleBot3 Burger (robot_sim), simulated
   OptiTrack (mocap_sim), imperfect link (link) and the executor. The run ends by itself when
   the trajectory ends: the executor is required, exits, and roslaunch shuts the graph down
-  (the executor prints the summary).
+  (the executor prints the summary). The robot's nodes are launch/robot.launch's (included with no
+  namespace); mocap_sim, the recorder and RViz are this file's.
 
     roslaunch trajectory_tracking sim.launch                            # circle_tb3, robust (3.2)
     roslaunch trajectory_tracking sim.launch controller:=intermittent   # link becomes on_request
@@ -51,34 +52,8 @@
   <arg name="mocap_sim_extra" default="{}" doc="YAML dict of extra mocap_sim private params"/>
   <arg name="link_extra" default="{}" doc="YAML dict of extra link private params"/>
   <arg name="output" default="screen" doc="node output: screen | log"/>
-  <!-- derived values ($(eval) must be a whole attribute, so they are computed here) -->
+  <!-- derived value ($(eval) must be a whole attribute, so it is computed here) -->
   <arg name="_mocap_seed" value="$(eval int(arg('seed')) + 1)"/>
-  <arg name="_link_seed" value="$(eval int(arg('seed')) + 2)"/>
-  <arg name="_assumed_delay" value="$(eval float(arg('delay')) + float(arg('jitter')) + 1.0 / float(arg('mocap_rate')) + 0.02)"/>
-  <!-- pose_timeout_s must exceed delay_s (the executor refuses it otherwise): unless given, it is
-       executor.yaml's 0.5 s, or delay_s + 0.25 s when that is larger (a long link delay) -->
-  <arg name="_pose_timeout" value="$(eval arg('pose_timeout') if arg('pose_timeout') != '' else ('' if float(arg('_assumed_delay')) + 0.25 &lt;= 0.5 else '%.3f' % (float(arg('_assumed_delay')) + 0.25)))"/>
-  <arg name="_assumed_noise_v" value="$(eval max(float(arg('noise_v')), 0.01))"/>
-  <arg name="_assumed_noise_w" value="$(eval max(float(arg('noise_w')), 0.1))"/>
-
-  <node if="$(arg robot_sim)" pkg="trajectory_tracking" type="robot_sim" name="robot_sim" output="$(arg output)">
-    <rosparam command="load" file="$(find trajectory_tracking)/config/robot_sim.yaml"/>
-    <rosparam command="load" file="$(find trajectory_tracking)/config/burger_model.yaml"/>
-    <!-- arguments as a rosparam block (not <param> tags, which roslaunch applies after every
-         <rosparam> of the node): so that the *_extra dict below overrides them -->
-    <rosparam subst_value="true">
-      initial_pose_from_trajectory: "$(arg trajectory)"
-      initial_offset_x_m: $(arg start_dx)
-      initial_offset_y_m: $(arg start_dy)
-      initial_offset_theta_rad: $(arg start_dtheta)
-      noise_v_mps: $(arg noise_v)
-      noise_w_radps: $(arg noise_w)
-      noise_model: "$(arg noise_model)"
-      model: "$(arg model)"
-      seed: $(arg seed)
-    </rosparam>
-    <rosparam subst_value="true">$(arg robot_sim_extra)</rosparam>
-  </node>
 
   <node if="$(arg mocap_sim)" pkg="trajectory_tracking" type="mocap_sim" name="mocap_sim" output="$(arg output)">
     <rosparam command="load" file="$(find trajectory_tracking)/config/mocap_sim.yaml"/>
@@ -90,52 +65,41 @@
     <rosparam subst_value="true">$(arg mocap_sim_extra)</rosparam>
   </node>
 
-  <node if="$(arg link)" pkg="trajectory_tracking" type="link" name="link" output="$(arg output)">
-    <rosparam command="load" file="$(find trajectory_tracking)/config/link.yaml"/>
-    <rosparam subst_value="true">
-      mode: "$(arg link_mode)"
-      controller: "$(arg controller)"
-      delay_s: $(arg delay)
-      jitter_s: $(arg jitter)
-      drop_probability: $(arg drop)
-      seed: $(arg _link_seed)
-    </rosparam>
-    <rosparam subst_value="true">$(arg link_extra)</rosparam>
-  </node>
-
-  <!-- record:=true: the executor starts once the recorder has subscribed cmd_vel (at most 30 s
-       later), so that the bag holds the run from its start (a receipt start on a pose the bag
-       lacks cannot be replayed: docs/README_bags.md); bash gets $0 = the label, then the node -->
-  <arg if="$(arg record)" name="_executor_prefix"
-       value="bash -c 'let end=SECONDS+30; while [ $SECONDS -lt $end ]; do rostopic info /cmd_vel 2&gt;/dev/null | sed -n &quot;/Subscribers:/,\$p&quot; | grep -q /record_ &amp;&amp; break; sleep 0.2; done; exec &quot;$@&quot;' wait_for_recorder"/>
-  <arg unless="$(arg record)" name="_executor_prefix" value=""/>
-
-  <node if="$(arg executor)" pkg="trajectory_tracking" type="executor" name="executor"
-        required="$(arg executor_required)" output="screen" launch-prefix="$(arg _executor_prefix)">
-    <rosparam command="load" file="$(find trajectory_tracking)/config/burger.yaml"/>
-    <rosparam command="load" file="$(find trajectory_tracking)/config/executor.yaml"/>
-    <!-- the executor's assumptions follow the simulated channel and robot: worst pose age
-         delay_s = link delay + jitter + one mocap period + 20 ms; noise bounds at least the
-         robot's (executor.yaml's values when those are larger) -->
-    <rosparam subst_value="true">
-      trajectory: "$(arg trajectory)"
-      controller: "$(arg controller)"
-      heading_source: "$(arg heading_source)"
-      estimator: "$(arg estimator)"
-      output_dir: "$(arg output_dir)"
-      delay_s: $(arg _assumed_delay)
-      link_delay_s: $(arg delay)
-      noise_v_max_mps: $(arg _assumed_noise_v)
-      noise_w_max_radps: $(arg _assumed_noise_w)
-    </rosparam>
-    <rosparam if="$(eval arg('_pose_timeout') != '')" subst_value="true">pose_timeout_s: $(arg _pose_timeout)</rosparam>
-    <rosparam subst_value="true">$(arg executor_extra)</rosparam>
-  </node>
-
-  <!-- REP 105 body frame: base_link 10 mm above base_footprint, as turtlebot3_description's
-       Burger URDF (robot_sim publishes world -> odom (static) and odom -> base_footprint) -->
-  <node if="$(arg base_link_tf)" pkg="tf2_ros" type="static_transform_publisher" name="base_link_tf"
-        args="0 0 0.010 0 0 0 base_footprint base_link"/>
+  <!-- the robot's nodes (robot_sim, link, executor, base_link TF), written once in launch/robot.launch
+       (multi.launch includes it once a robot): no namespace, so every name is unprefixed -->
+  <include file="$(find trajectory_tracking)/launch/robot.launch">
+    <arg name="ns" value=""/>
+    <arg name="check_args" value="false"/>
+    <arg name="trajectory" value="$(arg trajectory)"/>
+    <arg name="controller" value="$(arg controller)"/>
+    <arg name="heading_source" value="$(arg heading_source)"/>
+    <arg name="estimator" value="$(arg estimator)"/>
+    <arg name="pose_timeout" value="$(arg pose_timeout)"/>
+    <arg name="output_dir" value="$(arg output_dir)"/>
+    <arg name="start_dx" value="$(arg start_dx)"/>
+    <arg name="start_dy" value="$(arg start_dy)"/>
+    <arg name="start_dtheta" value="$(arg start_dtheta)"/>
+    <arg name="noise_v" value="$(arg noise_v)"/>
+    <arg name="noise_w" value="$(arg noise_w)"/>
+    <arg name="noise_model" value="$(arg noise_model)"/>
+    <arg name="model" value="$(arg model)"/>
+    <arg name="seed" value="$(arg seed)"/>
+    <arg name="mocap_rate" value="$(arg mocap_rate)"/>
+    <arg name="delay" value="$(arg delay)"/>
+    <arg name="jitter" value="$(arg jitter)"/>
+    <arg name="drop" value="$(arg drop)"/>
+    <arg name="link_mode" value="$(arg link_mode)"/>
+    <arg name="record" value="$(arg record)"/>
+    <arg name="base_link_tf" value="$(arg base_link_tf)"/>
+    <arg name="executor" value="$(arg executor)"/>
+    <arg name="robot_sim" value="$(arg robot_sim)"/>
+    <arg name="link" value="$(arg link)"/>
+    <arg name="executor_required" value="$(arg executor_required)"/>
+    <arg name="executor_extra" value="$(arg executor_extra)"/>
+    <arg name="robot_sim_extra" value="$(arg robot_sim_extra)"/>
+    <arg name="link_extra" value="$(arg link_extra)"/>
+    <arg name="output" value="$(arg output)"/>
+  </include>
 
   <!-- Recording (launch/record.launch): BAG_DIR/run_YYYY-MM-DD-HH-MM-SS.bag -->
   <include if="$(arg record)" file="$(find trajectory_tracking)/launch/record.launch">

@@ -232,13 +232,12 @@ def test_nodes_read_exactly_their_declared_parameters(node: str) -> None:
 
 # --------------------------------------------------------------------------- launch files
 
-LAUNCHES = ["launch/sim.launch", "launch/hardware.launch", "launch/hand_drawn.launch"]
+LAUNCHES = ["launch/sim.launch", "launch/robot.launch", "launch/hardware.launch", "launch/hand_drawn.launch"]
 ARG_REF = re.compile(r"^\"?\$\(arg (\w+)\)\"?$")
 
 DELIBERATE = {
-    ("launch/sim.launch", "robot_sim", "initial_pose_from_trajectory"): "the run's trajectory (circle_tb3)",
-    ("launch/sim.launch", "robot_sim", "initial_offset_x_m"): "start 5 cm off: a visible convergence",
-    ("launch/sim.launch", "executor", "trajectory"): "the run's trajectory (circle_tb3)",
+    ("launch/robot.launch", "robot_sim", "initial_pose_from_trajectory"): "the run's trajectory (circle_tb3)",
+    ("launch/robot.launch", "robot_sim", "initial_offset_x_m"): "start 5 cm off: a visible convergence",
     ("launch/hardware.launch", "executor", "trajectory"): "the run's trajectory (circle_tb3)",
 }
 """Launch args whose default sets a parameter to something else than its YAML default, on purpose."""
@@ -304,12 +303,13 @@ def test_launch_arg_defaults_agree_with_the_references(launch: str) -> None:
             f"{launch}: arg {arg} defaults to {raw!r}, {kind}'s reference says {name}: {decl.default!r}"
 
 
-def test_sim_launch_assumed_noise_floor_is_the_executor_reference() -> None:
-    """sim.launch's executor noise bounds: max(robot's noise, executor.yaml's value), that value."""
-    text = (ROOT / "launch/sim.launch").read_text(encoding="utf-8")
+def test_robot_launch_assumed_noise_floor_is_the_executor_reference() -> None:
+    """robot.launch's (sim.launch's, multi.launch's) executor noise bounds: max(robot's noise,
+    executor.yaml's value), that value."""
+    text = (ROOT / "launch/robot.launch").read_text(encoding="utf-8")
     decls = P.declared("executor")
     for arg, name in (("noise_v", "noise_v_max_mps"), ("noise_w", "noise_w_max_radps")):
         m = re.search(rf"max\(float\(arg\('{arg}'\)\), ({NUMBER})\)", text)
-        assert m is not None, f"sim.launch: no max(float(arg('{arg}')), ...) for {name}"
+        assert m is not None, f"robot.launch: no max(float(arg('{arg}')), ...) for {name}"
         assert float(m[1]) == decls[name].default, \
-            f"sim.launch: floor {m[1]} for {name}, executor.yaml: {decls[name].default}"
+            f"robot.launch: floor {m[1]} for {name}, executor.yaml: {decls[name].default}"
