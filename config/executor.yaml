@@ -47,7 +47,8 @@ rate_hz: 120.0               # [Hz] > 0; cmd_vel rate (the thesis' hardware rate
 pose_timeout_s: 0.5          # [s] > 0; closed loop: no pose younger than this (by its stamp) -> zero velocity, state stale_pose; intermittent: a request unanswered this long
 clock_back_tolerance_s: 0.1  # [s] >= 0; the clock stepping back by up to this holds the reference (zero velocity until it passes the old time again); more: reset, the run restarts
 heartbeat_timeout_s: 0.5     # [s] > 0; intermittent: no link heartbeat (heartbeat_topic) this long -> dead link: zero velocity, state stale_pose, until heartbeats return and a fresh measurement arrives
-odom_timeout_s: 0.5          # [s] > 0; open loop: no robot odometry (odom_topic) this long -> dead link: zero velocity, state stale_pose, until odometry returns
+odom_timeout_s: 0.5          # [s] > 0; no robot odometry (odom_topic) this long -> dead link: zero velocity, state stale_pose, the reference time held, until odometry returns (open loop; closed loop too with odom_watchdog)
+odom_watchdog: true          # true: every closed-loop controller watches the robot's odometry too (a robot that no longer hears the executor while the mocap still sees it; unarmed until the first odometry); false: only open loop does
 history_s: 3.0               # [s] > 0; command history kept for age compensation; must be > pose_timeout_s + one period
 compensate_pose_age: true    # true: each pose is propagated from its stamp to now with the commands sent (2.1) before any controller gets it; false: used as measured, as if taken now (Chapter 4's reading of a late measurement: the error grows by about the speed times the pose's age); false is refused with an estimator or with delay_bound_s > 0 (its drift (D.1) assumes the propagation)
 
@@ -88,7 +89,7 @@ zc_topic: link/zc/pose       # non-empty; delivered centroid poses (heading_sour
 cmd_vel_topic: cmd_vel       # non-empty; the commands (geometry_msgs/Twist)
 request_topic: link/request  # non-empty; intermittent mode: measurement requests (std_msgs/Header)
 heartbeat_topic: link/heartbeat  # intermittent: the link's heartbeat (std_msgs/UInt32, heartbeat_timeout_s); "": not watched (a dead link is then seen only at the next trigger + pose_timeout_s)
-odom_topic: odom             # open loop: the robot's odometry (nav_msgs/Odometry, odom_timeout_s); "": not watched (a dead robot link is then not seen)
+odom_topic: odom             # the robot's odometry (nav_msgs/Odometry, odom_timeout_s; open loop, closed loop with odom_watchdog); "": not watched (a dead robot link is then not seen in open loop, and in closed loop only when the poses stop)
 frame_id: world              # frame of the reference and the markers, and the frame_id every delivered pose must have (pose gate); "": any frame accepted
 
 # --- loop

@@ -25,7 +25,10 @@ last pose (older than ``pose_timeout_s``); for triggers, the requested measureme
 ``pose_timeout_s`` after the request); for open loop, which uses no pose, the robot's odometry
 (``odom_timeout_s``, :mod:`trajectory_tracking.liveness`); the link heartbeat
 (``heartbeat_timeout_s``) for triggers too. Open loop is thus not exempt: a dead robot link
-stops it like a stale pose stops the others.
+stops it like a stale pose stops the others. With ``odom_watchdog`` (default true) every
+closed-loop controller watches the robot's odometry too: a robot that stops answering is
+stopped for, and the reference held, even while the motion capture still sees it
+(:mod:`trajectory_tracking.executor_watchdog`).
 
 Safety, never optional: every command goes through :func:`trajectory_tracking.model.clamp_command`
 (finite, ``|v| ≤ v_max``, ``|w| ≤ w_max``) in :meth:`Executor._out`; non-finite poses and
@@ -34,7 +37,8 @@ the trajectory; a clock that moves backwards resets the executor (zero, history 
 ``waiting``), it never kills it.
 
 The seams: parameters (:mod:`trajectory_tracking.executor_params`), heading sources and pose
-intake (:mod:`trajectory_tracking.executor_heading`), the control law and its guarantees
+intake (:mod:`trajectory_tracking.executor_heading`), the watchdog
+(:mod:`trajectory_tracking.executor_watchdog`), the control law and its guarantees
 (:mod:`trajectory_tracking.executor_control`), the run record (status, summary, files:
 :mod:`trajectory_tracking.executor_record`). All times are seconds on one clock (ROS time in the
 node). No ROS import in this module.
@@ -81,6 +85,7 @@ from trajectory_tracking.executor_record import (
     to_json,
     write_run_outputs,
 )
+from trajectory_tracking.executor_watchdog import Watchdogs
 from trajectory_tracking.gates import LimitsWarner, PoseGate, PoseGateParams, start_refusal
 from trajectory_tracking.liveness import Liveness
 from trajectory_tracking.model import clamp_command, wrap_angle
@@ -105,7 +110,7 @@ __all__ = [
     "yaw_from_quaternion",
 ]
 
-class Executor(PoseIntake, LiveControl, RunRecord):
+class Executor(PoseIntake, LiveControl, RunRecord, Watchdogs):
     """Pure executor: poses and clock in, safe velocity commands out (see the module docstring).
 
     Typical use (the node does exactly this)::
@@ -161,7 +166,8 @@ class Executor(PoseIntake, LiveControl, RunRecord):
         self.log.append(f"delays: a pose is used up to delay_s = {params.delay_s:g} s old and stale after"
                         f" pose_timeout_s = {params.pose_timeout_s:g} s;"
                         f" link_delay_s = {params.link_delay_s:g} s")
-        self.liveness = Liveness(self.ctl.measures, params.heartbeat_timeout_s, params.odom_timeout_s)
+        self.liveness = Liveness(self.ctl.measures, params.heartbeat_timeout_s, params.odom_timeout_s,
+                                 odom_closed_loop=params.odom_watchdog)
         self.run = RunControl()  # the stop / pause / resume services (stop, pause, resume)
         self._reset_state()
         if trajectory is not None:
@@ -497,69 +503,6 @@ class Executor(PoseIntake, LiveControl, RunRecord):
             # the first pose is the measurement at t_0
             self._plan_trigger(now, (float(traj.xy[0][0] - zb[0]), float(traj.xy[0][1] - zb[1])))
             self._awaiting = False
-
-    def _watchdog(self, now: float) -> Optional[Command]:
-        """The one watchdog rule: zero while the input the controller depends on is too old.
-
-        The input is the one its Measures name (module docstring): the link heartbeat and the
-        odometry (:mod:`trajectory_tracking.liveness`, what the controller watches: open loop's only
-        input), the last pose of a stream, the requested measurement of a triggered controller.
-        Returns the zero command while stale (τ frozen), ``None`` while fresh (tracking resumes).
-        """
-        p, ms = self.params, self.ctl.measures
-        dead = self.liveness.check(now, self.log)
-        if dead is not None:
-            return self._stop_dead_link(now, dead)
-        if ms.triggers:
-            usable = (self._pose_fresh and self._pose is not None
-                      and now - self._pose.stamp <= p.pose_timeout_s)
-            if self._awaiting and usable:
-                if self.state == "stale_pose":
-                    self.state, self.reason = "running", "tracking"
-                    self.log.append("the requested measurement arrived: tracking resumes")
-            elif (self._awaiting and self._awaiting_since is not None
-                  and now - self._awaiting_since > p.pose_timeout_s and self.state == "running"):
-                self.counters.stale_events += 1
-                self.state, self.reason = "stale_pose", "stale_pose"
-                self.log.append(f"stale pose: no measurement {p.pose_timeout_s:g} s after the request:"
-                                " zero velocity until one arrives")
-            if self.state == "stale_pose":
-                cmd = self._out(0.0, 0.0, None, "stale_pose", now)
-                cmd.request = self._request_due(now)
-                self._advance_pred(now)
-                self._note_tick(now)
-                return cmd
-            return None
-        if not ms.position:  # open loop: its input is the odometry, fresh again here
-            if self.state == "stale_pose":
-                self.state, self.reason = "running", "tracking"
-            return None
-        assert self._pose is not None
-        age = now - self._pose.stamp
-        if age > p.pose_timeout_s:
-            if self.state != "stale_pose":
-                self.counters.stale_events += 1
-                self.log.append(f"stale pose: the last pose is {age:.3f} s old (> pose_timeout_s ="
-                                f" {p.pose_timeout_s:g} s): zero velocity until poses return")
-            self.state, self.reason = "stale_pose", "stale_pose"
-            self._advance_pred(now)
-            self._note_tick(now)
-            return self._out(0.0, 0.0, None, "stale_pose", now)
-        if self.state == "stale_pose":
-            self.state, self.reason = "running", "tracking"
-            self.log.append("poses are fresh again: tracking resumes")
-        return None
-
-    def _stop_dead_link(self, now: float, why: str) -> Command:
-        """Zero while a watched signal is dead; a triggered controller then resumes on a fresh measurement."""
-        self.state, self.reason = "stale_pose", why
-        if self.ctl.measures.triggers and not self._awaiting:
-            self._awaiting, self._awaiting_since, self._request_sent = True, now, None
-        cmd = self._out(0.0, 0.0, None, why, now)
-        cmd.request = self._request_due(now)
-        self._advance_pred(now)
-        self._note_tick(now)
-        return cmd
 
     def _note_tick(self, now: float) -> None:
         if self._tau is None:

@@ -137,7 +137,10 @@ class ExecutorParams:
             velocity until it passes the old time again) instead of restarting the run [s], ``>= 0``.
         heartbeat_timeout_s: with triggers: no link heartbeat for this long is a dead link
             (zero velocity) [s], ``> 0`` (:mod:`trajectory_tracking.liveness`).
-        odom_timeout_s: open loop: no robot odometry for this long is a dead link [s], ``> 0``.
+        odom_timeout_s: no robot odometry for this long is a dead link [s], ``> 0`` (open loop;
+            closed loop too with ``odom_watchdog``).
+        odom_watchdog: ``True``: a closed-loop controller watches the robot's odometry too (zero
+            velocity and the reference held while it is silent); open loop always does.
         segment_pause_s: stop between two segments [s], ``>= 0`` (the start service resumes earlier).
         request_retry_s: with triggers: re-send a request unanswered for this long [s], ``> 0``.
         request_lead_s: with triggers: request this long before the trigger time [s], ``>= 0``
@@ -199,6 +202,7 @@ class ExecutorParams:
     clock_back_tolerance_s: float = 0.1
     heartbeat_timeout_s: float = 0.5
     odom_timeout_s: float = 0.5
+    odom_watchdog: bool = True
     segment_pause_s: float = 1.0
     request_retry_s: float = 0.3
     request_lead_s: float = 0.0

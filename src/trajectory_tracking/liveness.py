@@ -10,7 +10,9 @@ periodic signal instead (:func:`watched`, from the controller's
   (std_msgs/UInt32, a sequence number, ``heartbeat_rate_hz``), sent through the same
   delay/drop model as the poses, so a dead link (or a dead link node) silences it too;
 - ``odom`` (a controller that measures no position: open loop): the robot's odometry; silent
-  when the robot (or the link to it) is down.
+  when the robot (or the link to it) is down. With ``odom_closed_loop`` (the executor's
+  ``odom_watchdog``) every other controller watches it too: the motion capture may still see a
+  robot that no longer hears the executor.
 
 The rule of one signal (:class:`Watchdog`):
 
@@ -32,15 +34,16 @@ from dataclasses import dataclass
 from typing import Any, Dict, List, Optional, Tuple
 
 
-def watched(measures: Any) -> Tuple[str, ...]:
+def watched(measures: Any, odom_closed_loop: bool = False) -> Tuple[str, ...]:
     """The signals a controller's run watches, from its ``Measures``.
 
     ``heartbeat`` when it triggers its measurements, ``odom`` when it measures no position,
-    none for a pose stream.
+    none for a pose stream; ``odom`` for every controller with ``odom_closed_loop``.
     """
-    if measures.triggers:
-        return ("heartbeat",)
-    return () if measures.position else ("odom",)
+    out: Tuple[str, ...] = ("heartbeat",) if measures.triggers else ()
+    if odom_closed_loop or not measures.position:
+        out += ("odom",)
+    return out
 
 STATES = ("off", "unarmed", "alive", "dead")
 """States of a watchdog: ``off`` (not watched for this controller), ``unarmed`` (no message yet),
@@ -132,10 +135,12 @@ class Liveness:
         measures: the controller's ``Measures`` (what it measures decides what is watched).
         heartbeat_timeout_s: timeout of the link heartbeat [s], ``> 0``.
         odom_timeout_s: timeout of the robot's odometry [s], ``> 0``.
+        odom_closed_loop: watch the odometry with a closed-loop controller too (:func:`watched`).
     """
 
-    def __init__(self, measures: Any, heartbeat_timeout_s: float, odom_timeout_s: float) -> None:
-        self.watched = watched(measures)
+    def __init__(self, measures: Any, heartbeat_timeout_s: float, odom_timeout_s: float,
+                 odom_closed_loop: bool = False) -> None:
+        self.watched = watched(measures, odom_closed_loop)
         self.dogs: Dict[str, Watchdog] = {
             "heartbeat": Watchdog("heartbeat", "heartbeat_timeout_s", heartbeat_timeout_s),
             "odom": Watchdog("odom", "odom_timeout_s", odom_timeout_s),

@@ -148,6 +148,7 @@ EXECUTOR_CONTROL: Tuple[Param, ...] = (
     _nonneg("clock_back_tolerance_s", _EP.clock_back_tolerance_s, "s"),
     _pos("heartbeat_timeout_s", _EP.heartbeat_timeout_s, "s"),
     _pos("odom_timeout_s", _EP.odom_timeout_s, "s"),
+    _bool("odom_watchdog", _EP.odom_watchdog),
     _nonneg("segment_pause_s", _EP.segment_pause_s, "s"),
     _pos("request_retry_s", _EP.request_retry_s, "s"),
     _nonneg("request_lead_s", _EP.request_lead_s, "s"),

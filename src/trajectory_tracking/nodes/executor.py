@@ -15,8 +15,9 @@ Topics:
         tcp_nodelay, queue 1; ``~trajectory_topic``: nav_msgs/Path whose poses'
         ``header.stamp`` are the sample times (relative to the first), used when ``~trajectory``
         is empty (or when not running); ``~heartbeat_topic`` (std_msgs/UInt32, the link's heartbeat,
-        a controller with triggers) and ``~odom_topic`` (nav_msgs/Odometry, open loop): the dead-link
-        watchdogs of :mod:`trajectory_tracking.liveness` (``""``: not watched).
+        a controller with triggers) and ``~odom_topic`` (nav_msgs/Odometry, open loop, and every
+        controller with ``~odom_watchdog``): the dead-link watchdogs of
+        :mod:`trajectory_tracking.liveness` (``""``: not watched).
     publishes ``~cmd_vel_topic`` (geometry_msgs/Twist, ``rate_hz``), ``~request_topic`` (std_msgs/Header,
         a controller with triggers), ``executor/status`` (trajectory_tracking/TrackingStatus, typed) and
         ``executor/status_json`` (std_msgs/String, the whole dictionary as JSON), both latched at
@@ -62,7 +63,6 @@ from visualization_msgs.msg import Marker, MarkerArray
 from trajectory_tracking.errors import TrackingError, TrajectoryError, require
 from trajectory_tracking.executor import Executor, ExecutorParams, RollingStats
 from trajectory_tracking.executor_params import FORMER_PARAMS, refuse_old_mode
-from trajectory_tracking.liveness import watched
 from trajectory_tracking.nodes import executor_services
 from trajectory_tracking.nodes.common import check_unknown_params, get_param, is_legal_topic, warn_gains
 from trajectory_tracking.nodes.diagnostics import start as start_diagnostics
@@ -206,7 +206,7 @@ class ExecutorNode(NodeOutputs, CommandLoop, RunEnd):
                              tcp_nodelay=True)
             for name, topic, msg_type in (("heartbeat", get_param(PARAMS["heartbeat_topic"]), UInt32),
                                           ("odom", get_param(PARAMS["odom_topic"]), Odometry))
-            if topic and name in watched(self.ex.ctl.measures)]
+            if topic and name in self.ex.liveness.watched]
         self.diagnostics = start_diagnostics(self, get_param(PARAMS["cmd_vel_topic"]))  # /diagnostics
         rospy.loginfo("executor: controller %s, heading %s, %g Hz, loop %s%s; %s",
                       self.params.controller_name, self.params.heading_source, self.params.rate_hz,
