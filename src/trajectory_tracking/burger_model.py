@@ -137,6 +137,8 @@ class BurgerActuator:
         self.p = params
         self.trials = trials
         self.pending: Deque[Tuple[float, Value, Value]] = deque()
+        self._targets_of: Tuple[object, object] = (None, None)
+        self._targets: Tuple[Value, Value] = (0.0, 0.0)
         self.reset()
 
     def _zero(self) -> Value:
@@ -195,7 +197,18 @@ class BurgerActuator:
             t = end
 
     def wheel_targets(self, v: Value, w: Value) -> Tuple[Value, Value]:
-        """Firmware: wheel speeds [rad/s] for ``(v, w)``, quantized and clamped per wheel."""
+        """Firmware: wheel speeds [rad/s] for ``(v, w)``, quantized and clamped per wheel.
+
+        The last result is kept for the same ``(v, w)`` objects (the target in force is one
+        object until the next command acts): the sub-steps in between do not redo it.
+        """
+        if v is self._targets_of[0] and w is self._targets_of[1]:
+            return self._targets
+        self._targets_of = (v, w)
+        self._targets = self._wheel_targets(v, w)
+        return self._targets
+
+    def _wheel_targets(self, v: Value, w: Value) -> Tuple[Value, Value]:
         p = self.p
         half = 0.5 * w * p.wheel_separation_m
         out = []
