@@ -118,3 +118,16 @@ def test_burger_stands_still_for_the_dead_time_then_deviates_from_the_command(sh
 def test_unknown_robot_model_is_one_clear_error(short):
     with pytest.raises(ParameterError, match="--model"):
         _run(short, robot_model="tank", trials=1)
+
+
+def test_simulate_cli_model_burger(tmp_path, capsys):
+    from trajectory_tracking.cli import simulate as cli
+
+    out = tmp_path / "run.csv"
+    assert cli.main(["--trajectory", "circle_tb3", "--controller", "robust", "--k", "1", "--m", "0.05",
+                     "--model", "burger", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "calibrated Burger" in text
+    assert f"|n_v| <= {BurgerModelParams().noise_v_mps:g} m/s" in text  # the model's fitted noise bound
+    assert out.stat().st_size > 0
+    assert cli.main(["--trajectory", "circle_tb3", "--model", "tank"]) == 2

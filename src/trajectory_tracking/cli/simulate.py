@@ -21,6 +21,11 @@ for a trajectory whose name ends in ``_tb3`` the TurtleBot3 Burger: ``--l`` 0.04
 0.22 m/s, ``--w-max`` 2.84 rad/s. The limits are never clipped: the summary compares the largest
 commands with them and with the guaranteed bounds, and checks (2.18).
 
+``--model burger``: robot_sim's calibrated TurtleBot3 Burger (firmware clamp, dead time, lagging
+wheels, wheel-radius and turn gains, heading offset; config/burger_model.yaml) executes the
+commands instead of the unicycle; the noise bounds then default to the model's fitted ones, and no
+error bound is claimed (the guarantees assume the kinematic robot).
+
 Exit status: 0 on success, 2 on a bad parameter or input (``error: <what and where>`` on stderr).
 """
 
@@ -33,6 +38,8 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from trajectory_tracking import control, model
+from trajectory_tracking.burger_model import MODELS as ROBOT_MODELS
+from trajectory_tracking.burger_model import BurgerModelParams
 from trajectory_tracking.cli import common
 from trajectory_tracking.controllers import registry
 from trajectory_tracking.errors import ParameterError, TrackingError, require
@@ -79,8 +86,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start", type=common.pose_arg, default=None, metavar="X,Y,THETA",
                    help="centroid pose z_c(0) [m], θ(0) [rad] "
                         "(default: base point on z_r(0), along the path)")
-    p.add_argument("--noise-v", type=float, default=0.0, help="noise magnitude on v (m/s, or a fraction)")
-    p.add_argument("--noise-w", type=float, default=0.0, help="noise magnitude on w (rad/s, or a fraction)")
+    p.add_argument("--model", choices=ROBOT_MODELS, default="kinematic",
+                   help="robot model: kinematic (the unicycle (2.1)) or burger (robot_sim's calibrated "
+                        "TurtleBot3 Burger, config/burger_model.yaml)")
+    p.add_argument("--noise-v", type=float, default=None,
+                   help="noise magnitude on v (m/s, or a fraction; default 0, --model burger: its fitted"
+                        " bound)")
+    p.add_argument("--noise-w", type=float, default=None,
+                   help="noise magnitude on w (rad/s, or a fraction; default 0, --model burger: its fitted"
+                        " bound)")
     p.add_argument("--noise-relative-to", choices=RELATIVE_TO, default="absolute",
                    help="absolute; reference: n̄_v = a v_r, n̄_w = b w_r; command: multiplies the command")
     p.add_argument("--noise-model", choices=NOISE_MODELS, default="uniform")
@@ -263,8 +277,11 @@ def run(args: argparse.Namespace) -> Tuple[SimResult, Dict[str, Any]]:
     v_max = args.v_max if args.v_max is not None else (model.BURGER.v_max if tb3 else THESIS_V_MAX_MPS)
     w_max = args.w_max if args.w_max is not None else (model.BURGER.w_max if tb3 else THESIS_W_MAX_RADPS)
     limits = model.RobotLimits(v_max=v_max, w_max=w_max, l=l)
-    noise = NoiseModel(a=args.noise_v, b=args.noise_w, model=args.noise_model,
-                       relative_to=args.noise_relative_to)
+    burger = args.model == "burger"
+    bm = BurgerModelParams()  # config/burger_model.yaml's values (the code's declared defaults)
+    noise_v = args.noise_v if args.noise_v is not None else (bm.noise_v_mps if burger else 0.0)
+    noise_w = args.noise_w if args.noise_w is not None else (bm.noise_w_radps if burger else 0.0)
+    noise = NoiseModel(a=noise_v, b=noise_w, model=args.noise_model, relative_to=args.noise_relative_to)
     eps, p = args.epsilon, args.p
     ctl = registry.get(args.controller)
     if ctl.measures.heading != "estimate" and args.estimator is None:
@@ -282,7 +299,8 @@ def run(args: argparse.Namespace) -> Tuple[SimResult, Dict[str, Any]]:
                        trials=args.trials, seed=args.seed, integrator=args.integrator,
                        limits=(limits.v_max, limits.w_max), progress=lambda _done: bar.update(),
                        heading_source=args.heading_source, pose_drop=args.drop,
-                       pose_estimator=args.estimator, pose_estimator_params=_estimator_params(args))
+                       pose_estimator=args.estimator, pose_estimator_params=_estimator_params(args),
+                       robot_model=args.model)
     info = {"trajectory": str(args.trajectory), "l": l, "v_max": v_max, "w_max": w_max,
             "km_check": _km_check(args.k, args.m, v_max, w_max, l, float(res.v_r.max()))
             if "k" in own else "",  # (2.18) is about the gains of (2.8)
@@ -308,7 +326,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except common.INPUT_ERRORS as exc:
         return common.report(exc)
     if not args.quiet:
-        print(f"{info['trajectory']}: {args.controller} controller, {res.integrator} integrator, "
+        robot = ", the calibrated Burger robot" if args.model == "burger" else ""
+        print(f"{info['trajectory']}: {args.controller} controller{robot}, {res.integrator} integrator, "
               f"h = {res.params['h']:g} s, {res.steps} steps, {res.trials} trial(s), "
               f"l = {info['l']:g} m, k = {args.k:g}, m = {args.m:g}, noise: {res.params['noise'][0]}")
         print(format_summary(res))
