@@ -81,8 +81,9 @@ class Watchdogs(ExecutorState):
             self._note_tick(now)
             return self._out(0.0, 0.0, None, "stale_pose", now)
         if self.state == "stale_pose":
+            if self.reason == "stale_pose":
+                self.log.append("poses are fresh again: tracking resumes")
             self.state, self.reason = "running", "tracking"
-            self.log.append("poses are fresh again: tracking resumes")
         return None
 
     def _stop_dead_link(self, now: float, why: str) -> Command:
