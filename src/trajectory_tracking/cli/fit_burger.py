@@ -11,7 +11,10 @@ low-frequency share of the error, speed-profile difference. Then the ``burger_*`
 ``config/burger_model.yaml``.
 
 ``--no-fit`` validates the parameters of ``config/burger_model.yaml`` (the code's defaults)
-without fitting; ``--json PATH`` writes the table and the parameters.
+without fitting; ``--json PATH`` writes the table and the parameters. ``--graph DIR`` then
+replays the run in the ROS graph too, once per robot model (``sim.launch`` with the thesis' loop:
+:mod:`trajectory_tracking.burger_graph`; about 2.5 min a model, each on its own master), and
+prints the graph's rows; the runs' outputs stay in DIR.
 
 Exit status 0, or 2 with one ``error: ...`` line (unreadable CSV, missing logo, bad arguments).
 """
@@ -21,7 +24,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -34,12 +37,16 @@ ROWS = (("real", "real run"), ("kinematic", "kinematic, noise-free"),
         ("burger", "calibrated, fitted noise"))
 
 
-def table_lines(table: Dict[str, Dict[str, float]]) -> List[str]:
-    """The validation table as Markdown (lengths in cm)."""
+GRAPH_ROWS = (("real", "real run"), ("graph_kinematic", "graph, model:=kinematic"),
+              ("graph_burger", "graph, model:=burger"))
+
+
+def table_lines(table: Dict[str, Dict[str, float]], rows: Sequence[Tuple[str, str]] = ROWS) -> List[str]:
+    """The validation table as Markdown (lengths in cm), one line per ``rows`` entry."""
     out = ["| model | RMS [cm] | max [cm] | final [cm] | path distance to real [cm] | ACF 1 s | ACF 5 s "
            "| share < 0.1 Hz | speed diff [mm/s] |",
            "|---|---|---|---|---|---|---|---|---|"]
-    for key, label in ROWS:
+    for key, label in rows:
         r = table[key]
         out.append(f"| {label} | {r['rms'] * 100:.2f} | {r['max'] * 100:.2f} | {r['final'] * 100:.2f} "
                    f"| {r['path_distance'] * 100:.2f} | {r['acf_1s']:.2f} | {r['acf_5s']:.2f} "
@@ -85,6 +92,46 @@ def figure(paths: Dict[str, np.ndarray], ref: np.ndarray, path: str) -> None:
     plt.close(fig)
 
 
+def graph_rows(hw: np.ndarray, ref: np.ndarray, out: str, timeout_s: float = 900.0
+               ) -> Dict[str, Dict[str, float]]:
+    """Replay the run in the ROS graph once per model (``roslaunch``, a master each); the rows."""
+    import os
+    import signal
+    import socket
+    import subprocess
+
+    from trajectory_tracking import burger_graph as bg
+
+    os.makedirs(out, exist_ok=True)
+    traj = os.path.join(os.path.abspath(out), "logo_run.csv")
+    bg.write_reference(ref, traj)
+    offsets = bg.start_offsets(hw, ref)
+    rows: Dict[str, Dict[str, float]] = {}
+    for model in bg.MODELS:
+        run_dir = os.path.join(os.path.abspath(out), model)
+        os.makedirs(run_dir, exist_ok=True)
+        with socket.socket() as s:
+            s.bind(("localhost", 0))
+            port = s.getsockname()[1]
+        env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}", ROS_HOME=run_dir)
+        cmd = bg.launch_command(model, traj, offsets, run_dir, port)
+        print(f"fit_burger: graph run, model {model}: {' '.join(cmd)}", flush=True)
+        with open(os.path.join(run_dir, "roslaunch.log"), "w", encoding="utf-8") as log:
+            proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
+                                    start_new_session=True)
+            try:
+                code = proc.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGINT)  # roslaunch stops its nodes on SIGINT
+                proc.wait(timeout=30.0)
+                raise OSError(f"graph run {model}: not done after {timeout_s:g} s"
+                              f" (log: {log.name})") from None
+        if code != 0:
+            raise OSError(f"graph run {model}: roslaunch exited {code} (log: {log.name})")
+        rows[f"graph_{model}"] = bg.graph_row(bg.read_run(run_dir), ref, hw)
+    return rows
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     """Entry point of ``scripts/fit_burger``."""
     ap = common.Parser(prog="fit_burger", description=__doc__,
@@ -97,6 +144,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="seed of the actuation noise (default 0)")
     ap.add_argument("--json", help="write the table and the parameters to this JSON file")
     ap.add_argument("--figure", help="draw the errors in time and their spectra to this PNG")
+    ap.add_argument("--graph", metavar="DIR", help="also replay the run in the ROS graph, outputs in DIR")
     args = common.parse_args(ap, argv)
     if args is None:
         return common.EXIT_BAD_INPUT
@@ -120,6 +168,12 @@ def main(argv: Optional[List[str]] = None) -> int:
         ratio = table[kin]["path_distance"] / max(table[cal]["path_distance"], 1e-12)
         print(f"path distance {what}: calibrated {ratio:.2f}x closer to the real run than kinematic")
     print("\n".join(yaml_lines(params)))
+    if args.graph:
+        try:
+            table.update(graph_rows(hw, ref, args.graph))
+        except common.INPUT_ERRORS as exc:
+            return common.report(exc)
+        print("\n".join(table_lines(table, GRAPH_ROWS)))
     if args.json:
         try:
             with open(args.json, "w", encoding="utf-8") as fh:
