@@ -18,7 +18,8 @@
 # Needs root (ip netns). Not root: skips with a message, unless CI or TT_MULTIHOST_REQUIRED=1 is
 # set (then it fails). Everything it creates (namespaces, processes) is removed on exit, on a
 # failure or an interrupt too (trap). Run inside ./rosenv (run_all_tests.sh does).
-# Parameters (environment): MH_E_MAX_M (0.01), MH_CUT_S (3), MH_SLACK_S (0.2), MH_ROBOT_ARGS (extra
+# Parameters (environment): MH_E_MAX_M (0.01), MH_CUT_S (3), MH_SLACK_S (0.2; 0.8 with model:=burger,
+# whose wheels stop 1.09 s after the last command: 0.6 s beyond cmd_timeout_s), MH_ROBOT_ARGS (extra
 # robot_sim.launch arguments, e.g. "model:=burger"), MH_TCP_RTO_MAX_MS (each host's
 # net.ipv4.tcp_rto_max_ms: the longest TCP retransmission timeout, Linux >= 6.15); MH_KEEP=1 keeps the
 # logs and the probes' CSVs of a passing run (a failing run always keeps them).
