@@ -6,6 +6,10 @@ level (target < 5 s), each vectorized over the trials, beside a loop running the
 one trial at a time (for 10,000 trials per level the loop is timed on a subsample and
 extrapolated linearly; the table says so), and the ratio.
 
+A second table: the cost per trial-step of the robot models (``simulate(robot_model=...)``), the
+kinematic unicycle against robot_sim's calibrated Burger (its sub-steps at robot_sim's integration
+period), on the first 10 s of circle_tb3 with the robust controller.
+
 Usage: ``python bench/bench_montecarlo.py [--quick]`` (``--quick``: fewer repeats, 1,000 trials).
 """
 
@@ -19,8 +23,11 @@ from typing import Callable, List, Tuple
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "src"))
 
-from trajectory_tracking import trajectory
+from trajectory_tracking import control, model, trajectory
+from trajectory_tracking.burger_model import BurgerModelParams
 from trajectory_tracking.experiments import exp34
+from trajectory_tracking.noise import NoiseModel
+from trajectory_tracking.sim_burger import SUBSTEP_S
 from trajectory_tracking.simulation import simulate
 
 TARGET_SMALL_S = 0.020
@@ -88,7 +95,36 @@ def main() -> int:
         verdict = "ok" if tv < target else "MISSED"
         print(f"| {name} | {how} | {tv * 1e3:.1f} ms | < {target * 1e3:g} ms {verdict} "
               f"| {loop_note} | {tl * 1e3:.0f} ms | {tl / tv:.0f}x |")
+    models_table(args.quick)
     return 0 if ok else 1
+
+
+def models_table(quick: bool) -> None:
+    """Print the cost per trial-step of the kinematic and the Burger robot models."""
+    full = trajectory.load("circle_tb3")
+    n = round(10.0 / (full.t[1] - full.t[0])) + 1
+    traj = trajectory.Trajectory(t=full.t[:n], xy=full.xy[:n])
+    k, m = control.tune_gains(model.BURGER, full.speed_max)
+    bm = BurgerModelParams()
+    kw = {"l": model.BURGER.l, "k": k, "m": m, "noise": NoiseModel(a=bm.noise_v_mps, b=bm.noise_w_radps),
+          "seed": 1, "limits": (model.BURGER.v_max, model.BURGER.w_max), "clamp": True}
+    h = float(traj.t[1] - traj.t[0])
+    print(f"\nRobot models, robust controller on circle_tb3's first {traj.duration:g} s ({n} steps, "
+          f"h = {h:g} s), the Burger's sub-steps <= {SUBSTEP_S * 1e3:g} ms")
+    head = ("trials", "kinematic", "per trial-step", "burger", "per trial-step", "ratio")
+    print("| " + " | ".join(head) + " |")
+    print("|" + "|".join("---" for _ in head) + "|")
+    for trials in ((10, 200) if quick else (10, 1000)):
+        t = {}
+        for rm in ("kinematic", "burger"):
+            def run(rm: str = rm, trials: int = trials) -> object:
+                return simulate(traj, "robust", trials=trials, robot_model=rm, **kw)
+
+            t[rm] = best_of(run, 2 if quick else 3)
+        per = {rm: t[rm] / (trials * n) * 1e6 for rm in t}
+        ratio = t["burger"] / t["kinematic"]
+        print(f"| {trials:,} | {t['kinematic'] * 1e3:.0f} ms | {per['kinematic']:.2f} µs "
+              f"| {t['burger'] * 1e3:.0f} ms | {per['burger']:.2f} µs | {ratio:.1f}x |")
 
 
 if __name__ == "__main__":
