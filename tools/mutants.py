@@ -37,6 +37,8 @@ PKG = ROOT / "src" / "trajectory_tracking"
 MIN_RATIO = 0.95
 
 EX = "test/unit/test_executor.py"
+EXI = "test/unit/test_executor_intermittent.py"
+EXO = "test/unit/test_executor_outputs.py"
 CTL = "test/unit/test_control.py"
 MOD = "test/unit/test_model.py"
 ROB = "test/unit/test_robust.py"
@@ -160,15 +162,15 @@ MUTANTS: List[Mutant] = [
     M("stale->=", "executor.py", "if age > p.pose_timeout_s:", "if age >= p.pose_timeout_s:", (EX,), True,
       "closed-loop watchdog > -> >= (one tick early)"),
     M("noanswer-2x", "executor.py", "and now - self._awaiting_since > p.pose_timeout_s and",
-      "and now - self._awaiting_since > 2 * p.pose_timeout_s and", (EX,), True,
+      "and now - self._awaiting_since > 2 * p.pose_timeout_s and", (EXI,), True,
       "intermittent no-answer watchdog doubled"),
     M("noanswer-off", "executor.py", "and now - self._awaiting_since > p.pose_timeout_s and",
-      "and False and", (EX,), True, "intermittent no-answer watchdog disabled"),
+      "and False and", (EXI,), True, "intermittent no-answer watchdog disabled"),
     M("noanswer->=", "executor.py", "and now - self._awaiting_since > p.pose_timeout_s and",
-      "and now - self._awaiting_since >= p.pose_timeout_s and", (EX,), True,
+      "and now - self._awaiting_since >= p.pose_timeout_s and", (EXI,), True,
       "intermittent watchdog > -> >= (one tick early)"),
     M("request-lead", "executor.py", "elif now >= self._plan.t_next - p.request_lead_s:",
-      "elif now >= self._plan.t_next + p.request_lead_s:", (EX,), False, "request_lead_s: t_next + lead"),
+      "elif now >= self._plan.t_next + p.request_lead_s:", (EXI,), False, "request_lead_s: t_next + lead"),
     M("nan-pose", "executor.py", "        if not finite:\n            self.counters.rejected_nonfinite += 1",
       "        if False:\n            self.counters.rejected_nonfinite += 1", (EX,), True, "non-finite poses accepted"),
     M("order-same", "executor.py", "if self._pose is not None and stamp_s <= self._pose.stamp:",
@@ -216,7 +218,7 @@ MUTANTS: List[Mutant] = [
       "heartbeat/odom watchdog fires at the timeout, not after it"),
     # ------------------------------------------------------------------ the node module's import
     M("node-import", "nodes/executor.py", "from __future__ import annotations\n",
-      "from __future__ import annotations\nimport trajectory_tracking.no_such_module  # noqa\n", (EX,), False,
+      "from __future__ import annotations\nimport trajectory_tracking.no_such_module  # noqa\n", (EXO,), False,
       "the executor node module does not import (was: 6 tests skipped)"),
     # ------------------------------------------------------------------ report.py
     M("report-rms", "report.py", '"rms_error_m": float(np.sqrt(np.mean(err**2))),',

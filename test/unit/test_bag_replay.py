@@ -151,7 +151,7 @@ def _receipt_run(tmp_path: Path, with_status: bool, zc_late_s: float = 0.35) -> 
     tick after a pair agreed; the recorder got every pose. Written as the graph records it:
     ``cmd_vel`` and ``executor/tick`` per tick, the delivered poses, the status (``t_start_ros``).
     """
-    from test_executor import Sim, circle, make, start_pose  # test/unit/test_executor.py
+    from executor_sim import Sim, circle, make, start_pose  # test/unit/executor_sim.py
 
     traj = circle(duration=5.0)
     ex = make(traj=traj)

@@ -279,7 +279,7 @@ def _exec_run(est: str):  # type: ignore[no-untyped-def]
     from pathlib import Path
 
     sys.path.insert(0, str(Path(__file__).parent))
-    from test_executor import Sim, circle, make, start_pose
+    from executor_sim import Sim, circle, make, start_pose
 
     traj = circle(duration=20.0)
     ex = make(traj=traj, estimator=est, noise_v_max_mps=0.01, noise_w_max_radps=0.05)
@@ -338,7 +338,7 @@ def test_executor_gives_an_out_of_order_pose_to_the_ekf_at_its_stamp() -> None:
     from trajectory_tracking.executor_params import ExecutorParams
 
     sys.path.insert(0, str(Path(__file__).parent))
-    from test_executor import circle
+    from executor_sim import circle
 
     traj = circle(duration=5.0)
     ex = Executor(ExecutorParams.from_mapping({"estimator": "ekf"}), traj)

@@ -8,7 +8,7 @@ from typing import Any, Tuple
 
 import numpy as np
 import pytest
-from test_executor import RATE, Sim, circle, make, start_pose  # test/unit/test_executor.py
+from executor_sim import RATE, Sim, circle, make, start_pose  # test/unit/executor_sim.py
 
 from trajectory_tracking.errors import ParameterError
 from trajectory_tracking.executor import Command
