@@ -131,3 +131,16 @@ def test_simulate_cli_model_burger(tmp_path, capsys):
     assert f"|n_v| <= {BurgerModelParams().noise_v_mps:g} m/s" in text  # the model's fitted noise bound
     assert out.stat().st_size > 0
     assert cli.main(["--trajectory", "circle_tb3", "--model", "tank"]) == 2
+
+
+def test_chunked_monte_carlo_under_burger_does_not_depend_on_the_chunk(short):
+    from trajectory_tracking import montecarlo
+
+    bm = BurgerModelParams()
+    kw = {"l": model.BURGER.l, "k": 1.0, "m": 0.05, "noise": NoiseModel(a=bm.noise_v_mps, b=bm.noise_w_radps),
+          "limits": (model.BURGER.v_max, model.BURGER.w_max), "clamp": True, "robot_model": "burger"}
+    whole = montecarlo.run(short, "robust", trials=8, seed=3, chunk=8, progress=False, **kw)
+    parts = montecarlo.run(short, "robust", trials=8, seed=3, chunk=3, progress=False, **kw)
+    np.testing.assert_array_equal(whole.e_hist, parts.e_hist)
+    for name, total in whole.summary_sum.items():  # summed in another order
+        np.testing.assert_allclose(total, parts.summary_sum[name], rtol=1e-12, err_msg=name)
