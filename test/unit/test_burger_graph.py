@@ -21,7 +21,7 @@ STEP_M = 0.0015
 
 def _run(n: int = 200):
     ref = np.c_[np.arange(n) * STEP_M, np.zeros(n)]
-    hw = np.c_[ref + [0.01, 0.002], np.full(n, 0.1)]
+    hw = np.c_[ref + np.array([0.01, 0.002]), np.full(n, 0.1)]
     return ref, hw
 
 
@@ -63,5 +63,5 @@ def test_a_run_on_the_real_path_is_at_distance_zero(tmp_path):
     row = bg.graph_row(bg.read_run(str(tmp_path)), ref, hw)
     assert row["path_distance"] == pytest.approx(0.0, abs=1e-9)
     assert row["rms"] == pytest.approx(math.hypot(0.01, 0.002), rel=1e-6)
-    with pytest.raises(TrackingError, match="run.csv"):
+    with pytest.raises(TrackingError, match=r"run\.csv"):
         bg.read_run(str(tmp_path / "nothing"))
