@@ -111,6 +111,7 @@ from trajectory_tracking.controllers.base import Estimate, Record, RefSample, Ru
 from trajectory_tracking.errors import require
 from trajectory_tracking.noise import NO_NOISE, NoiseModel
 from trajectory_tracking.sim_burger import ROBOT_MODELS, BurgerDrive
+from trajectory_tracking.sim_burger import SUBSTEP_S as BURGER_SUBSTEP_S
 from trajectory_tracking.sim_estimator import EstimatorFeed
 from trajectory_tracking.sim_integrators import (
     ALLOWANCE_FORMULA,
@@ -234,6 +235,7 @@ def simulate(
     streams: Optional[TrialStreams] = None,
     robot_model: str = "kinematic",
     burger_params: Optional[BurgerModelParams] = None,
+    burger_substep_s: float = BURGER_SUBSTEP_S,
 ) -> SimResult:
     """Simulate ``trials`` runs of a controller on a trajectory (vectorized over trials).
 
@@ -317,13 +319,11 @@ def simulate(
         streams: per-trial random streams (:class:`~trajectory_tracking.trial_streams.TrialStreams`)
             instead of ``seed``'s generator for the noise and the drops: trial ``j`` of each group
             draws what trial ``streams.first + j`` of a longer run draws (chunked Monte Carlo).
-        robot_model: ``"kinematic"`` (the unicycle (2.1) executes the command plus the noise) or
-            ``"burger"``: robot_sim's calibrated TurtleBot3 Burger (firmware clamp, dead time,
-            wheel dynamics, heading offset; :mod:`trajectory_tracking.sim_burger`), the noise
-            added to what its wheels execute. The guarantees assume the kinematic robot, so
-            under ``"burger"`` no trial gets an error bound; ``n_v``, ``n_w`` record the
-            executed minus the commanded velocities.
-        burger_params: the Burger model's parameters; None: ``config/burger_model.yaml``'s.
+        robot_model: ``"kinematic"`` (the unicycle (2.1)) or ``"burger"``: robot_sim's calibrated
+            Burger (:mod:`trajectory_tracking.sim_burger`), with no error bound; ``n_v``, ``n_w``
+            then record the executed minus the commanded velocities.
+        burger_params: its parameters; None: ``config/burger_model.yaml``'s.
+        burger_substep_s: its longest sub-step [s] (default: robot_sim's integration period).
 
     Returns:
         The :class:`SimResult`.
@@ -480,7 +480,7 @@ def simulate(
                                  None if seed is None else [int(seed), _MOCAP_STREAM]))
         estimator = None  # the estimator's heading, not (3.6) from the buffers
 
-    drive = BurgerDrive(T, h, burger_params) if robot_model == "burger" else None
+    drive = BurgerDrive(T, h, burger_params, burger_substep_s) if robot_model == "burger" else None
     trig = None  # (cos θ, sin θ) of the next step's heading when the integrator computed them
     for s in range(S):
         cs, sn = (np.cos(th), np.sin(th)) if trig is None else trig

@@ -118,6 +118,8 @@ def test_burger_stands_still_for_the_dead_time_then_deviates_from_the_command(sh
 def test_unknown_robot_model_is_one_clear_error(short):
     with pytest.raises(ParameterError, match="--model"):
         _run(short, robot_model="tank", trials=1)
+    with pytest.raises(ParameterError, match="burger_substep_s"):
+        _run(short, trials=1, burger_substep_s=0.0)
 
 
 def test_simulate_cli_model_burger(tmp_path, capsys):
