@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, fields
-from typing import Deque, Dict, Iterator, Optional, Tuple, Union
+from typing import Any, Callable, Deque, Dict, Iterator, Optional, Tuple, Union
 
 import numpy as np
 
@@ -113,6 +113,16 @@ def _value(x: Value) -> Value:
     return float(x) if np.ndim(x) == 0 else np.array(x, dtype=float)
 
 
+def _where_float(cond: bool, a: float, b: float) -> float:
+    """``np.where`` on floats."""
+    return a if cond else b
+
+
+def _nonzero(x: Value) -> bool:
+    """Whether ``x`` (a float, or any entry of an array) is non-zero."""
+    return x != 0.0 if isinstance(x, float) else bool(np.count_nonzero(x))
+
+
 class BurgerActuator:
     """State of the model: pending commands (dead time) and the two wheel speeds.
 
@@ -136,6 +146,12 @@ class BurgerActuator:
                 f"must be None or an integer >= 1, got {trials!r}")
         self.p = params
         self.trials = trials
+        # the same formulas on floats or on arrays: only the primitives differ (Python's are
+        # the fast ones on floats, numpy's the elementwise ones)
+        self._round: Callable[[Any], Any] = round if trials is None else np.round
+        self._min: Callable[[Any, Any], Any] = min if trials is None else np.minimum
+        self._max: Callable[[Any, Any], Any] = max if trials is None else np.maximum
+        self._where: Callable[[Any, Any, Any], Any] = _where_float if trials is None else np.where
         self.pending: Deque[Tuple[float, Value, Value]] = deque()
         self._targets_of: Tuple[object, object] = (None, None)
         self._targets: Tuple[Value, Value] = (0.0, 0.0)
@@ -213,26 +229,26 @@ class BurgerActuator:
         half = 0.5 * w * p.wheel_separation_m
         out = []
         for s in ((v + half) / p.wheel_radius_m, (v - half) / p.wheel_radius_m):
-            if p.wheel_speed_step_radps > 0:  # round half to even, as Python's round
-                s = np.round(s / p.wheel_speed_step_radps) * p.wheel_speed_step_radps
-            out.append(np.minimum(np.maximum(s, -p.wheel_speed_max_radps), p.wheel_speed_max_radps))
+            if p.wheel_speed_step_radps > 0:  # half to even, both
+                s = self._round(s / p.wheel_speed_step_radps) * p.wheel_speed_step_radps
+            out.append(self._min(self._max(s, -p.wheel_speed_max_radps), p.wheel_speed_max_radps))
         return out[0], out[1]
 
     def at_rest(self, v: Value, w: Value) -> bool:
         """True when the wheels (every robot's) stand still and the target ``(v, w)`` keeps them so."""
-        if np.any(self.wheel_r != 0.0) or np.any(self.wheel_l != 0.0):
+        if _nonzero(self.wheel_r) or _nonzero(self.wheel_l):
             return False
         tr, tl = self.wheel_targets(v, w)
-        return not (np.any(tr != 0.0) or np.any(tl != 0.0))
+        return not (_nonzero(tr) or _nonzero(tl))
 
     def _wheel(self, speed: Value, target: Value, dt: float) -> Value:
         p = self.p
         nxt = target if p.wheel_tau_s <= 0 else target + (speed - target) * math.exp(-dt / p.wheel_tau_s)
         # the motor resolves no finer than its velocity unit: the lag ends there
-        nxt = np.where(np.abs(nxt - target) < max(0.5 * p.wheel_speed_step_radps, 1e-6), target, nxt)
+        gap: Any = abs(nxt - target)
+        nxt = self._where(gap < max(0.5 * p.wheel_speed_step_radps, 1e-6), target, nxt)
         dmax = p.wheel_accel_max_radps2 * dt
-        out = np.minimum(np.maximum(nxt, speed - dmax), speed + dmax)
-        return float(out) if self.trials is None else out
+        return self._min(self._max(nxt, speed - dmax), speed + dmax)
 
     def step(self, v: Value, w: Value, dt: float) -> Tuple[Value, Value]:
         """Move the wheels for ``dt`` [s] towards the target of ``(v, w)``; the executed ``(v, w)``.
