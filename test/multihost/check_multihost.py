@@ -9,10 +9,14 @@ with one line saying what was measured (``MEASURED ...``) and, on a failure, wha
         the executor runs and its e_norm drops under e_max within within_s of its first `running`
     check_multihost.py cut --odom O.csv --cmd C.csv --status S.csv --t-cut T --t-restore R
                        --cmd-timeout-s 0.5 --slack-s 0.2 --e-max-m 0.01 --resume-within-s 20
+                       [--watch-s 5]
         the robot (its own odometry, read on its own host) is exactly still within
         cmd_timeout_s + slack_s of the cut and stays still until the restore; after the restore the
         executor is `running` again, the robot moves and e_norm is back under e_max; every command
-        the robot received is finite and within --v-max / --w-max
+        the robot received is finite and within --v-max / --w-max. What follows the restore (the
+        commands' gaps, e_norm's peak) is measured over watch_s after it, or until e_norm is back
+        under e_max if that is later (the executor may be running and converged at once while a
+        TCP backoff still holds its commands back)
 """
 import argparse
 import math
@@ -137,6 +141,12 @@ def cmd_cut(a: argparse.Namespace) -> int:
         if t_run is not None and t_move is not None and t_ok is not None:
             break
         time.sleep(POLL_S)
+    # -- then the watch window after the restore (deadline): the statuses must cover it
+    t_end = max(t_ok, a.t_restore + a.watch_s) if t_ok is not None else a.t_restore
+    deadline = time.monotonic() + a.watch_s + 5.0
+    while t_ok is not None and time.monotonic() < deadline and not (status and status[-1][0] >= t_end):
+        time.sleep(POLL_S)
+        status = status_rows(a.status)
     if t_run is None or t_move is None or t_ok is None:
         print(f"FAILED multihost resume within {a.resume_within_s} s of the restore: running again "
               f"{t_run is not None}, robot moving {t_move is not None}, e_norm < {a.e_max_m} m "
@@ -153,16 +163,17 @@ def cmd_cut(a: argparse.Namespace) -> int:
         ok = False
     taus = [tau for t, _s, _e, tau in status if a.t_cut < t <= a.t_restore]
     frozen = max(taus) - min(taus) if taus else float("nan")
-    cmds_after = [t for t, _v, _w in twist_rows(a.cmd) if a.t_restore < t <= t_ok]
+    cmds_after = [t for t, _v, _w in twist_rows(a.cmd) if a.t_restore < t <= t_end]
     first_cmd = cmds_after[0] if cmds_after else float("nan")
     # gaps in the commands the robot receives after the restore (TCP's retransmission backoff)
     gaps = [(t0, t1) for t0, t1 in zip(cmds_after, cmds_after[1:]) if t1 - t0 > GAP_S]
     steady = gaps[-1][1] if gaps else first_cmd
     e_resume = next(e for t, s, e, _tau in status if t >= t_run and s == "running")
-    e_peak = max(e for t, s, e, _tau in status if t_run <= t <= t_ok and s == "running")
+    e_peak = max(e for t, s, e, _tau in status if t_run <= t <= t_end and s == "running")
     r = a.t_restore
     print(f"MEASURED multihost resume: after the restore the robot receives cmd_vel {first_cmd - r:.3f} s, "
-          f"the executor is running {t_run - r:.3f} s (e_norm {e_resume:.4f} m, at most {e_peak:.4f} m), "
+          f"the executor is running {t_run - r:.3f} s (e_norm {e_resume:.4f} m, at most {e_peak:.4f} m "
+          f"over the {t_end - r:.1f} s after the restore), "
           f"the robot moves {t_move - r:.3f} s, its commands flow without a gap over {GAP_S} s from "
           f"{steady - r:.3f} s (gaps {', '.join(f'{t1 - t0:.2f} s' for t0, t1 in gaps) or 'none'}), "
           f"e_norm < {a.e_max_m} m {t_ok - r:.3f} s; the trajectory "
@@ -183,6 +194,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         k.add_argument(name, required=True)
     for name in ("--t-cut", "--t-restore", "--cmd-timeout-s", "--slack-s", "--e-max-m", "--resume-within-s"):
         k.add_argument(name, type=float, required=True)
+    k.add_argument("--watch-s", type=float, default=5.0,
+                   help="[s] after the restore, the window of the commands' gaps and e_norm's peak")
     k.add_argument("--v-max", type=float, default=0.22, help="[m/s] the robot's |v| limit")
     k.add_argument("--w-max", type=float, default=2.84, help="[rad/s] the robot's |w| limit")
     a = ap.parse_args(argv)

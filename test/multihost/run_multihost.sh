@@ -21,7 +21,9 @@
 # Parameters (environment): MH_E_MAX_M (0.01), MH_CUT_S (3), MH_SLACK_S (0.2; 0.8 with model:=burger,
 # whose wheels stop 1.09 s after the last command: 0.6 s beyond cmd_timeout_s), MH_ROBOT_ARGS (extra
 # robot_sim.launch arguments, e.g. "model:=burger"), MH_TCP_RTO_MAX_MS (each host's
-# net.ipv4.tcp_rto_max_ms: the longest TCP retransmission timeout, Linux >= 6.15); MH_KEEP=1 keeps the
+# net.ipv4.tcp_rto_max_ms: the longest TCP retransmission timeout, Linux >= 6.15), MH_EXECUTOR_EXTRA
+# (pc.launch's executor_extra, e.g. "{odom_watchdog: false}"), MH_WATCH_S (5: the window after the
+# restore over which the commands' gaps and e_norm's peak are measured); MH_KEEP=1 keeps the
 # logs and the probes' CSVs of a passing run (a failing run always keeps them).
 set -u
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
@@ -142,7 +144,8 @@ while [ ! -s "$tmp/odom_b.csv" ] && [ $SECONDS -lt $end ]; do sleep 0.2; done
 # the executor and the planner, headless: it loads circle_tb3 (robot_sim.launch's default start) and
 # sends it by itself once it has the robot's pose from C and the executor subscribes
 on_host "$A" "$ipA" "$tmp/pc.log" roslaunch trajectory_tracking pc.launch output:=log \
-  output_dir:="$tmp/run" planner:=true headless:=true load:=circle_tb3 send:=true
+  output_dir:="$tmp/run" planner:=true headless:=true load:=circle_tb3 send:=true \
+  executor_extra:="${MH_EXECUTOR_EXTRA:-{\}}"
 
 run python "$here/check_multihost.py" converged --status "$tmp/status_a.csv" --e-max-m "$e_max" --within-s 30 \
   || exit 1
@@ -156,5 +159,6 @@ ip -n "$A" link set portB up
 t_restore="$(date +%s.%N)"   # taken just after: the resume delays are not understated
 run python "$here/check_multihost.py" cut --odom "$tmp/odom_b.csv" --cmd "$tmp/cmd_b.csv" \
   --status "$tmp/status_a.csv" --t-cut "$t_cut" --t-restore "$t_restore" --cmd-timeout-s "$cmd_timeout" \
-  --slack-s "$slack" --e-max-m "$e_max" --resume-within-s 20 --v-max "$v_max" --w-max "$w_max" || exit 1
+  --slack-s "$slack" --e-max-m "$e_max" --resume-within-s 20 --watch-s "${MH_WATCH_S:-5}" \
+  --v-max "$v_max" --w-max "$w_max" || exit 1
 echo "multihost: passed ($((SECONDS - t0)) s)"
