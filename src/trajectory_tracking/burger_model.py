@@ -25,7 +25,8 @@ it derives, are those of that body: the model integrates the wheels' heading ``�
 ``θ + δ`` (:attr:`RobotSimCore.pose`).
 
 Actuation noise (3.1) is added to the executed ``v``, ``w`` by the caller
-(:class:`trajectory_tracking.robot_sim_core.RobotSimCore`), as in the kinematic model.
+(:class:`trajectory_tracking.robot_sim_core.RobotSimCore` for one robot, the offline simulator's
+:class:`trajectory_tracking.sim_burger.BurgerDrive` for many at once), as in the kinematic model.
 
 The fitted values and their source are in ``config/burger_model.yaml`` (robot_sim's parameters
 ``burger_*``); :mod:`trajectory_tracking.burger_fit` fits them, ``scripts/fit_burger`` reruns it.
