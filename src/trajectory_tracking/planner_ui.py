@@ -11,8 +11,9 @@ summary at the end. The backend is anything with the :class:`Backend` methods: t
 
 Keys: left mouse drag draws; ``space`` previews, then sends (then starts the next segment);
 ``Up``/``Down`` change the speed; ``s`` saves the trajectory; ``l`` loads the configured file;
-``c``/``Backspace`` clears; ``p`` writes a screenshot; ``Escape`` or closing the window quits
-and stops the robot.
+``c``/``Backspace`` clears; ``p`` writes a screenshot; ``Tab`` drives the next robot of the graph
+(several robots; nothing sent nor stopped); ``Escape`` or closing the window quits and stops the
+robot.
 """
 
 from __future__ import annotations
@@ -168,6 +169,8 @@ class PlannerApp(PlannerActions, PlannerDrawing):
             self.clear()
         elif key == pygame.K_p:
             self.screenshot_requested = True
+        elif key == pygame.K_TAB:
+            self.cycle_robot()
 
     def _in_arena(self, pos: Sequence[int]) -> bool:
         return self.arena.contains(self.arena.to_world(np.asarray(pos, dtype=float)))

@@ -96,7 +96,7 @@ class PlannerDrawing(PlannerFields):
                 None if st.e_norm is None else round(st.e_norm, 4),
                 None if st.bound is None else round(st.bound, 4), st.transmissions, st.message, st.controller,
                 len(self.drawn), len(self.trail), len(self.triggers), len(self.segments), self.seg_index,
-                len(self.last_paths), st.estimator,
+                len(self.last_paths), st.estimator, self.cfg.robot,
                 None if st.estimate_sigma is None else tuple(round(x, 5) for x in st.estimate_sigma),
                 None if st.tube is None else (st.tube[0], round(st.tube[1], 4)),
                 self.speed, self.speed_note, self.message, id(self.traj), id(self.preview), id(self.summary))
@@ -171,7 +171,7 @@ class PlannerDrawing(PlannerFields):
         st = self.state
         lim = self.cfg.limits
         lines: List[Tuple[str, Tuple[int, int, int]]] = [
-            ("trajectory_tracking planner", TEXT),
+            ("trajectory_tracking planner" + (f"   robot {self.cfg.robot}" if self.cfg.robot else ""), TEXT),
             (f"controller {st.controller}   executor: {st.state}", TEXT),
             (f"limits v {lim.v_max:.2f} m/s, w {lim.w_max:.2f} rad/s, l {lim.l * 100:.2f} cm", TEXT),
         ]
@@ -227,9 +227,10 @@ class PlannerDrawing(PlannerFields):
         help_lines = [
             ("drag: draw   space: time / send", DRAWN),
             ("Up/Down: speed   s: save   l: load", DRAWN),
-            ("c: clear   p: screenshot   Esc: quit", DRAWN),
+            ("c: clear   p: screenshot   Tab: next robot", DRAWN),
+            ("Esc: quit", DRAWN),
         ]
-        self._text(help_lines, px0, max(y + 6, self.screen.get_height() - 3 * self.small.get_linesize() - 10),
+        self._text(help_lines, px0, max(y + 6, self.screen.get_height() - 4 * self.small.get_linesize() - 10),
                    font=self.small)
 
     def tube_line(self) -> str:

@@ -1,6 +1,7 @@
 """The planner window's planning actions (a mixin of ``planner_ui.PlannerApp``).
 
-Time the drawn or loaded path, change the speed, send, load, save, clear, quit, screenshot.
+Time the drawn or loaded path, change the speed, send, load, save, clear, switch robot, quit,
+screenshot.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from trajectory_tracking.planner import (
     starting_error,
     step_speed,
 )
-from trajectory_tracking.planner_ui_state import PlannerFields, _now
+from trajectory_tracking.planner_robots import next_robot
+from trajectory_tracking.planner_ui_state import PlannerFields, RobotState, _now
 from trajectory_tracking.trajectory import Trajectory, save_csv
 from trajectory_tracking.trajectory import load as load_trajectory
 
@@ -202,6 +204,43 @@ class PlannerActions(PlannerFields):
         self.preview = None
         self.phase = "draw"
         self.message = "cleared"
+
+    def cycle_robot(self) -> None:
+        """Tab: drive the next robot of the graph (a backend with ``robots`` and ``switch_robot``).
+
+        Sends nothing and stops nothing: the previous robot keeps doing what it was doing. The
+        drawn path and its plan are kept (re-timed from the new robot's pose); the run's displays
+        (trail, triggers, error, summary) are the new robot's. Refused while a run is shown.
+        """
+        robots = getattr(self.backend, "robots", None)
+        switch = getattr(self.backend, "switch_robot", None)
+        if robots is None or switch is None:
+            self.message = "one robot: this planner drives one robot only"
+            return
+        if self.phase == "running":
+            self.message = "a run is in progress: wait for its end to switch robot"
+            return
+        previous = self.cfg.robot
+        try:
+            target, line = next_robot(previous, robots())
+            if target is None:
+                self.message = line
+                return
+            switch(target)
+        except TrackingError as exc:
+            self.message = f"robot not switched: {exc}"
+            return
+        self.cfg.robot = target
+        pygame.display.set_caption(f"trajectory_tracking planner (robot {target})")
+        self.state = RobotState(controller=self.cfg.controller)
+        self.trail, self.triggers, self.err_t, self.err_e = [], [], [], []
+        self._tx0 = self._last_tx = self._sent_run_id = 0
+        self.summary = None
+        self.last_paths = []
+        if self.traj is not None:
+            self._plan()  # the start error is the new robot's (unknown until its pose arrives)
+        self.message = line + (f"; {previous} keeps what it was doing" if previous else "")
+        print(f"planner: {self.message}", flush=True)
 
     def quit(self) -> None:
         """Stop the robot and end the loop."""

@@ -70,6 +70,7 @@ from trajectory_tracking.nodes.common import check_unknown_params, get_param
 from trajectory_tracking.nodes.status_pub import decode_status
 from trajectory_tracking.params import Param, declared
 from trajectory_tracking.planner import Gains, yaw_from_quaternion
+from trajectory_tracking.planner_robots import robots_in_graph
 from trajectory_tracking.run_control import IN_PROGRESS
 from trajectory_tracking.trajectory import Trajectory
 
@@ -138,11 +139,13 @@ class RosBackend:
             transmissions and trajectory topics are its (``/tb3_1/executor/status``, ...).
         settle_s: after ``finished``, wait this long before measuring the final error on the
             stopped robot (its base point from the motion capture against the trajectory's end) [s].
+        base_names: ``(executor_ns, pose_topic, cmd_vel_topic)`` before any robot namespace, which
+            :meth:`switch_robot` moves into the robot chosen (None: one robot, no switching).
     """
 
     def __init__(self, controller: str, pose_topic: str, send_wait_s: float = 3.0, stop_repeats: int = 5,
                  settle_s: float = 0.3, cmd_vel_topic: str = "cmd_vel", stop_service: str = "",
-                 robot_ns: str = "") -> None:
+                 robot_ns: str = "", base_names: Optional[Tuple[str, str, str]] = None) -> None:
         self.controller = controller
         # each transmission is a trigger when the controller is triggered (its Measures)
         self._triggered = registry.get(controller).measures.triggers
@@ -164,33 +167,95 @@ class RosBackend:
         self._message = ""
         self._stopped = False
         self._finished_mono: Optional[float] = None
+        self.base_names = base_names
+        self._gen = 0  # the wiring's generation: a callback of an older wiring is ignored
+        self.robot_ns = robot_ns
+        self.subs: List[Any] = []
+        self._wire(robot_ns, pose_topic, cmd_vel_topic)
+
+    def _wire(self, robot_ns: str, pose_topic: str, cmd_vel_topic: str) -> None:
+        """Publishers and subscribers on robot ``robot_ns``'s topics (``""``: the names as they are)."""
         def own(topic: str) -> str:
             return robot_topic(robot_ns, topic)  # robot_ns "": the topic as it is
 
+        gen = self._gen
         self.pub_path = rospy.Publisher(own("trajectory"), Path, queue_size=1)
         self.pub_cmd = rospy.Publisher(cmd_vel_topic, Twist, queue_size=1)
         self.subs = [
-            rospy.Subscriber(pose_topic, PoseStamped, self._on_pose, queue_size=1, tcp_nodelay=True),
+            rospy.Subscriber(pose_topic, PoseStamped, self._on_pose, gen, queue_size=1, tcp_nodelay=True),
             # AnyMsg: the typed status, or an old bag's JSON String under replay.launch
-            rospy.Subscriber(own("executor/status"), rospy.AnyMsg, self._on_status, queue_size=5),
-            rospy.Subscriber(own("executor/reference"), PointStamped, self._on_ref, queue_size=1),
-            rospy.Subscriber(own("link/transmissions"), UInt32, self._on_tx, queue_size=10),
+            rospy.Subscriber(own("executor/status"), rospy.AnyMsg, self._on_status, gen, queue_size=5),
+            rospy.Subscriber(own("executor/reference"), PointStamped, self._on_ref, gen, queue_size=1),
+            rospy.Subscriber(own("link/transmissions"), UInt32, self._on_tx, gen, queue_size=10),
         ]
 
+    def robots(self) -> Tuple[str, ...]:
+        """The robots of the graph: the namespaces whose executor publishes its status (the master's list).
+
+        Raises:
+            TrackingError: the master does not answer.
+        """
+        try:
+            topics = [name for name, _ in rospy.get_published_topics()]
+        except (rospy.ROSException, OSError) as exc:
+            raise TrackingError(f"planner: cannot list the master's topics ({exc})") from None
+        return robots_in_graph(topics)
+
+    def switch_robot(self, robot_ns: str) -> None:
+        """Drive robot ``robot_ns`` from now on: unsubscribe and unpublish the old robot's topics.
+
+        Sends nothing: the previous robot keeps doing what it was doing (its executor finished
+        commands zero; a run it started from its own launch goes on); the pose, the status, the
+        reference and the transmissions shown, the trajectory sent, the stop on quitting
+        (``executor/stop``, zero ``cmd_vel``) are robot ``robot_ns``'s.
+
+        Raises:
+            TrackingError: this backend was built without the names to move (``base_names``).
+            ParameterError: ``robot_ns`` is not one plain name.
+        """
+        if self.base_names is None:
+            raise TrackingError("planner: this backend drives one robot only")
+        ns, pose_topic, cmd_vel_topic = robot_names(robot_ns, *self.base_names)
+        old = self.subs
+        with self.lock:
+            self._gen += 1
+            self.subs = []
+            self._base = self._theta = self._ref = self._link_tx = None
+            self._status = {}
+            self._triggers = []
+            self._run_id = 0
+            self._was_running = False
+            self._sent = self._summary = None
+            self._message = ""
+            self._finished_mono = None
+        for s in old:
+            s.unregister()
+        for p in (self.pub_path, self.pub_cmd):
+            p.unregister()
+        self.stop_service = f"{ns}/stop"
+        self.robot_ns = robot_ns
+        self._wire(robot_ns, pose_topic, cmd_vel_topic)
+        rospy.loginfo("planner: now driving robot %s (%s, %s); the previous one keeps what it was doing",
+                      robot_ns, self.pub_path.resolved_name, pose_topic)
+
     # -- callbacks (rospy threads): store, never compute much
-    def _on_pose(self, msg: PoseStamped) -> None:
+    def _on_pose(self, msg: PoseStamped, gen: int) -> None:
         p, q = msg.pose.position, msg.pose.orientation
         if not all(math.isfinite(v) for v in (p.x, p.y, q.x, q.y, q.z, q.w)):
             return
         with self.lock:
+            if gen != self._gen:
+                return
             self._base = (p.x, p.y)
             self._theta = yaw_from_quaternion(q.x, q.y, q.z, q.w)
 
-    def _on_status(self, msg: Any) -> None:
+    def _on_status(self, msg: Any, gen: int) -> None:
         st = decode_status(msg)  # the status dictionary's keys (NaN: None)
         if st is None:
             return
         with self.lock:
+            if gen != self._gen:
+                return
             self._status = st
             state = str(st.get("state", ""))
             running = state in RUNNING
@@ -203,12 +268,16 @@ class RosBackend:
             if state == "error":
                 self._message = "executor error: " + str(st.get("error") or st.get("reason") or "")
 
-    def _on_ref(self, msg: PointStamped) -> None:
+    def _on_ref(self, msg: PointStamped, gen: int) -> None:
         with self.lock:
+            if gen != self._gen:
+                return
             self._ref = (msg.point.x, msg.point.y)
 
-    def _on_tx(self, msg: UInt32) -> None:
+    def _on_tx(self, msg: UInt32, gen: int) -> None:
         with self.lock:
+            if gen != self._gen:
+                return
             if self._link_tx is not None and msg.data > self._link_tx and self._base is not None \
                     and self._was_running and self._triggered:
                 self._triggers.append(self._base)
@@ -426,22 +495,46 @@ def _read_config() -> Tuple[Any, str, float, int, str, str, str]:
             cmd_vel_topic, robot_ns)
 
 
-def _press_space_when_ready(backend: RosBackend, wait_s: float) -> None:
-    """``--send``: a thread posts one space key press (the window's send) once ``ready_to_send``."""
+def _press_keys_when_ready(backend: RosBackend, wait_s: float, send: bool, cycle: bool) -> None:
+    """A thread posts key presses in the window's queue, as a user would (headless tests).
+
+    ``cycle`` (``--robot-cycle``): one ``Tab`` (the next robot) once a second robot's executor is
+    in the graph, then waits for the window to have switched. ``send`` (``--send``): one space
+    press (the window's send) once ``ready_to_send``.
+    """
     import pygame
+
+    def _cycle(deadline: float) -> bool:
+        first = backend.robot_ns
+        while not rospy.is_shutdown() and time.monotonic() < deadline:
+            try:
+                found = backend.robots()
+            except TrackingError:
+                found = ()
+            if len(set(found) - {first}) >= 1:
+                pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_TAB))
+                rospy.loginfo("planner: --robot-cycle: robots %s: Tab pressed", " ".join(found))
+                while backend.robot_ns == first and time.monotonic() < deadline and not rospy.is_shutdown():
+                    time.sleep(0.05)
+                return backend.robot_ns != first
+            time.sleep(0.2)
+        rospy.logerr("planner: --robot-cycle: no second robot within %.0f s: nothing sent", wait_s)
+        return False
 
     def _wait() -> None:
         deadline = time.monotonic() + wait_s
-        while not rospy.is_shutdown() and time.monotonic() < deadline:
+        if cycle and not _cycle(deadline):
+            return
+        while send and not rospy.is_shutdown() and time.monotonic() < deadline:
             if backend.ready_to_send():
                 pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_SPACE))
                 rospy.loginfo("planner: --send: robot pose and executor there: space pressed")
                 return
             time.sleep(0.1)
-        if not rospy.is_shutdown():
+        if send and not rospy.is_shutdown():
             rospy.logerr("planner: --send: no robot pose or no executor within %.0f s: nothing sent", wait_s)
 
-    threading.Thread(target=_wait, name="planner_send", daemon=True).start()
+    threading.Thread(target=_wait, name="planner_keys", daemon=True).start()
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -459,11 +552,16 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--send", action="store_true",
                     help="send the loaded trajectory (one space press) once the robot's pose and the "
                          "executor are there; headless with SDL_VIDEODRIVER=dummy (pc.launch headless:=true)")
+    ap.add_argument("--robot-cycle", action="store_true",
+                    help="press Tab (the next robot) once a second robot's executor is in the graph, "
+                         "before --send's space (tests)")
     a = ap.parse_args(rospy.myargv(args))
     check_unknown_params(PARAMS.values())
     try:
         cfg, pose_topic, wait_s, repeats, ns, cmd_vel_topic, robot_ns = _read_config()
         load_at_start = get_param(PARAMS["load_at_start"])
+        base_names = (get_param(PARAMS["executor_ns"]), get_param(PARAMS["pose_topic"]),
+                      get_param(PARAMS["cmd_vel_topic"]))
     except TrackingError as exc:
         rospy.logfatal("planner: %s", exc)
         return 2
@@ -472,7 +570,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     from trajectory_tracking.planner_ui import PlannerApp, install_screenshot_signal
 
     backend = RosBackend(cfg.controller, pose_topic, wait_s, repeats,
-                         cmd_vel_topic=cmd_vel_topic, stop_service=f"{ns}/stop", robot_ns=robot_ns)
+                         cmd_vel_topic=cmd_vel_topic, stop_service=f"{ns}/stop", robot_ns=robot_ns,
+                         base_names=base_names)
     try:
         app = PlannerApp(backend, cfg)
     except Exception as exc:  # pygame.error: no display, ...
@@ -499,7 +598,8 @@ def main(argv: Optional[List[str]] = None) -> int:
             rospy.logfatal("planner: --send needs a trajectory (--load, or load_file + load_at_start)")
             backend.close()
             return 2
-        _press_space_when_ready(backend, SEND_READY_WAIT_S)
+    if a.send or a.robot_cycle:
+        _press_keys_when_ready(backend, SEND_READY_WAIT_S, a.send, a.robot_cycle)
     rospy.loginfo("planner: %sarena %.2f x %.2f m, controller %s, gains %s",
                   f"robot {robot_ns}, " if robot_ns else "", cfg.arena_width_m, cfg.arena_height_m,
                   cfg.controller,
