@@ -98,33 +98,38 @@ simulated error is that of a discrete scheme, so the simulator states how it com
 
 from __future__ import annotations
 
-import math
-import time
-from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Callable, Dict, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from trajectory_tracking import control, model
 from trajectory_tracking.burger_model import BurgerModelParams
 from trajectory_tracking.controllers import registry
-from trajectory_tracking.controllers.base import Estimate, Record, RefSample, RunSetup
+from trajectory_tracking.controllers.base import Controller, ControllerRun, Record, RunSetup
 from trajectory_tracking.errors import require
 from trajectory_tracking.noise import NO_NOISE, NoiseModel
 from trajectory_tracking.sim_burger import ROBOT_MODELS, BurgerDrive
 from trajectory_tracking.sim_burger import SUBSTEP_S as BURGER_SUBSTEP_S
-from trajectory_tracking.sim_estimator import EstimatorFeed
 from trajectory_tracking.sim_integrators import (
     ALLOWANCE_FORMULA,
     INTEGRATOR_NAMES,
     INTEGRATORS,
     discretisation_allowance,
     integrate_step,
-    integrate_step_trig,
     step_remainder_bound,
 )
-from trajectory_tracking.sim_measure import HEADING_SOURCES, DelayedHeading, History, PoseHold, delayed_pose
+from trajectory_tracking.sim_loop import Sensors, make_sensors, run_steps
+from trajectory_tracking.sim_measure import HEADING_SOURCES, History
 from trajectory_tracking.sim_reference import UNIFORM_TOL, Reference, make_reference, reference_heading
 from trajectory_tracking.sim_result import BOUND_TOL, SimResult
+from trajectory_tracking.sim_setup import (
+    Groups,
+    draw_noise,
+    is_count,
+    resolve_groups,
+    start_pose,
+    start_state,
+)
 from trajectory_tracking.trial_streams import TrialStreams
 
 __all__ = [
@@ -150,51 +155,6 @@ CONTROLLERS = registry.NAMES
 _step = integrate_step  # the integrator step under its former name (tests use it)
 
 FloatArray = np.ndarray
-
-_DROP_STREAM = 0xD509
-"""Second word of the pose-drop generator's seed (its own stream: the noise draws stay the same)."""
-
-_MOCAP_STREAM = 0x30CA
-"""Second word of the motion-capture noise generator's seed (``pose_noise``)."""
-
-
-# ----------------------------------------------------------------------------------------------
-# parameter handling
-# ----------------------------------------------------------------------------------------------
-def _is_count(x: Any) -> bool:
-    """Whether ``x`` is a whole number (``3`` or ``3.0``; not NaN, ±inf or ``2.5``)."""
-    try:
-        return bool(int(x) == x)
-    except (TypeError, ValueError, OverflowError):
-        return False
-
-
-def _as_groups(x: Any, name: str) -> Optional[List[Any]]:
-    if x is None:
-        return None
-    if isinstance(x, (list, tuple)) or (isinstance(x, np.ndarray) and x.ndim == 1):
-        require(len(x) >= 1, name, "an empty sequence")
-        return list(x)
-    return [x]
-
-
-def _start_pose(ref: Reference, l: float, start: Optional[Sequence[float]],  # noqa: E741
-                start_base: Optional[Sequence[float]]) -> Tuple[float, float, float]:
-    """Centroid pose ``(x_c, y_c, θ)`` at ``t = 0``."""
-    require(start is None or start_base is None, "start", "give either start or start_base, not both")
-    if start is not None:
-        require(len(start) == 3 and all(math.isfinite(float(a)) for a in start), "--start",
-                f"needs three finite numbers X,Y,THETA, got {start!r}")
-        return float(start[0]), float(start[1]), float(start[2])
-    if start_base is not None:
-        require(len(start_base) == 3 and all(math.isfinite(float(a)) for a in start_base), "start_base",
-                f"needs three finite numbers, got {start_base!r}")
-        xb, yb, th = (float(a) for a in start_base)
-        return xb - l * math.cos(th), yb - l * math.sin(th), th
-    th = reference_heading(ref)
-    return (float(ref.zr[0, 0] - l * math.cos(th)), float(ref.zr[0, 1] - l * math.sin(th)), th)
-
-
 
 # ----------------------------------------------------------------------------------------------
 # the simulator
@@ -336,56 +296,20 @@ def simulate(
             f"must be one of {', '.join(INTEGRATORS)}, got {integrator!r}")
     model.check_l(l)
     control.check_gains(k, m)
-    require(_is_count(trials) and trials >= 1, "--trials", f"must be an integer >= 1, got {trials!r}")
+    require(is_count(trials) and trials >= 1, "--trials", f"must be an integer >= 1, got {trials!r}")
     trials = int(trials)
     ref = traj if isinstance(traj, Reference) else make_reference(traj, dt)
     h = ref.h
     S = len(ref.t)
-
-    noises = _as_groups(noise, "noise") or [NO_NOISE]
-    for nz in noises:
-        require(isinstance(nz, NoiseModel), "noise", f"must be a NoiseModel, got {nz!r}")
-    require(delay_steps is None or delay_s is None, "--delay", "give --delay or --delay-steps, not both")
-    if delay_s is not None:
-        dls = _as_groups(delay_s, "--delay") or [0.0]
-        for d in dls:
-            require(math.isfinite(float(d)) and float(d) >= 0, "--delay", f"must be >= 0 s, got {d!r}")
-        delays = [round(float(d) / h) for d in dls]
-    else:
-        dl = _as_groups(delay_steps, "--delay-steps") or [0]
-        for d in dl:
-            require(_is_count(d) and d >= 0, "--delay-steps", f"must be an integer >= 0, got {d!r}")
-        delays = [int(d) for d in dl]
-    drops = [float(x) for x in (_as_groups(pose_drop, "pose_drop") or [0.0])]
-    for x in drops:
-        require(math.isfinite(x) and 0.0 <= x < 1.0, "pose_drop", f"must be in [0, 1), got {x!r}")
-    rdl = _as_groups(request_delay_s, "request_delay_s") or [0.0]
-    for d in rdl:
-        require(math.isfinite(float(d)) and float(d) >= 0, "request_delay_s", f"must be >= 0 s, got {d!r}")
-    req_delays = [round(float(d) / h) for d in rdl]
-    G = max(len(noises), len(delays), len(drops), len(req_delays))
-    require(len(noises) in (1, G) and len(delays) in (1, G), "noise/delay",
-            f"per-group sequences must have the same length, got {len(noises)} and {len(delays)}")
-    require(len(drops) in (1, G), "pose_drop", f"needs 1 or {G} values (one per group), got {len(drops)}")
-    require(len(req_delays) in (1, G), "request_delay_s",
-            f"needs 1 or {G} values (one per group), got {len(req_delays)}")
-    req_delays = req_delays * G if len(req_delays) == 1 else req_delays
-    noises = noises * G if len(noises) == 1 else noises
-    delays = delays * G if len(delays) == 1 else delays
-    drops = drops * G if len(drops) == 1 else drops
-    if group_labels is None:
-        labels = [f"level {i + 1}" for i in range(G)] if G > 1 else ["all"]
-    else:
-        labels = [str(s) for s in group_labels]
-        require(len(labels) == G, "group_labels", f"needs {G} labels, got {len(labels)}")
+    groups = resolve_groups(noise, delay_steps, delay_s, pose_drop, request_delay_s, group_labels, h)
+    G = groups.G
     T = G * trials
     group = np.repeat(np.arange(G), trials)
-    v_r_max = float(ref.v_r.max())
-    setup = RunSetup(ref=ref, l=l, k=k, m=m, h=h, trials=trials, group=group, delays=delays, noises=noises,
-                     n_v_bar=[], n_w_bar=[], v_r_max=v_r_max, th0=0.0, epsilon=epsilon, p=p,
-                     noise_given=noise_sequences is not None, per_trial_e0=start_offsets is not None,
-                     params=ctl.resolve(controller_params),
-                     request_delays=req_delays if compensate_pose_age else [0] * G)
+    setup = RunSetup(ref=ref, l=l, k=k, m=m, h=h, trials=trials, group=group, delays=groups.delays,
+                     noises=groups.noises, n_v_bar=[], n_w_bar=[], v_r_max=float(ref.v_r.max()), th0=0.0,
+                     epsilon=epsilon, p=p, noise_given=noise_sequences is not None,
+                     per_trial_e0=start_offsets is not None, params=ctl.resolve(controller_params),
+                     request_delays=groups.req_delays if compensate_pose_age else [0] * G)
     ctl.check(setup)
     require(heading_source in HEADING_SOURCES, "heading_source",
             f"must be one of {', '.join(HEADING_SOURCES)}, got {heading_source!r}")
@@ -403,157 +327,39 @@ def simulate(
         setup.limits = model.RobotLimits(v_max=float(limits[0]), w_max=float(limits[1]), l=l)
         robot = setup.limits if clamp else None
 
-    rng = np.random.default_rng(seed)
-
-    # --- noise, drawn up front (per trial, (T, S)), stored time-major (S, T) like every buffer
-    # of the loop below, so that each step reads and writes contiguous rows
-    cmd_v_max = ctl.command_bound(v_r_max, k, m, setup.limits)  # a priori |v| bound, any θ̂ (cf. (2.15))
-    nv_add = np.zeros((S, T))
-    nw_add = np.zeros((S, T))
-    nv_mul = np.zeros((S, T))
-    nw_mul = np.zeros((S, T))
-    n_v_bar, n_w_bar = setup.n_v_bar, setup.n_w_bar
-    any_mul = False
-    for gi, nz in enumerate(noises):
-        rows = slice(gi * trials, (gi + 1) * trials)
-        if noise_sequences is not None:  # given noise: the bounds are the executed ones, below
-            n_v_bar.append(0.0)
-            n_w_bar.append(0.0)
-            continue
-        xi_v, xi_w = nz.unit(rng, trials, S, h) if streams is None else streams.unit(gi, nz, trials, S, h)
-        a_v, a_w = nz.scale(xi_v, xi_w, ref.v_r, l)
-        if nz.relative_to == "command":
-            nv_mul[:, rows], nw_mul[:, rows] = a_v.T, a_w.T
-            any_mul = any_mul or not nz.is_zero
-        else:
-            nv_add[:, rows], nw_add[:, rows] = a_v.T, a_w.T
-        nb = nz.bounds(v_r_max, l, v_cmd_max=cmd_v_max, w_cmd_max=cmd_v_max / l)
-        n_v_bar.append(nb[0])
-        n_w_bar.append(nb[1])
-    if noise_sequences is not None:
-        require(len(noise_sequences) == 4, "noise_sequences", "needs (n_v_add, n_w_add, n_v_mul, n_w_mul)")
-        seqs = [np.asarray(a, dtype=float) for a in noise_sequences]
-        for a in seqs:
-            require(a.shape == (T, S) and bool(np.all(np.isfinite(a))), "noise_sequences",
-                    f"each must be finite and shaped (trials, steps) = {(T, S)}, got {a.shape}")
-        nv_add, nw_add, nv_mul, nw_mul = (np.ascontiguousarray(a.T) for a in seqs)
-        any_mul = bool(np.any(nv_mul != 0) or np.any(nw_mul != 0))
-
-    # --- start ---------------------------------------------------------------------------------
-    x0, y0, th0 = _start_pose(ref, l, start, start_base)
+    # the noise, drawn up front per trial and stored time-major (S, T) like every buffer of the
+    # loop, so that each step reads and writes contiguous rows; a priori |v| bound, any θ̂ (cf. (2.15))
+    draw = draw_noise(setup, np.random.default_rng(seed), streams, noise_sequences,
+                      ctl.command_bound(setup.v_r_max, k, m, setup.limits), S)
+    x0, y0, th0 = start_pose(ref, l, start, start_base)
     setup.th0 = th0
-    xc = np.full(T, x0)
-    yc = np.full(T, y0)
-    th = np.full(T, th0)
-    if start_offsets is not None:
-        off = np.asarray(start_offsets, dtype=float)
-        require(off.shape == (T, 2) and bool(np.all(np.isfinite(off))), "start_offsets",
-                f"must be finite and shaped (trials, 2) = {(T, 2)}, got {off.shape}")
-        xc = xc + off[:, 0]
-        yc = yc + off[:, 1]
-
-    # time-major buffers (S, T), transposed to (T, S) views after the loop
-    heading = ctl.measures.heading
-    hist = History(S, T, record_heading=heading != "true")
-    clipped = np.zeros((S, T), dtype=bool)
-    zr, zrd = ref.zr, ref.zr_dot
-    estimator = DelayedHeading(S, T, np.asarray(delays)[group], th0, h, l, heading_source) \
-        if heading == "estimate" else None
-    hold = None
-    if any(x > 0 for x in drops):  # its own generator: the noise above is drawn as without drops
-        drop_rng = np.random.default_rng(None if seed is None else [int(seed), _DROP_STREAM])
-        # drawn per trial ((T, S), row by row): a trial's drops do not depend on how many trials run
-        u_drop = drop_rng.random((T, S)) if streams is None else \
-            np.concatenate([streams.drops(gi, trials, S) for gi in range(G)])
-        hold = PoseHold((u_drop >= np.asarray(drops)[group][:, None]).T, h)
-    req_rows = np.asarray(req_delays)[group] if ctl.measures.triggers and any(req_delays) else None
+    xc, yc, th = start_state(x0, y0, th0, T, start_offsets)
+    hist = History(S, T, record_heading=ctl.measures.heading != "true")
     run = ctl.start(setup)
-    t_ctl = 0.0
-    feed = None
-    if pose_estimator is not None:
-        require(streams is None or not any(pose_noise), "streams",
-                "the motion-capture noise has no per-trial stream")
-        feed = EstimatorFeed(pose_estimator, pose_estimator_params, S, T, np.asarray(delays)[group],
-                             np.column_stack((xc, yc, th)), h, l, np.asarray(n_v_bar)[group],
-                             np.asarray(n_w_bar)[group], None if hold is None else hold.received,
-                             pose_noise=pose_noise, noise_rng=np.random.default_rng(
-                                 None if seed is None else [int(seed), _MOCAP_STREAM]))
-        estimator = None  # the estimator's heading, not (3.6) from the buffers
-
+    sensors = make_sensors(ctl.measures, groups, group, S, h, l, th0, heading_source, seed, streams,
+                           np.column_stack((xc, yc, th)), np.asarray(setup.n_v_bar),
+                           np.asarray(setup.n_w_bar), pose_estimator, pose_estimator_params, pose_noise)
     drive = BurgerDrive(T, h, burger_params, burger_substep_s) if robot_model == "burger" else None
-    trig = None  # (cos θ, sin θ) of the next step's heading when the integrator computed them
-    for s in range(S):
-        cs, sn = (np.cos(th), np.sin(th)) if trig is None else trig
-        xb = xc + l * cs
-        yb = yc + l * sn
-        ex = zr[s, 0] - xb
-        ey = zr[s, 1] - yb
-        hist.zb[s, :, 0] = xb
-        hist.zb[s, :, 1] = yb
-        hist.zc[s, :, 0] = xc
-        hist.zc[s, :, 1] = yc
-        hist.th[s] = th
-        np.hypot(ex, ey, out=hist.e[s])
+    clipped, t_ctl = run_steps(ref, run, hist, sensors, draw, (xc, yc, th), l, integrator, robot, drive,
+                               progress)
+    params = {"l": l, "k": k, "m": m, "h": h, "trials": trials, "seed": seed, "epsilon": epsilon, "p": p,
+              "start": (x0, y0, th0), "noise": [nz.describe() for nz in groups.noises],
+              "noise_bounds": noise_bounds, "heading_source": heading_source, "robot_model": robot_model,
+              "controller_params": dict(setup.params)}
+    return _result(ctl, run, setup, groups, hist, clipped, t_ctl, sensors, drive is not None,
+                   controller=controller, integrator=integrator, given_noise=noise_sequences is not None,
+                   noise_bounds=noise_bounds, limits=limits, params=params)
 
-        th_m = estimator.estimate(s, hist, th) if estimator is not None else th
-        est = Estimate(xb=xb, yb=yb, ex=ex, ey=ey, theta=th_m, e_norm=hist.e[s])
-        if req_rows is not None:  # the requested measurement arrives late (measured at s − d)
-            dxb, dyb, th_m = delayed_pose(s, hist, req_rows)
-            est = Estimate(xb=dxb, yb=dyb, ex=zr[s, 0] - dxb, ey=zr[s, 1] - dyb, theta=th_m)
-        if hold is not None:
-            mxb, myb, mth, got = hold.measure(s, est.xb, est.yb, th_m)
-            est = Estimate(xb=mxb, yb=myb, ex=zr[s, 0] - mxb, ey=zr[s, 1] - myb, theta=mth, received=got)
-        if feed is not None:
-            mxb, myb, mth, got = feed.measure(s, hist)
-            est = Estimate(xb=mxb, yb=myb, ex=zr[s, 0] - mxb, ey=zr[s, 1] - myb, theta=mth, received=got)
-        t0 = time.perf_counter()
-        v, w = run.step(RefSample(s=s, t=float(ref.t[s]), zr=zr[s], zr_dot=zrd[s], ref=ref), est)
-        t_ctl += time.perf_counter() - t0
-        if hist.thh is not None:
-            hist.thh[s] = run.theta_hat
-        fired = run.triggers()
-        if fired is not None:
-            hist.trig[s] = fired
 
-        v = np.asarray(v, dtype=float)
-        w = np.asarray(w, dtype=float)
-        if robot is not None:
-            vc, wc = model.clamp_command(v, w, robot)
-            clipped[s] = (vc != v) | (wc != w)
-            v, w = np.asarray(vc, dtype=float), np.asarray(wc, dtype=float)
-        if estimator is not None:
-            estimator.record(s, est.theta, w)
-        if feed is not None:
-            feed.command(s, v, w)
-        hist.v[s] = v
-        hist.w[s] = w
-        # executed velocities (3.1)
-        if any_mul:
-            nv = nv_add[s] + nv_mul[s] * v
-            nw = nw_add[s] + nw_mul[s] * w
-        else:
-            nv = nv_add[s]
-            nw = nw_add[s]
-        hist.nv[s] = nv
-        hist.nw[s] = nw
-        if progress is not None:
-            progress(s + 1)
-        if s == S - 1:
-            break
-        if drive is None:
-            xc_n, yc_n, th_n, trig = integrate_step_trig(integrator, xc, yc, th, v + nv, w + nw, h, l,
-                                                         (cs, sn))
-        else:  # the Burger's actuation; what it executed beyond the command is recorded as n_v, n_w
-            xc_n, yc_n, th_n, v_ex, w_ex = drive.step(s, integrator, xc, yc, th, v, w, nv, nw, l)
-            hist.nv[s] = v_ex - v
-            hist.nw[s] = w_ex - w
-        run.advance(v, w)
-        if estimator is not None:
-            estimator.advance(s, w)
-        if hold is not None:
-            hold.advance(w)
-        xc, yc, th = xc_n, yc_n, th_n
-
+def _result(ctl: Controller, run: ControllerRun, setup: RunSetup, groups: Groups, hist: History,
+            clipped: FloatArray, t_ctl: float, sensors: Sensors, burger: bool, *, controller: str,
+            integrator: str, given_noise: bool, noise_bounds: str, limits: Optional[Tuple[float, float]],
+            params: Dict[str, Any]) -> SimResult:
+    """The :class:`SimResult` of a run: its guarantees, their validity and the extras."""
+    ref, group, h, l = setup.ref, setup.group, setup.h, setup.l  # noqa: E741
+    S, T = hist.e.shape
+    G = groups.G
+    n_v_bar, n_w_bar = setup.n_v_bar, setup.n_w_bar
     # back to (T, S, ...) (views of the time-major buffers)
     zb_h, zc_h = hist.zb.transpose(1, 0, 2), hist.zc.transpose(1, 0, 2)
     th_h, v_h, w_h, nv_h, nw_h, e_h, trig = (a.T for a in (hist.th, hist.v, hist.w, hist.nv, hist.nw, hist.e,
@@ -562,20 +368,20 @@ def simulate(
     clipped_s = clipped.T
 
     # --- guarantees ------------------------------------------------------------------------
-    if noise_sequences is not None:
+    if given_noise:
         for gi in range(G):
             rows = group == gi
             n_v_bar[gi] = float(np.abs(nv_h[rows]).max())
             n_w_bar[gi] = float(np.abs(nw_h[rows]).max())
     elif noise_bounds == "observed":
-        for gi, nz in enumerate(noises):
+        for gi, nz in enumerate(groups.noises):
             if nz.relative_to == "command":
                 rows = group == gi
                 n_v_bar[gi] = float(nz.a * np.abs(v_h[rows]).max())
                 n_w_bar[gi] = float(nz.b * np.abs(w_h[rows]).max())
     gu = ctl.guarantee(setup, Record(e_norm=e_h, v=v_h, w=w_h, trigger=trig), run)
     bound, bound_valid, reasons, extra = gu.bound, gu.bound_valid, gu.reasons, gu.extra
-    if drive is not None and bound is not None:
+    if burger and bound is not None:
         bound_valid = np.zeros(T, dtype=bool)
         reasons = ["robot model burger: the guarantees assume the kinematic robot (2.1)"] * G
         bound = None
@@ -589,10 +395,11 @@ def simulate(
                                " the guarantee assumes unclipped commands")
         if not bound_valid.any():
             bound = None
+    hold, feed = sensors.hold, sensors.feed
     extra["clipped_trials"] = int(clipped_rows.sum())
     extra["clipped"] = clipped_s
     extra["step_time_s"] = t_ctl / (S * T)
-    extra["pose_drop"] = drops
+    extra["pose_drop"] = groups.drops
     extra["poses_received"] = np.full(T, S) if hold is None else hold.received[1:].sum(axis=0) + 1
     if feed is not None:
         extra.update(theta_est=feed.theta.T, theta_est_var=feed.var_theta.T,
@@ -601,17 +408,13 @@ def simulate(
     # executed velocities (3.1); a bound that restarts at the triggers ((4.14)) restarts the sum
     allowance = discretisation_allowance(integrator, v_h, w_h, h, l, restart=trig, n_v=nv_h, n_w=nw_h)
     return SimResult(
-        controller=controller, integrator=integrator, t=ref.t - ref.t[0], zr=zr, v_r=ref.v_r, zb=zb_h,
+        controller=controller, integrator=integrator, t=ref.t - ref.t[0], zr=ref.zr, v_r=ref.v_r, zb=zb_h,
         zc=zc_h,
         theta=th_h, theta_hat=thh_h, v=v_h, w=w_h, n_v=nv_h, n_w=nw_h, e_norm=e_h, bound=bound,
         bound_valid=bound_valid, bound_kind=gu.bound_kind, bound_reason=reasons, v_bound=gu.v_bound,
-        w_bound=gu.w_bound, trigger=trig, n_v_bar=n_v_bar, n_w_bar=n_w_bar, delay_steps=delays,
-        group=group, group_labels=labels,
+        w_bound=gu.w_bound, trigger=trig, n_v_bar=n_v_bar, n_w_bar=n_w_bar, delay_steps=groups.delays,
+        group=group, group_labels=groups.labels,
         limits=None if limits is None else (float(limits[0]), float(limits[1])),
-        bound_exact=gu.bound_exact, discretisation_allowance=allowance,
-        params={"l": l, "k": k, "m": m, "h": h, "trials": trials, "seed": seed, "epsilon": epsilon, "p": p,
-                "start": (x0, y0, th0), "noise": [nz.describe() for nz in noises],
-                "noise_bounds": noise_bounds, "heading_source": heading_source, "robot_model": robot_model,
-                "controller_params": dict(setup.params)},
+        bound_exact=gu.bound_exact, discretisation_allowance=allowance, params=params,
         plans=gu.plans, extra=extra, group_bound_kinds=gu.group_kinds if gu.bound_kind else None,
     )
