@@ -23,7 +23,9 @@ planner_robot:=1``) picks the robot driven: every topic above and ``~executor_ns
 it (``/tb3_1/trajectory``, ``/tb3_1/executor/status``, ``/vrpn_client_node/tb3_1/zb/pose``,
 ``/tb3_1/cmd_vel``, the ``/tb3_1/executor/stop`` service;
 :func:`trajectory_tracking.multi_robot.robot_topic`), so the window, under Xvfb too, sees and
-commands that robot only.
+commands that robot only. ``Tab`` in the window drives the next robot whose executor publishes
+its status (:meth:`RosBackend.switch_robot`): nothing is sent or stopped, the previous robot keeps
+what it was doing.
 
 Stopping (Escape, closing the window, Ctrl-C, roslaunch shutting down): the planner calls the
 executor's ``executor/stop`` service (std_srvs/Trigger, under ``~executor_ns``; at most
@@ -42,7 +44,8 @@ preview mirrors. ``~k``/``~m`` here override (only for the preview: keep them eq
 Parameters: private, declared in :mod:`trajectory_tracking.params` (``PLANNER``) and
 documented, each with its default, unit, range and meaning, in ``config/planner.yaml``.
 
-Command line: ``planner [--load FILE] [--screenshot PNG] [--max-frames N]``; ``planner --offline
+Command line: ``planner [--load FILE] [--screenshot PNG] [--max-frames N] [--robot-cycle] [--send]``;
+``planner --offline
 ...`` runs :mod:`trajectory_tracking.cli.planner_offline` instead (no ROS needed).
 """
 
@@ -204,10 +207,8 @@ class RosBackend:
     def switch_robot(self, robot_ns: str) -> None:
         """Drive robot ``robot_ns`` from now on: unsubscribe and unpublish the old robot's topics.
 
-        Sends nothing: the previous robot keeps doing what it was doing (its executor finished
-        commands zero; a run it started from its own launch goes on); the pose, the status, the
-        reference and the transmissions shown, the trajectory sent, the stop on quitting
-        (``executor/stop``, zero ``cmd_vel``) are robot ``robot_ns``'s.
+        Sends nothing: the previous robot keeps doing what it was doing; what is shown, sent and
+        stopped on quitting is robot ``robot_ns``'s from now on.
 
         Raises:
             TrackingError: this backend was built without the names to move (``base_names``).
