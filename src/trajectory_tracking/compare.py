@@ -22,6 +22,10 @@ bound ((3.8), or (4.14)) where it applies (trials with a bound, not clipped) and
 trials; limit violations (samples whose command the law asked beyond the limits, which the
 clamp cut) and the saturated share (samples at a limit after the clamp); transmissions per trial
 (poses used: streamed, or the triggers); the controller's compute time per step and trial.
+
+``robot_model="burger"`` (:class:`CompareConfig`): robot_sim's calibrated Burger executes the
+commands; the guarantees assume the kinematic robot (2.1), so no row has a bound (its
+``bound_note`` says so) and the errors are compared on their own.
 """
 
 from __future__ import annotations
@@ -95,6 +99,8 @@ class CompareConfig:
         dt: simulation step [s] (None: the trajectory's sample period).
         integrator: the simulator's integrator.
         conditions: the conditions.
+        robot_model: ``simulate``'s ``robot_model``: ``"kinematic"`` (2.1) or ``"burger"`` (no
+            error bound then: each row's ``bound_note`` says why).
     """
 
     limits: model.RobotLimits
@@ -105,6 +111,7 @@ class CompareConfig:
     dt: Optional[float] = None
     integrator: str = "euler"
     conditions: Tuple[Condition, ...] = CONDITIONS
+    robot_model: str = "kinematic"
 
 
 def _noise(c: Condition, v_scale: float, w_scale: float) -> NoiseModel:
@@ -188,7 +195,7 @@ def run_controller(name: str, traj_name: str, cfg: CompareConfig) -> Dict[str, A
                            start_offsets=_offsets(conds, cfg.trials, cfg.seed), epsilon=cfg.epsilon, p=cfg.p,
                            trials=cfg.trials, seed=cfg.seed, integrator=cfg.integrator,
                            limits=(lim.v_max, lim.w_max), clamp=True, controller_params=tuned,
-                           group_labels=[c.label for c in conds])
+                           group_labels=[c.label for c in conds], robot_model=cfg.robot_model)
             break
         except ParameterError as exc:
             noiseless = [c for c in conds if c.noise_n == 0.0]
@@ -214,5 +221,5 @@ def run_controller(name: str, traj_name: str, cfg: CompareConfig) -> Dict[str, A
     if "epsilon" in own:
         params.update(epsilon=cfg.epsilon, p=cfg.p)
     return {"controller": name, "trajectory": traj_name, "params": {**params, **tuned},
-            "baseline": ctl.baseline, "wall_s": wall, "cpu_s": cpu, "steps": len(ref.t), "h": ref.h,
-            "rows": rows}
+            "baseline": ctl.baseline, "robot_model": cfg.robot_model, "wall_s": wall, "cpu_s": cpu,
+            "steps": len(ref.t), "h": ref.h, "rows": rows}

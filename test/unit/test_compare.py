@@ -51,3 +51,21 @@ def test_same_conditions_for_every_controller():
 def test_bad_input_is_one_line(capsys):
     assert cli.main(["--controllers", "pid"]) == 2
     assert "--controller" in capsys.readouterr().err
+
+
+def test_model_burger_runs_the_burger_and_claims_no_bound(tmp_path, capsys):
+    cfg = CompareConfig(limits=model.BURGER, trials=2, dt=DT_S, conditions=CONDITIONS[:1])
+    kin = run_controller("robust", "circle_tb3", cfg)["rows"][0]
+    bur = run_controller("robust", "circle_tb3", CompareConfig(
+        limits=model.BURGER, trials=2, dt=DT_S, conditions=CONDITIONS[:1], robot_model="burger"))["rows"][0]
+    assert kin["inside"] is not None and bur["inside"] is None and bur["bound_trials"] == 0.0
+    assert "burger" in bur["bound_note"] and np.isfinite(bur["rms"]) and bur["rms"] != kin["rms"]
+    rc = cli.main(["--trials", "2", "--trajectories", "circle_tb3", "--controllers", "robust",
+                   "--dt", str(DT_S), "--jobs", "1", "--model", "burger", "--no-plot",
+                   "--out-dir", str(tmp_path)])
+    assert rc == 0
+    assert "robot model burger: no error bound" in capsys.readouterr().out
+    d = json.loads((tmp_path / "compare.json").read_text())
+    assert d["robot_model"] == "burger" and d["results"][0]["robot_model"] == "burger"
+    assert cli.main(["--estimators", "--model", "burger"]) == 2
+    assert "--model" in capsys.readouterr().err

@@ -91,6 +91,19 @@ def limit_arguments(p: argparse.ArgumentParser) -> None:
         p.add_argument(flag, type=float, default=None, help=f"{what} (default: Burger {value:g})")
 
 
+MODEL_HELP = ("robot model: kinematic (the unicycle (2.1)) or burger (robot_sim's calibrated TurtleBot3"
+              " Burger, config/burger_model.yaml; no error bound is claimed under it: the guarantees"
+              " assume (2.1))")
+"""The help of ``--model`` (every offline CLI that simulates has it)."""
+
+
+def model_argument(p: argparse.ArgumentParser, default: Optional[str] = "kinematic") -> None:
+    """``--model kinematic|burger``: the robot model ``simulate`` runs (its ``robot_model``)."""
+    from trajectory_tracking.burger_model import MODELS
+
+    p.add_argument("--model", choices=MODELS, default=default, help=MODEL_HELP)
+
+
 def limits(args: argparse.Namespace) -> RobotLimits:
     """The limits :func:`limit_arguments` read: each one given, or the Burger's."""
     from trajectory_tracking.model import BURGER, RobotLimits

@@ -60,6 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--epsilon", type=float, default=0.05, help="intermittent ε [m] (default 0.05)")
     p.add_argument("--p", type=float, default=0.25, help="intermittent margin p (default 0.25)")
     common.limit_arguments(p)
+    common.model_argument(p)
     p.add_argument("--out-dir", type=Path, default=Path("compare_results"),
                    help="where compare.json and compare.png go (default compare_results/)")
     p.add_argument("--no-plot", action="store_true", help="write no figure")
@@ -98,16 +99,21 @@ def format_table(results: Sequence[Dict[str, Any]]) -> str:
     out.insert(1, "  ".join("-" * w for w in widths))
     notes = ["errors ‖z_r − z_b‖ in m; in bound: samples inside the upper bound (3.8)/(4.14) beyond the"
              " discretisation allowance, over the trials it applies to (bound trials: no bound when the"
-             " commands were clipped or (3.8) does not exist); viol %: samples whose command exceeded the"
-             " limits before the clamp; sat %: samples at a limit after it; tx/trial: poses used (streamed,"
-             " or the intermittent triggers); us/step: the controller's compute time per step and trial"]
+             " commands were clipped, (3.8) does not exist or the robot model is the Burger); viol %:"
+             " samples whose command exceeded the limits before the clamp; sat %: samples at a limit after"
+             " it; tx/trial: poses used (streamed, or the intermittent triggers); us/step: the controller's"
+             " compute time per step and trial"]
     na = sorted({f"{r['controller']} n/a ({row['condition']}): {row['na']}"
                  for r in results for row in r["rows"]
                  if "na" in row})
-    return "\n".join(out + notes + na)
+    models = sorted({r.get("robot_model", "kinematic") for r in results} - {"kinematic"})
+    model_notes = [f"robot model {m}: no error bound (the guarantees assume the kinematic robot (2.1))"
+              for m in models]
+    return "\n".join(out + notes + model_notes + na)
 
 
-def plot_comparison(results: Sequence[Dict[str, Any]], path: Path, trials: int) -> None:
+def plot_comparison(results: Sequence[Dict[str, Any]], path: Path, trials: int,
+                    robot_model: str = "kinematic") -> None:
     """Bars of the RMS error per condition and controller, one panel per trajectory (PNG, headless)."""
     import matplotlib
 
@@ -130,8 +136,9 @@ def plot_comparison(results: Sequence[Dict[str, Any]], path: Path, trials: int) 
         ax.set_xticklabels(conds, fontsize=8)
         ax.set_yscale("log")
         ax.set_ylabel("RMS ‖z_r − z_b‖ [m]")
-        ax.set_title(f"{traj}: RMS error per condition, {trials} seeded trials each (hatched: baselines;"
-                     " a missing bar: n/a)", fontsize=9)
+        robot = "" if robot_model == "kinematic" else f", robot model {robot_model}"
+        ax.set_title(f"{traj}: RMS error per condition, {trials} seeded trials each{robot}"
+                     " (hatched: baselines; a missing bar: n/a)", fontsize=9)
         ax.grid(axis="y", alpha=0.3)
         ax.legend(fontsize=7, ncol=len(rs))
     fig.tight_layout()
@@ -159,6 +166,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return common.EXIT_BAD_INPUT
     if args.estimators is not None:
         from trajectory_tracking.cli import compare_estimators
+        from trajectory_tracking.errors import ParameterError, require
+
+        try:
+            require(args.model == "kinematic", "--model",
+                    "compare --estimators runs the kinematic robot only")
+        except ParameterError as exc:
+            return common.report(exc)
 
         if args.trajectories == ",".join(DEFAULT_TRAJECTORIES):
             args.trajectories = "circle_tb3"
@@ -178,7 +192,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         require(args.jobs >= 1, "--jobs", f"must be >= 1, got {args.jobs}")
         lim = common.limits(args)
         cfg = CompareConfig(limits=lim, trials=args.trials, seed=args.seed, epsilon=args.epsilon, p=args.p,
-                            dt=args.dt)
+                            dt=args.dt, robot_model=args.model)
         tasks = sorted(((n, t, cfg) for t in trajs for n in names), key=lambda x: -_COST.get(x[0], 1.0))
         if args.jobs == 1:
             done = [_work(t) for t in tasks]
@@ -192,18 +206,18 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         cpu = sum(r["cpu_s"] for r in results)
         out = {"trials": args.trials, "seed": args.seed, "jobs": args.jobs, "wall_s": wall, "cpu_s": cpu,
                "limits": {"v_max": lim.v_max, "w_max": lim.w_max, "l": lim.l}, "epsilon": args.epsilon,
-               "p": args.p, "results": results}
+               "p": args.p, "robot_model": args.model, "results": results}
         with open(args.out_dir / "compare.json", "w", encoding="utf-8") as fh:
             json.dump(out, fh, indent=1)
         if not args.no_plot:
-            plot_comparison(results, args.out_dir / "compare.png", args.trials)
+            plot_comparison(results, args.out_dir / "compare.png", args.trials, args.model)
     except common.INPUT_ERRORS as exc:
         return common.report(exc)
     if not args.quiet:
         print(f"compare: {len(names)} controllers x {len(trajs)} trajectories x {len(cfg.conditions)}"
               f" conditions x {args.trials} trials; limits v_max = {lim.v_max:g} m/s,"
               f" w_max = {lim.w_max:g} rad/s,"
-              f" l = {lim.l:g} m; seed {args.seed}")
+              f" l = {lim.l:g} m; robot model {args.model}; seed {args.seed}")
         print(format_table(results))
         print(f"wall time {wall:.1f} s with {args.jobs} job(s), CPU {cpu:.1f} s in the simulations;"
               f" wrote {args.out_dir / 'compare.json'}"

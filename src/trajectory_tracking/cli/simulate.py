@@ -38,7 +38,6 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 from trajectory_tracking import control, model
-from trajectory_tracking.burger_model import MODELS as ROBOT_MODELS
 from trajectory_tracking.burger_model import BurgerModelParams
 from trajectory_tracking.cli import common
 from trajectory_tracking.controllers import registry
@@ -86,9 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start", type=common.pose_arg, default=None, metavar="X,Y,THETA",
                    help="centroid pose z_c(0) [m], θ(0) [rad] "
                         "(default: base point on z_r(0), along the path)")
-    p.add_argument("--model", choices=ROBOT_MODELS, default="kinematic",
-                   help="robot model: kinematic (the unicycle (2.1)) or burger (robot_sim's calibrated "
-                        "TurtleBot3 Burger, config/burger_model.yaml)")
+    common.model_argument(p)
     p.add_argument("--noise-v", type=float, default=None,
                    help="noise magnitude on v (m/s, or a fraction; default 0, --model burger: its fitted"
                         " bound)")
