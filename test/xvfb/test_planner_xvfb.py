@@ -6,6 +6,8 @@ follows it; the test reads ``executor/status`` and the planner's printed summary
 final error is under 2 cm, takes screenshots with the planner's own ``p`` key (pygame saves its
 window surface: no screenshot program is needed; each must be the window's size) and quits with
 Escape, which must end the launch (the planner is required) with the robot stopped.
+A second test runs ``multi.launch robots:=2 planner_robot:=0`` and presses ``Tab``: the window's
+caption must name ``tb3_1`` within 10 s, and Escape stop tb3_1.
 
 Run: ``./rosenv .venv/bin/python -m pytest -q test/xvfb/test_planner_xvfb.py``. Screenshots go to
 ``$PLANNER_SCREENSHOT_DIR`` when set (else the test's tmp dir); ``PLANNER_XVFB_CONTROLLER=intermittent``
@@ -266,3 +268,80 @@ def test_drawn_path_is_followed(xdisplay, tmp_path):
             rospy.signal_shutdown("test done")
         except Exception:
             pass
+
+
+def _master_topics(uri: str):
+    """The master's published topics (no node of ours: plain XML-RPC)."""
+    import xmlrpc.client
+
+    code, _, topics = xmlrpc.client.ServerProxy(uri).getPublishedTopics("/planner_xvfb_test", "")
+    return [t for t, _ in topics] if code == 1 else []
+
+
+def test_tab_drives_the_next_robot(xdisplay, tmp_path):
+    """``multi.launch robots:=2 planner_robot:=0``: Tab in the real window moves the planner to tb3_1.
+
+    The window's caption (its X name) says ``(robot tb3_0)``, then ``(robot tb3_1)`` after one Tab
+    once tb3_1's executor is there; the planner prints the switch; Escape ends the launch.
+    """
+    if not (ROOT / ".ws" / "devel" / "setup.bash").exists():
+        pytest.skip("no catkin workspace: run `make setup`")
+    _need("roslaunch")
+    port = _free_port()
+    uri = f"http://localhost:{port}"
+    env = dict(os.environ, DISPLAY=xdisplay, ROS_MASTER_URI=uri, ROS_HOME=str(tmp_path / "ros"),
+               PYGAME_HIDE_SUPPORT_PROMPT="1")
+    log = open(tmp_path / "launch.log", "w")
+    launch = subprocess.Popen(
+        [str(ROOT / "rosenv"), "roslaunch", "-p", str(port), "trajectory_tracking", "multi.launch",
+         "robots:=2", "planner_robot:=0", "output:=log"],
+        env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+    def logtext() -> str:
+        log.flush()
+        return (tmp_path / "launch.log").read_text(errors="replace")
+
+    def window_name(win: str) -> str:
+        return _xdo(env, "getwindowname", win).strip()
+
+    try:
+        win = ""
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not win:
+            assert launch.poll() is None, "roslaunch exited early:\n" + logtext()[-3000:]
+            r = subprocess.run(["xdotool", "search", "--classname", "planner"], env=env,
+                               capture_output=True, text=True)
+            win = r.stdout.split()[0] if r.stdout.split() else ""
+            time.sleep(0.5)
+        assert win, "the planner window did not appear:\n" + logtext()[-3000:]
+        assert "(robot tb3_0)" in window_name(win)
+        while "/tb3_1/executor/status" not in _master_topics(uri):
+            assert time.monotonic() < deadline, "tb3_1's executor never published its status"
+            time.sleep(0.5)
+        shell = _xdo(env, "getwindowgeometry", "--shell", win)
+        geo = {k.lower(): int(v) for k, v in re.findall(r"(\w+)=(\d+)", shell)}
+        _xdo(env, "mousemove", str(geo["x"] + geo["width"] // 2), str(geo["y"] + geo["height"] // 2))
+        time.sleep(0.2)
+        _xdo(env, "key", "Tab")
+        t_key = time.monotonic()
+        while "(robot tb3_1)" not in window_name(win):
+            assert time.monotonic() - t_key < 10, (f"caption {window_name(win)!r} after Tab:\n"
+                                                   + logtext()[-2000:])
+            time.sleep(0.1)
+        t_caption = time.monotonic() - t_key
+        while "planner: robot tb3_1 (2 of 2); tb3_0 keeps what it was doing" not in logtext():
+            assert time.monotonic() - t_key < 10, "the planner printed no switch:\n" + logtext()[-2000:]
+            time.sleep(0.1)
+        print(f"caption {window_name(win)!r} {t_caption:.2f} s after Tab")
+        _xdo(env, "key", "Escape")
+        launch.wait(30)
+        text = logtext()
+        assert "planner: /tb3_1/executor/stop" in text, "quitting did not stop tb3_1:\n" + text[-2000:]
+    finally:
+        if launch.poll() is None:
+            os.killpg(launch.pid, signal.SIGINT)
+            try:
+                launch.wait(20)
+            except subprocess.TimeoutExpired:
+                os.killpg(launch.pid, signal.SIGKILL)
+        log.close()
