@@ -209,8 +209,9 @@ class PlannerActions(PlannerFields):
         """Tab: drive the next robot of the graph (a backend with ``robots`` and ``switch_robot``).
 
         Sends nothing and stops nothing: the previous robot keeps doing what it was doing. The
-        drawn path and its plan are kept (re-timed from the new robot's pose); the run's displays
-        (trail, triggers, error, summary) are the new robot's. Refused while a run is shown.
+        drawn path and its plan are kept (re-timed from the new robot's pose, under the gains and
+        limits ``switch_robot`` returns: its executor's); the run's displays (trail, triggers,
+        error, summary) are the new robot's. Refused while a run is shown.
         """
         robots = getattr(self.backend, "robots", None)
         switch = getattr(self.backend, "switch_robot", None)
@@ -226,10 +227,13 @@ class PlannerActions(PlannerFields):
             if target is None:
                 self.message = line
                 return
-            switch(target)
-        except TrackingError as exc:
+            settings = switch(target) or {}
+        except (TrackingError, ValueError) as exc:  # the new robot's executor parameters: not switched
             self.message = f"robot not switched: {exc}"
             return
+        for name, value in settings.items():  # the new robot's executor: gains, limits, controller
+            if hasattr(self.cfg, name):
+                setattr(self.cfg, name, value)
         self.cfg.robot = target
         pygame.display.set_caption(f"trajectory_tracking planner (robot {target})")
         self.state = RobotState(controller=self.cfg.controller)

@@ -23,6 +23,7 @@ class MultiBackend(FakeBackend):
         self.robot_ns = current
         self.switches = []
         self.sent_to = []
+        self.settings = {}
 
     def robots(self):
         return tuple(sorted(self.bases))
@@ -31,6 +32,7 @@ class MultiBackend(FakeBackend):
         self.switches.append(ns)
         self.robot_ns = ns
         self.state.base_xy = self.bases[ns]
+        return self.settings.get(ns, {})
 
     def send(self, traj):
         self.sent_to.append(self.robot_ns)
@@ -55,6 +57,23 @@ def test_tab_cycles_the_robots_keeping_the_drawing_and_sending_nothing(n_robots)
     key(app, pygame.K_TAB)
     key(app, pygame.K_SPACE)  # send: to the robot chosen only
     assert be.sent_to == ["tb3_1"]
+
+
+def test_the_new_robots_executor_settings_replace_the_old_ones():
+    from trajectory_tracking.model import RobotLimits
+    from trajectory_tracking.planner import Gains
+
+    be = MultiBackend({"tb3_0": (0.0, 0.0), "tb3_1": (0.0, 0.0)}, "tb3_0")
+    slow = RobotLimits(0.05, 1.0, 0.048)
+    be.settings["tb3_1"] = {"limits": slow, "gains": Gains(k=2.0, m=0.05), "controller": "intermittent",
+                            "not_a_field": 1}
+    app = make_app(be, robot="tb3_0")
+    post_drag(app, l_path())
+    key(app, pygame.K_SPACE)
+    key(app, pygame.K_TAB)
+    assert app.cfg.limits == slow and app.cfg.gains.k == 2.0 and app.cfg.controller == "intermittent"
+    assert not hasattr(app.cfg, "not_a_field")
+    assert app.preview is not None and app.preview.v_max == slow.v_max  # re-timed under the new limits
 
 
 def test_tab_is_refused_during_a_run():

@@ -204,11 +204,14 @@ class RosBackend:
             raise TrackingError(f"planner: cannot list the master's topics ({exc})") from None
         return robots_in_graph(topics)
 
-    def switch_robot(self, robot_ns: str) -> None:
+    def switch_robot(self, robot_ns: str) -> Dict[str, Any]:
         """Drive robot ``robot_ns`` from now on: unsubscribe and unpublish the old robot's topics.
 
         Sends nothing: the previous robot keeps doing what it was doing; what is shown, sent and
         stopped on quitting is robot ``robot_ns``'s from now on.
+
+        Returns:
+            The window's settings read from its executor (:func:`executor_settings`).
 
         Raises:
             TrackingError: this backend was built without the names to move (``base_names``).
@@ -217,6 +220,8 @@ class RosBackend:
         if self.base_names is None:
             raise TrackingError("planner: this backend drives one robot only")
         ns, pose_topic, cmd_vel_topic = robot_names(robot_ns, *self.base_names)
+        settings = executor_settings(ns)  # a bad parameter there: not switched
+        triggered = registry.get(settings["controller"]).measures.triggers
         old = self.subs
         with self.lock:
             self._gen += 1
@@ -235,9 +240,11 @@ class RosBackend:
             p.unregister()
         self.stop_service = f"{ns}/stop"
         self.robot_ns = robot_ns
+        self.controller, self._triggered = settings["controller"], triggered
         self._wire(robot_ns, pose_topic, cmd_vel_topic)
         rospy.loginfo("planner: now driving robot %s (%s, %s); the previous one keeps what it was doing",
                       robot_ns, self.pub_path.resolved_name, pose_topic)
+        return settings
 
     # -- callbacks (rospy threads): store, never compute much
     def _on_pose(self, msg: PoseStamped, gen: int) -> None:
@@ -443,17 +450,13 @@ def robot_names(robot_ns: str, executor_ns: str, pose_topic: str, cmd_vel_topic:
             robot_topic(robot_ns, cmd_vel_topic))
 
 
-def _read_config() -> Tuple[Any, str, float, int, str, str, str]:
-    """Planner parameters -> (PlannerConfig, pose topic, send wait, stop repeats, executor ns, ...).
+def executor_settings(ns: str) -> Dict[str, Any]:
+    """The window's settings that follow the executor ``ns`` (``/tb3_1/executor``).
 
-    The last two: the ``cmd_vel`` topic and the robot namespace (``""``: one robot).
+    The preview's gains (this node's ``~k``/``~m`` when set, else the executor's; unset: tuned by
+    (2.18)), ``tune_margin``, the limits, the controller, ``max_start_error_m``: the
+    :class:`~trajectory_tracking.planner_ui.PlannerConfig` fields of those names.
     """
-    from trajectory_tracking.planner_ui import PlannerConfig
-
-    robot_ns = get_param(PARAMS["robot_ns"])
-    ns, pose_topic, cmd_vel_topic = robot_names(robot_ns, get_param(PARAMS["executor_ns"]),
-                                                get_param(PARAMS["pose_topic"]),
-                                                get_param(PARAMS["cmd_vel_topic"]))
     executor = declared("executor")
 
     def ex(name: str) -> Any:
@@ -468,8 +471,25 @@ def _read_config() -> Tuple[Any, str, float, int, str, str, str]:
 
     k = _opt_float(own_or_executor(PARAMS["k"]), "k")
     m = _opt_float(own_or_executor(PARAMS["m"]), "m")
-    margin = float(ex("tune_margin"))
-    limits = RobotLimits(float(ex("v_max_mps")), float(ex("w_max_radps")), float(ex("l_m")))
+    return {
+        "gains": Gains(k=k, m=m, margin=float(ex("tune_margin"))),
+        "limits": RobotLimits(float(ex("v_max_mps")), float(ex("w_max_radps")), float(ex("l_m"))),
+        "controller": str(own_or_executor(PARAMS["controller"]) or executor["controller"].default),
+        "max_start_error_m": float(ex("max_start_error_m")),
+    }
+
+
+def _read_config() -> Tuple[Any, str, float, int, str, str, str]:
+    """Planner parameters -> (PlannerConfig, pose topic, send wait, stop repeats, executor ns, ...).
+
+    The last two: the ``cmd_vel`` topic and the robot namespace (``""``: one robot).
+    """
+    from trajectory_tracking.planner_ui import PlannerConfig
+
+    robot_ns = get_param(PARAMS["robot_ns"])
+    ns, pose_topic, cmd_vel_topic = robot_names(robot_ns, get_param(PARAMS["executor_ns"]),
+                                                get_param(PARAMS["pose_topic"]),
+                                                get_param(PARAMS["cmd_vel_topic"]))
     w = get_param(PARAMS["arena_width_m"])
     h = get_param(PARAMS["arena_height_m"])
     x_min, y_min = get_param(PARAMS["arena_x_min_m"]), get_param(PARAMS["arena_y_min_m"])
@@ -482,15 +502,12 @@ def _read_config() -> Tuple[Any, str, float, int, str, str, str]:
         window_px=(get_param(PARAMS["window_width_px"]), get_param(PARAMS["window_height_px"])),
         speed_mps=get_param(PARAMS["speed_mps"]), speed_step_mps=get_param(PARAMS["speed_step_mps"]),
         speed_min_mps=get_param(PARAMS["speed_min_mps"]), ds_m=get_param(PARAMS["ds_m"]),
-        gains=Gains(k=k, m=m, margin=margin), limits=limits,
-        controller=str(own_or_executor(PARAMS["controller"]) or executor["controller"].default),
         load_file=get_param(PARAMS["load_file"]),
         save_dir=os.path.expanduser(os.path.join(home, "drawn") if save_dir is None else save_dir),
         screenshot_path=os.path.expanduser(
             os.path.join(home, "planner.png") if screenshot is None else screenshot),
         fps=get_param(PARAMS["fps"]),
-        max_start_error_m=float(ex("max_start_error_m")),
-        robot=robot_ns,
+        robot=robot_ns, **executor_settings(ns),
     )
     return (cfg, pose_topic, get_param(PARAMS["send_wait_s"]), get_param(PARAMS["stop_repeats"]), ns,
             cmd_vel_topic, robot_ns)
