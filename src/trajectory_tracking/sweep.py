@@ -31,15 +31,17 @@ from trajectory_tracking.errors import require
 
 BASE: Dict[str, Any] = {"trajectory": "lane_change", "controller": "robust", "l": 2.0, "k": 2.0, "m": 5.0,
                         "dt": 0.08, "noise": 1.5, "delay": 12, "drop": 0.0, "e0": 0.6,
-                        "integrator": "euler_base"}
+                        "integrator": "euler_base", "model": "kinematic"}
 """The base condition: Experiment 4's level 4 (``noise`` n: ``n_w ∈ ±n``, ``n_v ∈ ±n/5`` times the
-command (3.1); ``delay`` δ [steps]; ``drop`` [-]; ``e0`` the lateral ``e(0)`` amplitude [m])."""
+command (3.1); ``delay`` δ [steps]; ``drop`` [-]; ``e0`` the lateral ``e(0)`` amplitude [m]; ``model``
+the robot model, ``simulate``'s ``robot_model``)."""
 
 POINT_KEYS = ("trajectory", "controller", "l", "k", "m", "dt", "epsilon", "p", "noise", "noise_v", "noise_w",
-              "delay", "request_delay_s", "drop", "e0", "integrator", "estimator")
+              "delay", "request_delay_s", "drop", "e0", "integrator", "estimator", "model")
 """Condition parameters a point may set; ``noise_v``/``noise_w`` [m/s, rad/s] (absolute) replace
 ``noise`` when given; ``estimator`` a registered pose estimator (``simulate``'s ``pose_estimator``),
-whose parameters are named ``estimator.NAME``."""
+whose parameters are named ``estimator.NAME``; ``model`` ``kinematic`` or ``burger`` (robot_sim's
+calibrated Burger: no error bound, the row's ``bound_note`` says why)."""
 
 ESTIMATOR_PREFIX = "estimator."
 """Prefix of a point's estimator parameters."""
@@ -88,7 +90,7 @@ def condition(point: Dict[str, Any]) -> Tuple[Any, str, float, Dict[str, Any]]:
         nz = NoiseModel(a=float(c["noise"]) / 5.0, b=float(c["noise"]), relative_to="command")
     kw: Dict[str, Any] = {"l": float(c["l"]), "k": float(c["k"]), "m": float(c["m"]), "dt": c.get("dt"),
                           "noise": nz, "delay_steps": int(c["delay"]), "pose_drop": float(c["drop"]),
-                          "integrator": str(c["integrator"])}
+                          "integrator": str(c["integrator"]), "robot_model": str(c["model"])}
     for name in ("epsilon", "p", "request_delay_s"):
         if c.get(name) is not None:
             kw[name] = float(c[name])
@@ -119,6 +121,7 @@ def run_point(point: Dict[str, Any], trials: int, seed: int, chunk: Optional[int
         curves[f"{p:g}"] = [float(x) for x in tb["upper"]]
     row[TUBE_KEY] = curves
     row["bound_kind"] = st.bound_kind
+    row["bound_note"] = "" if st.bound_max is not None else st.bound_reason  # why no bound_max_m
     row["elapsed_s"] = time.perf_counter() - t0
     return row
 

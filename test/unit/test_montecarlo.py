@@ -141,6 +141,17 @@ def test_streaming_runs_the_intermittent_controller_and_counts_transmissions():
     assert np.array_equal(a.e_hist, b.e_hist)
 
 
+def test_streaming_the_burger_claims_no_bound_and_does_not_depend_on_the_chunks():
+    circle = trajectory.load("circle_tb3")
+    kw = dict(l=0.0476, k=1.0, m=0.06, dt=0.08, delay_steps=2, noise=NoiseModel(a=0.005, b=0.05))
+    a = mc.run(circle, "robust", trials=12, seed=3, chunk=12, progress=False, robot_model="burger", **kw)
+    b = mc.run(circle, "robust", trials=12, seed=3, chunk=5, progress=False, robot_model="burger", **kw)
+    kin = mc.run(circle, "robust", trials=12, seed=3, chunk=12, progress=False, **kw)
+    assert kin.bound_max is not None and a.bound_max is None and a.bound_trials == 0
+    assert "burger" in a.bound_reason and math.isnan(a.summary_row()["bound_max_m"])
+    assert np.array_equal(a.e_hist, b.e_hist) and not np.array_equal(a.e_hist, kin.e_hist)
+
+
 def test_chunks_on_a_local_dask_cluster_give_the_serial_result(lane):
     pytest.importorskip("dask.distributed")
     from trajectory_tracking import sweep

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import math
 from pathlib import Path
 
 import pytest
@@ -101,3 +103,25 @@ def test_each_point_tube_is_kept_beside_the_table_for_lookup(tmp_path: Path):
     assert tube is not None and len(tube["t_s"]) == len(tube["0.99"]) == len(tube["0.999"])
     assert max(tube["0.99"]) == rows[1]["tube_0.99_max_m"] or max(tube["0.99"]) == float("inf")
     assert sweep.lookup_tube(sweep.tube_table(table), {"k": 99.0}) is None
+
+
+BURGER_POINT = {"trajectory": "circle_tb3", "l": 0.0476, "k": 1.0, "m": 0.06, "noise_v": 0.005,
+                "noise_w": 0.05, "delay": 2, "e0": 0.0}
+"""A TurtleBot3-scale condition (the Burger's offset ℓ [m], absolute noise)."""
+
+
+def test_a_point_runs_the_burger_with_no_bound_and_says_why(tmp_path: Path):
+    kin = sweep.run_point(BURGER_POINT, 10, 1)
+    bur = sweep.run_point({**BURGER_POINT, "model": "burger"}, 10, 1)
+    assert kin["bound_max_m"] > 0 and kin["bound_note"] == ""
+    assert math.isnan(bur["bound_max_m"]) and "burger" in bur["bound_note"] and bur["violations"] == 0
+    assert bur["max_mean_m"] != kin["max_mean_m"]
+    pts = tmp_path / "points.json"
+    pts.write_text(json.dumps([BURGER_POINT, {**BURGER_POINT, "delay": 4}]))
+    rc = cli_sweep.main(["--points", str(pts), "--model", "burger", "--trials", "10", "--out", str(tmp_path),
+                         "--no-dask", "--quiet", "--plot", "bound_max_m"])
+    assert rc == 0
+    rows = sweep.read_table(tmp_path / "sweep.csv")
+    assert [r["model"] for r in rows] == ["burger", "burger"]
+    assert all(math.isnan(r["bound_max_m"]) and "burger" in r["bound_note"] for r in rows)
+    assert (tmp_path / "sweep_bound_max_m.png").stat().st_size > 0

@@ -7,9 +7,11 @@ Examples::
     sweep --experiment4-tubes --trials 100000 --out tubes
 
 A point sets any of ``trajectory controller l k m dt epsilon p noise noise_v noise_w delay
-request_delay_s drop e0 integrator estimator`` over the base condition (Experiment 4's level 4,
-see :data:`trajectory_tracking.sweep.BASE`); ``estimator.NAME`` an estimator parameter; other
-names are the controller's declared parameters.
+request_delay_s drop e0 integrator estimator model`` over the base condition (Experiment 4's level
+4, see :data:`trajectory_tracking.sweep.BASE`); ``estimator.NAME`` an estimator parameter; other
+names are the controller's declared parameters. ``--model burger`` (or ``--grid
+model=kinematic,burger``): robot_sim's calibrated Burger executes the commands; no error bound is
+claimed under it (``bound_max_m`` NaN, ``bound_note`` says why).
 ``--out DIR`` gets ``sweep.csv`` (one row a point, appended as each finishes: an interrupted sweep
 run again skips the points already there), ``sweep.parquet`` (with pyarrow) and a figure per
 ``--plot`` metric (a heatmap over the first two ``--grid`` axes, a line over one).
@@ -34,6 +36,7 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import numpy as np
 
+from trajectory_tracking.burger_model import MODELS
 from trajectory_tracking.errors import TrackingError, require
 
 
@@ -67,6 +70,10 @@ def parse_args(argv: Optional[Sequence[str]]) -> argparse.Namespace:
     ap.add_argument("--workers", type=int, default=None,
                     help="LocalCluster worker processes (default: cores)")
     ap.add_argument("--no-dask", action="store_true", help="run every point in this process")
+    ap.add_argument("--model", choices=MODELS, default=None,
+                    help="robot model of every point that does not set one (default kinematic): burger is"
+                         " robot_sim's calibrated TurtleBot3 Burger, with no error bound (the guarantees"
+                         " assume the kinematic robot (2.1))")
     ap.add_argument("--plot", action="append", default=[], metavar="METRIC", help="a column to draw")
     ap.add_argument("--experiment4-tubes", action="store_true", help="Experiment 4's probabilistic tubes")
     ap.add_argument("--experiment7-tubes", action="store_true",
@@ -136,6 +143,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                     f"{args.points} must hold a JSON list of objects")
         else:
             points = sweep.grid(axes)
+        if args.model is not None and args.model != sweep.BASE["model"]:  # the base's: the points as given
+            points = [p if "model" in p else {**p, "model": args.model} for p in points]
         client = None if args.no_dask else sweep.make_client(args.scheduler, args.workers)
         if client is None and not args.no_dask:
             print("sweep: Dask is not installed: the points run in this process", file=sys.stderr)
