@@ -9,9 +9,11 @@ open loop, the robot's odometry):
    far away (the request watchdog alone would stop the robot only after it, seconds later).
 2. Kills ~kill_node (XML-RPC shutdown, what ``rosnode kill`` does): the link, or robot_sim.
 3. Asserts that the zero command (the first cmd_vel from which every command is exactly zero)
-   comes ``timeout_s`` after the last message of ~signal_topic the test received (the heartbeat
-   or odom), neither earlier (``- slack_s``) nor later than one command period
-   (``+ cmd_period_s + slack_s``), and at most ``timeout_s + kill_slack_s`` after the kill; that
+   comes ``timeout_s`` after the last message of ~signal_topic (the heartbeat or odom): not
+   earlier (``- slack_s``) than after the last one the test received before the kill, not later
+   (``+ cmd_period_s + slack_s``) than after the last one it received at all (one sent while the
+   node shuts down can reach the test and not the executor: CI saw it), and at most
+   ``timeout_s + kill_slack_s`` after the kill; that
    every command between the kill and that zero tracks; that it stays zero for ~silent_s; and
    that the status says why (``<signal>_state`` dead, ``<signal>_dead_events`` >= 1).
 
@@ -75,14 +77,20 @@ class DeadLink(unittest.TestCase):
                                         f"{self.kill} (no {self.signal} since)")
         t_zero = cmds[idx][0]
         t_last = self.beats.last()[0]
+        # a message sent while the node shuts down may reach the test and not the executor: the watchdog's
+        # clock starts at the last one before the kill at the earliest, at the last one at the latest
+        before = [t for t, _ in self.beats.snapshot() if t <= t_kill]
+        t_first_candidate = before[-1] if before else t_last
         gap, after_kill = t_zero - t_last, t_zero - t_kill
+        early_gap = t_zero - t_first_candidate
         lo = p["timeout_s"] - p["slack_s"]
         hi = p["timeout_s"] + p["cmd_period_s"] + p["slack_s"]
         zero_for = cmds[-1][0] - t_zero
         st = self.rec.status()
         sig = self.signal
         print(f"MEASURED dead link ({sig}, {self.kill} killed): zero {gap * 1e3:.1f} ms after the last "
-              f"{sig} (limits [{lo * 1e3:.1f}, {hi * 1e3:.1f}] ms), {after_kill * 1e3:.1f} ms after "
+              f"{sig} (at most {hi * 1e3:.1f} ms), {early_gap * 1e3:.1f} ms after the last before the kill "
+              f"(at least {lo * 1e3:.1f} ms), {after_kill * 1e3:.1f} ms after "
               f"the kill; last {self.signal} {1e3 * (t_last - t_kill):.1f} ms after the kill; zero for "
               f"{zero_for:.2f} s; status {st.get('state')} {sig}_state {st.get(sig + '_state')}, "
               f"{st.get(sig + '_received')} {sig} received, {st.get('triggers')} triggers "
@@ -90,8 +98,9 @@ class DeadLink(unittest.TestCase):
               flush=True)
         self.assertTrue(all(not is_zero_twist(m) for _, m in cmds[:idx]),
                         "a zero command between the kill and the watchdog: it must track until then")
-        self.assertGreaterEqual(gap, lo, f"zero {gap * 1e3:.1f} ms after the last {self.signal}: before the "
-                                         f"timeout {p['timeout_s'] * 1e3:g} ms")
+        self.assertGreaterEqual(early_gap, lo, f"zero {early_gap * 1e3:.1f} ms after the last {self.signal} "
+                                               f"before the kill: before the timeout "
+                                               f"{p['timeout_s'] * 1e3:g} ms")
         self.assertLessEqual(gap, hi, f"zero {gap * 1e3:.1f} ms after the last {self.signal} (limit "
                                       f"{hi * 1e3:.1f} ms)")
         self.assertLessEqual(after_kill, p["timeout_s"] + p["kill_slack_s"],

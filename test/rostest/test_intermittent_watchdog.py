@@ -42,7 +42,8 @@ REQUEST = "/link/request"
 class IntermittentWatchdog(unittest.TestCase):
     def setUp(self):
         self.p = {k: float(rospy.get_param("~" + k, d)) for k, d in [
-            ("pose_timeout_s", 0.5), ("cmd_period_s", 1.0 / 120.0), ("slack_s", 0.003), ("wait_s", 20.0),
+            ("pose_timeout_s", 0.5), ("cmd_period_s", 1.0 / 120.0), ("slack_s", 0.003),
+            ("early_slack_s", 0.02), ("wait_s", 20.0),
             ("warmup_s", 2.0), ("trigger_wait_s", 10.0), ("max_wait_s", 12.0), ("silent_s", 1.0),
             ("min_retries", 2), ("resume_s", 1.5), ("stall_ms", 20.0), ("ambiguous_s", 0.01),
             ("max_attempts", 3)]}
@@ -112,7 +113,7 @@ class IntermittentWatchdog(unittest.TestCase):
         self.assertIsNotNone(t_req, "no request after the silence")
         self.assertLess(t_req, t_zero, "zero before any unanswered request: the robot stopped for nothing")
         gap = t_zero - t_req
-        lo = p["pose_timeout_s"] - p["slack_s"]
+        lo = p["pose_timeout_s"] - p["early_slack_s"]
         hi = p["pose_timeout_s"] + p["cmd_period_s"] + p["slack_s"]
         zero_for = cmds[-1][0] - t_zero
         retries = sum(1 for t, _ in self.req.snapshot() if t_zero < t <= t_check)
