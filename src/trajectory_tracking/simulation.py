@@ -34,8 +34,9 @@ Controllers come from the registry (:mod:`trajectory_tracking.controllers.regist
 simulator knows none by name. Each step it builds the estimate the controller's ``measures`` ask
 for (:mod:`trajectory_tracking.sim_measure`: the true heading, the estimate (3.6) from delayed
 samples, or the pose for a controller with its own model (4.1)), calls its vectorized step,
-clamps (``clamp``), integrates, and after the loop asks the controller for its guarantee. The
-thesis' controllers:
+clamps (``clamp``), integrates, and after the loop asks the controller for its guarantee
+(:mod:`trajectory_tracking.sim_setup` resolves the run, :mod:`trajectory_tracking.sim_loop` steps
+it, :func:`simulate` assembles the result). The thesis' controllers:
 
 - ``"open_loop"``: ``[v, w] = J(θ̂)⁻¹ ż_r`` with ``θ̂`` from an internal noiseless model started at
   the true start pose (no feedback);
