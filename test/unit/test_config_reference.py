@@ -211,7 +211,8 @@ def test_executor_control_ranges_are_what_executor_params_enforces(decl: P.Param
 NODE_FILES = {"executor": "executor.py", "robot_sim": "robot_sim.py", "mocap_sim": "mocap_sim.py",
               "link": "link.py", "planner": "planner.py", "check_hardware": "check_hardware.py",
               "wait_nodes": "wait_nodes.py"}
-NODE_HELPERS = {"executor": ("diagnostics.py", "executor_publish.py", "executor_loop.py", "executor_end.py")}
+NODE_HELPERS = {"executor": ("diagnostics.py", "executor_publish.py", "executor_loop.py", "executor_end.py"),
+                "planner": ("planner_config.py",)}
 """Modules of a node's ROS layer besides its main one that read some of its parameters."""
 
 

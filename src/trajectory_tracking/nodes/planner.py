@@ -42,7 +42,8 @@ executor will use; ``k``/``m`` unset there means tuned per trajectory by (2.18),
 preview mirrors. ``~k``/``~m`` here override (only for the preview: keep them equal).
 
 Parameters: private, declared in :mod:`trajectory_tracking.params` (``PLANNER``) and
-documented, each with its default, unit, range and meaning, in ``config/planner.yaml``.
+documented, each with its default, unit, range and meaning, in ``config/planner.yaml``; read
+by :mod:`trajectory_tracking.nodes.planner_config`.
 
 Command line: ``planner [--load FILE] [--screenshot PNG] [--max-frames N] [--robot-cycle] [--send]``;
 ``planner --offline
@@ -66,13 +67,17 @@ from std_msgs.msg import UInt32
 from std_srvs.srv import Trigger
 
 from trajectory_tracking.controllers import registry
-from trajectory_tracking.errors import ParameterError, TrackingError
-from trajectory_tracking.model import RobotLimits
-from trajectory_tracking.multi_robot import parse_namespaces, robot_topic
+from trajectory_tracking.errors import TrackingError
+from trajectory_tracking.multi_robot import robot_topic
 from trajectory_tracking.nodes.common import check_unknown_params, get_param
+from trajectory_tracking.nodes.planner_config import (
+    PARAMS,
+    executor_settings,
+    read_config,
+    robot_names,
+)
 from trajectory_tracking.nodes.status_pub import decode_status
-from trajectory_tracking.params import Param, declared
-from trajectory_tracking.planner import Gains, yaw_from_quaternion
+from trajectory_tracking.planner import yaw_from_quaternion
 from trajectory_tracking.planner_robots import robots_in_graph
 from trajectory_tracking.run_control import IN_PROGRESS
 from trajectory_tracking.trajectory import Trajectory
@@ -83,10 +88,6 @@ STOP_SERVICE_TIMEOUT_S = 0.5
 SEND_READY_WAIT_S = 60.0
 """``--send``: how long to wait for a robot pose and the executor before giving up [s]."""
 """How long quitting waits for the executor's ``stop`` service to appear [s] (its answer: 0.3 s more)."""
-
-PARAMS = declared("planner")
-"""The node's parameters (names, defaults, ranges; meanings in ``config/planner.yaml``)."""
-
 
 def trajectory_to_path(traj: Trajectory, frame_id: str = "world", stamp: Optional[Any] = None) -> Path:
     """Trajectory -> nav_msgs/Path: one pose per sample, ``header.stamp`` = its time (from 0).
@@ -112,19 +113,6 @@ def trajectory_to_path(traj: Trajectory, frame_id: str = "world", stamp: Optiona
         ps.pose.orientation.w = 1.0
         msg.poses.append(ps)
     return msg
-
-
-def _opt_float(raw: Any, name: str) -> Optional[float]:
-    """A gain parameter: unset/``""``/None -> None (tuned), else a finite number."""
-    if raw is None or raw == "":
-        return None
-    try:
-        val = float(raw)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name}: must be a number or empty, got {raw!r}") from None
-    if not math.isfinite(val):
-        raise ParameterError(f"{name}: must be finite, got {raw!r}")
-    return val
 
 
 class RosBackend:
@@ -436,83 +424,6 @@ def _tube(st: Dict[str, Any]) -> Optional[Tuple[float, float]]:
     return None if p is None or u is None or not st.get("has_tube", True) else (p, u)
 
 
-def robot_names(robot_ns: str, executor_ns: str, pose_topic: str, cmd_vel_topic: str) -> Tuple[str, str, str]:
-    """``(executor_ns, pose_topic, cmd_vel_topic)`` of the robot ``robot_ns`` (``""``: as given).
-
-    Raises:
-        ParameterError: ``robot_ns`` is not one plain name.
-    """
-    if not robot_ns:
-        return executor_ns.rstrip("/"), pose_topic, cmd_vel_topic
-    if len(parse_namespaces(robot_ns, "robot_ns")) != 1:
-        raise ParameterError(f"robot_ns: one robot namespace (tb3_0, ...), got {robot_ns!r}")
-    return (robot_topic(robot_ns, executor_ns).rstrip("/"), robot_topic(robot_ns, pose_topic),
-            robot_topic(robot_ns, cmd_vel_topic))
-
-
-def executor_settings(ns: str) -> Dict[str, Any]:
-    """The window's settings that follow the executor ``ns`` (``/tb3_1/executor``).
-
-    The preview's gains (this node's ``~k``/``~m`` when set, else the executor's; unset: tuned by
-    (2.18)), ``tune_margin``, the limits, the controller, ``max_start_error_m``: the
-    :class:`~trajectory_tracking.planner_ui.PlannerConfig` fields of those names.
-    """
-    executor = declared("executor")
-
-    def ex(name: str) -> Any:
-        """The executor's parameter ``name``, or its declared default."""
-        return rospy.get_param(f"{ns}/{name}", executor[name].default)
-
-    def own_or_executor(decl: Param) -> Any:
-        """This node's parameter when set (``""``: unset), else the executor's (preview gains, controller)."""
-        if rospy.has_param("~" + decl.name):
-            return get_param(decl)
-        return ex(decl.name)
-
-    k = _opt_float(own_or_executor(PARAMS["k"]), "k")
-    m = _opt_float(own_or_executor(PARAMS["m"]), "m")
-    return {
-        "gains": Gains(k=k, m=m, margin=float(ex("tune_margin"))),
-        "limits": RobotLimits(float(ex("v_max_mps")), float(ex("w_max_radps")), float(ex("l_m"))),
-        "controller": str(own_or_executor(PARAMS["controller"]) or executor["controller"].default),
-        "max_start_error_m": float(ex("max_start_error_m")),
-    }
-
-
-def _read_config() -> Tuple[Any, str, float, int, str, str, str]:
-    """Planner parameters -> (PlannerConfig, pose topic, send wait, stop repeats, executor ns, ...).
-
-    The last two: the ``cmd_vel`` topic and the robot namespace (``""``: one robot).
-    """
-    from trajectory_tracking.planner_ui import PlannerConfig
-
-    robot_ns = get_param(PARAMS["robot_ns"])
-    ns, pose_topic, cmd_vel_topic = robot_names(robot_ns, get_param(PARAMS["executor_ns"]),
-                                                get_param(PARAMS["pose_topic"]),
-                                                get_param(PARAMS["cmd_vel_topic"]))
-    w = get_param(PARAMS["arena_width_m"])
-    h = get_param(PARAMS["arena_height_m"])
-    x_min, y_min = get_param(PARAMS["arena_x_min_m"]), get_param(PARAMS["arena_y_min_m"])
-    home = os.path.join(os.environ.get("ROS_HOME", os.path.expanduser("~/.ros")), "trajectory_tracking")
-    save_dir, screenshot = get_param(PARAMS["save_dir"]), get_param(PARAMS["screenshot_path"])
-    cfg = PlannerConfig(
-        arena_width_m=w, arena_height_m=h,
-        arena_x_min_m=-w / 2 if x_min is None else x_min,
-        arena_y_min_m=-h / 2 if y_min is None else y_min,
-        window_px=(get_param(PARAMS["window_width_px"]), get_param(PARAMS["window_height_px"])),
-        speed_mps=get_param(PARAMS["speed_mps"]), speed_step_mps=get_param(PARAMS["speed_step_mps"]),
-        speed_min_mps=get_param(PARAMS["speed_min_mps"]), ds_m=get_param(PARAMS["ds_m"]),
-        load_file=get_param(PARAMS["load_file"]),
-        save_dir=os.path.expanduser(os.path.join(home, "drawn") if save_dir is None else save_dir),
-        screenshot_path=os.path.expanduser(
-            os.path.join(home, "planner.png") if screenshot is None else screenshot),
-        fps=get_param(PARAMS["fps"]),
-        robot=robot_ns, **executor_settings(ns),
-    )
-    return (cfg, pose_topic, get_param(PARAMS["send_wait_s"]), get_param(PARAMS["stop_repeats"]), ns,
-            cmd_vel_topic, robot_ns)
-
-
 def _press_keys_when_ready(backend: RosBackend, wait_s: float, send: bool, cycle: bool) -> None:
     """A thread posts key presses in the window's queue, as a user would (headless tests).
 
@@ -576,7 +487,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     a = ap.parse_args(rospy.myargv(args))
     check_unknown_params(PARAMS.values())
     try:
-        cfg, pose_topic, wait_s, repeats, ns, cmd_vel_topic, robot_ns = _read_config()
+        cfg, pose_topic, wait_s, repeats, ns, cmd_vel_topic, robot_ns = read_config()
         load_at_start = get_param(PARAMS["load_at_start"])
         base_names = (get_param(PARAMS["executor_ns"]), get_param(PARAMS["pose_topic"]),
                       get_param(PARAMS["cmd_vel_topic"]))
