@@ -13,7 +13,8 @@ pass) and a canary mutant that breaks the package's import (must be killed: prov
 the one imported).
 
 Usage (inside ./rosenv: some tests need rospy): ``make mutants`` or
-``python tools/mutants.py [--only ID ...] [--list] [--markdown] [--timeout S]``.
+``python tools/mutants.py [--only ID ...] [--list] [--check] [--markdown] [--timeout S]``
+(``--check``: only that every snippet is found once, no test runs).
 Exit status 1 when a safety-guard mutant survives or the kill ratio is under 95 %.
 """
 
@@ -90,7 +91,7 @@ MUTANTS: List[Mutant] = [
     M("2.8-ineq", "control.py", "sat = n > m", "sat = n < m", (CTL, GUA), False, "(2.8) saturation test inverted"),
     M("2.10-tstar", "control.py", "return np.maximum(e0 - m, 0.0)[()] / (m * k)",
       "return np.maximum(e0 - m, 0.0)[()] / k", (CTL, GUA), False, "(2.10) t* without m"),
-    M("2.15-minmax", "control.py", "fb = k * np.minimum(m, en)", "fb = k * np.maximum(m, en)", (CTL, GUA), False,
+    M("2.15-minmax", "control.py", "fb = np.minimum(m, en)", "fb = np.maximum(m, en)", (CTL, GUA), False,
       "(2.15) min -> max"),
     M("2.18-cap", "control.py", "cap = min(v_max, l * w_max)", "cap = max(v_max, l * w_max)", (CTL, EX), False,
       "(2.18) min -> max (gains too large)"),
@@ -155,29 +156,29 @@ MUTANTS: List[Mutant] = [
     M("4.7-after-tf", "intermittent.py", "active = (span > 0.0) & (tt <= tf)", "active = (span > 0.0)",
       (INT, GUA), False, "(4.7) u kept on after t_f"),
     # ------------------------------------------------------------------ executor.py: guards
-    M("stale-2x", "executor.py", "if age > p.pose_timeout_s:", "if age > 2 * p.pose_timeout_s:", (EX,), True,
+    M("stale-2x", "executor_watchdog.py", "if age > p.pose_timeout_s:", "if age > 2 * p.pose_timeout_s:", (EX,), True,
       "closed-loop stale-pose watchdog doubled"),
-    M("stale-off", "executor.py", "if age > p.pose_timeout_s:", "if False and age > p.pose_timeout_s:", (EX,), True,
+    M("stale-off", "executor_watchdog.py", "if age > p.pose_timeout_s:", "if False and age > p.pose_timeout_s:", (EX,), True,
       "closed-loop stale-pose watchdog disabled"),
-    M("stale->=", "executor.py", "if age > p.pose_timeout_s:", "if age >= p.pose_timeout_s:", (EX,), True,
+    M("stale->=", "executor_watchdog.py", "if age > p.pose_timeout_s:", "if age >= p.pose_timeout_s:", (EX,), True,
       "closed-loop watchdog > -> >= (one tick early)"),
-    M("noanswer-2x", "executor.py", "and now - self._awaiting_since > p.pose_timeout_s and",
+    M("noanswer-2x", "executor_watchdog.py", "and now - self._awaiting_since > p.pose_timeout_s and",
       "and now - self._awaiting_since > 2 * p.pose_timeout_s and", (EXI,), True,
       "intermittent no-answer watchdog doubled"),
-    M("noanswer-off", "executor.py", "and now - self._awaiting_since > p.pose_timeout_s and",
+    M("noanswer-off", "executor_watchdog.py", "and now - self._awaiting_since > p.pose_timeout_s and",
       "and False and", (EXI,), True, "intermittent no-answer watchdog disabled"),
-    M("noanswer->=", "executor.py", "and now - self._awaiting_since > p.pose_timeout_s and",
+    M("noanswer->=", "executor_watchdog.py", "and now - self._awaiting_since > p.pose_timeout_s and",
       "and now - self._awaiting_since >= p.pose_timeout_s and", (EXI,), True,
       "intermittent watchdog > -> >= (one tick early)"),
-    M("request-lead", "executor.py", "elif now >= self._plan.t_next - p.request_lead_s:",
+    M("request-lead", "executor_control.py", "elif now >= self._plan.t_next - p.request_lead_s:",
       "elif now >= self._plan.t_next + p.request_lead_s:", (EXI,), False, "request_lead_s: t_next + lead"),
-    M("nan-pose", "executor.py", "        if not finite:\n            self.counters.rejected_nonfinite += 1",
+    M("nan-pose", "executor_heading.py", "        if not finite:\n            self.counters.rejected_nonfinite += 1",
       "        if False:\n            self.counters.rejected_nonfinite += 1", (EX,), True, "non-finite poses accepted"),
-    M("order-same", "executor.py", "if self._pose is not None and stamp_s <= self._pose.stamp:",
+    M("order-same", "executor_heading.py", "if self._pose is not None and stamp_s <= self._pose.stamp:",
       "if self._pose is not None and stamp_s < self._pose.stamp:", (EX,), True, "same-stamp pose accepted"),
-    M("order-off", "executor.py", "if self._pose is not None and stamp_s <= self._pose.stamp:",
+    M("order-off", "executor_heading.py", "if self._pose is not None and stamp_s <= self._pose.stamp:",
       "if False:", (EX,), True, "out-of-order poses accepted"),
-    M("future-off", "executor.py", "if stamp_s > now_s + FUTURE_TOLERANCE_S:", "if False:", (EX,), True,
+    M("future-off", "executor_heading.py", "if stamp_s > now_s + FUTURE_TOLERANCE_S:", "if False:", (EX,), True,
       "future-stamped poses accepted"),
     M("final-clamp", "executor.py", "vc, wc = clamp_command(v, w, self.limits)", "vc, wc = v, w", (EX,), True,
       "the executor's final clamp removed"),
@@ -189,9 +190,9 @@ MUTANTS: List[Mutant] = [
       "return HOLD, back", (EX, CLK), True, "a large backward step held instead of reset"),
     M("end-zero", "executor.py", "if self._tau >= seg_end:", "if self._tau >= seg_end + 1.0:", (EX,), True,
       "end of trajectory: no zero for 1 s"),
-    M("arc-sign", "executor.py", "y - r * (math.cos(th1) - math.cos(th)), th1",
+    M("arc-sign", "heading_sources.py", "y - r * (math.cos(th1) - math.cos(th)), th1",
       "y + r * (math.cos(th1) - math.cos(th)), th1", (EX,), False, "age compensation: arc sign"),
-    M("summary-rms", "executor.py", "float(np.sqrt(np.mean(errs ** 2))) if errs.size else None",
+    M("summary-rms", "executor_record.py", "float(np.sqrt(np.mean(errs ** 2))) if errs.size else None",
       "float(np.mean(np.abs(errs))) if errs.size else None", (EX, REP), False, "executor summary RMS -> mean"),
     # ------------------------------------------------------------------ tick_schedule.py: the rate
     M("tick-period", "tick_schedule.py", "self.deadline = now + self.params.period_s",
@@ -226,6 +227,26 @@ MUTANTS: List[Mutant] = [
 ]
 
 CANARY = M("canary", "__init__.py", "", "raise ImportError('mutation canary')\n", (), True, "")
+
+
+def stale_targets(mutants: Sequence[Mutant] = MUTANTS, pkg: Path = PKG) -> List[str]:
+    """Each mutant whose snippet does not occur exactly once in its file, or whose test file is missing.
+
+    Returns one line per problem (empty: every target is found); cheap, no test runs.
+    """
+    problems = []
+    for mu in mutants:
+        path = pkg / mu.file
+        if not path.is_file():
+            problems.append(f"{mu.ident}: no file {mu.file}")
+            continue
+        n = path.read_text(encoding="utf-8").count(mu.original)
+        if n != 1:
+            problems.append(f"{mu.ident}: the snippet occurs {n} times in {mu.file} (must be once): {mu.original!r}")
+        for t in mu.tests:
+            if not (ROOT / t.split("::")[0]).is_file():
+                problems.append(f"{mu.ident}: no test file {t.split('::')[0]}")
+    return problems
 
 
 def run_tests(src_root: Path, tests: Sequence[str], timeout_s: float) -> Tuple[str, str, float]:
@@ -288,6 +309,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--only", nargs="*", default=None, help="run only these mutant ids")
     ap.add_argument("--list", action="store_true", help="list the mutants and exit")
+    ap.add_argument("--check", action="store_true",
+                    help="only check that every snippet occurs once in its file and the test files exist")
     ap.add_argument("--markdown", action="store_true", help="print the table as Markdown too")
     ap.add_argument("--timeout", type=float, default=600.0, help="per mutant [s] (a timeout kills it)")
     ap.add_argument("--no-baseline", action="store_true", help="skip the baseline and canary runs")
@@ -298,6 +321,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     if args.only is not None and len(mutants) != len(set(args.only)):
         known = {mu.ident for mu in MUTANTS}
         raise SystemExit(f"unknown mutant(s): {sorted(set(args.only) - known)}")
+    if args.check:
+        problems = stale_targets(mutants)
+        for line in problems:
+            print(line)
+        print(f"{len(mutants)} mutants: {len(problems) or 'no'} stale target(s)")
+        return 1 if problems else 0
     if args.list:
         for mu in mutants:
             print(f"{mu.ident:16s} {'safety' if mu.safety else 'core  '} {mu.file:18s} {mu.what}  [{' '.join(mu.tests)}]")
