@@ -12,7 +12,10 @@
 # Checks: the run converges across the namespaces; unplugging B's cable (its port on A's switch
 # down) stops the robot within robot_sim's cmd_timeout_s, seen from inside B (a probe node there
 # records robot_sim's odometry and the cmd_vel it receives); plugging it back in lets the
-# executor resume (docs/README_lab.md, "A cut network"). Prints MEASURED lines and
+# executor resume (docs/README_lab.md, "A cut network"); then unplugging C (the mocap PC and the
+# link) makes the executor's cmd_vel exactly zero within pose_timeout_s + one period of the last
+# pose it received (seen on A: a probe there records the poses and the cmd_vel), the robot stops
+# (B's odometry) and, plugged back in, the run resumes by itself. Prints MEASURED lines and
 # "multihost: passed" / "multihost: FAILED".
 #
 # Needs root (ip netns). Not root: skips with a message, unless CI or TT_MULTIHOST_REQUIRED=1 is
@@ -25,12 +28,20 @@
 # (pc.launch's executor_extra, e.g. "{odom_watchdog: false}"), MH_WATCH_S (5: the window after the
 # restore over which the commands' gaps and e_norm's peak are measured); MH_KEEP=1 keeps the
 # logs and the probes' CSVs of a passing run (a failing run always keeps them).
+# The mocap host's cut: MH_MOCAP_CUT_S (3; 0: no cut of C), MH_MOCAP_SLACK_S (0.2: the executor's zero
+# beyond pose_timeout_s + one period, for a host freeze), MH_ROBOT_LAG_S (0.1: the robot's odometry
+# zero beyond that; about 0.7 with model:=burger, whose wheels stop 0.6 s after the zero command).
 set -u
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 here="$root/test/multihost"
 e_max="${MH_E_MAX_M:-0.01}"        # [m] the executor's e_norm after convergence / after the resume
 cut_s="${MH_CUT_S:-3}"             # [s] how long B's link stays down
 slack="${MH_SLACK_S:-0.2}"         # [s] stop latency beyond cmd_timeout_s: one odom period + a host freeze
+mocap_cut_s="${MH_MOCAP_CUT_S:-3}"  # [s] how long C's link stays down
+mocap_slack="${MH_MOCAP_SLACK_S:-0.2}"  # [s] the executor's zero beyond pose_timeout_s + one period
+robot_lag="${MH_ROBOT_LAG_S:-0.1}"      # [s] the robot's zero beyond the executor's limit
+pose_timeout="$(sed -n 's/^pose_timeout_s: *\([0-9.]*\).*/\1/p' "$root/config/executor.yaml")"
+rate_hz="$(sed -n 's/^rate_hz: *\([0-9.]*\).*/\1/p' "$root/config/executor.yaml")"
 cmd_timeout="$(sed -n 's/^cmd_timeout_s: *\([0-9.]*\).*/\1/p' "$root/config/robot_sim.yaml")"
 v_max="$(sed -n 's/^v_max_mps: *\([0-9.]*\).*/\1/p' "$root/config/robot_sim.yaml")"
 w_max="$(sed -n 's/^w_max_radps: *\([0-9.]*\).*/\1/p' "$root/config/robot_sim.yaml")"
@@ -136,7 +147,8 @@ on_host "$B" "$ipB" "$tmp/robot.log" roslaunch trajectory_tracking robot_sim.lau
 on_host "$C" "$ipC" "$tmp/mocap.log" roslaunch trajectory_tracking mocap_sim.launch output:=log
 on_host "$B" "$ipB" "$tmp/probe_b.log" python "$here/probe.py" --name probe_robot \
   --odom "$tmp/odom_b.csv" --cmd "$tmp/cmd_b.csv"
-on_host "$A" "$ipA" "$tmp/probe_a.log" python "$here/probe.py" --name probe_pc --status "$tmp/status_a.csv"
+on_host "$A" "$ipA" "$tmp/probe_a.log" python "$here/probe.py" --name probe_pc --status "$tmp/status_a.csv" \
+  --pose "$tmp/pose_a.csv" --cmd "$tmp/cmd_a.csv"
 # the executor once the robot's odometry reaches the probe in B (robot_sim is up)
 end=$((SECONDS + 30))
 while [ ! -s "$tmp/odom_b.csv" ] && [ $SECONDS -lt $end ]; do sleep 0.2; done
@@ -161,4 +173,20 @@ run python "$here/check_multihost.py" cut --odom "$tmp/odom_b.csv" --cmd "$tmp/c
   --status "$tmp/status_a.csv" --t-cut "$t_cut" --t-restore "$t_restore" --cmd-timeout-s "$cmd_timeout" \
   --slack-s "$slack" --e-max-m "$e_max" --resume-within-s 20 --watch-s "${MH_WATCH_S:-5}" \
   --v-max "$v_max" --w-max "$w_max" || exit 1
+
+# -- unplug C (the mocap PC and the link): its port on A's switch down; the robot stays connected
+if [ "$mocap_cut_s" != 0 ]; then
+  t_cut="$(date +%s.%N)"
+  ip -n "$A" link set portC down
+  echo "multihost: C's link down for $mocap_cut_s s"
+  run sleep "$mocap_cut_s"
+  ip -n "$A" link set portC up
+  t_restore="$(date +%s.%N)"
+  period="$(python -c "print(1.0 / $rate_hz)")"
+  run python "$here/check_multihost.py" cut_mocap --pose "$tmp/pose_a.csv" --cmd-pc "$tmp/cmd_a.csv" \
+    --odom "$tmp/odom_b.csv" --status "$tmp/status_a.csv" --t-cut "$t_cut" --t-restore "$t_restore" \
+    --pose-timeout-s "$pose_timeout" --period-s "$period" --slack-s "$mocap_slack" --robot-lag-s "$robot_lag" \
+    --e-max-m "$e_max" --resume-within-s 20 --watch-s "${MH_WATCH_S:-5}" --v-max "$v_max" --w-max "$w_max" \
+    || exit 1
+fi
 echo "multihost: passed ($((SECONDS - t0)) s)"
