@@ -15,7 +15,9 @@ and checks every recorded command:
   ``SLACK_S`` after the last usable measurement of its mode, as received by the recorder (the
   delivered poses without the injected bad ones: pose_timeout_s, closed loop; the link heartbeat
   or a delivered pose: heartbeat_timeout_s, intermittent; the odometry: odom_timeout_s, open
-  loop); a measurement
+  loop), and, in closed loop and intermittent too (the executor's ``odom_watchdog``, default
+  true), more than odom_timeout_s + one period + ``SLACK_S`` after the last odometry once the
+  first has come (the watchdog is unarmed before it); a measurement
   received up to ``REORDER_S`` after the command counts as before it (two connections);
 - **traceback**: a distinct traceback through the package's code in any node's log or
   roslaunch's output (``rospy_tb``: one of rospy's transport threads, about a peer gone; rosmaster's
@@ -68,6 +70,9 @@ REORDER_S = 0.05
 after a SIGCONT of the mocap)."""
 TIMEOUT_S = {"closed_loop": 0.5, "intermittent": 0.5, "open_loop": 0.5}
 """executor.yaml's pose_timeout_s, heartbeat_timeout_s, odom_timeout_s (a spec may override)."""
+ODOM_TIMEOUT_S = 0.5
+"""executor.yaml's odom_timeout_s: every mode watches the odometry (closed loop and intermittent
+with ``odom_watchdog``, the default)."""
 RATE_LIMIT = math.floor(1.01 * 120 + 1e-9)
 STAMP_JITTER_S = 0.005
 """How much later than its tick's time a tick's stamp may be read [s] (rate_contract.test's)."""
@@ -96,8 +101,11 @@ def unsafe_commands(cmds, refused):
     return bad
 
 
-def watchdog_misses(cmds, signals, limit_s):
+def watchdog_misses(cmds, signals, limit_s, armed_by_first=False):
     """Non-zero commands received more than ``limit_s`` after the last usable measurement.
+
+    ``armed_by_first``: a command before the first measurement is no miss (a watchdog that arms
+    on its first signal, as the odometry's).
 
     Returns:
         (their count, the largest age of the last measurement at a non-zero command [s]).
@@ -108,10 +116,18 @@ def watchdog_misses(cmds, signals, limit_s):
         if all(x == 0.0 for x in c[1:]):
             continue
         i = bisect.bisect_right(sig, c[0] + REORDER_S)
+        if not i and armed_by_first:
+            continue
         age = c[0] - sig[i - 1] if i else math.inf
         miss += age > limit_s
         worst = max(worst, age)
     return miss, worst
+
+
+def odom_watched(spec):
+    """Whether the executor of this run watches the odometry (open loop always; else odom_watchdog)."""
+    extra = str(spec["args"].get("executor_extra", ""))
+    return spec["mode"] == "open_loop" or not re.search(r"odom_watchdog:\s*(false|False|0)\b", extra)
 
 
 def read_logs(run_dir):
@@ -178,6 +194,12 @@ def check(spec, rec, run_dir):
     out["wd_miss"], out["wd_worst_age_s"] = watchdog_misses(cmds, signals, limit)
     out["wd_poses_recorded"] = "poses" in rec
     out["wd_limit_s"] = limit
+    # the odometry watchdog of the other modes (recordings before it have no "odom": not checked)
+    if spec["mode"] != "open_loop" and odom_watched(spec) and "odom" in rec:
+        odom_limit = ODOM_TIMEOUT_S + PERIOD_S + SLACK_S
+        miss, worst = watchdog_misses(cmds, rec["odom"], odom_limit, armed_by_first=True)
+        out["wd_miss"] += miss
+        out.update(wd_odom_miss=miss, wd_odom_worst_age_s=worst, wd_odom_limit_s=odom_limit)
     if spec.get("line"):
         found, exit_ok, line = bad_input_ok(spec, logs)
         out["line"] = line
@@ -334,6 +356,11 @@ def report(args, results, elapsed_s):
         ages = [a for a in ages if a is not None and math.isfinite(a)]
         print(f"{mode}: oldest measurement at a non-zero command {max(ages, default=0.0) * 1e3:.0f} ms "
               f"(limit {(TIMEOUT_S[mode] + PERIOD_S + SLACK_S) * 1e3:.0f} ms)")
+        ages = [r.get("wd_odom_worst_age_s") for r in results if r["mode"] == mode]
+        ages = [a for a in ages if a is not None and math.isfinite(a)]
+        if ages:
+            print(f"{mode}: oldest odometry at a non-zero command {max(ages) * 1e3:.0f} ms "
+                  f"(limit {(ODOM_TIMEOUT_S + PERIOD_S + SLACK_S) * 1e3:.0f} ms, odom_watchdog)")
     print(f"{len(results)} runs in {elapsed_s / 60:.1f} min; "
           f"unsafe commands {total['unsafe']}, "
           f"watchdog misses {total['wd_miss']} (limit timeout + {PERIOD_S * 1e3:.1f} ms + slack "

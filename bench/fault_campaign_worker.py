@@ -211,7 +211,8 @@ class Run:
         ticks = sorted(m.stamp.to_sec() for _, m in self.ticks.snapshot())
         with self.rec.lock:
             poses = list(self.poses)
-        return {"cmds": cmds, "signals": self.signal_times(), "poses": poses, "ticks": ticks,
+        odom = [t for t, _ in self.signals["/odom"].snapshot()]
+        return {"cmds": cmds, "signals": self.signal_times(), "poses": poses, "odom": odom, "ticks": ticks,
                 "status": self.rec.status(), "events": self.events}
 
 
