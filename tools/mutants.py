@@ -299,7 +299,8 @@ def markdown(rows: List[Tuple[Mutant, str, str, float]]) -> str:
     for mu, outcome, detail, dt in rows:
         res = "survived" if outcome == "pass" else ("killed (timeout)" if outcome == "timeout" else "killed")
         by = detail.replace("test/unit/", "").replace("|", "\\|")
-        out.append(f"| `{mu.ident}` | {mu.file} | {mu.what} | {'safety' if mu.safety else 'core'} | {res} | "
+        what = mu.what.replace("|", "\\|")
+        out.append(f"| `{mu.ident}` | {mu.file} | {what} | {'safety' if mu.safety else 'core'} | {res} | "
                    f"{by} | {dt:.0f} |")
     return "\n".join(out)
 
