@@ -3,7 +3,10 @@
 It must pass a robot that stops within cmd_timeout_s + slack of the cut and resumes after the
 restore, and fail one that keeps moving, stops late, has dead odometry, never resumes, or
 receives a command above the limits or NaN; the convergence wait must pass a run under the
-threshold and fail one above it. No ROS.
+threshold and fail one above it. The mocap host's cut must pass an executor whose cmd_vel is zero
+within pose_timeout_s + one period + slack of its last pose, the robot stopping with it, and that
+resumes; and fail one zeroing late or never, a robot stopping late, poses still arriving, no
+resume, or a run already over at the cut. No ROS.
 """
 import sys
 from pathlib import Path
@@ -86,3 +89,62 @@ def test_converged_waits_for_the_threshold(tmp_path, e_max, want):
     paths = write_run(tmp_path)
     assert check_multihost.main(["converged", "--status", paths["status"], "--e-max-m", str(e_max),
                                  "--within-s", "0.3", "--start-within-s", "0.1"]) == want
+
+
+# -- the mocap host's cut: the executor's pose watchdog, seen on the PC and on the robot
+POSE_TIMEOUT_S = 0.5
+PERIOD_S = 1 / 120
+T_LAST_POSE = T_CUT - 0.05  # the last pose reaching the PC (10 Hz, at 990.05 + k / 10) before the cut
+
+
+def write_mocap_run(tmp_path, zero_after_s=0.505, robot_after_s=0.01, resume_s=1.4, poses_in_cut=False,
+                    resumes=True, state_at_cut="running"):
+    """Probe files of a mocap cut: poses 10 Hz, cmd 120 Hz on the PC, odom 100 Hz, status 10 Hz."""
+    t_zero = T_LAST_POSE + zero_after_s
+    t_back = T_RESTORE + resume_s if resumes else 1e9
+    rows = {"pose": [], "cmd_pc": [], "odom": [], "status": []}
+    for t in (990.05 + k / 10 for k in range(200)):
+        if t <= T_LAST_POSE + 1e-9 or t >= t_back or (poses_in_cut and t < T_RESTORE):
+            rows["pose"].append(f"{t:.3f},{t - 0.002:.3f}")
+    for name, hz in (("cmd_pc", 120), ("odom", 100)):
+        stop = t_zero + (robot_after_s if name == "odom" else 0.0)
+        for t in (990.0 + k / hz for k in range(20 * hz)):
+            still = stop < t < t_back + (0.01 if name == "odom" else 0.0)
+            rows[name].append(f"{t:.4f},{0.0 if still else 0.07},{0.0 if still else 0.14}")
+    for t in (990.02 + k / 10 for k in range(200)):
+        stale = T_LAST_POSE + POSE_TIMEOUT_S < t < t_back
+        state = "stale_pose" if stale else (state_at_cut if T_CUT - 2.0 < t <= T_CUT else "running")
+        rows["status"].append(f"{t:.3f},{state},{'nan' if stale else '0.002'},{min(t, t_zero) - 990.0:.3f}")
+    paths = {}
+    for name, lines in rows.items():
+        p = tmp_path / f"{name}.csv"
+        p.write_text("\n".join(lines) + "\n")
+        paths[name] = str(p)
+    return paths
+
+
+def run_cut_mocap(paths, resume_within_s=0.5):
+    return check_multihost.main([
+        "cut_mocap", "--pose", paths["pose"], "--cmd-pc", paths["cmd_pc"], "--odom", paths["odom"],
+        "--status", paths["status"], "--t-cut", str(T_CUT), "--t-restore", str(T_RESTORE),
+        "--pose-timeout-s", str(POSE_TIMEOUT_S), "--period-s", str(PERIOD_S), "--slack-s", str(SLACK_S),
+        "--robot-lag-s", "0.1", "--e-max-m", str(E_MAX_M), "--resume-within-s", str(resume_within_s),
+        "--watch-s", "2"])
+
+
+def test_a_mocap_cut_stopping_in_time_and_resuming_passes(tmp_path, capsys):
+    assert run_cut_mocap(write_mocap_run(tmp_path)) == 0
+    out = capsys.readouterr().out
+    assert "MEASURED multihost mocap stop" in out and "MEASURED multihost mocap resume" in out
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"zero_after_s": POSE_TIMEOUT_S + PERIOD_S + SLACK_S + 0.05},  # the executor's zero late
+    {"zero_after_s": 10.0},                                        # never zero during the cut
+    {"robot_after_s": 0.4},                                        # the robot stops late
+    {"poses_in_cut": True},                                        # the poses were not cut
+    {"resumes": False},                                            # never running again
+    {"state_at_cut": "finished"},                                  # the run over before the cut
+])
+def test_a_bad_mocap_cut_fails(tmp_path, kwargs):
+    assert run_cut_mocap(write_mocap_run(tmp_path, **kwargs)) == 1
