@@ -55,7 +55,8 @@ SELECTED = [c.strip() for c in os.environ.get("TT_FRESH_REPLAY_CASES", DEFAULT_C
 ATTEMPTS = int(os.environ.get("TT_FRESH_REPLAY_ATTEMPTS", "2"))
 """Recordings per case until one replays within the tolerances (as rerecord_bags): on a loaded host
 the recorder receives a pose a few ms late and the replay can take it on the other side of a tick
-than the executor did (the p99/max tolerances); the medians must hold on every attempt."""
+than the executor did (the p99/max tolerances), or a recorder stalled longer than executor/tick's
+queue loses ticks (measured: 115 of 1993 under five other jobs); the medians must hold on every attempt."""
 
 MAX_UNSTAMPED = 30
 """Recorded commands without their tick's stamp at most (the end's zeros; ticks the recorder lost)."""
@@ -114,7 +115,8 @@ def test_a_fresh_recording_replays_to_its_own_commands(case, tmp_path):
               + json.dumps({k: v for k, v in s.items()}, default=float))
         # the medians never: a systematic difference (a parameter, the start, the poses) is no load
         assert s["dv_p50"] <= tol["dv_p50"] and s["dw_p50"] <= tol["dw_p50"], s
-        if all(s[k] <= v for k, v in tol.items()):
+        # a recorder the host stalls for longer than the tick queue (100 ticks) loses ticks: record again
+        if all(s[k] <= v for k, v in tol.items()) and s["stamped_ticks"] >= s["ticks"] - MAX_UNSTAMPED:
             break
     print(f"MEASURED fresh replay {case}: notes {s['notes']}")  # e.g. the run started before the bag
     # every tick's time from executor/tick, but the zeros the node sends outside its loop (the end)
