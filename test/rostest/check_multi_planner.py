@@ -11,7 +11,6 @@ what the planner sent (``--load ~trajectory --send``) to its end: its raw mocap 
 Parameters (test node, private): ~robot_ns (tb3_1), ~other_ns (tb3_0), ~trajectory,
 ~final_error_max_m (0.03), ~time_limit_s (90), ~settle_s (0.5).
 """
-import math
 import sys
 import time
 import unittest
@@ -20,7 +19,8 @@ import rosgraph
 import rospy
 import rostest
 from geometry_msgs.msg import PoseStamped
-from graph_test_util import GraphRecorder, hold
+from graph_test_util import GraphRecorder
+from multi_planner_util import foreign_topics, planner_topics, settle_s, settled_error
 
 from trajectory_tracking.trajectory import load
 
@@ -40,26 +40,18 @@ class MultiPlanner(unittest.TestCase):
         self.assertTrue(oth.wait_state("running", deadline), f"{other} never ran; {oth.status()}")
         master = rosgraph.Master(rospy.get_name())
 
-        def planner_topics():
-            pubs, subs, _ = master.getSystemState()
-            return ({t for t, nodes in pubs if "/planner" in nodes},
-                    {t for t, nodes in subs if "/planner" in nodes})
+        def is_wired():
+            pubs, subs = planner_topics(master)
+            return f"/{ns}/trajectory" in pubs and f"/{ns}/executor/status" in subs
 
-        wired = own.wait_until(lambda: f"/{ns}/trajectory" in planner_topics()[0]
-                               and f"/{ns}/executor/status" in planner_topics()[1], deadline, step_s=0.2)
-        self.assertTrue(wired, f"the planner is not wired to {ns}: {planner_topics()}")
-        pubs, subs = planner_topics()
-        for t in pubs | subs:
-            self.assertTrue(t.startswith((f"/{ns}/", f"/vrpn_client_node/{ns}/")) or t == "/rosout",
-                            f"the planner uses {t}, not {ns}'s")
+        wired = own.wait_until(is_wired, deadline, step_s=0.2)
+        self.assertTrue(wired, f"the planner is not wired to {ns}: {planner_topics(master)}")
+        pubs, subs = planner_topics(master)
+        self.assertEqual(foreign_topics(ns, pubs | subs), [], f"the planner uses topics not {ns}'s")
         self.assertTrue(own.wait_state("running", deadline), f"{ns} never ran what was sent; {own.status()}")
         self.assertTrue(own.wait_state("finished", deadline), f"{ns} did not finish; {own.status()}")
-        t_fin = time.monotonic()
-        hold(float(rospy.get_param("~settle_s", 0.5)), since=t_fin)
-        pts = [(m.pose.position.x, m.pose.position.y) for t, m in mocap.snapshot() if t > t_fin]
-        self.assertGreater(len(pts), 2, f"{ns}: no motion-capture samples after the end")
-        mx, my = (sum(p[i] for p in pts) / len(pts) for i in (0, 1))
-        err = math.hypot(mx - end[0], my - end[1])
+        err, n = settled_error(mocap, end, settle_s())
+        self.assertGreater(n, 2, f"{ns}: no motion-capture samples after the end")
         print(f"MEASURED planner_topics={len(pubs | subs)} robot={ns} final_error_m={err:.5f} "
               f"threshold={emax}", flush=True)
         self.assertLess(err, emax, f"{ns}: final error {err:.4f} m >= {emax} m")

@@ -11,7 +11,6 @@ Parameters (test node, private): ~first_ns (tb3_0), ~robot_ns (tb3_1), ~trajecto
 ~final_error_max_m (0.03), ~time_limit_s (90), ~settle_s (0.5).
 """
 import json
-import math
 import sys
 import time
 import unittest
@@ -20,7 +19,8 @@ import rosgraph
 import rospy
 import rostest
 from geometry_msgs.msg import PoseStamped, Twist
-from graph_test_util import GraphRecorder, hold, is_zero_twist
+from graph_test_util import GraphRecorder, is_zero_twist
+from multi_planner_util import foreign_topics, planner_topics, settle_s, settled_error
 from nav_msgs.msg import Path
 from std_msgs.msg import String
 
@@ -46,25 +46,15 @@ class MultiPlannerSwitch(unittest.TestCase):
                                                    queue_size=10, tcp_nodelay=False)
         master = rosgraph.Master(rospy.get_name())
 
-        def planner_topics():
-            pubs, subs, _ = master.getSystemState()
-            return ({t for t, nodes in pubs if "/planner" in nodes},
-                    {t for t, nodes in subs if "/planner" in nodes})
-
         self.assertTrue(own.wait_state("running", deadline), f"{ns} never ran what was sent; {own.status()}")
-        pubs, subs = planner_topics()
+        pubs, subs = planner_topics(master)
         self.assertIn(f"/{ns}/trajectory", pubs, f"the planner does not publish {ns}'s trajectory")
         self.assertIn(f"/{ns}/executor/status", subs, f"the planner does not subscribe {ns}'s status")
-        for t in pubs | subs:
-            self.assertTrue(t.startswith((f"/{ns}/", f"/vrpn_client_node/{ns}/")) or t == "/rosout",
-                            f"after the switch the planner still uses {t}, not {ns}'s")
+        self.assertEqual(foreign_topics(ns, pubs | subs), [], f"after the switch the planner still uses "
+                                                               f"topics not {ns}'s")
         self.assertTrue(own.wait_state("finished", deadline), f"{ns} did not finish; {own.status()}")
-        t_fin = time.monotonic()
-        hold(float(rospy.get_param("~settle_s", 0.5)), since=t_fin)
-        pts = [(m.pose.position.x, m.pose.position.y) for t, m in mocap.snapshot() if t > t_fin]
-        self.assertGreater(len(pts), 2, f"{ns}: no motion-capture samples after the end")
-        mx, my = (sum(p[i] for p in pts) / len(pts) for i in (0, 1))
-        err = math.hypot(mx - end[0], my - end[1])
+        err, n = settled_error(mocap, end, settle_s())
+        self.assertGreater(n, 2, f"{ns}: no motion-capture samples after the end")
         states = {json.loads(m.data).get("state") for m in old_states.messages()}
         moving = [m for m in old_cmds.messages() if not is_zero_twist(m)]
         print(f"MEASURED planner_topics={len(pubs | subs)} robot={ns} final_error_m={err:.5f} "
