@@ -12,7 +12,7 @@
   Argument meanings: launch/sim.launch (the same names); docs/README_graph.md ("multi.launch").
 -->
 <launch>
-  <arg name="ns" doc="the robot's namespace (tb3_0, ...): its frame names and mocap bodies; empty: unprefixed (sim.launch)"/>
+  <arg name="ns" default="" doc="the robot's namespace (tb3_0, ...): its frame names and mocap bodies; empty (default): unprefixed, as sim.launch includes it"/>
   <arg name="trajectory" default="circle_tb3" doc="shipped trajectory name or CSV path (the robot starts at its first point)"/>
   <arg name="executor_trajectory" default="$(arg trajectory)" doc="the executor's trajectory (empty: it waits for one on trajectory, the planner's)"/>
   <arg name="controller" default="robust" doc="the executor's controller, a registry name"/>
