@@ -4,7 +4,7 @@
 Scans test/ tools/ bench/ scripts/ src/ .ci/ the Makefile, the launch and rostest files and the
 docs (README.md, docs/*.md: ``bash`` blocks and inline commands) for
 
-- programs called: subprocess argument lists, ``shutil.which("X")`` (and helpers around it),
+- programs called: subprocess argument lists, ``shutil.which(NAME)`` (and helpers around it),
   shell command words, documented commands (``rosservice call ...``, ``rosrun PKG NODE``,
   ``roslaunch PKG FILE``), ``<node pkg= type=>`` / ``<test pkg= type=>`` in launch files;
 - Python modules imported (top level).

@@ -1,6 +1,6 @@
 """The scanners of tools/check_installs.py: what the repository calls and imports.
 
-Finds the programs called (subprocess argument lists, ``shutil.which("X")`` and helpers around
+Finds the programs called (subprocess argument lists, ``shutil.which(NAME)`` and helpers around
 it, shell command words, documented commands), the ROS nodes and launch/test files used
 (``rosrun PKG NODE``, ``roslaunch PKG FILE``, ``<node pkg= type=>``) and the top-level Python
 modules imported, in the code, scripts, launch files, Makefile and docs; each as a :class:`Use`
@@ -28,7 +28,7 @@ SHELL_WORDS = set(
 PREFIX_WORDS = {"exec", "command", "nohup", "env", "time", "then", "do", "else", "!", "sudo"}
 # inline doc spans: only these command words count (prose spans like `import numpy` do not)
 DOC_COMMAND = re.compile(
-    r"^(ros\w+|rqt\w*|catkin\w*|roswtf|rviz|xdotool|Xvfb|xvfb-run|xwd|convert|pdftoppm|tmux|"
+    r"^(ros\w+|rqt\w*|catkin\w*|roswtf|rviz|xdotool|Xvfb|xvfb-run|"
     r"apt-get|pip3?|python3|make|mmdebstrap)$"
 )
 

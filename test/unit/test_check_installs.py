@@ -19,7 +19,7 @@ def _programs(uses):
 def test_python_scan_finds_subprocess_lists_which_and_which_helpers():
     src = (DATA / "scan_sample_py.txt").read_text()
     progs = _programs(ci.scan_python(src, "t.py"))
-    assert set(progs) == {"import", "xwd", "convert", "Xvfb", "roslaunch", "rostest"}
+    assert set(progs) == {"xdotool", "ip", "rosbag", "Xvfb", "roslaunch", "rostest"}
 
 
 def test_shell_scan_skips_quotes_heredocs_builtins_and_arithmetic():
@@ -28,7 +28,7 @@ step() { "$@"; }
 n=$((n + 1))
 echo "rosservice is not called here; (nor) this"
 python3 - <<'EOF'
-import xwd_is_not_a_command
+import ip_is_not_a_command
 EOF
 step "lint (ruff)" .venv/bin/ruff check src
 timeout 5 xdotool key p && ./rosenv roslaunch trajectory_tracking sim.launch
