@@ -281,7 +281,7 @@ def _master_topics(uri: str):
 def test_tab_drives_the_next_robot(xdisplay, tmp_path):
     """``multi.launch robots:=2 planner_robot:=0``: Tab in the real window moves the planner to tb3_1.
 
-    The window's caption (its X name) says ``(robot tb3_0)``, then ``(robot tb3_1)`` after one Tab
+    The window's caption (its title) says ``(robot tb3_0)``, then ``(robot tb3_1)`` after one Tab
     once tb3_1's executor is there; the planner prints the switch; Escape ends the launch.
     """
     if not (ROOT / ".ws" / "devel" / "setup.bash").exists():
