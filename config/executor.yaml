@@ -7,9 +7,10 @@
 #   [unit]: SI unit of a number, [-] dimensionless; none for strings and booleans.
 #   range: > a, >= a, in (a, b], a | b | c (choices), non-empty (strings); none: any value.
 #   A commented-out line is an optional parameter without default: unset has the meaning given.
-# sim.launch / hardware.launch load this file, then set trajectory, controller, heading_source,
-# output_dir and the assumptions delay_s, noise_*_max_mps from their args (pose_timeout_s only
-# when their pose_timeout arg is given).
+# launch/robot.launch (in sim.launch, multi.launch) and hardware.launch load this file, then set
+# trajectory, controller, heading_source, estimator, output_dir and the assumption delay_s from
+# their args (robot.launch also link_delay_s, noise_v_max_mps and noise_w_max_radps; pose_timeout_s
+# only when their pose_timeout arg is given).
 
 # --- what and how
 controller: robust           # open_loop | continuous | robust | intermittent | kanayama | pure_pursuit | mpc; the registry's controller; its Measures decide the rest: open_loop: the trajectory's velocities, no pose, odometry watched; robust: (3.2), continuous (2.7) and the baselines (tuned to the limits): a pose stream; intermittent: (4.6)/(4.22), poses on link/request at its triggers, heartbeat watched. (The former mode param is refused: closed_loop -> robust, intermittent -> intermittent, open_loop -> open_loop)
@@ -30,7 +31,7 @@ tune_margin: 0.9             # [-] in (0, 1]; fraction of the admissible m k of 
 # --- assumptions for the guarantees (3.8), (4.14) and the policy (4.18)/(4.22).
 # Must bound the robot's real actuation noise (robot_sim: 0.01 m/s, 0.05 rad/s).
 noise_v_max_mps: 0.01        # [m/s] >= 0; actuation-noise bound n̄_v (3.1)
-noise_w_max_radps: 0.1       # [rad/s] >= 0; actuation-noise bound n̄_w (3.1); must be > 0 in intermittent mode
+noise_w_max_radps: 0.1       # [rad/s] >= 0; actuation-noise bound n̄_w (3.1); intermittent: noise_v_max_mps and this not both 0, and this > 0 unless p > 0
 delay_s: 0.12                # [s] >= 0; worst age δ of a pose when used (link delay + one 10 Hz mocap period), for (3.3)/(3.8); must be < pose_timeout_s and >= link_delay_s (refused at start otherwise)
 link_delay_s: 0.0            # [s] >= 0; the link's configured delay (sim.launch passes its delay arg); subtracted from the smallest pose age for the clock-offset estimate
 clock_offset_tolerance_s: 0.05  # [s] > 0; warn when the pose stamps are this far behind/ahead of this clock (min of receive time - stamp over the last 100 poses, minus link_delay_s)
@@ -87,7 +88,7 @@ trajectory_topic: trajectory # non-empty; nav_msgs/Path (poses' header.stamp = s
 zb_topic: link/zb/pose       # non-empty; delivered base-point poses (geometry_msgs/PoseStamped)
 zc_topic: link/zc/pose       # non-empty; delivered centroid poses (heading_source two_points)
 cmd_vel_topic: cmd_vel       # non-empty; the commands (geometry_msgs/Twist)
-request_topic: link/request  # non-empty; intermittent mode: measurement requests (std_msgs/Header)
+request_topic: link/request  # non-empty; a controller with triggers (intermittent): measurement requests (std_msgs/Header)
 heartbeat_topic: link/heartbeat  # intermittent: the link's heartbeat (std_msgs/UInt32, heartbeat_timeout_s); "": not watched (a dead link is then seen only at the next trigger + pose_timeout_s)
 odom_topic: odom             # the robot's odometry (nav_msgs/Odometry, odom_timeout_s; open loop, closed loop with odom_watchdog); "": not watched (a dead robot link is then not seen in open loop, and in closed loop only when the poses stop)
 frame_id: world              # frame of the reference and the markers, and the frame_id every delivered pose must have (pose gate); "": any frame accepted
@@ -103,7 +104,7 @@ catchup_s: 1.0               # [s] >= 0; monotonic loop: a stall's missed ticks 
 catchup_margin_us: 1500.0    # [us] > 0; monotonic loop: behind the grid after a stall no period is shorter than 1/rate_hz minus this (and, ahead of it after a pull-in, none longer than plus this): the loop returns to its grid without a burst; must be <= 1e6/rate_hz
 
 # --- outputs
-status_rate_hz: 10.0         # [Hz] > 0; executor/status (std_msgs/String, JSON)
+status_rate_hz: 10.0         # [Hz] > 0; executor/status (trajectory_tracking/TrackingStatus) and executor/status_json (std_msgs/String, JSON)
 reference_rate_hz: 30.0      # [Hz] > 0; executor/reference (geometry_msgs/PointStamped)
 marker_rate_hz: 2.0          # [Hz] > 0; executor/markers (visualization_msgs/MarkerArray)
 

@@ -1,5 +1,6 @@
 # link: the imperfect channel mocap -> executor (trajectory_tracking.nodes.link). Every private
-# parameter of the node; loaded by sim.launch and hardware.launch, whose args override some. The
+# parameter of the node; loaded by robot.launch (sim.launch, multi.launch) and hardware.launch,
+# whose args override some. The
 # code declares the same names, defaults and ranges (trajectory_tracking.params; checked by
 # test/unit/test_config_reference.py).
 # Publishes link/zb/pose, link/zc/pose (original header stamps), link/heartbeat and link/transmissions.

@@ -1,5 +1,6 @@
 # mocap_sim: simulated OptiTrack + vrpn_client_ros (trajectory_tracking.nodes.mocap_sim). Every
-# private parameter of the node; loaded by launch/sim.launch, whose args override some. The
+# private parameter of the node; loaded by launch/sim.launch and launch/multi.launch, whose args
+# override some. The
 # code declares the same names, defaults and ranges (trajectory_tracking.params; checked by
 # test/unit/test_config_reference.py).
 # Publishes geometry_msgs/PoseStamped on <topic_prefix>/<body>/pose, frame frame_id, from a

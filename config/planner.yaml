@@ -1,5 +1,6 @@
 # planner: the hand-drawn trajectory planner window (trajectory_tracking.nodes.planner). Every
-# private parameter of the node; loaded by launch/hand_drawn.launch, whose args override some.
+# private parameter of the node; loaded by launch/hand_drawn.launch, launch/multi.launch and
+# launch/lab/pc.launch, whose args override some.
 # The code declares the same names, defaults and ranges (trajectory_tracking.params; checked by
 # test/unit/test_config_reference.py).
 # Line format: name: default   # [unit] range; meaning   ([-]: dimensionless)
