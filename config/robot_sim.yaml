@@ -1,6 +1,6 @@
 # robot_sim: simulated TurtleBot3 Burger (trajectory_tracking.nodes.robot_sim). Every private
-# parameter of the node; loaded by launch/robot.launch (sim.launch, multi.launch) and
-# launch/lab/robot_sim.launch, whose args override some of them. The code
+# parameter of the node; loaded by launch/robot.launch (in sim.launch, multi.launch), whose args
+# override some of them. The code
 # declares the same names, defaults and ranges (trajectory_tracking.params; checked by
 # test/unit/test_config_reference.py).
 # Line format: name: default   # [unit] range; meaning   ([-]: dimensionless)
