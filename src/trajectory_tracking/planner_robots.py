@@ -4,7 +4,10 @@
 publishing ``/<ns>/executor/status``. The planner's ``Tab`` key cycles through the robots whose
 executor is there: :func:`robots_in_graph` reads them from the master's topic list,
 :func:`next_robot` picks the one after the current one. A single-robot graph (``sim.launch``:
-``/executor/status``, no namespace) has no robot to switch to.
+``/executor/status``, no namespace) has no robot to switch to. A replay of a several-robot bag
+(``launch/replay.launch planner_robot:=I``) runs no executor: ``rosbag play`` advertises every
+topic of the bag from its start, the recorded ``/<ns>/executor/status`` among them, so the bag's
+robots are found the same way.
 """
 
 from __future__ import annotations
