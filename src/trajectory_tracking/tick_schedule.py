@@ -1,6 +1,6 @@
 """When the executor's next ``cmd_vel`` tick is due: a pure schedule for its 120 Hz loop (no ROS).
 
-The executor's ``monotonic`` loop (``nodes/executor.py``) asks this schedule how long to sleep
+The executor's ``monotonic`` loop (``nodes/executor_loop.py``) asks this schedule how long to sleep
 after each tick. The schedule keeps a *grid* of ideal tick times ``t_0 + n T`` (``T = 1 /
 rate_hz``) and decides, from the tick times and the pose arrivals it is told of, when the next
 tick runs:
