@@ -16,7 +16,8 @@
   A several-robot bag (multi.launch record:=true: every topic under /tb3_I/, the bodies
   /vrpn_client_node/tb3_I/zb|zc/pose): planner_robot:=I (multi.launch's spelling) shows robot
   tb3_I first, and Tab in the window shows the next robot whose executor/status the bag plays
-  (rosbag play publishes every topic of the bag from its start); RViz opens rviz/multi.rviz
+  (rosbag play publishes every topic of the bag from its start), in multi.launch's 2 m wide
+  arena; RViz opens rviz/multi.rviz
   (every robot, fixed frame world) whenever planner_robot is set, also with planner:=false:
 
     roslaunch trajectory_tracking replay.launch bag:=multi_2026-01-01-12-00-00.bag planner_robot:=1
@@ -49,7 +50,9 @@
   <node if="$(arg planner)" pkg="trajectory_tracking" type="planner" name="planner" output="screen" required="true"
         args="$(arg planner_args)">
     <param name="controller" value="$(arg controller)"/>
+    <!-- a several-robot bag: the robot and the arena of multi.launch's planner (2 m wide) -->
     <param if="$(eval arg('_robot_ns') != '')" name="robot_ns" value="$(arg _robot_ns)"/>
+    <param if="$(eval arg('_robot_ns') != '')" name="arena_width_m" value="2.0"/>
   </node>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" required="$(arg _rviz_required)"

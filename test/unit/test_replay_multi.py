@@ -72,15 +72,15 @@ def _free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def _spot_px(xy):
-    """The window pixel of world point ``xy`` with the planner's default arena and window."""
+def _spot_px(xy, params):
+    """The window pixel of world point ``xy``: the planner's arena and window (``params``, else defaults)."""
     import numpy as np
 
     from trajectory_tracking.params import declared
     from trajectory_tracking.planner import ArenaTransform
     from trajectory_tracking.planner_ui_state import PlannerConfig
 
-    d = {k: p.default for k, p in declared("planner").items()}
+    d = {k: params.get(k, p.default) for k, p in declared("planner").items()}
     w, h = d["arena_width_m"], d["arena_height_m"]
     x0 = -w / 2 if d["arena_x_min_m"] is None else d["arena_x_min_m"]
     y0 = -h / 2 if d["arena_y_min_m"] is None else d["arena_y_min_m"]
@@ -89,8 +89,11 @@ def _spot_px(xy):
     return round(float(p[0])), round(float(p[1]))
 
 
-def _dot_pixels(png: Path, spots):
-    """``{name: pixels of the base-point colour within SPOT_RADIUS_PX of its spot}`` in ``png``."""
+def _dot_pixels(png: Path, spots, params):
+    """``{name: pixels of the base-point colour within SPOT_RADIUS_PX of its spot}`` in ``png``.
+
+    ``params``: the planner's private parameters set (its arena and window; unset: the defaults).
+    """
     import numpy as np
 
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
@@ -103,7 +106,7 @@ def _dot_pixels(png: Path, spots):
     xs, ys = np.mgrid[0:mask.shape[0], 0:mask.shape[1]]
     out = {}
     for name, xy in spots.items():
-        px, py = _spot_px(xy)
+        px, py = _spot_px(xy, params)
         near = (xs - px) ** 2 + (ys - py) ** 2 <= SPOT_RADIUS_PX ** 2
         out[name] = int(np.count_nonzero(mask & near))
     return out
@@ -141,6 +144,14 @@ class Replay:
         return ({t for t, nodes in pubs if "/planner" in nodes},
                 {t for t, nodes in subs if "/planner" in nodes})
 
+    def planner_params(self):
+        """The planner's private parameters on this master (``{name: value}``)."""
+        import rosgraph
+
+        master = rosgraph.Master("/test_replay_multi", master_uri=self.uri)
+        names = [n for n in master.getParamNames() if n.startswith("/planner/")]
+        return {n[len("/planner/"):]: master.getParam(n) for n in names}
+
     def planner_pid(self) -> int:
         import rosgraph
 
@@ -177,7 +188,7 @@ class Replay:
     def shown(self, spots, deadline: float):
         """Screenshots until a robot's dot shows at one of ``spots``; the pixel counts of the last."""
         def one():
-            counts = _dot_pixels(self.screenshot(deadline), spots)
+            counts = _dot_pixels(self.screenshot(deadline), spots, self.planner_params())
             return counts if max(counts.values()) >= MIN_DOT_PX else None
         return self.wait(one, deadline, f"a robot's base point at one of {spots}")
 
@@ -271,6 +282,8 @@ def test_the_launch_configuration(args, robot_ns, rviz, monkeypatch):
         assert "/planner" not in nodes
         return
     assert params.get("/planner/robot_ns") == robot_ns, params
+    if robot_ns is not None:  # multi.launch's window: the robots' default paths need 2 m
+        assert params["/planner/arena_width_m"] == 2.0, params
     # the one-robot layout: the planner's parameters and command line as before planner_robot existed
     if robot_ns is None:
         assert {k for k in params if k.startswith("/planner/")} == {"/planner/controller"}, params
