@@ -1,7 +1,8 @@
 """ROS node ``executor``: publishes ``cmd_vel`` at ``rate_hz`` from delivered poses and a trajectory.
 
 A thin wrapper over :class:`trajectory_tracking.executor.Executor` (all the logic, pure and
-tested without ROS), in four modules: this one (the subscriptions, their callbacks, the set-up
+tested without ROS), in four modules besides those of the services, status, diagnostics and
+live tuning named below: this one (the subscriptions, their callbacks, the set-up
 and :func:`main`), :mod:`~trajectory_tracking.nodes.executor_publish` (status, markers, the
 clamped ``cmd_vel``), :mod:`~trajectory_tracking.nodes.executor_loop` (the tick and the loops),
 :mod:`~trajectory_tracking.nodes.executor_end` (the end of a run: summary and run outputs
