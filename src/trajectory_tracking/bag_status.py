@@ -11,6 +11,7 @@ from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
+from . import status_fields
 from .bag_base import STATUS, STATUS_JSON, BagData, TopicData
 
 # ---------------------------------------------------------------------------- the status
@@ -25,7 +26,7 @@ def status_dicts(bag: BagData) -> Tuple[np.ndarray, List[Dict[str, Any]]]:
     A bag with the typed status (``trajectory_tracking/TrackingStatus`` on ``/executor/status``):
     each message as a dictionary (:func:`trajectory_tracking.status_fields.to_status`) over the
     ``/executor/status_json`` dictionary published with it (the parameters and counters the
-    typed message leaves out; typed values win unless not available). An old bag
+    typed message leaves out; typed values win unless not available, :func:`_merged`). An old bag
     (``std_msgs/String`` of JSON on ``/executor/status``): its JSON dictionaries. Neither: empty.
 
     A status recorded before the ``controller`` field (it had ``mode``: ``closed_loop``,
@@ -43,12 +44,29 @@ def status_dicts(bag: BagData) -> Tuple[np.ndarray, List[Dict[str, Any]]]:
         for t, rec in zip(st.t, st.records):
             i = bisect.bisect_right(times, float(t) + STATUS_JSON_MATCH_S) - 1
             base = js[i] if i >= 0 else (js[0] if js else {})
-            out.append({**base, **{k: v for k, v in rec.items() if v is not None or k not in base}})
+            out.append(_merged(base, rec))
         return np.asarray(st.t, dtype=float), _with_controller(out)
     if st is not None and st.text:
         t, dicts = _json_dicts(st)
         return t, _with_controller(dicts)
     return js_t, _with_controller(js)
+
+
+def _merged(base: Dict[str, Any], rec: Dict[str, Any]) -> Dict[str, Any]:
+    """A typed status ``rec`` over the JSON status ``base`` published with it.
+
+    A typed value wins unless it is not available (``None``), or it is a count the JSON gives as
+    ``null``: a ``uint32`` field cannot say "not available" (it is 0), its JSON can (a run that
+    did not record it, e.g. ``hardware_to_bag``'s).
+    """
+    out = dict(base)
+    for k, v in rec.items():
+        if k not in base or (v is not None and not (base[k] is None and k in _COUNT_KEYS)):
+            out[k] = v
+    return out
+
+
+_COUNT_KEYS = frozenset(f.key for f in status_fields.FIELDS if f.kind == "uint32")
 
 
 def _with_controller(dicts: List[Dict[str, Any]]) -> List[Dict[str, Any]]:

@@ -361,7 +361,44 @@ def test_hardware_csv_synthetic_round_trip(tmp_path: Path) -> None:
     np.testing.assert_allclose(zb["yaw"], 0.2, atol=1e-6)
     zc = bag[bagio.RAW_ZC]
     np.testing.assert_allclose(zc["x"], x - 0.05 * math.cos(0.2), atol=1e-6)
-    assert json.loads(bag[bagio.STATUS].text[0])["mode"] == "hardware_csv"
+    assert bag[bagio.STATUS].msgtype == "trajectory_tracking/msg/TrackingStatus"
+
+
+def test_hardware_csv_typed_status(tmp_path: Path) -> None:
+    """The status is the typed one, with the hardware run's controller, and report reads k, m, ℓ from it."""
+    from trajectory_tracking.controllers import registry
+
+    csv = tmp_path / "hw.csv"
+    n = 40
+    x = np.linspace(0, 0.4, n)
+    rows = (x, np.zeros(n), np.zeros(n))
+    csv.write_text("\n".join(",".join(f"{v:.6f}" for v in row) for row in rows) + "\n")
+    ref = tmp_path / "line.csv"  # the samples' own path, at the default 33.3 Hz
+    ref.write_text("t,x,y\n" + "".join(f"{i * 0.03:.6f},{v:.6f},0\n" for i, v in enumerate(x)))
+    out = tmp_path / "hw.bag"
+    hardware_to_bag.convert(str(csv), str(out), trajectory=str(ref), l_m=0.051, k=2.5, m=0.12, epsilon_m=0.03)
+    bag = bagio.read_bag(out)
+    st = bag[bagio.STATUS]
+    assert st.msgtype == "trajectory_tracking/msg/TrackingStatus" and len(st.records) == 1
+    rec = st.records[0]
+    assert rec["controller"] == hardware_to_bag.HARDWARE_CONTROLLER
+    law = registry.get(rec["controller"])  # (2.7) on the measured heading, every pose streamed
+    assert law.measures.heading == "true" and not law.measures.triggers and law.measures.position
+    assert rec["state"] == "running" and "hardware" in rec["reason"] and "mode" not in rec
+    assert rec["k"] == pytest.approx(2.5) and rec["m"] == pytest.approx(0.12)
+    assert "mode" not in json.loads(bag[bagio.STATUS_JSON].text[0])
+    _, statuses = bagio.status_dicts(bag)
+    assert statuses[0]["l_m"] == pytest.approx(0.051) and statuses[0]["transmissions_used"] is None
+    loaded = report.load_bag(out)
+    t_cmd = 1.0 + np.arange(n) / 33.3  # commands within the run, so (2.15) gets the status' k, m
+    loaded.data[bagio.CMD_VEL] = bagio.TopicData(
+        bagio.CMD_VEL, "geometry_msgs/msg/Twist", t_cmd, fields={"v": np.full(n, 0.05), "w": np.zeros(n)})
+    m = report.analyse(loaded).metrics
+    assert m["controller"] == hardware_to_bag.HARDWARE_CONTROLLER
+    assert m["velocity_bound_violations"]["law"] == "(2.15)", m["velocity_bound_violations"]
+    assert m["l_m"] == pytest.approx(0.051) and m["epsilon_m"] == pytest.approx(0.03)
+    assert m["transmissions"] is None and m["transmissions_source"] == "none"
+    assert not any(note.startswith(("l_m", "epsilon_m")) for note in m["notes"])
 
 
 @pytest.mark.thesis_data
@@ -387,6 +424,7 @@ def test_thesis_hardware_run_through_the_report(tmp_path: Path) -> None:
     # measured: RMS 0.39 cm, max 3.18 cm (the start), final 0.62 cm
     assert m["rms_error_m"] < 0.006 and m["max_error_m"] < 0.035 and m["final_error_m"] < 0.01
     assert m["transmissions"] is None and m["command_rate"]["achieved_hz"] is None
+    assert m["controller"] == hardware_to_bag.HARDWARE_CONTROLLER and m["l_m"] == hardware_to_bag.HARDWARE_L_M
     files = report.write_figures(rep, tmp_path / "fig")
     assert len(files) == 5
 

@@ -145,6 +145,17 @@ def test_a_typed_bag_reads_without_ros_and_nan_is_not_an_error(tmp_path: Path) -
     assert recorded_status(bag)[0]["state"] == "waiting"
 
 
+def test_a_count_the_json_gives_as_null_stays_not_available(tmp_path: Path) -> None:
+    """A uint32 field cannot say "not available" (0 on the wire): the JSON's explicit null wins."""
+    path = tmp_path / "c.bag"
+    with bagio.BagWriter(path) as w:
+        st = {"state": "running", "controller": "continuous", "transmissions_used": None, "commands": 3}
+        w.write_status(1.0, st)
+        w.write_string(bagio.STATUS_JSON, 1.0, json.dumps(st), latching=True)
+    d = bagio.status_dicts(bagio.read_bag(path))[1][0]
+    assert d["transmissions_used"] is None and d["commands"] == 3 and d["triggers"] == 0
+
+
 def test_a_bag_with_another_version_of_the_message_reads(tmp_path: Path) -> None:
     """An older TrackingStatus (other fields, other MD5) deserializes with the bag's definition."""
     from rosbags.typesys import Stores, get_typestore

@@ -17,8 +17,19 @@ Written topics (bag time = ``header.stamp``, from ``--start-s``):
 * with ``--trajectory``: ``/executor/reference`` (geometry_msgs/PointStamped) ``z_r`` sampled
   at the pose times from the trajectory's start (shifted by ``--trajectory-delay-s``), while
   the trajectory lasts;
-* ``/executor/status`` (std_msgs/String JSON), once: ``mode`` ``hardware_csv``, ``l_m`` and,
-  when given, ``k``, ``m``, ``epsilon_m`` (so ``report`` uses them).
+* ``/executor/status`` (``trajectory_tracking/TrackingStatus``, latched) and
+  ``/executor/status_json`` (std_msgs/String, the same dictionary as JSON), once, at the first
+  sample, as the executor publishes them: state ``running``, reason saying the run was recorded
+  on hardware (no executor), controller ``continuous``, heading source ``two_points``, ``k``,
+  ``m`` (in both) and ``l_m``, ``epsilon_m`` when given (in the JSON), so ``report`` uses them.
+  The transmissions used, which the CSV does not record, are ``null`` in the JSON (the typed
+  message's counts are 0, which the reader takes as not counted then); its other numbers NaN
+  ("not available").
+
+The controller is ``continuous``, the state feedback (2.7) with the saturated gain (2.8) on the
+measured heading: ``charlotte_logo.py`` took the heading from the two rigid bodies
+(``atan2(z_b − z_c)``, the true heading), not from the direction of motion (3.6) that
+``robust``'s (3.2) uses, and it streamed every pose (no triggers, so not ``intermittent``).
 
 Exit status 0, or 2 with one ``error: ...`` line (unreadable CSV, NaN, bad arguments).
 """
@@ -48,6 +59,9 @@ HARDWARE_H_S = 0.03
 #: Gains of the thesis' hardware run: k [1/s] and m [m].
 HARDWARE_K = 2.0
 HARDWARE_M = 0.1
+
+#: The registry's controller of the thesis' hardware run: (2.7) on the measured heading (see above).
+HARDWARE_CONTROLLER = "continuous"
 
 
 class CsvError(TrackingError):
@@ -89,6 +103,41 @@ def load_hardware_csv(path: str) -> np.ndarray:
     return arr
 
 
+def hardware_status(
+    source: str,
+    rate_hz: float,
+    l_m: float,
+    k: Optional[float] = None,
+    m: Optional[float] = None,
+    epsilon_m: Optional[float] = None,
+) -> Dict[str, Any]:
+    """The status dictionary of a hardware recording (see the module docstring).
+
+    Args:
+        source: the CSV's file name (kept in ``source``).
+        rate_hz: the rate the samples are read at [Hz] (``rate_hz_assumed``; not ``rate_hz``,
+            the executor's command rate, which the CSV does not record).
+        l_m: base-point offset ℓ [m].
+        k: gain k [1/s] of (2.8); left out when ``None`` (as ``m`` and ``epsilon_m``).
+        m: saturation radius m [m] of (2.8).
+        epsilon_m: tolerance ε [m] for the report.
+    """
+    status: Dict[str, Any] = {
+        "state": "running",
+        "reason": f"recorded on hardware ({source}, converted by hardware_to_bag; no executor ran)",
+        "controller": HARDWARE_CONTROLLER,
+        "heading_source": "two_points",
+        "l_m": l_m,
+        "source": source,
+        "rate_hz_assumed": rate_hz,
+        "transmissions_used": None,
+    }
+    for key, val in (("k", k), ("m", m), ("epsilon_m", epsilon_m)):
+        if val is not None:
+            status[key] = val
+    return status
+
+
 def convert(
     csv_path: str,
     out: str,
@@ -115,19 +164,11 @@ def convert(
         from trajectory_tracking.trajectory import load
 
         traj = load(trajectory)
-    status: Dict[str, Any] = {
-        "state": "running",
-        "mode": "hardware_csv",
-        "l_m": l_m,
-        "source": Path(csv_path).name,
-        "rate_hz_assumed": rate_hz,
-    }
-    for key, val in (("k", k), ("m", m), ("epsilon_m", epsilon_m)):
-        if val is not None:
-            status[key] = val
+    status = hardware_status(Path(csv_path).name, rate_hz, l_m, k, m, epsilon_m)
     n_ref = 0
     with bagio.BagWriter(out, overwrite=overwrite) as w:
-        w.write_string(bagio.STATUS, float(t[0]), json.dumps(status), latching=True)
+        w.write_status(float(t[0]), status)
+        w.write_string(bagio.STATUS_JSON, float(t[0]), json.dumps(status), latching=True)
         for i in range(n):
             x, y, th = (float(v) for v in arr[:, i])
             ti = float(t[i])
