@@ -31,7 +31,9 @@ REFERENCE = "/executor/reference"
 STATUS = "/executor/status"
 STATUS_JSON = "/executor/status_json"
 RUN_CONTROL = "/executor/run_control"
-"""The executor's accepted stop/pause/resume/start calls (std_msgs/Header; ``run_control.EVENTS``)."""
+"""The executor's accepted stop/pause/resume/start calls and tuning changes (``run_control.EVENTS``)."""
+TUNING_UPDATES = "/executor/tuning/parameter_updates"
+"""The live tuning server's configuration, the values in force (dynamic_reconfigure/Config, no stamp)."""
 TICK = "/executor/tick"
 """The executor's clock reading of every command (std_msgs/Header, published right after its ``cmd_vel``)."""
 TRANSMISSIONS = "/link/transmissions"
@@ -173,7 +175,8 @@ class TopicData:
         text: string payloads (``std_msgs/String``), else empty.
         frame_id: ``header.frame_id`` of the first message of stamped types, else ``""``.
         records: ``trajectory_tracking/TrackingStatus``: each message as a status dictionary
-            (:func:`trajectory_tracking.status_fields.to_status`), else empty.
+            (:func:`trajectory_tracking.status_fields.to_status`); ``dynamic_reconfigure/Config``:
+            each as ``name -> value`` (``bag_read.config_values``); else empty.
     """
 
     topic: str

@@ -66,6 +66,19 @@ def _twist_fields(tw: Any) -> Dict[str, float]:
     }
 
 
+CONFIG_TYPE = "dynamic_reconfigure/msg/Config"
+"""A dynamic_reconfigure configuration: each message as a name -> value dictionary in ``records``."""
+
+
+def config_values(msg: Any) -> Dict[str, Any]:
+    """A ``dynamic_reconfigure/Config`` as ``name -> value`` (bool, int, str, float; not the groups)."""
+    out: Dict[str, Any] = {}
+    for kind, typ in (("bools", bool), ("ints", int), ("strs", str), ("doubles", float)):
+        for p in getattr(msg, kind):
+            out[str(p.name)] = typ(p.value)
+    return out
+
+
 #: type -> (has header, function message -> numeric fields)
 _EXTRACT: Dict[str, Tuple[bool, Callable[[Any], Dict[str, float]]]] = {
     "geometry_msgs/msg/PoseStamped": (True, lambda m: _pose_fields(m.pose)),
@@ -77,6 +90,7 @@ _EXTRACT: Dict[str, Tuple[bool, Callable[[Any], Dict[str, float]]]] = {
     "std_msgs/msg/Float64": (False, lambda m: {"data": float(m.data)}),
     "std_msgs/msg/Header": (True, lambda m: {"seq": float(m.seq)}),
     "std_msgs/msg/String": (False, lambda m: {}),
+    CONFIG_TYPE: (False, lambda m: {}),
     status_fields.MSG_TYPE: (True, lambda m: {
         f.name: float(getattr(m, f.name, math.nan)) for f in status_fields.FIELDS if f.kind != "string"}),
 }
@@ -297,6 +311,8 @@ def read_bag(
                     a["text"].append(str(msg.data))
                 elif conn.msgtype == status_fields.MSG_TYPE:
                     a["records"].append(status_fields.to_status(msg))
+                elif conn.msgtype == CONFIG_TYPE:
+                    a["records"].append(config_values(msg))
     data: Dict[str, TopicData] = {}
     for name, a in acc.items():
         has_header = _EXTRACT.get(types[name], (False, None))[0]

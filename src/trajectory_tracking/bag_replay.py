@@ -27,7 +27,9 @@ Run control. The accepted ``executor/stop``, ``pause``, ``resume`` and ``start``
 recorded on ``executor/run_control`` (:func:`run_control_events`); the replay makes each call
 on the executor at its recorded stamp, before the first tick at or after it. A bag without that
 topic (recorded before it existed) infers the start of a ``start_on: service`` run from the
-first reference, as before.
+first reference, as before. A recorded live tuning change (a ``tuning`` event there, its values
+on ``executor/tuning/parameter_updates``) is applied at its stamp through
+:meth:`Executor.apply_tuning`, as the live loop does (:mod:`trajectory_tracking.bag_tuning`).
 
 The recorded status (:func:`recorded_status`: the typed ``TrackingStatus``, or an old bag's JSON
 string, through :func:`trajectory_tracking.bagio.status_dicts`) says what the recorded executor
@@ -49,11 +51,12 @@ from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
 import numpy as np
 
 from . import bagio
+from .bag_tuning import TuningReplay
 from .bagio import BagData
 from .controllers import registry
 from .executor import Executor, ExecutorParams
 from .executor_params import refuse_old_mode
-from .run_control import apply_event, event_name
+from .run_control import TUNING, apply_event, event_name
 from .trajectory import Trajectory, load
 
 #: Replay tolerances per controller (registry name): the replayed commands may differ from the
@@ -100,6 +103,7 @@ class ReplayResult:
             than its bag time says.
         notes: why the replay cannot match the recording, when the bag says so (e.g. the
             recorded run started before the bag's first tick: the start is not in the bag).
+        tuned: ``(stamp [s], changes)`` of each recorded tuning change applied.
     """
 
     t: np.ndarray
@@ -114,6 +118,7 @@ class ReplayResult:
     ambiguous: int = 0
     reordered: int = 0
     notes: List[str] = field(default_factory=list)
+    tuned: List[Tuple[float, Dict[str, Any]]] = field(default_factory=list)
 
     @property
     def dv(self) -> np.ndarray:
@@ -136,6 +141,7 @@ class ReplayResult:
             "ambiguous_ticks": self.ambiguous,
             "reordered_ticks": self.reordered,
             "notes": list(self.notes),
+            "tuning_changes": len(self.tuned),
         }
         for name, d in (("dv", self.dv), ("dw", self.dw)):
             out[f"{name}_max"] = float(np.max(d)) if d.size else 0.0
@@ -398,6 +404,7 @@ def replay(
     order_window_s: float = ORDER_WINDOW_S,
     forced: bool = True,
     executor: Optional[Executor] = None,
+    tuning: bool = True,
 ) -> ReplayResult:
     """Feed the bag's delivered poses into a fresh executor at their recorded times.
 
@@ -418,6 +425,8 @@ def replay(
         executor: replay into this executor (e.g. one that already ran: the replay's first
             tick then moves its clock back, as a looping ``rosbag play`` does) instead of a
             fresh one built from ``executor_params`` and ``trajectory``.
+        tuning: apply the recorded live tuning changes (``False``: leave them out, as before
+            the replay applied them; the tests show such a replay fails).
 
     Returns:
         The replayed and recorded commands.
@@ -486,6 +495,7 @@ def replay(
         notes.append(f"the recorded run started {float(ticks[0]) - t_begin:.3f} s before the bag's first "
                      f"command (the recorder subscribed late): replayed from its recorded start, "
                      f"{len(unrecorded)} tick(s) without a recorded command")
+    tuner, events = TuningReplay.of_bag(bag, events, tuning)
     counts = {"fed": 0, "accepted": 0}
 
     def feed(target: Executor, ev: Tuple[float, int, int], now: float) -> None:
@@ -519,7 +529,11 @@ def replay(
                 feed(ex, poses[p], max(poses[p][0], last_t))
                 p += 1
             elif events and t_ev < math.inf:  # a recorded run-control call, in time order
-                apply_event(ex, events.pop(0)[1], t_ev)
+                name = events.pop(0)[1]
+                if name == TUNING:  # applied at the start of its tick, as the live loop does
+                    tuner.apply(ex, t_ev)
+                else:
+                    apply_event(ex, name, t_ev)
             else:
                 break
         amb = []
@@ -577,5 +591,6 @@ def replay(
         poses_accepted=counts["accepted"],
         ambiguous=ambiguous,
         reordered=flipped,
-        notes=notes,
+        notes=notes + tuner.notes,
+        tuned=list(tuner.applied),
     )

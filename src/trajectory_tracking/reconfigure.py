@@ -43,9 +43,11 @@ __all__ = [
     "TunableSpec",
     "TuningContext",
     "TuningDecision",
+    "changes_from",
     "check_tuning",
     "reference_meanings",
     "tunable_specs",
+    "values_in_force",
 ]
 
 TUNABLE: Tuple[str, ...] = ("k", "m", "epsilon_m", "p", "pose_timeout_s", "heading_source")
@@ -160,6 +162,30 @@ class TuningDecision:
     reason: str
     params: Optional[ExecutorParams] = None
     gains: Optional[Tuple[float, float]] = None
+
+
+def values_in_force(executor: Any) -> Dict[str, Any]:
+    """The tunable values an :class:`~trajectory_tracking.executor.Executor` uses now.
+
+    The gains in force (tuned by (2.18) or set); not chosen yet (no trajectory): the setting,
+    else :data:`UNSET_DEFAULTS`. What the live server publishes as its configuration, and what
+    the bag replay compares a recorded configuration with.
+    """
+    p = executor.params
+    out = {n: getattr(p, n) for n in TUNABLE}
+    for g in ("k", "m"):
+        used = getattr(executor, g)
+        out[g] = float(used if used is not None else out[g] if out[g] is not None else UNSET_DEFAULTS[g])
+    return out
+
+
+def changes_from(config: Mapping[str, Any], in_force: Mapping[str, Any]) -> Dict[str, Any]:
+    """The tunable values of ``config`` that differ from those ``in_force`` (name -> new value).
+
+    A configuration equal to the values in force (a server's initial publication, its answer
+    to a refused change) is no change: ``{}``.
+    """
+    return {n: config[n] for n in TUNABLE if n in config and config[n] != in_force.get(n)}
 
 
 def _refuse(reason: str) -> TuningDecision:

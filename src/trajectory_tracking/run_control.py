@@ -57,15 +57,22 @@ AT_REST = ("waiting", "ready", "finished", STOPPED)
 """States without a run in progress (zero velocity, nothing to pause)."""
 
 
-EVENTS = ("stop", "pause", "resume", "start")
+EVENTS = ("stop", "pause", "resume", "start", "tuning")
 """The run-control calls a bag records on ``executor/run_control`` (std_msgs/Header: ``stamp`` the
 executor's clock at the call, ``seq`` the call's code, :func:`event_code`, ``frame_id`` the
 service's name); only accepted calls are published. The bag replay applies them
-(:func:`apply_event`) at their stamps, so a recorded run with stops and pauses replays."""
+(:func:`apply_event`) at their stamps, so a recorded run with stops and pauses replays.
+``tuning``: a live change accepted by the command loop at the tick stamped so (the values are
+the server's next ``executor/tuning/parameter_updates``; the replay applies them through
+:meth:`Executor.apply_tuning <trajectory_tracking.executor.Executor.apply_tuning>`,
+:mod:`trajectory_tracking.bag_tuning`)."""
+
+TUNING = "tuning"
+"""The event of an accepted live tuning change (not a call :func:`apply_event` makes)."""
 
 
 def event_code(name: str) -> int:
-    """The ``seq`` of a run-control event: 1 stop, 2 pause, 3 resume, 4 start."""
+    """The ``seq`` of a run-control event: 1 stop, 2 pause, 3 resume, 4 start, 5 tuning."""
     return EVENTS.index(name) + 1
 
 
@@ -75,7 +82,12 @@ def event_name(code: int) -> Optional[str]:
 
 
 def apply_event(executor: Any, name: str, now_s: float) -> Tuple[bool, str]:
-    """Replay the call ``name`` on an :class:`~trajectory_tracking.executor.Executor` at ``now_s`` [s]."""
+    """Replay the call ``name`` on an :class:`~trajectory_tracking.executor.Executor` at ``now_s`` [s].
+
+    Not ``tuning``: its values are in another topic (:mod:`trajectory_tracking.bag_tuning`).
+    """
+    if name == TUNING:
+        raise ValueError("apply_event: a tuning event needs its values (bag_tuning.TuningReplay)")
     if name == "stop":
         return executor.stop()
     return getattr(executor, name)(now_s)

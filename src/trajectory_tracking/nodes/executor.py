@@ -35,7 +35,8 @@ Topics:
         published on ``executor/run_control`` (std_msgs/Header) for the bags.
     dynamic_reconfigure server ``executor/tuning`` (live tuning of ``k``, ``m``, ``epsilon_m``, ``p``,
         ``pose_timeout_s``, ``heading_source``, applied at a tick boundary:
-        :mod:`trajectory_tracking.nodes.executor_reconfigure`).
+        :mod:`trajectory_tracking.nodes.executor_reconfigure`); every accepted change is
+        published on ``executor/run_control`` too (``tuning``, stamped with its tick).
 
 Parameters: private, declared in :mod:`trajectory_tracking.params` (``EXECUTOR``: names,
 defaults, types, ranges) and documented, each with its default, unit, range and meaning, in

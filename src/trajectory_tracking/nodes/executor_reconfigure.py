@@ -13,7 +13,10 @@ their meaning for the planner and for a restart.
 A change is decided and applied by the command loop at the start of its next tick
 (:meth:`ExecutorReconfigure.apply_pending`, under the node's lock, before the command is
 computed), never in the service thread in the middle of a tick: the callback hands the change
-over and waits for that tick (at most :data:`APPLY_TIMEOUT_S`). Refused (a change breaking
+over and waits for that tick (at most :data:`APPLY_TIMEOUT_S`). Accepted: the loop publishes a
+``tuning`` event stamped with that tick's clock reading on ``executor/run_control``, and the
+server then publishes the values in force on ``parameter_updates``: the bag replay applies the
+change at that stamp (:mod:`trajectory_tracking.bag_tuning`). Refused (a change breaking
 (2.18) for the trajectory in force, a range, ``pose_timeout_s <= delay_s``, ...:
 :func:`trajectory_tracking.reconfigure.check_tuning`): the reason is logged (warning) and the
 callback returns the values in force, so the client and rqt_reconfigure show the old values.
@@ -28,7 +31,7 @@ import rospy
 from dynamic_reconfigure.server import Server
 
 from trajectory_tracking.cfg import ExecutorConfig  # generated from cfg/Executor.cfg
-from trajectory_tracking.reconfigure import TUNABLE
+from trajectory_tracking.reconfigure import TUNABLE, values_in_force
 
 NAMESPACE = "tuning"
 """The server's namespace under the node (``/executor/tuning``)."""
@@ -66,13 +69,7 @@ class ExecutorReconfigure:
     def in_force(self) -> Dict[str, Any]:
         """The tunable values the executor uses now (gains not chosen yet: the setting, else the default)."""
         with self.node.lock:
-            ex, p = self.node.ex, self.node.ex.params
-            out = {n: getattr(p, n) for n in TUNABLE}
-            for g in ("k", "m"):
-                used = getattr(ex, g)
-                out[g] = float(used if used is not None else out[g] if out[g] is not None
-                               else ExecutorConfig.defaults[g])
-        return out
+            return values_in_force(self.node.ex)
 
     def sync(self) -> None:
         """Republish the values in force (after a new trajectory tuned new gains). Not under ``node.lock``."""
@@ -126,6 +123,8 @@ class ExecutorReconfigure:
         try:
             pend.result = self.node.ex.apply_tuning(pend.changes, now)
             self.node.params = self.node.ex.params  # the node reads heading_source (its zc callback)
+            if pend.result[0]:  # recorded: the bag replay applies the change at this tick too
+                self.node.run_srvs.event("tuning", now)
         except Exception as exc:  # never the loop's death: refused
             pend.result = (False, f"internal error: {type(exc).__name__}: {exc}")
         finally:

@@ -31,7 +31,7 @@ SERVICES = ("stop", "pause", "resume")
 """The services, advertised as ``executor/<name>`` (std_srvs/Trigger)."""
 
 EVENT_TOPIC = "executor/run_control"
-"""Every accepted stop, pause, resume and start, for the bags (``run_control.EVENTS``)."""
+"""Every accepted stop, pause, resume, start and live tuning change, for the bags (``run_control.EVENTS``)."""
 
 
 class RunServices:
