@@ -23,6 +23,8 @@ force and is passed over.
 
 A bag recorded before the event existed has configurations that change values but no stamp:
 :func:`unstamped_changes` finds them, and the replay says in its notes that it did not apply them.
+Not covered: a change of ``heading_source`` from or to ``estimate`` is applied, but the replay
+feeds the ``zc`` poses (or not) by the starting heading source.
 """
 
 from __future__ import annotations
