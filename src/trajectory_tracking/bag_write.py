@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 import os
 from pathlib import Path
-from typing import Any, Dict, Iterable, Optional, Tuple
+from typing import Any, Dict, Iterable, List, Optional, Tuple
 
 import numpy as np
 
@@ -181,6 +181,16 @@ class BagWriter:
         """``std_msgs/String``."""
         msgtype = "std_msgs/msg/String"
         self._write(normalize_topic(topic), msgtype, t, self._msg(msgtype, data=str(text)), latching)
+
+    def write_config(self, topic: str, t: float, values: Dict[str, Any]) -> None:
+        """``dynamic_reconfigure/Config`` of ``name -> value`` (bool, int, str, float), latched."""
+        kinds: Dict[str, List[Any]] = {"bools": [], "ints": [], "strs": [], "doubles": []}
+        for name, v in values.items():
+            kind, typ = (("bools", "Bool") if isinstance(v, bool) else ("ints", "Int") if isinstance(v, int)
+                         else ("strs", "Str") if isinstance(v, str) else ("doubles", "Double"))
+            kinds[kind].append(self._msg(f"dynamic_reconfigure/msg/{typ}Parameter", name=str(name), value=v))
+        msgtype = "dynamic_reconfigure/msg/Config"
+        self._write(normalize_topic(topic), msgtype, t, self._msg(msgtype, groups=[], **kinds), latching=True)
 
     def write_status(
         self,

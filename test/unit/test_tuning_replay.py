@@ -9,8 +9,10 @@ parameters: the replayed commands, before and after the change, must match the r
 ``cmd_vel`` within :data:`trajectory_tracking.bag_replay.TOLERANCES`, with exactly one change
 applied (neither the server's initial configuration nor its answer to the refusal counts), at
 the recorded stamp; and the same bag replayed with the tuning left out (``tuning=False``) must
-fail those tolerances on the ticks after the change. A pure part checks the pairing on
-hand-made configurations.
+fail those tolerances on the ticks after the change. Without ROS: the pairing on hand-made
+configurations, and a simulated run (``executor_sim``) with a refused and an accepted change of
+``k`` written to a bag (the accepted change's configuration received a tick late) replays to
+1e-9 with the change and not without it.
 
 Parameters (environment): ``TT_TUNING_REPLAY_DEADLINE_S`` (per run, :data:`DEADLINE_S`),
 ``TT_TUNING_REPLAY_ATTEMPTS`` (:data:`ATTEMPTS`).
@@ -187,3 +189,69 @@ def test_pairing_skips_the_initial_configuration_and_a_refusal():
     assert tr.apply(ex, 7.0) is None and "no recorded configuration" in tr.notes[0]
     # without events (an older bag): the changes are found, for the notes
     assert unstamped_changes(updates) == [(3.04, {"k": 0.5}), (6.0, {"k": 0.25})]
+
+
+def _simulated_bag(tmp_path: Path, k_factor: float):
+    """A simulated run (no ROS) with a refused and an accepted change of k, written as the graph would."""
+    from executor_sim import Sim, circle, make, start_pose  # test/unit/executor_sim.py
+
+    from trajectory_tracking import bagio
+    from trajectory_tracking.reconfigure import values_in_force
+    from trajectory_tracking.run_control import event_code
+
+    traj = circle(duration=8.0)
+    ex = make(traj=traj)
+    delay, rate, lag = 0.013, 119.3, 2e-4  # off the ticks' grid (test_run_control.py); recorder lag
+    sim = Sim(ex, start_pose(traj), delay=delay, rate=rate)
+    poses = []
+    on_pose = ex.on_pose
+
+    def recording_on_pose(stamp, now, zb, theta=None, *a, **kw):
+        poses.append((stamp, zb, theta))
+        return on_pose(stamp, now, zb, theta, *a, **kw)
+
+    ex.on_pose = recording_on_pose
+    configs = [(sim.t, values_in_force(ex))]  # the server's initial configuration
+    sim.run(2.0)
+    k0 = ex.k
+    ok, _ = ex.apply_tuning({"k": 100.0 * k0}, sim.t)  # at a tick's start, as the loop does
+    assert not ok
+    configs.append((sim.t + 0.004, values_in_force(ex)))  # the refusal's answer: the old values
+    sim.run(1.0)
+    t_change = sim.t
+    ok, _ = ex.apply_tuning({"k": k_factor * k0}, t_change)
+    assert ok
+    configs.append((t_change + 0.012, values_in_force(ex)))  # received a tick later
+    sim.run(3.0)
+    path = tmp_path / "tuning.bag"
+    with bagio.BagWriter(path) as w:
+        for stamp, zb, theta in poses:
+            w.write_pose(bagio.DELIVERED_ZB, stamp + delay, zb[0], zb[1], yaw=theta, stamp=stamp)
+        for t, c in sim.cmds:
+            w.write_twist(bagio.CMD_VEL, t + lag, c.v, c.w)
+            if c.reference is not None:
+                w.write_point(bagio.REFERENCE, t + lag + 1e-6, c.reference[0], c.reference[1], stamp=t)
+        w.write_header(bagio.RUN_CONTROL, t_change + lag, stamp=t_change, frame_id="executor/tuning",
+                       seq=event_code("tuning"))
+        for t, values in configs:
+            w.write_config(bagio.TUNING_UPDATES, t, values)
+    return bagio.read_bag(path), traj, t_change, k0
+
+
+def test_a_simulated_tuning_change_replays_and_fails_without_it(tmp_path):
+    from trajectory_tracking.bag_replay import TOLERANCES, replay
+
+    bag, traj, t_change, k0 = _simulated_bag(tmp_path, K_FACTOR)
+    res = replay(bag, {"controller": "robust"}, traj)
+    assert len(res.tuned) == 1 and res.tuned[0][1] == {"k": K_FACTOR * k0}, (res.tuned, res.notes)
+    assert res.tuned[0][0] == pytest.approx(t_change, abs=1e-6) and not res.notes
+    after = res.t >= t_change - 1e-6
+    print(f"MEASURED simulated tuning replay: max |dv| {res.dv.max():.3g} m/s, |dw| {res.dw.max():.3g} rad/s "
+          f"over {len(res.t)} ticks ({int(after.sum())} after the change)")
+    assert res.dv.max() < 1e-9 and res.dw.max() < 1e-8, (res.dv.max(), res.dw.max())
+    off = replay(bag, {"controller": "robust"}, traj, tuning=False)
+    tol = TOLERANCES["robust"]
+    print(f"MEASURED simulated, tuning left out: after the change |dv| p50 {np.median(off.dv[after]):.3g} "
+          f"max {off.dv[after].max():.3g} m/s; before it max {off.dv[~after].max():.3g}")
+    assert off.dv[~after].max() < 1e-9  # the same replay up to the change
+    assert np.median(off.dv[after]) > tol["dv_p50"]
