@@ -23,13 +23,11 @@ Parameters (environment): ``TT_FRESH_REPLAY_CASES`` (comma-separated of :data:`C
 import json
 import os
 import shutil
-import signal
-import socket
-import subprocess
 import time
 from pathlib import Path
 
 import pytest
+from launch_util import finish_launch, start_sim_launch  # test/unit/launch_util.py
 
 pytestmark = pytest.mark.skipif(
     shutil.which("roslaunch") is None or "ROS_PACKAGE_PATH" not in os.environ,
@@ -65,12 +63,6 @@ MIN_RUNNING_FRACTION = 0.7
 """Of the recorded commands, at least this share replayed in state running (the run is most of the bag)."""
 
 
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _record(tmp: Path, args):
     tmp.mkdir(parents=True, exist_ok=True)
     ros_home = tmp / "home"
@@ -79,16 +71,7 @@ def _record(tmp: Path, args):
     traj.write_text("t,x,y\n" + "".join(f"{0.02 * i:.2f},{0.5 + 0.001 * i:.4f},0.0\n" for i in range(n + 1)))
     env = dict(os.environ, ROS_HOME=str(ros_home))
     t0 = time.monotonic()
-    proc = subprocess.Popen(["roslaunch", "-p", str(_free_port()), "trajectory_tracking", "sim.launch",
-                             "record:=true", f"trajectory:={traj}", "output:=log", *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
-                            start_new_session=True)
-    try:
-        out, _ = proc.communicate(timeout=DEADLINE_S)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGINT)
-        out, _ = proc.communicate(timeout=30)
-        pytest.fail(f"sim.launch did not end within {DEADLINE_S} s:\n{out[-3000:]}")
+    out = finish_launch(start_sim_launch(str(traj), env, list(args)), DEADLINE_S)
     print(f"MEASURED fresh recording run: {time.monotonic() - t0:.1f} s")
     out_dir = ros_home / "trajectory_tracking"
     bags = sorted(out_dir.glob("run_*.bag"))

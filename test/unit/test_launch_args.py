@@ -7,7 +7,6 @@ parsing (pure), the node's behaviour under a parent command line, and the wiring
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -15,6 +14,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
+from launch_util import free_port  # test/unit/launch_util.py
 
 from trajectory_tracking.launch_args import (
     cli_args,
@@ -171,15 +171,9 @@ def test_the_static_check_by_hand():
     assert bad.returncode == 1 and "did you mean bag_dir?" in bad.stderr
 
 
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _roslaunch(args, env_extra=None):
     env = dict(os.environ, **(env_extra or {}))
-    return subprocess.Popen(["roslaunch", "-p", str(_free_port()), *args], stdout=subprocess.PIPE,
+    return subprocess.Popen(["roslaunch", "-p", str(free_port()), *args], stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, env=env, start_new_session=True)
 
 

@@ -3,6 +3,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from launch_util import free_port  # test/unit/launch_util.py
 
 from trajectory_tracking.errors import ParameterError
 from trajectory_tracking.multi_robot import (
@@ -128,14 +129,6 @@ def test_check_launch_args_knows_multi_launch():
     assert "robots" in got["robot"] and "trajectory_1" in got["trajectory"]
 
 
-def _free_port():
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.mark.ros
 def test_multi_launch_ends_when_every_executor_has_exited(tmp_path):
     """Executors not required (each ends alone), wait_nodes required: the launch ends after the last."""
@@ -147,7 +140,7 @@ def test_multi_launch_ends_when_every_executor_has_exited(tmp_path):
     if shutil.which("roslaunch") is None or "ROS_PACKAGE_PATH" not in os.environ:
         pytest.skip("roslaunch and a sourced workspace (./rosenv) are needed")
     data = ROOT / "test/rostest/data"
-    port = _free_port()
+    port = free_port()
     env = dict(os.environ, ROS_MASTER_URI=f"http://localhost:{port}", ROS_HOME=str(tmp_path))
     proc = subprocess.Popen(
         ["roslaunch", "-p", str(port), str(ROOT / "launch/multi.launch"), "robots:=2",

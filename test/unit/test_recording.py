@@ -8,13 +8,11 @@ world -> odom -> base_footprint -> base_link and world -> zb, world -> zc in the
 """
 import os
 import shutil
-import signal
-import socket
-import subprocess
 import time
 from pathlib import Path
 
 import pytest
+from launch_util import finish_launch, start_sim_launch  # test/unit/launch_util.py
 
 pytestmark = pytest.mark.skipif(
     shutil.which("roslaunch") is None or "ROS_PACKAGE_PATH" not in os.environ,
@@ -27,12 +25,6 @@ STATIC = {("world", "odom"), ("base_footprint", "base_link")}
 MOVING = {("odom", "base_footprint"), ("world", "zb"), ("world", "zc")}
 
 
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("rec")
@@ -42,16 +34,7 @@ def recorded(tmp_path_factory):
     env = dict(os.environ, ROS_HOME=str(ros_home))
     before = set((Path.home() / ".ros" / "trajectory_tracking").glob("run_*.bag*"))
     t0 = time.monotonic()
-    proc = subprocess.Popen(["roslaunch", "-p", str(_free_port()), "trajectory_tracking", "sim.launch",
-                             "record:=true", f"trajectory:={traj}", "output:=log"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
-                            start_new_session=True)
-    try:
-        out, _ = proc.communicate(timeout=DEADLINE_S)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGINT)
-        out, _ = proc.communicate(timeout=30)
-        pytest.fail(f"sim.launch did not end within {DEADLINE_S} s:\n{out[-3000:]}")
+    out = finish_launch(start_sim_launch(str(traj), env, []), DEADLINE_S)
     print(f"MEASURED recording run: {time.monotonic() - t0:.1f} s")
     after = set((Path.home() / ".ros" / "trajectory_tracking").glob("run_*.bag*"))
     return ros_home, out, after - before

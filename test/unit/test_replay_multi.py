@@ -19,7 +19,6 @@ Parameters (environment): ``TT_REPLAY_MULTI_DEADLINE_S`` (per case, default :dat
 import os
 import shutil
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -27,6 +26,7 @@ import xmlrpc.client
 from pathlib import Path
 
 import pytest
+from launch_util import free_port  # test/unit/launch_util.py
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -64,12 +64,6 @@ def _write_bag(path: Path, spots) -> Path:
                     w.write_status(t, {"state": "finished", "t": 0.0}, stamp=t,
                                    topic=robot_topic(ns, "/executor/status"))
     return path
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
 
 
 def _spot_px(xy, params):
@@ -116,7 +110,7 @@ class Replay:
     """``roslaunch -p PORT trajectory_tracking replay.launch ARGS`` with the planner headless."""
 
     def __init__(self, tmp: Path, args):
-        self.port = _free_port()
+        self.port = free_port()
         self.uri = f"http://127.0.0.1:{self.port}"
         self.shot = tmp / "planner.png"
         self.log = tmp / "roslaunch.log"

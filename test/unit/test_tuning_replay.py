@@ -20,8 +20,6 @@ Parameters (environment): ``TT_TUNING_REPLAY_DEADLINE_S`` (per run, :data:`DEADL
 import json
 import os
 import shutil
-import signal
-import socket
 import subprocess
 import sys
 import time
@@ -29,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from launch_util import finish_launch, free_port, start_sim_launch  # test/unit/launch_util.py
 
 DEADLINE_S = float(os.environ.get("TT_TUNING_REPLAY_DEADLINE_S", "150"))
 """One run (startup on a loaded 2-core host, the trajectory, shutdown) ends within this [s]."""
@@ -56,36 +55,25 @@ needs_ros = pytest.mark.skipif(
     reason="roslaunch and a sourced workspace (./rosenv) are needed")
 
 
-def _free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _record(tmp: Path):
     tmp.mkdir(parents=True, exist_ok=True)
     ros_home = tmp / "home"
     traj = tmp / "line.csv"
     n = int(TRAJECTORY_S / 0.02)
     traj.write_text("t,x,y\n" + "".join(f"{0.02 * i:.2f},{0.5 + 0.001 * i:.4f},0.0\n" for i in range(n + 1)))
-    port = _free_port()
+    port = free_port()
     env = dict(os.environ, ROS_HOME=str(ros_home), ROS_MASTER_URI=f"http://127.0.0.1:{port}")
     t0 = time.monotonic()
-    proc = subprocess.Popen(["roslaunch", "-p", str(port), "trajectory_tracking", "sim.launch",
-                             "record:=true", f"trajectory:={traj}", "output:=log", "controller:=robust"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
-                            start_new_session=True)
+    proc = start_sim_launch(str(traj), env, ["controller:=robust"], port=port)
     client = subprocess.Popen([sys.executable, str(CLIENT), "--after-s", str(AFTER_S), "--k-factor",
                                str(K_FACTOR), "--wait-s", str(DEADLINE_S / 2)],
                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
                               start_new_session=True)
     try:
-        out, _ = proc.communicate(timeout=DEADLINE_S)
-    except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGINT)
-        out, _ = proc.communicate(timeout=30)
+        out = finish_launch(proc, DEADLINE_S)
+    except BaseException:  # the launch did not end (pytest.fail): the client goes too
         client.kill()
-        pytest.fail(f"sim.launch did not end within {DEADLINE_S} s:\n{out[-3000:]}")
+        raise
     try:
         c_out, _ = client.communicate(timeout=30)
     except subprocess.TimeoutExpired:
