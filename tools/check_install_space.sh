@@ -58,8 +58,10 @@ for f in launches:
     sys.argv = ["roslaunch-check", f, *extra]
     err = roslaunch.rlutil.check_roslaunch(f, ignore_unset_args=True)  # replay.launch: bag:= is the user's
     check(not err, f"roslaunch-check {f} {' '.join(extra)}: {err}")
-    for ref in set(re.findall(r"\$\(find trajectory_tracking\)/([^\"<\s]+)", open(f).read())):
-        check(os.path.exists(os.path.join(share, ref)), f"{f}: {ref} is not installed")
+    # a path with an argument in it (rviz/$(arg rviz_config).rviz): some installed file must match it
+    for ref in set(re.findall(r"\$\(find trajectory_tracking\)/((?:[^\"<\s$]|\$\(arg [^)]*\))+)", open(f).read())):
+        pattern = re.sub(r"\$\(arg [^)]*\)", "*", ref)
+        check(bool(glob.glob(os.path.join(share, pattern))), f"{f}: {ref} is not installed")
 print(f"RESULT {ok} {bad}")
 PY
 cat > "$ws/check.sh" <<'SH'
