@@ -23,6 +23,16 @@ SLACK_S = 0.2
 E_MAX_M = 0.01
 
 
+def write_probes(tmp_path, rows):
+    """Each probe's rows as TMP/NAME.csv: ``{name: path}``."""
+    paths = {}
+    for name, lines in rows.items():
+        p = tmp_path / f"{name}.csv"
+        p.write_text("\n".join(lines) + "\n")
+        paths[name] = str(p)
+    return paths
+
+
 def write_run(tmp_path, stop_after_s=0.5, moves_after_restore=True, odom_alive=True, resumes=True,
               e_after_s=1.0, cmd_v=0.07):
     """Probe files of a run: odom 100 Hz, cmd 120 Hz until the cut, status 10 Hz."""
@@ -50,12 +60,7 @@ def write_run(tmp_path, stop_after_s=0.5, moves_after_restore=True, odom_alive=T
             e = "0.03" if T_RESTORE < t < T_RESTORE + e_after_s else "0.002"
         status.append(f"{t:.3f},{state},{e},{t - 990.0:.3f}")
         t += 0.1
-    paths = {}
-    for name, rows in (("odom", odom), ("cmd", cmd), ("status", status)):
-        p = tmp_path / f"{name}.csv"
-        p.write_text("\n".join(rows) + "\n")
-        paths[name] = str(p)
-    return paths
+    return write_probes(tmp_path, {"odom": odom, "cmd": cmd, "status": status})
 
 
 def run_cut(paths, resume_within_s=0.5):
@@ -115,12 +120,7 @@ def write_mocap_run(tmp_path, zero_after_s=0.505, robot_after_s=0.01, resume_s=1
         stale = T_LAST_POSE + POSE_TIMEOUT_S < t < t_back
         state = "stale_pose" if stale else (state_at_cut if T_CUT - 2.0 < t <= T_CUT else "running")
         rows["status"].append(f"{t:.3f},{state},{'nan' if stale else '0.002'},{min(t, t_zero) - 990.0:.3f}")
-    paths = {}
-    for name, lines in rows.items():
-        p = tmp_path / f"{name}.csv"
-        p.write_text("\n".join(lines) + "\n")
-        paths[name] = str(p)
-    return paths
+    return write_probes(tmp_path, rows)
 
 
 def run_cut_mocap(paths, resume_within_s=0.5):
